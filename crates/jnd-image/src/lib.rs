@@ -1,0 +1,25 @@
+#![doc = include_str!("../README.md")]
+#![deny(missing_docs)]
+
+mod atomic;
+mod display;
+mod error;
+mod exr_io;
+mod heatmap;
+mod image;
+mod read;
+mod tonemap;
+
+pub use crate::atomic::{write_atomically, write_bytes_atomically};
+pub use crate::display::{DisplayModel, Transfer, srgb_decode, srgb_encode};
+pub use crate::error::{ImageError, Result};
+pub use crate::exr_io::{Layer, LayerInfo, LayerPixels, list_exr_layers, read_exr_layer, read_exr_layers, write_exr};
+pub use crate::heatmap::{LEGEND_HEIGHT, THRESHOLD_1JND, THRESHOLD_2JND, heat_map, probability_colour};
+pub use crate::image::{
+    DisplayImage, FloatPixel, GrayImage, Image, LOG_MEAN_DELTA, LuminanceStats, NonFinite, Rgb, Rgb8, RgbImage,
+    ShapeError, luminance,
+};
+pub use crate::read::{
+    DecodedImage, Format, PixelEncoding, RADIANCE_EFFICACY, ReadLimits, read_image, read_image_layer, write_png,
+};
+pub use crate::tonemap::{Exposure, ToneMap, TumblinRushmeier, Ward, tumblin_rushmeier_display_luminance};

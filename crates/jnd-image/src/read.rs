@@ -1,0 +1,222 @@
+//! Reading images: the format is named by the extension and confirmed by the content.
+//!
+//! - `.exr`: absolute luminance (cd/m²) in linear RGB, the first layer or a named one.
+//! - `.hdr` (Radiance RGBE): the file stores radiance in W·sr⁻¹·m⁻² divided by its
+//!   `EXPOSURE`; jnd converts to cd/m² with Radiance's luminous efficacy of 179 lm/W.
+//! - `.png`, `.jpg`, `.jpeg`: 8- or 16-bit code values, sRGB-decoded to linear display
+//!   values in [0, 1]. They become luminance only through a [`DisplayModel`].
+//!
+//! A file whose bytes are another format than its extension says is refused with both
+//! names, so a PNG renamed `.exr` is reported as such. Sizes declared by a header are
+//! checked against [`ReadLimits`] before any pixel buffer is allocated.
+
+use std::io::Cursor;
+use std::path::Path;
+
+use image::ImageDecoder;
+
+use crate::{DisplayModel, GrayImage, Image, ImageError, Result, RgbImage, srgb_decode};
+
+/// Radiance's standard luminous efficacy for its RGB radiance (lm/W): `L = 179 · Y`.
+pub const RADIANCE_EFFICACY: f32 = 179.0;
+
+/// Limits a reader enforces before allocating.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ReadLimits {
+    /// The largest number of pixels (summed over EXR layers) a file may declare.
+    pub max_pixels: u64,
+}
+
+impl Default for ReadLimits {
+    /// 2²⁸ pixels (a 16k × 16k image).
+    fn default() -> Self {
+        Self { max_pixels: 1 << 28 }
+    }
+}
+
+impl ReadLimits {
+    /// No limit (for header-only queries).
+    pub fn unlimited() -> Self {
+        Self { max_pixels: u64::MAX }
+    }
+
+    fn check(&self, path: &Path, width: u64, height: u64) -> Result<()> {
+        if width.saturating_mul(height) > self.max_pixels {
+            return Err(ImageError::TooLarge { path: path.to_path_buf(), width, height, limit: self.max_pixels });
+        }
+        Ok(())
+    }
+}
+
+/// The image file formats jnd reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Format {
+    /// OpenEXR.
+    Exr,
+    /// Radiance RGBE (`.hdr`).
+    RadianceHdr,
+    /// PNG.
+    Png,
+    /// JPEG.
+    Jpeg,
+}
+
+impl Format {
+    /// The format's name with its article, for messages.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Exr => "an OpenEXR",
+            Self::RadianceHdr => "a Radiance HDR",
+            Self::Png => "a PNG",
+            Self::Jpeg => "a JPEG",
+        }
+    }
+
+    /// The format an extension names (case-insensitive).
+    pub fn from_path(path: &Path) -> Option<Self> {
+        let ext = path.extension()?.to_str()?.to_ascii_lowercase();
+        match ext.as_str() {
+            "exr" => Some(Self::Exr),
+            "hdr" | "pic" => Some(Self::RadianceHdr),
+            "png" => Some(Self::Png),
+            "jpg" | "jpeg" => Some(Self::Jpeg),
+            _ => None,
+        }
+    }
+}
+
+/// The format the first bytes belong to.
+pub(crate) fn sniff(bytes: &[u8]) -> Option<Format> {
+    if bytes.starts_with(&[0x76, 0x2f, 0x31, 0x01]) {
+        Some(Format::Exr)
+    } else if bytes.starts_with(b"\x89PNG\r\n\x1a\n") {
+        Some(Format::Png)
+    } else if bytes.starts_with(&[0xff, 0xd8, 0xff]) {
+        Some(Format::Jpeg)
+    } else if bytes.starts_with(b"#?") {
+        Some(Format::RadianceHdr)
+    } else {
+        None
+    }
+}
+
+pub(crate) fn read_file_bytes(path: &Path) -> Result<Vec<u8>> {
+    let bytes = std::fs::read(path).map_err(|source| ImageError::Read { path: path.to_path_buf(), source })?;
+    if bytes.is_empty() {
+        return Err(ImageError::Empty { path: path.to_path_buf() });
+    }
+    Ok(bytes)
+}
+
+/// What the pixel values of a decoded image mean.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PixelEncoding {
+    /// Absolute linear RGB in cd/m² (EXR, Radiance HDR).
+    SceneLinear,
+    /// Linear display values in [0, 1] after sRGB decoding (PNG, JPEG).
+    DisplayLinear,
+}
+
+/// A decoded image and the meaning of its values.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DecodedImage {
+    /// Linear RGB.
+    pub rgb: RgbImage,
+    /// Units of `rgb`.
+    pub encoding: PixelEncoding,
+    /// The file's format.
+    pub format: Format,
+}
+
+impl DecodedImage {
+    /// Luminance in cd/m²: EXR/HDR values as they are, display-referred values through
+    /// `display` (`L = L_black + (L_peak − L_black) · Y_linear`).
+    pub fn luminance(&self, display: &DisplayModel) -> GrayImage {
+        match self.encoding {
+            PixelEncoding::SceneLinear => self.rgb.luminance(),
+            PixelEncoding::DisplayLinear => self.rgb.map(|p| display.luminance_of_linear(crate::luminance(p))),
+        }
+    }
+}
+
+/// Reads an image (for EXR, its first layer).
+pub fn read_image(path: &Path, limits: &ReadLimits) -> Result<DecodedImage> {
+    read_image_layer(path, None, limits)
+}
+
+/// Reads an image; for EXR the layer named `layer` (the first when `None`).
+pub fn read_image_layer(path: &Path, layer: Option<&str>, limits: &ReadLimits) -> Result<DecodedImage> {
+    let format = Format::from_path(path).ok_or_else(|| ImageError::UnknownExtension { path: path.to_path_buf() })?;
+    if format == Format::Exr {
+        let layer = crate::read_exr_layer(path, layer, limits)?;
+        return Ok(DecodedImage { rgb: layer.pixels.to_rgb(), encoding: PixelEncoding::SceneLinear, format });
+    }
+    let bytes = read_file_bytes(path)?;
+    let found = sniff(&bytes);
+    if found != Some(format) {
+        return Err(ImageError::WrongFormat {
+            path: path.to_path_buf(),
+            expected: format.name(),
+            found: found.map(Format::name),
+        });
+    }
+    let corrupt = |format: &'static str| {
+        move |e: image::ImageError| ImageError::Corrupt { path: path.to_path_buf(), format, source: Box::new(e) }
+    };
+    match format {
+        Format::Png => {
+            let dec = image::codecs::png::PngDecoder::new(Cursor::new(&bytes)).map_err(corrupt("PNG"))?;
+            decode_display(path, dec, limits, "PNG").map(|rgb| DecodedImage {
+                rgb,
+                encoding: PixelEncoding::DisplayLinear,
+                format,
+            })
+        }
+        Format::Jpeg => {
+            let dec = image::codecs::jpeg::JpegDecoder::new(Cursor::new(&bytes)).map_err(corrupt("JPEG"))?;
+            decode_display(path, dec, limits, "JPEG").map(|rgb| DecodedImage {
+                rgb,
+                encoding: PixelEncoding::DisplayLinear,
+                format,
+            })
+        }
+        Format::RadianceHdr => {
+            let dec = image::codecs::hdr::HdrDecoder::new(Cursor::new(&bytes)).map_err(corrupt("Radiance HDR"))?;
+            let exposure = dec.metadata().exposure.filter(|e| e.is_finite() && *e > 0.0).unwrap_or(1.0);
+            let scale = RADIANCE_EFFICACY / exposure;
+            let raw = decode_raw(path, dec, limits, "Radiance HDR")?;
+            Ok(DecodedImage { rgb: raw.map(|p| p.map(|c| c * scale)), encoding: PixelEncoding::SceneLinear, format })
+        }
+        Format::Exr => unreachable!("EXR is read above"),
+    }
+}
+
+/// Decodes to linear RGB f32 without any transfer function.
+fn decode_raw(path: &Path, dec: impl ImageDecoder, limits: &ReadLimits, format: &'static str) -> Result<RgbImage> {
+    let (w, h) = dec.dimensions();
+    limits.check(path, u64::from(w), u64::from(h))?;
+    let img = image::DynamicImage::from_decoder(dec)
+        .map_err(|e| ImageError::Corrupt { path: path.to_path_buf(), format, source: Box::new(e) })?
+        .into_rgb32f();
+    let px = img.pixels().map(|p| p.0).collect();
+    Ok(Image::from_pixels(w as usize, h as usize, px).expect("the decoder returns width × height pixels"))
+}
+
+/// Decodes code values and removes the sRGB transfer function.
+fn decode_display(path: &Path, dec: impl ImageDecoder, limits: &ReadLimits, format: &'static str) -> Result<RgbImage> {
+    Ok(decode_raw(path, dec, limits, format)?.map(|p| p.map(srgb_decode)))
+}
+
+/// Writes an 8-bit sRGB PNG, atomically.
+pub fn write_png(path: &Path, image: &crate::DisplayImage) -> Result<()> {
+    use image::ImageEncoder;
+    let bytes: Vec<u8> = image.pixels().iter().flatten().copied().collect();
+    crate::write_atomically(path, |w| {
+        image::codecs::png::PngEncoder::new(w)
+            .write_image(&bytes, image.width() as u32, image.height() as u32, image::ExtendedColorType::Rgb8)
+            .map_err(|e| match e {
+                image::ImageError::IoError(source) => ImageError::Write { path: path.to_path_buf(), source },
+                other => ImageError::Corrupt { path: path.to_path_buf(), format: "PNG", source: Box::new(other) },
+            })
+    })
+}
