@@ -1,1 +1,46 @@
-fn main() {}
+//! `jnd`: the command-line face of the jnd crates. It holds no algorithm: every
+//! subcommand parses its flags, calls the libraries, and reports.
+
+mod cmd;
+mod failure;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+use crate::failure::Failure;
+
+/// Perception-driven global illumination, the Visible Differences Predictor, and HDR
+/// image tools.
+#[derive(Debug, Parser)]
+#[command(name = "jnd", version, about, long_about = None, propagate_version = true)]
+struct Cli {
+    /// Refuse input images whose headers declare more pixels than this.
+    #[arg(long, global = true, default_value_t = 1 << 28, value_name = "PIXELS")]
+    max_pixels: u64,
+
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Summarise an image: size, layers, luminance statistics, NaN and infinite pixels.
+    Info(cmd::info::Args),
+    /// Tone-map a scene-referred image (EXR or Radiance HDR, cd/m²) to an 8-bit PNG.
+    Tonemap(cmd::tonemap::Args),
+}
+
+fn main() -> ExitCode {
+    failure::install_panic_hook();
+    let cli = Cli::parse();
+    let limits = jnd_image::ReadLimits { max_pixels: cli.max_pixels };
+    let outcome: Result<(), Failure> = match cli.command {
+        Command::Info(args) => cmd::info::run(&args, &limits),
+        Command::Tonemap(args) => cmd::tonemap::run(&args, &limits),
+    };
+    match outcome {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(failure) => failure.report(),
+    }
+}

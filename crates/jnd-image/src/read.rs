@@ -62,6 +62,11 @@ pub enum Format {
 }
 
 impl Format {
+    /// The format's name: `OpenEXR`, `Radiance HDR`, `PNG`, `JPEG`.
+    pub fn label(self) -> &'static str {
+        self.name().split_once(' ').map_or("", |(_, label)| label)
+    }
+
     /// The format's name with its article, for messages.
     pub fn name(self) -> &'static str {
         match self {

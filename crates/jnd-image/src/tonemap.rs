@@ -67,7 +67,7 @@ fn adaptation(scene: &RgbImage, fixed: Option<f32>) -> f64 {
 fn map_luminance(display: &DisplayModel, scene: &RgbImage, map: impl Fn(f64) -> f64) -> DisplayImage {
     scene.map(|rgb| {
         let lw = luminance(rgb);
-        if !(lw > 0.0) || !lw.is_finite() {
+        if lw <= 0.0 || !lw.is_finite() {
             return display.encode_rgb8([0.0; 3]);
         }
         let ratio = (map(f64::from(lw)) / f64::from(lw)) as f32;
@@ -116,11 +116,14 @@ impl ToneMap for Ward {
     }
 }
 
-/// Linear exposure: the log-mean lands at 18 % of the peak, times `2^compensation_ev`.
+/// Linear exposure: the adaptation luminance lands at 18 % of the peak, times
+/// `2^compensation_ev`.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Exposure {
     /// The display the image is shown on.
     pub display: DisplayModel,
+    /// Scene adaptation luminance (cd/m²); `None` uses the image's log-mean.
+    pub scene_adaptation: Option<f32>,
     /// Exposure compensation in stops (EV) relative to the automatic exposure.
     pub compensation_ev: f32,
 }
@@ -128,7 +131,7 @@ pub struct Exposure {
 impl ToneMap for Exposure {
     fn tone_map(&self, scene: &RgbImage) -> DisplayImage {
         let key = 0.18 * f64::from(self.display.peak_luminance);
-        let scale = key / adaptation(scene, None) * 2f64.powf(f64::from(self.compensation_ev));
+        let scale = key / adaptation(scene, self.scene_adaptation) * 2f64.powf(f64::from(self.compensation_ev));
         map_luminance(&self.display, scene, |lw| scale * lw)
     }
 }

@@ -11,7 +11,7 @@ fn tmp() -> tempfile::TempDir {
 /// Deterministic values covering tiny, huge, negative and non-round floats.
 fn awkward(i: usize) -> f32 {
     let h = (i as u32).wrapping_mul(2_654_435_761);
-    f32::from_bits(0x3000_0000 + (h >> 4)) * if i % 7 == 0 { -1.0 } else { 1.0 }
+    f32::from_bits(0x3000_0000 + (h >> 4)) * if i.is_multiple_of(7) { -1.0 } else { 1.0 }
 }
 
 fn layers() -> Vec<Layer> {

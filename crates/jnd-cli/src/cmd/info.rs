@@ -1,0 +1,130 @@
+//! `jnd info FILE`: what an image holds, per layer.
+
+use std::path::PathBuf;
+
+use jnd_image::{DisplayModel, Format, GrayImage, ReadLimits};
+use serde_json::json;
+
+use crate::failure::Failure;
+
+/// Flags of `jnd info`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// The image (.exr, .hdr, .png, .jpg).
+    pub file: PathBuf,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+    /// Peak luminance of the display PNG/JPEG values are shown on (cd/m²).
+    #[arg(long, default_value_t = 100.0)]
+    pub peak_luminance: f32,
+    /// Black level of that display (cd/m²).
+    #[arg(long, default_value_t = 0.5)]
+    pub black_level: f32,
+}
+
+struct LayerSummary {
+    name: String,
+    channels: &'static str,
+    luminance: GrayImage,
+    nan: usize,
+    infinite: usize,
+    first_bad: Option<(usize, usize)>,
+}
+
+/// Runs `jnd info`.
+pub fn run(args: &Args, limits: &ReadLimits) -> Result<(), Failure> {
+    let path = &args.file;
+    let format =
+        Format::from_path(path).ok_or_else(|| jnd_image::ImageError::UnknownExtension { path: path.clone() })?;
+    let display =
+        DisplayModel { peak_luminance: args.peak_luminance, black_level: args.black_level, ..Default::default() };
+    let layers: Vec<LayerSummary> = if format == Format::Exr {
+        jnd_image::read_exr_layers(path, limits)?
+            .into_iter()
+            .map(|l| {
+                let nf = match &l.pixels {
+                    jnd_image::LayerPixels::Rgb(i) => i.non_finite(),
+                    jnd_image::LayerPixels::Gray(i) => i.non_finite(),
+                };
+                let channels = if matches!(l.pixels, jnd_image::LayerPixels::Rgb(_)) { "RGB" } else { "one channel" };
+                summary(l.name, channels, l.pixels.to_gray(), nf)
+            })
+            .collect()
+    } else {
+        let img = jnd_image::read_image(path, limits)?;
+        let nf = img.rgb.non_finite();
+        vec![summary(String::new(), "RGB", img.luminance(&display), nf)]
+    };
+    let (w, h) = layers.first().map_or((0, 0), |l| (l.luminance.width(), l.luminance.height()));
+    let units = if matches!(format, Format::Png | Format::Jpeg) {
+        format!("cd/m² on a {} cd/m² display (black {} cd/m²)", display.peak_luminance, display.black_level)
+    } else {
+        "cd/m²".to_string()
+    };
+    if args.json {
+        let layer_json: Vec<_> = layers
+            .iter()
+            .map(|l| {
+                let s = l.luminance.luminance_stats();
+                json!({
+                    "name": l.name,
+                    "channels": l.channels,
+                    "min_luminance": s.map(|s| s.min),
+                    "max_luminance": s.map(|s| s.max),
+                    "mean_luminance": s.map(|s| s.mean),
+                    "log_mean_luminance": s.map(|s| s.log_mean),
+                    "nan_pixels": l.nan,
+                    "infinite_pixels": l.infinite,
+                    "first_non_finite": l.first_bad.map(|(x, y)| json!([x, y])),
+                })
+            })
+            .collect();
+        let out = json!({
+            "file": path.display().to_string(),
+            "format": format.label(),
+            "width": w,
+            "height": h,
+            "units": units,
+            "layers": layer_json,
+        });
+        println!("{out}");
+        return Ok(());
+    }
+    println!("{}: {} image, {w} × {h} pixels, {} layer(s)", path.display(), format.label(), layers.len());
+    for l in &layers {
+        let name = if l.name.is_empty() { String::from("(unnamed)") } else { l.name.clone() };
+        // A single channel may hold lux, metres or probabilities: its values are shown unnamed.
+        let (quantity, unit) = if l.channels == "RGB" { ("luminance", units.as_str()) } else { ("values", "") };
+        match l.luminance.luminance_stats() {
+            Some(s) => println!(
+                "  {name} [{}]: {quantity} min {:.4e}, max {:.4e}, mean {:.4e}, log-mean {:.4e} {unit}",
+                l.channels, s.min, s.max, s.mean, s.log_mean
+            ),
+            None => println!("  {name} [{}]: no finite pixels", l.channels),
+        }
+        println!(
+            "    NaN pixels: {}, infinite pixels: {}{}",
+            l.nan,
+            l.infinite,
+            l.first_bad.map(|(x, y)| format!(" (first at x={x}, y={y})")).unwrap_or_default()
+        );
+    }
+    Ok(())
+}
+
+fn summary(
+    name: String,
+    channels: &'static str,
+    luminance: GrayImage,
+    nf: Option<jnd_image::NonFinite>,
+) -> LayerSummary {
+    LayerSummary {
+        name,
+        channels,
+        luminance,
+        nan: nf.map_or(0, |n| n.nan_pixels),
+        infinite: nf.map_or(0, |n| n.infinite_pixels),
+        first_bad: nf.map(|n| n.first),
+    }
+}

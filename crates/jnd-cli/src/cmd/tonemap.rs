@@ -1,0 +1,92 @@
+//! `jnd tonemap IN -o OUT.png`: a scene-referred image shown on a display.
+
+use std::path::PathBuf;
+
+use anyhow::anyhow;
+use jnd_image::{DisplayModel, Exposure, ImageError, PixelEncoding, ReadLimits, ToneMap, TumblinRushmeier, Ward};
+
+use crate::failure::{Failure, usage};
+
+/// The tone-mapping operators.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Operator {
+    /// Tumblin and Rushmeier's brightness-preserving operator (1993).
+    TumblinRushmeier,
+    /// Ward's contrast-based scale factor (1994).
+    Ward,
+    /// Linear exposure, log-mean at 18 % of peak, plus --exposure stops.
+    Exposure,
+}
+
+/// Flags of `jnd tonemap`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Scene-referred input in cd/m² (.exr or .hdr).
+    pub input: PathBuf,
+    /// Output PNG (8-bit sRGB).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// The operator.
+    #[arg(long, value_enum, default_value_t = Operator::TumblinRushmeier)]
+    pub operator: Operator,
+    /// Exposure compensation in stops (EV), for --operator exposure.
+    #[arg(long, allow_negative_numbers = true)]
+    pub exposure: Option<f32>,
+    /// Display peak luminance (cd/m²).
+    #[arg(long, default_value_t = 100.0)]
+    pub peak_luminance: f32,
+    /// Display black level (cd/m²).
+    #[arg(long, default_value_t = 0.5)]
+    pub black_level: f32,
+    /// Scene adaptation luminance (cd/m²); the image's log-mean by default.
+    #[arg(long)]
+    pub adaptation_luminance: Option<f32>,
+    /// EXR layer to show (the first by default).
+    #[arg(long)]
+    pub layer: Option<String>,
+}
+
+/// Runs `jnd tonemap`.
+pub fn run(args: &Args, limits: &ReadLimits) -> Result<(), Failure> {
+    if args.exposure.is_some() && args.operator != Operator::Exposure {
+        return Err(usage("--exposure applies to --operator exposure only"));
+    }
+    if !(args.peak_luminance > args.black_level && args.black_level >= 0.0) {
+        return Err(usage(format!(
+            "the display needs 0 ≤ black level < peak luminance (got {} and {} cd/m²)",
+            args.black_level, args.peak_luminance
+        )));
+    }
+    if let Some(l) = args.adaptation_luminance.filter(|l| !(*l > 0.0 && l.is_finite())) {
+        return Err(usage(format!("--adaptation-luminance must be positive (got {l})")));
+    }
+    if !args.output.extension().is_some_and(|e| e.eq_ignore_ascii_case("png")) {
+        return Err(usage(format!("{}: the output of tonemap is a PNG file (.png)", args.output.display())));
+    }
+    let input = jnd_image::read_image_layer(&args.input, args.layer.as_deref(), limits)?;
+    if input.encoding != PixelEncoding::SceneLinear {
+        return Err(Failure::input(anyhow!(
+            "{}: holds display code values, not scene luminance; tone mapping takes an EXR or Radiance HDR image",
+            args.input.display()
+        )));
+    }
+    if let Some(report) = input.rgb.non_finite() {
+        return Err(ImageError::NonFinite { path: args.input.clone(), report }.into());
+    }
+    let display =
+        DisplayModel { peak_luminance: args.peak_luminance, black_level: args.black_level, ..Default::default() };
+    let shown = match args.operator {
+        Operator::TumblinRushmeier => {
+            TumblinRushmeier { display, scene_adaptation: args.adaptation_luminance }.tone_map(&input.rgb)
+        }
+        Operator::Ward => Ward { display, scene_adaptation: args.adaptation_luminance }.tone_map(&input.rgb),
+        Operator::Exposure => Exposure {
+            display,
+            scene_adaptation: args.adaptation_luminance,
+            compensation_ev: args.exposure.unwrap_or(0.0),
+        }
+        .tone_map(&input.rgb),
+    };
+    jnd_image::write_png(&args.output, &shown)?;
+    Ok(())
+}

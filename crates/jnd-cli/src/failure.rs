@@ -1,0 +1,61 @@
+//! How the command fails: `error: …` with the cause chain on stderr, exit code 2 for bad
+//! input or usage, 1 for internal failures, and never a panic trace.
+
+use std::process::ExitCode;
+
+/// A failed run and its exit code.
+#[derive(Debug)]
+pub struct Failure {
+    code: u8,
+    error: anyhow::Error,
+}
+
+impl Failure {
+    /// Bad input or usage: exit code 2.
+    pub fn input(error: impl Into<anyhow::Error>) -> Self {
+        Self { code: 2, error: error.into() }
+    }
+
+    /// Prints the error and its causes; returns the exit code.
+    pub fn report(self) -> ExitCode {
+        eprintln!("error: {}", self.error);
+        for cause in self.error.chain().skip(1) {
+            eprintln!("  caused by: {cause}");
+        }
+        ExitCode::from(self.code)
+    }
+}
+
+/// Everything the libraries report about the user's files is bad input.
+impl From<jnd_image::ImageError> for Failure {
+    fn from(e: jnd_image::ImageError) -> Self {
+        Self::input(e)
+    }
+}
+
+/// Unclassified errors are internal failures.
+impl From<anyhow::Error> for Failure {
+    fn from(error: anyhow::Error) -> Self {
+        Self { code: 1, error }
+    }
+}
+
+/// Shorthand for a usage error with a message.
+pub fn usage(message: impl std::fmt::Display) -> Failure {
+    Failure::input(anyhow::anyhow!("{message}"))
+}
+
+/// A panic is a bug: report it on one line and exit with code 1.
+pub fn install_panic_hook() {
+    std::panic::set_hook(Box::new(|info| {
+        let message = info
+            .payload()
+            .downcast_ref::<&str>()
+            .map(ToString::to_string)
+            .or_else(|| info.payload().downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "unknown panic".into());
+        let at = info.location().map(|l| format!(" at {}:{}", l.file(), l.line())).unwrap_or_default();
+        eprintln!("error: internal failure: {message}{at}");
+        std::process::exit(1);
+    }));
+}
