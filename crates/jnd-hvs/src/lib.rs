@@ -1,4 +1,19 @@
-//! Models of the human visual system as image metrics: the amplitude nonlinearity, contrast sensitivity functions, the cortex transform, threshold-elevation masking and Daly's Visible Differences Predictor, later the spatiovelocity CSF and the animation quality metric.
-//!
-//! It works on images alone and never depends on the scene or lighting crates, so the metric can be taken by itself; until its issue lands it holds only this documentation.
+#![doc = include_str!("../README.md")]
 #![deny(missing_docs)]
+
+mod blur;
+pub mod csf;
+pub mod decomposition;
+mod fft2;
+pub mod masking;
+pub mod nonlinearity;
+pub mod psychometric;
+pub mod vdp;
+pub mod viewing;
+
+pub use crate::csf::CsfModel;
+pub use crate::decomposition::Decomposition;
+pub use crate::masking::{LearningSlope, Masking};
+pub use crate::nonlinearity::Adaptation;
+pub use crate::vdp::{Contrast, Vdp, VdpConfig, VdpError, VdpOutput, VdpSummary, Which};
+pub use crate::viewing::{ImageSize, ViewingConditions};

@@ -1,0 +1,191 @@
+//! The VDP against perceptual facts, each with a stated tolerance.
+
+mod common;
+
+use common::{add_gabor, grating, interior, with_blotches, with_noise};
+use jnd_hvs::csf::CsfConditions;
+use jnd_hvs::*;
+use jnd_image::GrayImage;
+
+const PPD: f64 = 32.0;
+const N: usize = 256;
+const FIELD: f64 = 30.0;
+
+fn config(ppd: f64) -> VdpConfig {
+    VdpConfig {
+        viewing: ViewingConditions { size: ImageSize::PixelsPerDegree(ppd), ..Default::default() },
+        ..VdpConfig::default()
+    }
+}
+
+fn csf_threshold(cpd: f64, ppd: f64) -> f64 {
+    let conditions = CsfConditions {
+        adaptation_luminance: FIELD,
+        image_area_deg2: (N as f64 / ppd).powi(2),
+        viewing_distance_m: 0.5,
+        eccentricity_deg: 0.0,
+    };
+    1.0 / CsfModel::Daly.sensitivity(cpd, 0.0, &conditions)
+}
+
+fn uniform() -> GrayImage {
+    GrayImage::new(N, N, FIELD as f32)
+}
+
+fn max_p(vdp: &Vdp, reference: &GrayImage, test: &GrayImage) -> f64 {
+    vdp.compare(reference, test).unwrap().summary.max_probability
+}
+
+#[test]
+fn identical_images_give_zero_everywhere() {
+    let vdp = Vdp::new(config(PPD));
+    let img = with_noise(&interior(N, N), 0.05, 1);
+    let out = vdp.compare(&img, &img).unwrap();
+    assert!(out.probability.pixels().iter().all(|&p| p == 0.0));
+    assert_eq!(out.summary.percent_above_threshold, 0.0);
+    assert_eq!(out.summary.percent_above_2jnd, 0.0);
+    assert_eq!(out.summary.max_probability, 0.0);
+}
+
+#[test]
+fn a_gabor_at_half_the_csf_threshold_is_missed_and_at_twice_it_is_seen() {
+    let vdp = Vdp::new(config(PPD));
+    let t = csf_threshold(4.0, PPD);
+    let p = |c: f64| max_p(&vdp, &uniform(), &add_gabor(&uniform(), PPD, 4.0, 0.0, 0.5, c));
+    assert!(p(0.5 * t) < 0.5, "half threshold: P = {}", p(0.5 * t));
+    assert!(p(2.0 * t) > 0.9, "twice threshold: P = {}", p(2.0 * t));
+    let mut prev = 0.0;
+    for i in 0..12 {
+        let c = t * 0.25 * 1.3f64.powi(i);
+        let pc = p(c);
+        // Strictly rising until P saturates at 1 in f32.
+        assert!(pc > prev || (pc == prev && pc > 0.999), "P must rise with contrast: {pc} at {c} after {prev}");
+        prev = pc;
+    }
+}
+
+#[test]
+fn the_model_threshold_follows_the_csf_within_a_factor_of_1_6() {
+    // Frequencies on band centres (5.3, 10.7 cpd) and between bands (4, 8 cpd).
+    let vdp = Vdp::new(config(PPD));
+    for cpd in [4.0, 5.3, 8.0, 10.7] {
+        let p = |c: f64| max_p(&vdp, &uniform(), &add_gabor(&uniform(), PPD, cpd, 0.0, 0.5, c));
+        let (mut lo, mut hi) = (1e-4f64, 0.2f64);
+        for _ in 0..14 {
+            let mid = (lo * hi).sqrt();
+            if p(mid) < 0.75 { lo = mid } else { hi = mid }
+        }
+        let ratio = hi / csf_threshold(cpd, PPD);
+        assert!((1.0 / 1.6..1.6).contains(&ratio), "{cpd} cpd: threshold {hi}, ratio to CSF {ratio}");
+    }
+}
+
+#[test]
+fn a_4_cpd_gabor_is_more_visible_than_a_24_cpd_one_at_equal_contrast() {
+    let ppd = 64.0;
+    let vdp = Vdp::new(config(ppd));
+    let c = 0.01;
+    let low = max_p(&vdp, &uniform(), &add_gabor(&uniform(), ppd, 4.0, 0.0, 0.5, c));
+    let high = max_p(&vdp, &uniform(), &add_gabor(&uniform(), ppd, 24.0, 0.0, 0.5, c));
+    assert!(low > 0.9 && high < 0.5, "4 cpd: {low}, 24 cpd: {high}");
+}
+
+#[test]
+fn a_grating_of_the_same_frequency_masks_more_than_an_orthogonal_one() {
+    let vdp = Vdp::new(config(PPD));
+    let c = 2.0 * csf_threshold(4.0, PPD);
+    let on = |mask: &GrayImage| max_p(&vdp, mask, &add_gabor(mask, PPD, 4.0, 0.0, 0.5, c));
+    let plain = on(&uniform());
+    let parallel = on(&grating(N, PPD, 4.0, 0.0, FIELD, 0.5));
+    let orthogonal = on(&grating(N, PPD, 4.0, std::f64::consts::FRAC_PI_2, FIELD, 0.5));
+    assert!(parallel < 0.5 * plain, "parallel mask {parallel} vs uniform {plain}");
+    assert!(orthogonal > parallel + 0.2, "orthogonal mask {orthogonal} vs parallel {parallel}");
+}
+
+#[test]
+fn scaling_both_images_by_four_at_photopic_levels_changes_little() {
+    // A photopic interior (20 to 420 cd/m², then 80 to 1680) with the low-frequency
+    // blotches of unconverged photon tracing. (Pixel noise would not do: Daly's CSF keeps
+    // rising with luminance at high frequencies, which is not Weber's law.)
+    let vdp = Vdp::new(config(PPD));
+    let reference = interior(N, N).map(|l| l + 20.0);
+    let test = with_blotches(&reference, 0.04, 4.0, 7);
+    let base = vdp.compare(&reference, &test).unwrap().summary.percent_above_threshold;
+    let scaled = vdp.compare(&reference.map(|l| 4.0 * l), &test.map(|l| 4.0 * l)).unwrap().summary;
+    assert!(base > 1.0, "the pair must show something: {base} %");
+    assert!(
+        (scaled.percent_above_threshold - base).abs() < 5.0,
+        "{base} % vs {} % after ×4",
+        scaled.percent_above_threshold
+    );
+}
+
+#[test]
+fn more_noise_more_visible_difference() {
+    let vdp = Vdp::new(config(PPD));
+    let reference = interior(N, N);
+    let mut prev = -1.0;
+    for (i, sigma) in [0.002, 0.01, 0.03, 0.1, 0.3].into_iter().enumerate() {
+        let s = vdp.compare(&reference, &with_noise(&reference, sigma, 3 + i as u64)).unwrap().summary;
+        assert!(s.percent_above_threshold > prev, "noise {sigma}: {} % after {prev} %", s.percent_above_threshold);
+        prev = s.percent_above_threshold;
+    }
+    assert!(prev > 50.0, "30 % noise must be visible almost everywhere: {prev} %");
+}
+
+#[test]
+fn image_borders_are_not_taken_for_edges() {
+    // A ramp is not periodic: a plain FFT would see an edge where it wraps around.
+    let vdp = Vdp::new(config(PPD));
+    let ramp = GrayImage::from_fn(N, N, |x, y| 5.0 + 0.5 * (x + y) as f32);
+    let slightly_brighter = ramp.map(|l| l * 1.002);
+    let out = vdp.compare(&ramp, &slightly_brighter).unwrap();
+    assert!(out.summary.max_probability < 0.25, "max P = {}", out.summary.max_probability);
+}
+
+#[test]
+fn every_variant_sees_a_strong_gabor_and_misses_a_faint_one() {
+    let t = csf_threshold(4.0, PPD);
+    let strong = add_gabor(&uniform(), PPD, 4.0, 0.0, 0.5, 6.0 * t);
+    let faint = add_gabor(&uniform(), PPD, 4.0, 0.0, 0.5, 0.2 * t);
+    let base = config(PPD);
+    let variants = [
+        VdpConfig { csf: CsfModel::Barten, ..base },
+        VdpConfig { csf: CsfModel::MannosSakrison, ..base },
+        VdpConfig { decomposition: Decomposition::LaplacianPyramid, ..base },
+        VdpConfig { adaptation: Adaptation::Global, contrast: Contrast::Global, ..base },
+        VdpConfig { adaptation: Adaptation::Pixel, ..base },
+        VdpConfig { masking: Masking::MaskOnly, ..base },
+        VdpConfig { learning_slope: LearningSlope::PerBand, phase_uncertainty: true, ..base },
+    ];
+    for v in variants {
+        let vdp = Vdp::new(v);
+        let (s, f) = (max_p(&vdp, &uniform(), &strong), max_p(&vdp, &uniform(), &faint));
+        assert!(s > 0.9 && f < 0.5, "{v:?}: strong {s}, faint {f}");
+    }
+}
+
+#[test]
+fn bad_pairs_are_refused() {
+    let vdp = Vdp::new(config(PPD));
+    let a = GrayImage::new(8, 8, 1.0);
+    assert!(matches!(vdp.compare(&a, &GrayImage::new(8, 9, 1.0)), Err(VdpError::SizeMismatch { .. })));
+    assert!(matches!(vdp.compare(&GrayImage::new(0, 0, 0.0), &GrayImage::new(0, 0, 0.0)), Err(VdpError::Empty(_))));
+    let mut nan = a.clone();
+    nan[(3, 5)] = f32::NAN;
+    let err = vdp.compare(&a, &nan).unwrap_err();
+    assert!(matches!(err, VdpError::NonFinite { image: Which::Test, .. }));
+    assert!(err.to_string().contains("x=3, y=5"), "{err}");
+}
+
+#[test]
+fn the_summary_agrees_with_the_map() {
+    let vdp = Vdp::new(config(PPD));
+    let reference = interior(N, N);
+    let out = vdp.compare(&reference, &with_noise(&reference, 0.05, 11)).unwrap();
+    let n = out.probability.pixels().len() as f64;
+    let above = out.probability.pixels().iter().filter(|&&p| p > 0.75).count() as f64;
+    assert!((out.summary.percent_above_threshold - 100.0 * above / n).abs() < 1e-9);
+    assert!(out.summary.percent_above_2jnd <= out.summary.percent_above_threshold);
+    assert!(out.probability.pixels().iter().all(|p| (0.0..=1.0).contains(p)));
+}
