@@ -111,7 +111,8 @@ impl CsfModel {
 #[derive(Debug, Clone)]
 pub struct CsfTable {
     model: CsfModel,
-    conditions: CsfConditions,
+    /// `r_a · r_e`, the orientation-independent part of Daly's frequency divisor.
+    distance_eccentricity_scale: f64,
     step: f64,
     values: Vec<f32>,
 }
@@ -137,7 +138,25 @@ impl CsfTable {
                 s as f32
             })
             .collect();
-        Self { model, conditions, step, values }
+        Self { model, distance_eccentricity_scale: daly_frequency_scale(&conditions, 1.0), step, values }
+    }
+
+    /// [`CsfTable::sensitivity`] in f32, for the VDP's pass over a whole spectrum.
+    #[inline]
+    pub(crate) fn sensitivity_f32(&self, rho: f32, cos_4theta: f32) -> f32 {
+        let lookup = |rho: f32| {
+            let x = (rho / self.step as f32).max(0.0);
+            let i = (x as usize).min(TABLE_SIZE - 2);
+            let t = (x - i as f32).min(1.0);
+            self.values[i] + t * (self.values[i + 1] - self.values[i])
+        };
+        match self.model {
+            CsfModel::Daly => {
+                let s = self.distance_eccentricity_scale as f32 * (0.11 * cos_4theta + 0.89);
+                DALY_PEAK as f32 * lookup(rho / s).min(lookup(rho))
+            }
+            _ => lookup(rho),
+        }
     }
 
     fn lookup(&self, rho: f64) -> f64 {
@@ -151,7 +170,7 @@ impl CsfTable {
     pub fn sensitivity(&self, rho: f64, cos_4theta: f64) -> f64 {
         match self.model {
             CsfModel::Daly => {
-                let s = daly_frequency_scale(&self.conditions, cos_4theta);
+                let s = self.distance_eccentricity_scale * (0.11 * cos_4theta + 0.89);
                 DALY_PEAK * self.lookup(rho / s).min(self.lookup(rho))
             }
             _ => self.lookup(rho),
@@ -221,6 +240,8 @@ mod tests {
                     let exact = model.sensitivity(rho, theta, &c);
                     let fast = table.sensitivity(rho, (4.0f64 * theta).cos());
                     assert!((exact - fast).abs() <= 1e-3 * exact + 1e-3, "{model:?} ρ = {rho}: {exact} vs {fast}");
+                    let fast32 = f64::from(table.sensitivity_f32(rho as f32, (4.0f64 * theta).cos() as f32));
+                    assert!((exact - fast32).abs() <= 2e-3 * exact + 1e-3, "{model:?} ρ = {rho}: {exact} vs {fast32}");
                 }
             }
         }

@@ -2,7 +2,9 @@
 //!
 //! A 2D transform is a batch of row FFTs, a cache-blocked transpose, and a second batch of
 //! row FFTs. The spectrum is kept **transposed** (index `kx · height + ky`), so the forward
-//! and inverse transforms each need a single transpose. Transforms are unnormalised.
+//! and inverse transforms each need a single transpose. Rows and transposes run in parallel;
+//! each value is computed by exactly one task, so results do not depend on the thread count.
+//! Transforms are unnormalised.
 
 use std::sync::Arc;
 
@@ -26,8 +28,10 @@ impl std::fmt::Debug for Fft2 {
     }
 }
 
-/// Row chunk size for parallel batches: enough rows to amortise scheduling.
+/// Rows per parallel task: enough to amortise scheduling.
 const ROWS_PER_TASK: usize = 16;
+/// Transpose block edge.
+const BLOCK: usize = 32;
 
 impl Fft2 {
     pub fn new(planner: &mut FftPlanner<f32>, width: usize, height: usize) -> Self {
@@ -47,65 +51,106 @@ impl Fft2 {
 
     /// Spatial (row-major, `height` rows of `width`) → transposed spectrum.
     /// `data` and `spare` must both hold `width · height` values; the result is in `data`.
-    pub fn forward(&self, data: &mut Vec<Complex32>, spare: &mut Vec<Complex32>, parallel: bool) {
-        batch(&*self.row_forward, data, parallel);
+    pub fn forward(&self, data: &mut Vec<Complex32>, spare: &mut Vec<Complex32>) {
+        batch(&*self.row_forward, data);
         transpose(data, spare, self.width, self.height);
-        batch(&*self.column_forward, spare, parallel);
+        batch(&*self.column_forward, spare);
         std::mem::swap(data, spare);
     }
 
-    /// Transposed spectrum → spatial (row-major). The result is in `data`.
-    pub fn inverse(&self, data: &mut Vec<Complex32>, spare: &mut Vec<Complex32>, parallel: bool) {
-        batch(&*self.column_inverse, data, parallel);
-        transpose(data, spare, self.height, self.width);
-        batch(&*self.row_inverse, spare, parallel);
-        std::mem::swap(data, spare);
+    /// Transposed spectrum → spatial (row-major), fused with the work before and after so
+    /// each row is touched while it is in cache. `prepare(kx, row)` writes spectrum row kx
+    /// (fixed kx, all ky) for the rows flagged in `rows`; the others are zero and skipped.
+    /// After the transform, `finish(y, row, out_row)` receives spatial row y with the
+    /// matching `width`-long row of `out`. `data` and `spare` are scratch of `len()` values.
+    pub fn inverse_fused(
+        &self,
+        data: &mut [Complex32],
+        spare: &mut [Complex32],
+        rows: &[bool],
+        prepare: impl Fn(usize, &mut [Complex32]) + Sync,
+        out: &mut [f32],
+        finish: impl Fn(usize, &[Complex32], &mut [f32]) + Sync,
+    ) {
+        let (w, h) = (self.width, self.height);
+        let column = &*self.column_inverse;
+        data.par_chunks_mut(h * ROWS_PER_TASK).enumerate().for_each_init(
+            || vec![Complex32::default(); column.get_inplace_scratch_len()],
+            |scratch, (chunk, block)| {
+                for (i, row) in block.chunks_exact_mut(h).enumerate() {
+                    let kx = chunk * ROWS_PER_TASK + i;
+                    if rows[kx] {
+                        prepare(kx, row);
+                        column.process_with_scratch(row, scratch);
+                    } else {
+                        row.fill(Complex32::default());
+                    }
+                }
+            },
+        );
+        transpose(data, spare, h, w);
+        let row_fft = &*self.row_inverse;
+        spare.par_chunks_mut(w * ROWS_PER_TASK).zip(out.par_chunks_mut(w * ROWS_PER_TASK)).enumerate().for_each_init(
+            || vec![Complex32::default(); row_fft.get_inplace_scratch_len()],
+            |scratch, (chunk, (block, out_block))| {
+                for (i, (row, out_row)) in block.chunks_exact_mut(w).zip(out_block.chunks_exact_mut(w)).enumerate() {
+                    row_fft.process_with_scratch(row, scratch);
+                    finish(chunk * ROWS_PER_TASK + i, row, out_row);
+                }
+            },
+        );
     }
 }
 
 /// Runs `fft` over every consecutive run of `fft.len()` values.
-fn batch(fft: &dyn Fft<f32>, data: &mut [Complex32], parallel: bool) {
-    let n = fft.len();
-    if parallel {
-        data.par_chunks_mut(n * ROWS_PER_TASK).for_each_init(
-            || vec![Complex32::default(); fft.get_inplace_scratch_len()],
-            |scratch, rows| fft.process_with_scratch(rows, scratch),
-        );
-    } else {
-        let mut scratch = vec![Complex32::default(); fft.get_inplace_scratch_len()];
-        fft.process_with_scratch(data, &mut scratch);
-    }
+fn batch(fft: &dyn Fft<f32>, data: &mut [Complex32]) {
+    data.par_chunks_mut(fft.len() * ROWS_PER_TASK).for_each_init(
+        || vec![Complex32::default(); fft.get_inplace_scratch_len()],
+        |scratch, rows| fft.process_with_scratch(rows, scratch),
+    );
 }
 
-/// `src` holds `rows` rows of `cols`; `dst` receives `cols` rows of `rows`.
+/// `src` holds `rows` rows of `cols`; `dst` receives `cols` rows of `rows`. Blocked, with
+/// contiguous writes, in parallel over blocks of destination rows.
 fn transpose(src: &[Complex32], dst: &mut [Complex32], cols: usize, rows: usize) {
-    const BLOCK: usize = 32;
-    for r0 in (0..rows).step_by(BLOCK) {
-        for c0 in (0..cols).step_by(BLOCK) {
-            for r in r0..(r0 + BLOCK).min(rows) {
-                for c in c0..(c0 + BLOCK).min(cols) {
-                    dst[c * rows + r] = src[r * cols + c];
+    dst.par_chunks_mut(rows * BLOCK).enumerate().for_each(|(block, out)| {
+        let c0 = block * BLOCK;
+        let c_count = out.len() / rows;
+        for r0 in (0..rows).step_by(BLOCK) {
+            let r1 = (r0 + BLOCK).min(rows);
+            for dc in 0..c_count {
+                let c = c0 + dc;
+                let d = &mut out[dc * rows + r0..dc * rows + r1];
+                for (k, x) in d.iter_mut().enumerate() {
+                    *x = src[(r0 + k) * cols + c];
                 }
             }
         }
-    }
+    });
 }
 
-/// The smallest size ≥ `n` whose prime factors are 2, 3, 5 and 7 and that `multiple` divides.
+/// A transform size ≥ `n` that `multiple` divides and whose prime factors are 2, 3, 5 and 7:
+/// the smallest of the form 2^a·3^b (rustfft's fastest kernels, about 1.2 ns per point
+/// against 1.7–2.1 for sizes with factors 5 and 7 at n ≈ 2000), unless a 5- or 7-smooth
+/// size is more than 10 % smaller.
 pub(crate) fn fft_friendly(n: usize, multiple: usize) -> usize {
-    let smooth = |mut v: usize| {
-        for p in [2, 3, 5, 7] {
+    let smooth = |mut v: usize, primes: &[usize]| {
+        for &p in primes {
             while v.is_multiple_of(p) {
                 v /= p;
             }
         }
         v == 1
     };
-    let mut m = n.div_ceil(multiple) * multiple;
-    while !smooth(m / multiple) {
-        m += multiple;
-    }
-    m
+    let smallest = |primes: &[usize]| {
+        let mut m = n.div_ceil(multiple) * multiple;
+        while !smooth(m / multiple, primes) {
+            m += multiple;
+        }
+        m
+    };
+    let (fast, any) = (smallest(&[2, 3]), smallest(&[2, 3, 5, 7]));
+    if (fast as f64) <= 1.1 * any as f64 { fast } else { any }
 }
 
 #[cfg(test)]
@@ -115,27 +160,38 @@ mod tests {
     #[test]
     fn forward_then_inverse_is_the_identity_times_n() {
         let mut planner = FftPlanner::new();
-        let f = Fft2::new(&mut planner, 12, 10);
-        let orig: Vec<Complex32> = (0..120).map(|i| Complex32::new((i as f32 * 0.37).sin(), (i % 7) as f32)).collect();
+        let (w, h) = (40, 70);
+        let f = Fft2::new(&mut planner, w, h);
+        let orig: Vec<Complex32> =
+            (0..w * h).map(|i| Complex32::new((i as f32 * 0.37).sin(), (i % 7) as f32)).collect();
         let mut data = orig.clone();
-        let mut spare = vec![Complex32::default(); 120];
-        f.forward(&mut data, &mut spare, true);
+        let mut spare = vec![Complex32::default(); w * h];
+        f.forward(&mut data, &mut spare);
         // DC of the transposed spectrum is the sum.
         let sum: Complex32 = orig.iter().sum();
-        assert!((data[0] - sum).norm() < 1e-3);
-        f.inverse(&mut data, &mut spare, false);
-        for (a, b) in orig.iter().zip(&data) {
-            assert!((a * 120.0 - b).norm() < 1e-3);
+        assert!((data[0] - sum).norm() < 1e-2);
+        let spectrum = data.clone();
+        let mut re = vec![0f32; w * h];
+        f.inverse_fused(
+            &mut data,
+            &mut spare,
+            &vec![true; w],
+            |kx, row| row.copy_from_slice(&spectrum[kx * h..][..h]),
+            &mut re,
+            |_, row, out| out.iter_mut().zip(row).for_each(|(o, z)| *o = z.re),
+        );
+        for (a, b) in orig.iter().zip(&re) {
+            assert!((a.re * (w * h) as f32 - b).abs() < 1e-2);
         }
     }
 
     #[test]
-    fn a_pure_frequency_lands_in_its_transposed_bin() {
-        let (w, h) = (16, 8);
+    fn a_pure_frequency_lands_in_its_transposed_bin_and_skipped_rows_stay_zero() {
+        let (w, h) = (48, 40);
         let mut planner = FftPlanner::new();
         let f = Fft2::new(&mut planner, w, h);
         let (kx, ky) = (3, 2);
-        let mut data: Vec<Complex32> = (0..w * h)
+        let wave: Vec<Complex32> = (0..w * h)
             .map(|i| {
                 let (x, y) = (i % w, i / w);
                 let phase =
@@ -143,16 +199,33 @@ mod tests {
                 Complex32::from_polar(1.0, phase)
             })
             .collect();
+        let mut data = wave.clone();
         let mut spare = vec![Complex32::default(); w * h];
-        f.forward(&mut data, &mut spare, false);
+        f.forward(&mut data, &mut spare);
         assert!((data[kx * h + ky].re - (w * h) as f32).abs() < 1e-2);
+        let flags: Vec<bool> = (0..w).map(|k| k == kx).collect();
+        let spectrum = data.clone();
+        let mut im = vec![0f32; w * h];
+        f.inverse_fused(
+            &mut data,
+            &mut spare,
+            &flags,
+            |k, row| row.copy_from_slice(&spectrum[k * h..][..h]),
+            &mut im,
+            |_, row, out| out.iter_mut().zip(row).for_each(|(o, z)| *o = z.im),
+        );
+        for (a, b) in wave.iter().zip(&im) {
+            assert!((a.im * (w * h) as f32 - b).abs() < 1e-2);
+        }
     }
 
     #[test]
     fn friendly_sizes() {
         assert_eq!(fft_friendly(576, 8), 576);
-        assert_eq!(fft_friendly(1984, 8), 2000);
+        assert_eq!(fft_friendly(1984, 8), 2048);
         assert_eq!(fft_friendly(1144, 8), 1152);
         assert_eq!(fft_friendly(11 * 8, 8), 12 * 8);
+        // 2^a·3^b (1728) would be 10.2 % larger than 8 · 7² · 4 = 1568.
+        assert_eq!(fft_friendly(1545, 8), 1568);
     }
 }

@@ -25,8 +25,19 @@ pub const ADAPTATION_EXPONENT: f32 = 0.63;
 
 /// Retinal response to luminance `l` (cd/m²) under adaptation `l_a` (cd/m²).
 pub fn amplitude_nonlinearity(l: f32, l_a: f32) -> f32 {
+    response(l, semi_saturation(l_a))
+}
+
+/// The semi-saturation term `12.6 · L_a^0.63` for adaptation `l_a` (cd/m²).
+pub fn semi_saturation(l_a: f32) -> f32 {
+    SEMI_SATURATION * l_a.max(0.0).powf(ADAPTATION_EXPONENT)
+}
+
+/// `R = 100 L / (L + s)` for a semi-saturation `s`: the nonlinearity with the adaptation
+/// term already evaluated, as the VDP applies it per pixel.
+#[inline]
+pub fn response(l: f32, s: f32) -> f32 {
     let l = l.max(0.0);
-    let s = SEMI_SATURATION * l_a.max(0.0).powf(ADAPTATION_EXPONENT);
     if l + s > 0.0 { 100.0 * l / (l + s) } else { 0.0 }
 }
 

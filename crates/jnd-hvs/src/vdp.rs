@@ -47,7 +47,7 @@ use crate::csf::{CsfConditions, CsfModel, CsfTable};
 use crate::decomposition::{Band, Channel, Decomposition};
 use crate::fft2::{Fft2, fft_friendly};
 use crate::masking::{self, LearningSlope, Masking, elevation_fast};
-use crate::nonlinearity::{Adaptation, amplitude_nonlinearity, contrast_gain};
+use crate::nonlinearity::{Adaptation, contrast_gain, response, semi_saturation};
 use crate::psychometric::beta_power;
 use crate::viewing::ViewingConditions;
 
@@ -176,6 +176,9 @@ pub struct VdpOutput {
 }
 
 /// The VDP: a configuration and the FFT plans it has made, reused across runs.
+///
+/// Plans and work buffers are kept per image size, so repeated comparisons of one size (a
+/// convergence study, a stopping test) allocate nothing after the first.
 #[derive(Debug)]
 pub struct Vdp {
     config: VdpConfig,
@@ -201,6 +204,30 @@ impl Vdp {
             .clone()
     }
 
+    /// Runs only the Fourier transforms a comparison of `width × height` images performs
+    /// (the forward transform and every channel's inverse, on the same grids, skipping the
+    /// same empty rows), on scratch data: the floor against which the VDP's own work is
+    /// measured.
+    pub fn run_transforms_only(&self, width: usize, height: usize) {
+        let plan = self.plan(width, height);
+        let mut ws = plan.take_workspace();
+        ws.spectrum.iter_mut().for_each(|z| *z = Complex32::new(1.0, 0.5));
+        plan.levels[0].fft.forward(&mut ws.spectrum, &mut ws.spare[0]);
+        for cp in &plan.channels {
+            let level = plan.bands[cp.band].level;
+            let Workspace { channel, spare, exponent, .. } = &mut ws;
+            plan.levels[level].fft.inverse_fused(
+                &mut channel[level],
+                &mut spare[level],
+                &cp.rows,
+                |_, _| {},
+                &mut exponent[level],
+                |_, _, _| {},
+            );
+        }
+        plan.return_workspace(ws);
+    }
+
     /// Compares `reference` and `test`, both luminance in cd/m².
     pub fn compare(&self, reference: &GrayImage, test: &GrayImage) -> Result<VdpOutput, VdpError> {
         let start = Instant::now();
@@ -212,17 +239,21 @@ impl Vdp {
         let mean = |img: &GrayImage| img.pixels().iter().map(|&l| f64::from(l.max(0.0))).sum::<f64>() / (w * h) as f64;
         let adaptation_luminance = (0.5 * (mean(reference) + mean(test))).max(1e-3);
 
-        let y = self.detection_exponent(&plan, reference, test, ppd, adaptation_luminance);
+        let mut ws = plan.take_workspace();
+        self.detection_exponent(&plan, &mut ws, reference, test, ppd, adaptation_luminance);
 
+        let exponent = &ws.exponent[0];
         let mut probability = GrayImage::new(w, h, 0.0);
-        for yy in 0..h {
-            let src = &y[(yy + plan.my) * plan.pw + plan.mx..][..w];
-            for x in 0..w {
-                let (a, b) = (reference[(x, yy)], test[(x, yy)]);
+        probability.pixels_mut().par_chunks_mut(w).enumerate().for_each(|(y, out)| {
+            let src = &exponent[(y + plan.my) * plan.pw + plan.mx..][..w];
+            for (x, p) in out.iter_mut().enumerate() {
+                let (a, b) = (reference[(x, y)], test[(x, y)]);
                 let identical = (a - b).abs() <= IDENTICAL * a.abs().max(b.abs()).max(1.0);
-                probability[(x, yy)] = if identical { 0.0 } else { 1.0 - (-src[x]).exp() };
+                *p = if identical { 0.0 } else { 1.0 - (-src[x]).exp() };
             }
-        }
+        });
+        plan.return_workspace(ws);
+
         let n = (w * h) as f64;
         let share = |t: f32| 100.0 * probability.pixels().iter().filter(|&&p| p > t).count() as f64 / n;
         let summary = VdpSummary {
@@ -239,72 +270,70 @@ impl Vdp {
         Ok(VdpOutput { probability, summary })
     }
 
-    /// Σ_k (|ΔC_k| / T_e,k)^β over all channels, on the padded full-resolution grid.
+    /// Leaves Σ_k (|ΔC_k| / T_e,k)^β over all channels in `ws.exponent[0]` (padded grid).
     fn detection_exponent(
         &self,
         plan: &Plan,
+        ws: &mut Workspace,
         reference: &GrayImage,
         test: &GrayImage,
         ppd: f64,
         adaptation_luminance: f64,
-    ) -> Vec<f32> {
+    ) {
         let cfg = &self.config;
         let (pw, ph) = (plan.pw, plan.ph);
-        let l_ref = plan.pad(reference);
-        let l_test = plan.pad(test);
+        let spectrum = &mut ws.spectrum;
 
-        // 1. Amplitude nonlinearity with a shared adaptation field.
-        let adapt: Vec<f32> = match cfg.adaptation {
-            Adaptation::Pixel => Vec::new(),
-            Adaptation::Global => vec![adaptation_luminance as f32; pw * ph],
+        // Both images on the padded grid: the reference in the real part, the test in the
+        // imaginary part.
+        plan.pad_pair(reference, test, spectrum);
+
+        // 1. Amplitude nonlinearity, R = 100 L / (L + 12.6 L_a^0.63), with a shared adaptation.
+        match cfg.adaptation {
+            Adaptation::Pixel => spectrum.par_iter_mut().for_each(|z| {
+                *z = Complex32::new(response(z.re, semi_saturation(z.re)), response(z.im, semi_saturation(z.im)));
+            }),
+            Adaptation::Global => {
+                let s = semi_saturation(adaptation_luminance as f32);
+                spectrum.par_iter_mut().for_each(|z| *z = Complex32::new(response(z.re, s), response(z.im, s)));
+            }
             Adaptation::Local => {
-                let mut a: Vec<f32> = l_ref.iter().zip(&l_test).map(|(r, t)| 0.5 * (r + t)).collect();
-                gaussian_blur(&mut a, pw, ph, LOCAL_MEAN_SIGMA_PX);
-                a
+                let mut coarse = plan.coarse_mean(spectrum);
+                coarse.blur(LOCAL_MEAN_SIGMA_PX);
+                coarse.values.iter_mut().for_each(|la| *la = semi_saturation(*la));
+                let (xs, ys) = (coarse.axis_x(pw, 1), coarse.axis_y(ph, 1));
+                spectrum.par_chunks_mut(pw).enumerate().for_each(|(y, row)| {
+                    let mut s_row = vec![0f32; pw];
+                    coarse.sample_row(&xs, &ys, y, &mut s_row);
+                    for (z, &s) in row.iter_mut().zip(&s_row) {
+                        *z = Complex32::new(response(z.re, s), response(z.im, s));
+                    }
+                });
             }
-        };
-        let response = |l: &[f32]| -> Vec<f32> {
-            if adapt.is_empty() {
-                l.par_iter().map(|&v| amplitude_nonlinearity(v, v)).collect()
-            } else {
-                l.par_iter().zip(&adapt).map(|(&v, &a)| amplitude_nonlinearity(v, a)).collect()
-            }
-        };
-        let (r_ref, r_test) = (response(&l_ref), response(&l_test));
-        drop((l_ref, l_test, adapt));
+        }
 
         // 4. (prepared here) the contrast normaliser, sampled on every level's grid.
         let gain = DETECTION_GAIN / contrast_gain(cfg.adaptation, adaptation_luminance) as f32;
-        let mut mean_response: Vec<f32> = r_ref.iter().zip(&r_test).map(|(r, t)| 0.5 * (r + t)).collect();
+        let mut mean_response = plan.coarse_mean(spectrum);
         match cfg.contrast {
-            Contrast::Local => gaussian_blur(&mut mean_response, pw, ph, LOCAL_MEAN_SIGMA_PX),
+            Contrast::Local => mean_response.blur(LOCAL_MEAN_SIGMA_PX),
             Contrast::Global => {
-                let m = plan.image_mean(&mean_response);
-                mean_response.iter_mut().for_each(|v| *v = m);
+                let m = plan.image_mean(spectrum);
+                mean_response.values.iter_mut().for_each(|v| *v = m);
             }
         }
-        let floor = 1e-3 * plan.image_mean(&mean_response).max(1e-6);
-        let normaliser: Vec<Vec<f32>> = plan
-            .levels
-            .iter()
-            .map(|lv| {
-                let mut out = vec![0f32; lv.fft.len()];
-                for v in 0..lv.fft.height {
-                    for u in 0..lv.fft.width {
-                        out[v * lv.fft.width + u] = gain / mean_response[(v * lv.d) * pw + u * lv.d].max(floor);
-                    }
-                }
-                out
-            })
-            .collect();
-        drop(mean_response);
+        let floor = 1e-3 * plan.image_mean(spectrum).max(1e-6);
+        for (lv, out) in plan.levels.iter().zip(ws.normaliser.iter_mut()) {
+            let (qw, qh) = (lv.fft.width, lv.fft.height);
+            let (xs, ys) = (mean_response.axis_x(qw, lv.d), mean_response.axis_y(qh, lv.d));
+            out.par_chunks_mut(qw).enumerate().for_each(|(v, row)| {
+                mean_response.sample_row(&xs, &ys, v, row);
+                row.iter_mut().for_each(|g| *g = gain / g.max(floor));
+            });
+        }
 
         // 2. One forward FFT for both images, weighted by the CSF and normalised.
-        let mut spectrum: Vec<Complex32> = r_ref.iter().zip(&r_test).map(|(&r, &t)| Complex32::new(r, t)).collect();
-        drop((r_ref, r_test));
-        let mut spare = vec![Complex32::default(); pw * ph];
-        plan.levels[0].fft.forward(&mut spectrum, &mut spare, true);
-        drop(spare);
+        plan.levels[0].fft.forward(spectrum, &mut ws.spare[0]);
         let conditions = CsfConditions {
             adaptation_luminance,
             image_area_deg2: (plan.width as f64 / ppd) * (plan.height as f64 / ppd),
@@ -312,55 +341,68 @@ impl Vdp {
             eccentricity_deg: 0.0,
         };
         let table = CsfTable::new(cfg.csf, conditions, 0.75 * ppd);
-        let norm = 1.0 / (pw * ph) as f64;
+        let norm = 1.0 / (pw * ph) as f32;
+        let fy2: Vec<f32> = (0..ph).map(|ky| (signed(ky, ph) as f32 / ph as f32).powi(2)).collect();
         spectrum.par_chunks_mut(ph).enumerate().for_each(|(kx, col)| {
-            let fx = signed(kx, pw) as f64 / pw as f64;
-            for (ky, z) in col.iter_mut().enumerate() {
-                let fy = signed(ky, ph) as f64 / ph as f64;
-                let rho2 = fx * fx + fy * fy;
-                let cos4 = if rho2 > 0.0 { 1.0 - 8.0 * fx * fx * fy * fy / (rho2 * rho2) } else { 1.0 };
-                *z *= (table.sensitivity(rho2.sqrt() * ppd, cos4) * norm) as f32;
+            let fx2 = (signed(kx, pw) as f32 / pw as f32).powi(2);
+            for (z, &fy2) in col.iter_mut().zip(&fy2) {
+                let rho2 = fx2 + fy2;
+                let cos4 = if rho2 > 0.0 { 1.0 - 8.0 * fx2 * fy2 / (rho2 * rho2) } else { 1.0 };
+                *z *= table.sensitivity_f32(rho2.sqrt() * ppd as f32, cos4) * norm;
             }
         });
 
-        // 3.–6. Channels, streamed in parallel, each thread with its own accumulators.
-        let channels = cfg.decomposition.channels();
-        let slope_for = |c: &Channel| cfg.learning_slope.for_band(c.band) as f32;
-        let accumulated = channels
-            .par_iter()
-            .fold(
-                || Accumulators::new(plan),
-                |mut acc, c| {
-                    let band = plan.band(c.band);
-                    let level = &plan.levels[band.level];
-                    let Accumulators { exponent, buffers } = &mut acc;
-                    let (buf, spare) = buffers[band.level].get_or_insert_with(|| {
-                        (vec![Complex32::default(); level.fft.len()], vec![Complex32::default(); level.fft.len()])
-                    });
-                    level.fill(buf, &spectrum, &band.radial, c.orientation);
-                    level.fft.inverse(buf, spare, false);
-                    let pu_sigma = cfg.phase_uncertainty.then(|| band.phase_uncertainty_sigma_px / level.d as f64);
-                    evaluate_channel(
-                        buf,
-                        &normaliser[band.level],
-                        &mut exponent[band.level],
-                        (level.fft.width, level.fft.height),
-                        slope_for(c),
-                        cfg.masking,
-                        pu_sigma,
-                    );
-                    acc
-                },
-            )
-            .reduce_with(Accumulators::merge)
-            .expect("every decomposition has channels");
-
-        let mut levels = accumulated.exponent.into_iter();
-        let mut total = levels.next().expect("level 0 exists");
-        for (lv, coarse) in plan.levels.iter().skip(1).zip(levels) {
-            upsample_add(&coarse, lv, &mut total, pw, ph);
+        // 3.–6. Channels one after another (a fixed order of summation, so the result does
+        // not depend on the thread count), each transform and pixel loop in parallel.
+        ws.exponent.iter_mut().for_each(|e| e.fill(0.0));
+        let Workspace { spectrum, channel, spare, exponent, normaliser } = ws;
+        let k1b = masking::k1().powf(masking::B) as f32;
+        let k2 = masking::k2() as f32;
+        for cp in &plan.channels {
+            let band = &plan.bands[cp.band];
+            let lv = band.level;
+            let level = &plan.levels[lv];
+            let (qw, qh) = (level.fft.width, level.fft.height);
+            let slope = cfg.learning_slope.for_band(band.band) as f32;
+            let orientation = cp.channel.orientation;
+            let prepare =
+                |kx: usize, row: &mut [Complex32]| level.fill_row(kx, row, spectrum, &band.radial, orientation);
+            let norm = &normaliser[lv];
+            if cfg.phase_uncertainty {
+                level.fft.inverse_fused(
+                    &mut channel[lv],
+                    &mut spare[lv],
+                    &cp.rows,
+                    prepare,
+                    &mut exponent[lv],
+                    |_, _, _| {},
+                );
+                let sigma = band.phase_uncertainty_sigma_px / level.d as f64;
+                accumulate_phase_uncertain(&spare[lv], norm, &mut exponent[lv], (qw, qh), slope, cfg.masking, sigma);
+            } else {
+                let mutual = cfg.masking == Masking::Mutual;
+                level.fft.inverse_fused(
+                    &mut channel[lv],
+                    &mut spare[lv],
+                    &cp.rows,
+                    prepare,
+                    &mut exponent[lv],
+                    |y, row, e| {
+                        let g = &norm[y * qw..][..qw];
+                        match (mutual, slope == 1.0) {
+                            (true, true) => accumulate::<true>(row, g, e, 1.0, k1b, k2),
+                            (true, false) => accumulate::<true>(row, g, e, slope, k1b, k2),
+                            (false, true) => accumulate::<false>(row, g, e, 1.0, k1b, k2),
+                            (false, false) => accumulate::<false>(row, g, e, slope, k1b, k2),
+                        }
+                    },
+                );
+            }
         }
-        total
+        let (full, coarse) = exponent.split_at_mut(1);
+        for (lv, e) in plan.levels.iter().skip(1).zip(coarse.iter()) {
+            upsample_add(e, lv, &mut full[0], pw);
+        }
     }
 }
 
@@ -387,7 +429,8 @@ fn signed(k: usize, n: usize) -> isize {
     if k <= n / 2 { k as isize } else { k as isize - n as isize }
 }
 
-/// Per-size precomputation: padding, FFT plans per decimation level, filters.
+/// Per-size precomputation: padding, FFT plans per decimation level, filters, and the
+/// work buffers of the last run.
 #[derive(Debug)]
 struct Plan {
     width: usize,
@@ -398,6 +441,17 @@ struct Plan {
     my: usize,
     levels: Vec<Level>,
     bands: Vec<BandPlan>,
+    channels: Vec<ChannelPlan>,
+    workspace: Mutex<Option<Workspace>>,
+}
+
+/// A channel: its band (an index into `Plan::bands`) and the spectrum rows (fixed kx) of
+/// its level's grid where its filter has any non-zero bin; the others are skipped.
+#[derive(Debug)]
+struct ChannelPlan {
+    channel: Channel,
+    band: usize,
+    rows: Vec<bool>,
 }
 
 /// A grid decimated by `d`, with what is needed to fill a band's spectrum on it.
@@ -411,6 +465,7 @@ struct Level {
     /// Orientation pair per bin: fan index and its weight (the next fan has `1 − w`).
     fan_lo: Vec<u8>,
     fan_w: Vec<f32>,
+    orientations: usize,
 }
 
 #[derive(Debug)]
@@ -421,9 +476,21 @@ struct BandPlan {
     phase_uncertainty_sigma_px: f64,
 }
 
+/// The buffers of one comparison, kept between runs of one size.
+#[derive(Debug)]
+struct Workspace {
+    spectrum: Vec<Complex32>,
+    channel: Vec<Vec<Complex32>>,
+    spare: Vec<Vec<Complex32>>,
+    exponent: Vec<Vec<f32>>,
+    normaliser: Vec<Vec<f32>>,
+}
+
 /// Margin of mirrored pixels around the image (and the FFT grid's divisibility).
 const MARGIN: usize = 32;
 const DECIMATIONS: [usize; 4] = [1, 2, 4, 8];
+/// The local means are computed on a grid decimated by this factor: they are smooth.
+const COARSE: usize = 4;
 
 impl Plan {
     fn new(decomposition: Decomposition, width: usize, height: usize) -> Self {
@@ -467,38 +534,150 @@ impl Plan {
                 let sigma = (std::f64::consts::LN_2 / 2.0).sqrt() / (std::f64::consts::PI * edge);
                 BandPlan { band, level, radial, phase_uncertainty_sigma_px: sigma }
             })
+            .collect::<Vec<_>>();
+        let channels = decomposition
+            .channels()
+            .into_iter()
+            .map(|channel| {
+                let band = bands.iter().position(|b: &BandPlan| b.band == channel.band).expect("every band is planned");
+                let level = &levels[bands[band].level];
+                let qh = level.fft.height;
+                let rows = (0..level.fft.width)
+                    .map(|kx| {
+                        (0..qh).any(|ky| level.filter(kx * qh + ky, &bands[band].radial, channel.orientation) != 0.0)
+                    })
+                    .collect();
+                ChannelPlan { channel, band, rows }
+            })
             .collect();
-        Self { width, height, pw, ph, mx, my, levels, bands }
+        Self { width, height, pw, ph, mx, my, levels, bands, channels, workspace: Mutex::new(None) }
     }
 
-    fn band(&self, band: Band) -> &BandPlan {
-        self.bands.iter().find(|b| b.band == band).expect("every band is planned")
+    fn take_workspace(&self) -> Workspace {
+        let kept = self.workspace.lock().unwrap_or_else(|e| e.into_inner()).take();
+        kept.unwrap_or_else(|| {
+            let complex = |n: usize| vec![Complex32::default(); n];
+            Workspace {
+                spectrum: complex(self.pw * self.ph),
+                channel: self.levels.iter().map(|l| complex(l.fft.len())).collect(),
+                spare: self.levels.iter().map(|l| complex(l.fft.len())).collect(),
+                exponent: self.levels.iter().map(|l| vec![0.0; l.fft.len()]).collect(),
+                normaliser: self.levels.iter().map(|l| vec![0.0; l.fft.len()]).collect(),
+            }
+        })
     }
 
-    /// The image on the padded grid, mirrored into the margins, negatives clamped to 0.
-    fn pad(&self, img: &GrayImage) -> Vec<f32> {
+    fn return_workspace(&self, ws: Workspace) {
+        *self.workspace.lock().unwrap_or_else(|e| e.into_inner()) = Some(ws);
+    }
+
+    /// Both images on the padded grid, mirrored into the margins, negatives clamped to 0.
+    fn pad_pair(&self, reference: &GrayImage, test: &GrayImage, out: &mut [Complex32]) {
         let mirror = |i: isize, n: usize| {
             let period = 2 * n as isize;
             let m = i.rem_euclid(period);
             (if m < n as isize { m } else { period - 1 - m }) as usize
         };
-        let mut out = vec![0f32; self.pw * self.ph];
-        for y in 0..self.ph {
+        out.par_chunks_mut(self.pw).enumerate().for_each(|(y, row)| {
             let sy = mirror(y as isize - self.my as isize, self.height);
-            let row = img.row(sy);
-            for x in 0..self.pw {
-                out[y * self.pw + x] = row[mirror(x as isize - self.mx as isize, self.width)].max(0.0);
+            let (r, t) = (reference.row(sy), test.row(sy));
+            for (x, z) in row.iter_mut().enumerate() {
+                let sx = mirror(x as isize - self.mx as isize, self.width);
+                *z = Complex32::new(r[sx].max(0.0), t[sx].max(0.0));
             }
-        }
-        out
+        });
     }
 
-    /// Mean of a padded-grid map over the image region.
-    fn image_mean(&self, map: &[f32]) -> f32 {
+    /// Mean over the image region of the average of the two images.
+    fn image_mean(&self, pair: &[Complex32]) -> f32 {
         let sum: f64 = (0..self.height)
-            .map(|y| map[(y + self.my) * self.pw + self.mx..][..self.width].iter().map(|&v| f64::from(v)).sum::<f64>())
+            .into_par_iter()
+            .map(|y| {
+                pair[(y + self.my) * self.pw + self.mx..][..self.width]
+                    .iter()
+                    .map(|z| 0.5 * f64::from(z.re + z.im))
+                    .sum::<f64>()
+            })
             .sum();
         (sum / (self.width * self.height) as f64) as f32
+    }
+
+    /// The average of the two images, box-averaged onto the coarse grid.
+    fn coarse_mean(&self, pair: &[Complex32]) -> Coarse {
+        let (cw, ch) = (self.pw / COARSE, self.ph / COARSE);
+        let mut values = vec![0f32; cw * ch];
+        values.par_chunks_mut(cw).enumerate().for_each(|(v, row)| {
+            for (u, out) in row.iter_mut().enumerate() {
+                let mut sum = 0.0;
+                for dy in 0..COARSE {
+                    let line = &pair[(v * COARSE + dy) * self.pw + u * COARSE..][..COARSE];
+                    sum += line.iter().map(|z| z.re + z.im).sum::<f32>();
+                }
+                *out = 0.5 * sum / (COARSE * COARSE) as f32;
+            }
+        });
+        Coarse { width: cw, height: ch, values }
+    }
+}
+
+/// A smooth map on the grid decimated by [`COARSE`].
+struct Coarse {
+    width: usize,
+    height: usize,
+    values: Vec<f32>,
+}
+
+impl Coarse {
+    /// Gaussian blur of `sigma` full-resolution pixels (less the box average's own spread).
+    fn blur(&mut self, sigma: f64) {
+        let box_variance = ((COARSE * COARSE) as f64 - 1.0) / 12.0;
+        let coarse_sigma = (sigma * sigma - box_variance).max(0.0).sqrt() / COARSE as f64;
+        gaussian_blur(&mut self.values, self.width, self.height, coarse_sigma);
+    }
+
+    /// Interpolation indices and weights along x for `n` samples `step` pixels apart.
+    fn axis_x(&self, n: usize, step: usize) -> Axis {
+        Axis::new(n, step, self.width)
+    }
+
+    /// The same along y.
+    fn axis_y(&self, n: usize, step: usize) -> Axis {
+        Axis::new(n, step, self.height)
+    }
+
+    /// Bilinear samples of row `y` of the sampling grid described by `xs`, `ys`.
+    fn sample_row(&self, xs: &Axis, ys: &Axis, y: usize, out: &mut [f32]) {
+        let row = |v: u32| &self.values[v as usize * self.width..][..self.width];
+        let (r0, r1, tv) = (row(ys.i0[y]), row(ys.i1[y]), ys.t[y]);
+        for (k, o) in out.iter_mut().enumerate() {
+            let (a, b, tu) = (xs.i0[k] as usize, xs.i1[k] as usize, xs.t[k]);
+            let top = r0[a] + tu * (r0[b] - r0[a]);
+            let bottom = r1[a] + tu * (r1[b] - r1[a]);
+            *o = top + tv * (bottom - top);
+        }
+    }
+}
+
+/// Bilinear interpolation along one axis of a coarse map: for each sample, the two coarse
+/// cells and the weight of the second. Coarse cell u is centred on `COARSE · u + (COARSE − 1)/2`.
+struct Axis {
+    i0: Vec<u32>,
+    i1: Vec<u32>,
+    t: Vec<f32>,
+}
+
+impl Axis {
+    fn new(n: usize, step: usize, coarse_len: usize) -> Self {
+        let half = (COARSE as f64 - 1.0) / 2.0;
+        let (mut i0, mut i1, mut t) = (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
+        for k in 0..n {
+            let f = (((k * step) as f64 - half) / COARSE as f64).max(0.0);
+            let a = (f as usize).min(coarse_len - 1);
+            i0.push(a as u32);
+            i1.push((a + 1).min(coarse_len - 1) as u32);
+            t.push((f - a as f64).min(1.0) as f32);
+        }
+        Self { i0, i1, t }
     }
 }
 
@@ -536,96 +715,75 @@ impl Level {
                 fan_w[kx * qh + ky] = w as f32;
             }
         }
-        Self { d, fft, source, fan_lo, fan_w }
+        Self { d, fft, source, fan_lo, fan_w, orientations: decomposition.orientations() }
     }
 
-    /// Writes the channel's filtered spectrum on this grid into `buf`.
-    fn fill(&self, buf: &mut [Complex32], spectrum: &[Complex32], radial: &[f32], orientation: Option<usize>) {
-        let n_orient = self.fan_lo.iter().copied().max().map_or(1, |m| usize::from(m) + 1);
-        let weight = |i: usize| -> f32 {
-            match orientation {
-                None => 1.0,
-                Some(l) => {
-                    let lo = usize::from(self.fan_lo[i]);
-                    if lo == l {
-                        self.fan_w[i]
-                    } else if (lo + 1) % n_orient == l {
-                        1.0 - self.fan_w[i]
-                    } else {
-                        0.0
-                    }
-                }
+    /// The channel filter at bin `i` of this grid: radial part times orientation weight.
+    #[inline(always)]
+    fn filter(&self, i: usize, radial: &[f32], orientation: Option<usize>) -> f32 {
+        match orientation {
+            None => radial[i],
+            Some(l) => {
+                let lo = usize::from(self.fan_lo[i]);
+                let own = f32::from(u8::from(lo == l));
+                let next = f32::from(u8::from((lo + 1) % self.orientations == l));
+                radial[i] * (own * self.fan_w[i] + next * (1.0 - self.fan_w[i]))
             }
-        };
-        for (i, out) in buf.iter_mut().enumerate() {
-            let r = radial[i];
-            *out = if r == 0.0 {
-                Complex32::default()
-            } else {
-                let src = if self.source.is_empty() { i } else { self.source[i] as usize };
-                if src == u32::MAX as usize { Complex32::default() } else { spectrum[src] * (r * weight(i)) }
-            };
+        }
+    }
+
+    /// Writes row kx (all ky) of the channel's filtered spectrum on this grid.
+    fn fill_row(
+        &self,
+        kx: usize,
+        out: &mut [Complex32],
+        spectrum: &[Complex32],
+        radial: &[f32],
+        orientation: Option<usize>,
+    ) {
+        let base = kx * self.fft.height;
+        if self.source.is_empty() {
+            for (ky, (o, z)) in out.iter_mut().zip(&spectrum[base..]).enumerate() {
+                *o = z * self.filter(base + ky, radial, orientation);
+            }
+        } else {
+            for (ky, (o, &src)) in out.iter_mut().zip(&self.source[base..]).enumerate() {
+                *o = if src == u32::MAX {
+                    Complex32::default()
+                } else {
+                    spectrum[src as usize] * self.filter(base + ky, radial, orientation)
+                };
+            }
         }
     }
 }
 
-/// One thread's buffers and its detection exponents per level.
-struct Accumulators {
-    exponent: Vec<Vec<f32>>,
-    buffers: Vec<Option<(Vec<Complex32>, Vec<Complex32>)>>,
-}
-
-impl Accumulators {
-    fn new(plan: &Plan) -> Self {
-        Self {
-            exponent: plan.levels.iter().map(|l| vec![0f32; l.fft.len()]).collect(),
-            buffers: plan.levels.iter().map(|_| None).collect(),
-        }
-    }
-
-    fn merge(mut self, other: Self) -> Self {
-        for (a, b) in self.exponent.iter_mut().zip(other.exponent) {
-            a.iter_mut().zip(b).for_each(|(x, y)| *x += y);
-        }
-        self
-    }
-}
-
-/// Adds `(|ΔC| / T_e)^β` of one channel to `exponent`.
-fn evaluate_channel(
+/// Adds `(|ΔC| / T_e)^β` of one channel to `exponent`, with the elevation maps low-passed
+/// for phase uncertainty before the mutual minimum.
+fn accumulate_phase_uncertain(
     band: &[Complex32],
     normaliser: &[f32],
     exponent: &mut [f32],
     (w, h): (usize, usize),
     slope: f32,
     masking: Masking,
-    phase_uncertainty_sigma: Option<f64>,
+    sigma: f64,
 ) {
     let k1b = masking::k1().powf(masking::B) as f32;
     let k2 = masking::k2() as f32;
-    if let Some(sigma) = phase_uncertainty_sigma {
-        let contrast = |part: fn(&Complex32) -> f32| -> Vec<f32> {
-            band.iter().zip(normaliser).map(|(z, &g)| part(z) * g).collect()
-        };
-        let (c_ref, c_test) = (contrast(|z| z.re), contrast(|z| z.im));
-        let elevation = |c: &[f32]| -> Vec<f32> {
-            let mut t: Vec<f32> = c.iter().map(|&m| elevation_fast(m, slope, k1b, k2)).collect();
-            gaussian_blur(&mut t, w, h, sigma);
-            t
-        };
-        let t_ref = elevation(&c_ref);
-        let t_test = if masking == Masking::Mutual { elevation(&c_test) } else { Vec::new() };
-        for i in 0..exponent.len() {
-            let t = if t_test.is_empty() { t_ref[i] } else { t_ref[i].min(t_test[i]) }.max(1.0);
-            exponent[i] += beta_power((c_test[i] - c_ref[i]).abs() / t);
-        }
-        return;
-    }
-    match (masking, slope == 1.0) {
-        (Masking::Mutual, true) => accumulate::<true>(band, normaliser, exponent, 1.0, k1b, k2),
-        (Masking::Mutual, false) => accumulate::<true>(band, normaliser, exponent, slope, k1b, k2),
-        (Masking::MaskOnly, true) => accumulate::<false>(band, normaliser, exponent, 1.0, k1b, k2),
-        (Masking::MaskOnly, false) => accumulate::<false>(band, normaliser, exponent, slope, k1b, k2),
+    let contrast =
+        |part: fn(&Complex32) -> f32| -> Vec<f32> { band.iter().zip(normaliser).map(|(z, &g)| part(z) * g).collect() };
+    let (c_ref, c_test) = (contrast(|z| z.re), contrast(|z| z.im));
+    let elevation = |c: &[f32]| -> Vec<f32> {
+        let mut t: Vec<f32> = c.iter().map(|&m| elevation_fast(m, slope, k1b, k2)).collect();
+        gaussian_blur(&mut t, w, h, sigma);
+        t
+    };
+    let t_ref = elevation(&c_ref);
+    let t_test = if masking == Masking::Mutual { elevation(&c_test) } else { Vec::new() };
+    for i in 0..exponent.len() {
+        let t = if t_test.is_empty() { t_ref[i] } else { t_ref[i].min(t_test[i]) }.max(1.0);
+        exponent[i] += beta_power((c_test[i] - c_ref[i]).abs() / t);
     }
 }
 
@@ -641,27 +799,25 @@ fn accumulate<const MUTUAL: bool>(
 ) {
     for ((z, &g), e) in band.iter().zip(normaliser).zip(exponent.iter_mut()) {
         let (c_ref, c_test) = (z.re * g, z.im * g);
-        let t_ref = elevation_fast(c_ref, slope, k1b, k2);
-        let t = if MUTUAL { t_ref.min(elevation_fast(c_test, slope, k1b, k2)) } else { t_ref };
-        *e += beta_power((c_test - c_ref).abs() / t.max(1.0));
+        // T_e grows with |m|, so the smaller elevation is that of the smaller contrast.
+        let m = if MUTUAL { c_ref.abs().min(c_test.abs()) } else { c_ref };
+        *e += beta_power((c_test - c_ref).abs() / elevation_fast(m, slope, k1b, k2));
     }
 }
 
 /// Adds the bilinear (periodic) upsampling of a level's exponents to the full grid.
-fn upsample_add(coarse: &[f32], level: &Level, full: &mut [f32], pw: usize, ph: usize) {
+fn upsample_add(coarse: &[f32], level: &Level, full: &mut [f32], pw: usize) {
     let (qw, qh, d) = (level.fft.width, level.fft.height, level.d);
     let inv = 1.0 / d as f32;
+    let xs: Vec<(usize, usize, f32)> = (0..pw).map(|x| (x / d, (x / d + 1) % qw, (x % d) as f32 * inv)).collect();
     full.par_chunks_mut(pw).enumerate().for_each(|(y, row)| {
         let (v0, fv) = (y / d, (y % d) as f32 * inv);
         let v1 = (v0 + 1) % qh;
         let (r0, r1) = (&coarse[v0 * qw..][..qw], &coarse[v1 * qw..][..qw]);
-        for (x, out) in row.iter_mut().enumerate() {
-            let (u0, fu) = (x / d, (x % d) as f32 * inv);
-            let u1 = (u0 + 1) % qw;
+        for (out, &(u0, u1, fu)) in row.iter_mut().zip(&xs) {
             let top = r0[u0] + fu * (r0[u1] - r0[u0]);
             let bottom = r1[u0] + fu * (r1[u1] - r1[u0]);
             *out += top + fv * (bottom - top);
         }
     });
-    debug_assert_eq!(full.len(), pw * ph);
 }
