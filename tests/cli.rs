@@ -147,9 +147,103 @@ fn nan_pixels_are_counted_by_info_and_refused_by_tonemap() {
 
 #[test]
 fn every_subcommand_has_help() {
-    for sub in ["info", "tonemap"] {
+    for sub in ["info", "tonemap", "vdp"] {
         let out = jnd(&[sub, "--help"]);
         assert!(out.status.success());
         assert!(String::from_utf8_lossy(&out.stdout).contains("Usage"));
     }
+}
+
+/// A 128×128 pair in cd/m²: a uniform 40 cd/m² field, and the same with a bright blob.
+fn vdp_pair(dir: &Path) -> (PathBuf, PathBuf) {
+    let reference = GrayImage::new(128, 128, 40.0);
+    let test = GrayImage::from_fn(128, 128, |x, y| {
+        let r2 = (x as f32 - 80.0).powi(2) + (y as f32 - 50.0).powi(2);
+        40.0 * (1.0 + 0.3 * (-r2 / 60.0).exp())
+    });
+    let (a, b) = (dir.join("reference.exr"), dir.join("test.exr"));
+    write_exr(&a, &[Layer::gray("luminance", reference)]).unwrap();
+    write_exr(&b, &[Layer::gray("luminance", test)]).unwrap();
+    (a, b)
+}
+
+#[test]
+fn vdp_json_agrees_with_its_maps() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = vdp_pair(dir.path());
+    let (png, exr) = (dir.path().join("map.png"), dir.path().join("map.exr"));
+    let out = jnd(&["vdp", arg(&a), arg(&b), "--json", "--map", arg(&png), "--map-exr", arg(&exr)]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for key in [
+        "width",
+        "height",
+        "pixels_per_degree",
+        "threshold",
+        "percent_above_threshold",
+        "percent_above_2jnd",
+        "max_probability",
+        "seconds",
+    ] {
+        assert!(v.get(key).is_some(), "missing {key}: {v}");
+    }
+    assert_eq!(v["threshold"], 0.75);
+    let ppd = v["pixels_per_degree"].as_f64().unwrap();
+    // 128 px on 0.2/√2 m at 0.5 m.
+    assert!((ppd - 7.90).abs() < 0.01, "{ppd}");
+
+    let layers = jnd_image::read_exr_layers(&exr, &Default::default()).unwrap();
+    let names: Vec<_> = layers.iter().map(|l| l.name.as_str()).collect();
+    assert_eq!(names, ["probability", "reference", "test"]);
+    let p = layers[0].pixels.to_gray();
+    let above = 100.0 * p.pixels().iter().filter(|&&x| x > 0.75).count() as f64 / p.pixels().len() as f64;
+    assert!((above - v["percent_above_threshold"].as_f64().unwrap()).abs() < 1e-9);
+    let max = p.pixels().iter().copied().fold(0.0f32, f32::max);
+    assert!((f64::from(max) - v["max_probability"].as_f64().unwrap()).abs() < 1e-6);
+    assert!(above > 0.5 && above < 50.0, "the blob is visible and local: {above} %");
+
+    let heat = jnd_image::read_image(&png, &Default::default()).unwrap().rgb;
+    assert_eq!((heat.width(), heat.height()), (128, 128 + jnd_image::LEGEND_HEIGHT));
+
+    let text = jnd(&["vdp", arg(&a), arg(&b)]);
+    assert!(text.status.success());
+    assert!(String::from_utf8_lossy(&text.stdout).contains("1 JND"));
+}
+
+#[test]
+fn vdp_refuses_mismatched_and_non_finite_images() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (a, _) = vdp_pair(d);
+    let small = d.join("small.exr");
+    write_exr(&small, &[Layer::gray("y", GrayImage::new(64, 128, 40.0))]).unwrap();
+    let map = d.join("map.png");
+    assert_refused(&["vdp", arg(&a), arg(&small), "--map", arg(&map)], "small.exr is 64×128", &map);
+    assert!(stderr(&jnd(&["vdp", arg(&a), arg(&small)])).contains("reference.exr is 128×128"));
+
+    let nan = d.join("nan.exr");
+    let mut img = GrayImage::new(128, 128, 40.0);
+    img[(17, 9)] = f32::NAN;
+    write_exr(&nan, &[Layer::gray("y", img)]).unwrap();
+    assert_refused(&["vdp", arg(&a), arg(&nan), "--map", arg(&map)], "nan.exr", &map);
+    assert!(stderr(&jnd(&["vdp", arg(&nan), arg(&a)])).contains("x=17, y=9"));
+
+    let inf = d.join("inf.exr");
+    let mut img = GrayImage::new(128, 128, 40.0);
+    img[(3, 100)] = f32::INFINITY;
+    write_exr(&inf, &[Layer::gray("y", img)]).unwrap();
+    assert!(stderr(&jnd(&["vdp", arg(&a), arg(&inf)])).contains("x=3, y=100"));
+
+    // A header whose data window is empty.
+    let empty = d.join("zero.exr");
+    std::fs::copy(&a, &empty).unwrap();
+    let mut bytes = std::fs::read(&empty).unwrap();
+    let key = b"dataWindow\0box2i\0";
+    let at = bytes.windows(key.len()).position(|w| w == key).unwrap() + key.len() + 4;
+    bytes[at + 8..at + 16].copy_from_slice(&[0xff; 8]);
+    std::fs::write(&empty, bytes).unwrap();
+    assert_refused(&["vdp", arg(&empty), arg(&a), "--map", arg(&map)], "zero.exr", &map);
+
+    assert_eq!(jnd(&["vdp", arg(&a), arg(&a), "--ppd", "0"]).status.code(), Some(2));
+    assert_eq!(jnd(&["vdp", arg(&a), arg(&a), "--ppd", "30", "--display-diagonal", "0.3"]).status.code(), Some(2));
 }

@@ -29,6 +29,8 @@ enum Command {
     Info(cmd::info::Args),
     /// Tone-map a scene-referred image (EXR or Radiance HDR, cd/m²) to an 8-bit PNG.
     Tonemap(cmd::tonemap::Args),
+    /// Predict where a person sees differences between two images (Daly's VDP).
+    Vdp(cmd::vdp::Args),
 }
 
 fn main() -> ExitCode {
@@ -38,6 +40,7 @@ fn main() -> ExitCode {
     let outcome: Result<(), Failure> = match cli.command {
         Command::Info(args) => cmd::info::run(&args, &limits),
         Command::Tonemap(args) => cmd::tonemap::run(&args, &limits),
+        Command::Vdp(args) => cmd::vdp::run(&args, &limits),
     };
     match outcome {
         Ok(()) => ExitCode::SUCCESS,

@@ -518,13 +518,13 @@ impl Plan {
                 let lv = &levels[level];
                 let (qw, qh) = (lv.fft.width, lv.fft.height);
                 let mut radial = vec![0f32; qw * qh];
-                for kx in 0..qw {
+                radial.par_chunks_mut(qh).enumerate().for_each(|(kx, row)| {
                     let fx = signed(kx, qw) as f64 / pw as f64;
-                    for ky in 0..qh {
+                    for (ky, r) in row.iter_mut().enumerate() {
                         let fy = signed(ky, qh) as f64 / ph as f64;
-                        radial[kx * qh + ky] = decomposition.radial(band, fx.hypot(fy)) as f32;
+                        *r = decomposition.radial(band, (fx * fx + fy * fy).sqrt()) as f32;
                     }
-                }
+                });
                 // Phase uncertainty low-passes with the band's upper mesa: a Gaussian with
                 // half amplitude at the band's upper edge frequency.
                 let edge = match band {
@@ -535,18 +535,43 @@ impl Plan {
                 BandPlan { band, level, radial, phase_uncertainty_sigma_px: sigma }
             })
             .collect::<Vec<_>>();
+        // Which orientations have weight in each spectrum row of each band, as a bit mask
+        // (bit 0 alone for the baseband): one pass per band rather than per channel.
+        let masks: Vec<Vec<u8>> = bands
+            .iter()
+            .map(|b| {
+                let level = &levels[b.level];
+                let qh = level.fft.height;
+                b.radial
+                    .par_chunks(qh)
+                    .enumerate()
+                    .map(|(kx, row)| {
+                        let mut mask = 0u8;
+                        for (ky, _) in row.iter().enumerate().filter(|(_, r)| **r != 0.0) {
+                            if b.band == Band::Base {
+                                return 1;
+                            }
+                            let i = kx * qh + ky;
+                            let lo = usize::from(level.fan_lo[i]);
+                            if level.fan_w[i] > 0.0 {
+                                mask |= 1 << lo;
+                            }
+                            if level.fan_w[i] < 1.0 {
+                                mask |= 1 << ((lo + 1) % level.orientations);
+                            }
+                        }
+                        mask
+                    })
+                    .collect()
+            })
+            .collect();
         let channels = decomposition
             .channels()
             .into_iter()
             .map(|channel| {
                 let band = bands.iter().position(|b: &BandPlan| b.band == channel.band).expect("every band is planned");
-                let level = &levels[bands[band].level];
-                let qh = level.fft.height;
-                let rows = (0..level.fft.width)
-                    .map(|kx| {
-                        (0..qh).any(|ky| level.filter(kx * qh + ky, &bands[band].radial, channel.orientation) != 0.0)
-                    })
-                    .collect();
+                let bit = 1u8 << channel.orientation.unwrap_or(0);
+                let rows = masks[band].iter().map(|m| m & bit != 0).collect();
                 ChannelPlan { channel, band, rows }
             })
             .collect();
@@ -706,15 +731,15 @@ impl Level {
         }
         let mut fan_lo = vec![0u8; qw * qh];
         let mut fan_w = vec![0f32; qw * qh];
-        for kx in 0..qw {
+        fan_lo.par_chunks_mut(qh).zip(fan_w.par_chunks_mut(qh)).enumerate().for_each(|(kx, (lo_row, w_row))| {
             let fx = signed(kx, qw) as f64 / pw as f64;
-            for ky in 0..qh {
+            for (ky, (lo, w)) in lo_row.iter_mut().zip(w_row.iter_mut()).enumerate() {
                 let fy = signed(ky, qh) as f64 / ph as f64;
-                let (lo, w) = decomposition.orientation_pair(fy.atan2(fx));
-                fan_lo[kx * qh + ky] = lo as u8;
-                fan_w[kx * qh + ky] = w as f32;
+                let (l, weight) = decomposition.orientation_pair(fy.atan2(fx));
+                *lo = l as u8;
+                *w = weight as f32;
             }
-        }
+        });
         Self { d, fft, source, fan_lo, fan_w, orientations: decomposition.orientations() }
     }
 

@@ -1,0 +1,270 @@
+//! `jnd vdp REFERENCE TEST`: the probability that a person sees the difference, per pixel.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::anyhow;
+use jnd_hvs::{
+    Adaptation, Contrast, CsfModel, Decomposition, ImageSize, LearningSlope, Masking, Vdp, VdpConfig, VdpError,
+    ViewingConditions,
+};
+use jnd_image::{GrayImage, ImageError, Layer, PixelEncoding, ReadLimits, THRESHOLD_1JND};
+use serde_json::json;
+
+use crate::failure::{Failure, usage};
+
+/// CSF choices.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum CsfArg {
+    /// Daly (1993).
+    Daly,
+    /// Barten (1992), with luminance adaptation.
+    Barten,
+    /// Mannos and Sakrison (1974), without luminance adaptation.
+    MannosSakrison,
+}
+
+/// Decomposition choices.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum DecompositionArg {
+    /// Cortex transform, 31 channels.
+    Cortex,
+    /// Laplacian pyramid with 4 orientations, 21 channels.
+    Laplacian,
+}
+
+/// Adaptation choices.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum AdaptationArg {
+    /// A low-pass of the images around each pixel.
+    Local,
+    /// The mean of the images.
+    Global,
+    /// Each pixel's own luminance.
+    Pixel,
+}
+
+/// Contrast choices.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ContrastArg {
+    /// Relative to the local mean.
+    Local,
+    /// Relative to the image mean.
+    Global,
+}
+
+/// Masking choices.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum MaskingArg {
+    /// The smaller threshold elevation of the two images.
+    Mutual,
+    /// The reference image's elevation only.
+    MaskOnly,
+}
+
+/// Flags of `jnd vdp`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// The reference (mask) image: EXR/HDR in cd/m², or PNG/JPEG shown on the display.
+    pub reference: PathBuf,
+    /// The test (target) image, of the same size.
+    pub test: PathBuf,
+    /// Write the probability map as a heat map over the dimmed reference (PNG).
+    #[arg(long, value_name = "MAP.png")]
+    pub map: Option<PathBuf>,
+    /// Write the raw probabilities and both luminances as EXR layers.
+    #[arg(long, value_name = "MAP.exr")]
+    pub map_exr: Option<PathBuf>,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+    /// Display peak luminance (cd/m²).
+    #[arg(long, default_value_t = 100.0)]
+    pub peak_luminance: f32,
+    /// Display black level (cd/m²).
+    #[arg(long, default_value_t = 0.5)]
+    pub black_level: f32,
+    /// Viewing distance (m).
+    #[arg(long, default_value_t = 0.5)]
+    pub viewing_distance: f64,
+    /// Diagonal of the display the image fills (m).
+    #[arg(long, default_value_t = 0.2, conflicts_with = "ppd")]
+    pub display_diagonal: f64,
+    /// Pixels per degree of visual angle, instead of distance and diagonal.
+    #[arg(long)]
+    pub ppd: Option<f64>,
+    /// Multiply EXR/HDR values by this to get cd/m².
+    #[arg(long, default_value_t = 1.0)]
+    pub exr_scale: f32,
+    /// EXR layer to compare (the first by default).
+    #[arg(long)]
+    pub layer: Option<String>,
+    /// Contrast sensitivity function.
+    #[arg(long, value_enum, default_value_t = CsfArg::Daly)]
+    pub csf: CsfArg,
+    /// Channel decomposition.
+    #[arg(long, value_enum, default_value_t = DecompositionArg::Cortex)]
+    pub decomposition: DecompositionArg,
+    /// What the eye adapts to.
+    #[arg(long, value_enum, default_value_t = AdaptationArg::Local)]
+    pub adaptation: AdaptationArg,
+    /// Local or global contrast.
+    #[arg(long, value_enum, default_value_t = ContrastArg::Local)]
+    pub contrast: ContrastArg,
+    /// Mutual or mask-only masking.
+    #[arg(long, value_enum, default_value_t = MaskingArg::Mutual)]
+    pub masking: MaskingArg,
+    /// Learning slope of the masking function, 0.65…1.
+    #[arg(long, default_value_t = 1.0, conflicts_with = "per_band_slope")]
+    pub learning_slope: f64,
+    /// Learning slope per band: 0.7 baseband, 0.8 bands 4–5, 1.0 bands 1–3.
+    #[arg(long)]
+    pub per_band_slope: bool,
+    /// Low-pass the threshold elevation maps (phase uncertainty).
+    #[arg(long)]
+    pub phase_uncertainty: bool,
+}
+
+impl Args {
+    fn config(&self) -> Result<VdpConfig, Failure> {
+        if !(0.1..=2.0).contains(&self.learning_slope) {
+            return Err(usage(format!("--learning-slope must be within 0.1…2 (got {})", self.learning_slope)));
+        }
+        if !(self.exr_scale.is_finite() && self.exr_scale > 0.0) {
+            return Err(usage(format!("--exr-scale must be positive (got {})", self.exr_scale)));
+        }
+        let viewing = ViewingConditions {
+            peak_luminance: self.peak_luminance,
+            black_level: self.black_level,
+            viewing_distance_m: self.viewing_distance,
+            size: match self.ppd {
+                Some(p) => ImageSize::PixelsPerDegree(p),
+                None => ImageSize::DisplayDiagonal(self.display_diagonal),
+            },
+        };
+        viewing.validate().map_err(usage)?;
+        Ok(VdpConfig {
+            viewing,
+            csf: match self.csf {
+                CsfArg::Daly => CsfModel::Daly,
+                CsfArg::Barten => CsfModel::Barten,
+                CsfArg::MannosSakrison => CsfModel::MannosSakrison,
+            },
+            decomposition: match self.decomposition {
+                DecompositionArg::Cortex => Decomposition::Cortex,
+                DecompositionArg::Laplacian => Decomposition::LaplacianPyramid,
+            },
+            adaptation: match self.adaptation {
+                AdaptationArg::Local => Adaptation::Local,
+                AdaptationArg::Global => Adaptation::Global,
+                AdaptationArg::Pixel => Adaptation::Pixel,
+            },
+            contrast: match self.contrast {
+                ContrastArg::Local => Contrast::Local,
+                ContrastArg::Global => Contrast::Global,
+            },
+            masking: match self.masking {
+                MaskingArg::Mutual => Masking::Mutual,
+                MaskingArg::MaskOnly => Masking::MaskOnly,
+            },
+            learning_slope: if self.per_band_slope {
+                LearningSlope::PerBand
+            } else {
+                LearningSlope::Uniform(self.learning_slope)
+            },
+            phase_uncertainty: self.phase_uncertainty,
+        })
+    }
+}
+
+/// Reads an image as luminance in cd/m², refusing NaN and infinite values.
+fn luminance(path: &Path, args: &Args, config: &VdpConfig, limits: &ReadLimits) -> Result<GrayImage, Failure> {
+    let decoded = jnd_image::read_image_layer(path, args.layer.as_deref(), limits)?;
+    if let Some(report) = decoded.rgb.non_finite() {
+        return Err(ImageError::NonFinite { path: path.to_path_buf(), report }.into());
+    }
+    let l = decoded.luminance(&config.viewing.display());
+    Ok(match decoded.encoding {
+        PixelEncoding::SceneLinear => l.map(|v| v * args.exr_scale),
+        PixelEncoding::DisplayLinear => l,
+    })
+}
+
+/// Runs `jnd vdp`.
+pub fn run(args: &Args, limits: &ReadLimits) -> Result<(), Failure> {
+    let config = args.config()?;
+    let reference = luminance(&args.reference, args, &config, limits)?;
+    let test = luminance(&args.test, args, &config, limits)?;
+    let out = Vdp::new(config).compare(&reference, &test).map_err(|e| match e {
+        VdpError::SizeMismatch { reference: r, test: t } => Failure::input(anyhow!(
+            "{} is {}×{} but {} is {}×{}: the VDP compares images of the same size",
+            args.reference.display(),
+            r.0,
+            r.1,
+            args.test.display(),
+            t.0,
+            t.1
+        )),
+        VdpError::Empty(which) => {
+            let path = if which == jnd_hvs::Which::Reference { &args.reference } else { &args.test };
+            Failure::input(anyhow!("{}: the image has no pixels", path.display()))
+        }
+        other => Failure::input(other),
+    })?;
+
+    if let Some(path) = &args.map {
+        let display = config.viewing.display();
+        let background = reference.map(|l| display.code_value(l));
+        jnd_image::write_png(path, &jnd_image::heat_map(&out.probability, Some(&background)))?;
+    }
+    if let Some(path) = &args.map_exr {
+        jnd_image::write_exr(
+            path,
+            &[
+                Layer::gray("probability", out.probability.clone()),
+                Layer::gray("reference", reference),
+                Layer::gray("test", test),
+            ],
+        )?;
+    }
+    let s = &out.summary;
+    if args.json {
+        let v = json!({
+            "reference": args.reference.display().to_string(),
+            "test": args.test.display().to_string(),
+            "width": s.width,
+            "height": s.height,
+            "pixels_per_degree": s.pixels_per_degree,
+            "adaptation_luminance": s.adaptation_luminance,
+            "threshold": THRESHOLD_1JND,
+            "percent_above_threshold": s.percent_above_threshold,
+            "percent_above_2jnd": s.percent_above_2jnd,
+            "percent_above_95": s.percent_above_95,
+            "max_probability": s.max_probability,
+            "seconds": s.seconds,
+            "config": {
+                "csf": format!("{:?}", config.csf),
+                "decomposition": format!("{:?}", config.decomposition),
+                "adaptation": format!("{:?}", config.adaptation),
+                "contrast": format!("{:?}", config.contrast),
+                "masking": format!("{:?}", config.masking),
+                "learning_slope": format!("{:?}", config.learning_slope),
+                "phase_uncertainty": config.phase_uncertainty,
+            },
+        });
+        println!("{v}");
+    } else {
+        println!(
+            "{} vs {}: {}×{} pixels at {:.1} pixels/degree, adapted to {:.3} cd/m²",
+            args.reference.display(),
+            args.test.display(),
+            s.width,
+            s.height,
+            s.pixels_per_degree,
+            s.adaptation_luminance
+        );
+        println!("  P > 0.75   (1 JND): {:8.3} % of pixels", s.percent_above_threshold);
+        println!("  P > 0.9375 (2 JND): {:8.3} % of pixels", s.percent_above_2jnd);
+        println!("  max P: {:.4}   ({:.3} s)", s.max_probability, s.seconds);
+    }
+    Ok(())
+}
