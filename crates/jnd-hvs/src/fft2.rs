@@ -29,7 +29,7 @@ impl std::fmt::Debug for Fft2 {
 }
 
 /// Rows per parallel task: enough to amortise scheduling.
-const ROWS_PER_TASK: usize = 16;
+const ROWS_PER_TASK: usize = 8;
 /// Transpose block edge.
 const BLOCK: usize = 32;
 

@@ -615,7 +615,8 @@ impl Plan {
 
     /// Mean over the image region of the average of the two images.
     fn image_mean(&self, pair: &[Complex32]) -> f32 {
-        let sum: f64 = (0..self.height)
+        // Row sums in parallel, added in row order: the same bits at any thread count.
+        let rows: Vec<f64> = (0..self.height)
             .into_par_iter()
             .map(|y| {
                 pair[(y + self.my) * self.pw + self.mx..][..self.width]
@@ -623,7 +624,8 @@ impl Plan {
                     .map(|z| 0.5 * f64::from(z.re + z.im))
                     .sum::<f64>()
             })
-            .sum();
+            .collect();
+        let sum: f64 = rows.iter().sum();
         (sum / (self.width * self.height) as f64) as f32
     }
 

@@ -189,3 +189,15 @@ fn the_summary_agrees_with_the_map() {
     assert!(out.summary.percent_above_2jnd <= out.summary.percent_above_threshold);
     assert!(out.probability.pixels().iter().all(|p| (0.0..=1.0).contains(p)));
 }
+
+#[test]
+fn the_same_pair_gives_the_same_bits_at_one_and_two_threads() {
+    let reference = interior(N, N);
+    let test = with_noise(&reference, 0.02, 5);
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| Vdp::new(config(PPD)).compare(&reference, &test).unwrap().probability)
+    };
+    let (one, two) = (run(1), run(2));
+    assert!(one.pixels().iter().zip(two.pixels()).all(|(a, b)| a.to_bits() == b.to_bits()));
+}
