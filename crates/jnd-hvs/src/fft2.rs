@@ -111,19 +111,26 @@ fn batch(fft: &dyn Fft<f32>, data: &mut [Complex32]) {
 }
 
 /// `src` holds `rows` rows of `cols`; `dst` receives `cols` rows of `rows`. Blocked, with
-/// contiguous writes, in parallel over blocks of destination rows.
+/// contiguous writes of eight values gathered from eight source rows sliced once (so the
+/// inner loop has no bounds checks), in parallel over blocks of destination rows.
 fn transpose(src: &[Complex32], dst: &mut [Complex32], cols: usize, rows: usize) {
     dst.par_chunks_mut(rows * BLOCK).enumerate().for_each(|(block, out)| {
         let c0 = block * BLOCK;
-        let c_count = out.len() / rows;
-        for r0 in (0..rows).step_by(BLOCK) {
-            let r1 = (r0 + BLOCK).min(rows);
-            for dc in 0..c_count {
-                let c = c0 + dc;
-                let d = &mut out[dc * rows + r0..dc * rows + r1];
-                for (k, x) in d.iter_mut().enumerate() {
-                    *x = src[(r0 + k) * cols + c];
+        let cb = out.len() / rows;
+        let mut r0 = 0;
+        while r0 + 8 <= rows {
+            let s: [&[Complex32]; 8] = std::array::from_fn(|k| &src[(r0 + k) * cols + c0..][..cb]);
+            for dc in 0..cb {
+                let d = &mut out[dc * rows + r0..][..8];
+                for k in 0..8 {
+                    d[k] = s[k][dc];
                 }
+            }
+            r0 += 8;
+        }
+        for r in r0..rows {
+            for dc in 0..cb {
+                out[dc * rows + r] = src[r * cols + c0 + dc];
             }
         }
     });

@@ -745,21 +745,9 @@ impl Level {
         Self { d, fft, source, fan_lo, fan_w, orientations: decomposition.orientations() }
     }
 
-    /// The channel filter at bin `i` of this grid: radial part times orientation weight.
-    #[inline(always)]
-    fn filter(&self, i: usize, radial: &[f32], orientation: Option<usize>) -> f32 {
-        match orientation {
-            None => radial[i],
-            Some(l) => {
-                let lo = usize::from(self.fan_lo[i]);
-                let own = f32::from(u8::from(lo == l));
-                let next = f32::from(u8::from((lo + 1) % self.orientations == l));
-                radial[i] * (own * self.fan_w[i] + next * (1.0 - self.fan_w[i]))
-            }
-        }
-    }
-
-    /// Writes row kx (all ky) of the channel's filtered spectrum on this grid.
+    /// Writes row kx (all ky) of the channel's filtered spectrum on this grid: the spectrum
+    /// times the radial filter times the orientation weight, which is `w` where fan `l` is
+    /// the bin's lower fan and `1 − w` where it is the upper one.
     fn fill_row(
         &self,
         kx: usize,
@@ -768,18 +756,28 @@ impl Level {
         radial: &[f32],
         orientation: Option<usize>,
     ) {
-        let base = kx * self.fft.height;
+        let n = out.len();
+        let base = kx * n;
+        let (radial, lo, w) = (&radial[base..base + n], &self.fan_lo[base..base + n], &self.fan_w[base..base + n]);
+        // Fan l is the upper fan of bins whose lower fan is l − 1.
+        let (own, below) = match orientation {
+            Some(l) => (l as u8, ((l + self.orientations - 1) % self.orientations) as u8),
+            None => (u8::MAX, u8::MAX),
+        };
+        let weight = |ky: usize| -> f32 {
+            if orientation.is_none() {
+                return radial[ky];
+            }
+            let (is_own, is_upper) = (f32::from(u8::from(lo[ky] == own)), f32::from(u8::from(lo[ky] == below)));
+            radial[ky] * (is_own * w[ky] + is_upper * (1.0 - w[ky]))
+        };
         if self.source.is_empty() {
-            for (ky, (o, z)) in out.iter_mut().zip(&spectrum[base..]).enumerate() {
-                *o = z * self.filter(base + ky, radial, orientation);
+            for (ky, (o, z)) in out.iter_mut().zip(&spectrum[base..base + n]).enumerate() {
+                *o = z * weight(ky);
             }
         } else {
-            for (ky, (o, &src)) in out.iter_mut().zip(&self.source[base..]).enumerate() {
-                *o = if src == u32::MAX {
-                    Complex32::default()
-                } else {
-                    spectrum[src as usize] * self.filter(base + ky, radial, orientation)
-                };
+            for (ky, (o, &src)) in out.iter_mut().zip(&self.source[base..base + n]).enumerate() {
+                *o = if src == u32::MAX { Complex32::default() } else { spectrum[src as usize] * weight(ky) };
             }
         }
     }

@@ -99,7 +99,7 @@ fn draw_legend(out: &mut DisplayImage, top: usize) {
             continue;
         }
         draw_text(out, x, top + 13, text);
-        next_free = x + width + 2;
+        next_free = x + width + 4;
     }
 }
 
