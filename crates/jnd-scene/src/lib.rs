@@ -1,4 +1,15 @@
-//! Everything the lighting, image-based rendering and validation crates ask of a scene: glTF meshes flattened to world space, Lambertian, mirror, glossy, dielectric and measured materials, point, spot, directional, area and IES goniometric lights in photometric units, cameras, and a BVH with closest-hit and occlusion queries callable from many threads.
-//!
-//! This crate holds only its documentation until its issue lands.
+#![doc = include_str!("../README.md")]
 #![deny(missing_docs)]
+
+mod bvh;
+mod geometry;
+pub mod ies;
+mod light;
+mod material;
+pub mod sampling;
+
+pub use crate::bvh::{Bvh, Hit, Ray};
+pub use crate::geometry::{Bounds, Triangle};
+pub use crate::ies::{IesError, IesProfile};
+pub use crate::light::{Light, LightSample, Photon, spot_attenuation, unit_luminance};
+pub use crate::material::{Kind, Material, Sample};

@@ -1,0 +1,239 @@
+//! Goniometric diagrams from IES LM-63-2002 files.
+//!
+//! The file gives luminous intensity (candela) on a grid of vertical angles γ (0° at nadir,
+//! 180° at zenith) and horizontal angles C (type C photometry). The horizontal angles also
+//! say the symmetry: a single angle 0° is rotational symmetry, a last angle of 90° is
+//! quadrant symmetry, 180° bilateral symmetry about the 0°–180° plane, 360° none.
+//! Intensities between grid points are interpolated bilinearly; outside the vertical range
+//! they are zero. The candela multiplier of the file (and the caller's) is honoured.
+//!
+//! Orientation in jnd: nadir (γ = 0) is the light's local −Y axis, and C = 0° is its local
+//! +X axis, C = 90° its local +Z axis.
+
+use std::f64::consts::PI;
+
+use glam::Vec3;
+
+/// Why an IES file could not be read.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum IesError {
+    /// The first line is not an LM-63 header and no `TILT=` line follows.
+    #[error("no TILT= line: not an IES LM-63 photometric file")]
+    NoTilt,
+    /// A number was expected.
+    #[error("expected a number, found {0:?}")]
+    NotANumber(String),
+    /// The file ends early.
+    #[error("the file ends before {0}")]
+    Truncated(&'static str),
+    /// Only type C photometry is supported.
+    #[error("photometric type {0} is not supported (only type C, 1)")]
+    UnsupportedType(i64),
+    /// Angles must increase.
+    #[error("{0} angles must be increasing")]
+    Unordered(&'static str),
+}
+
+/// A luminaire's intensity distribution.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IesProfile {
+    /// Vertical angles, degrees, increasing.
+    pub vertical: Vec<f64>,
+    /// Horizontal angles, degrees, increasing.
+    pub horizontal: Vec<f64>,
+    /// Candela, `candela[h][v]` for horizontal index h and vertical index v, with the
+    /// file's multiplier applied.
+    pub candela: Vec<Vec<f64>>,
+}
+
+impl IesProfile {
+    /// Parses the text of an LM-63 file.
+    pub fn parse(text: &str) -> Result<Self, IesError> {
+        let tilt_at = text.lines().position(|l| l.trim_start().starts_with("TILT=")).ok_or(IesError::NoTilt)?;
+        let tilt_line = text.lines().nth(tilt_at).unwrap_or_default().trim();
+        let mut tokens = text.lines().skip(tilt_at + 1).flat_map(|l| l.split(|c: char| c.is_whitespace() || c == ','));
+        let mut tokens = tokens.by_ref().filter(|t| !t.is_empty());
+        let mut next = |what: &'static str| -> Result<f64, IesError> {
+            let t = tokens.next().ok_or(IesError::Truncated(what))?;
+            t.parse::<f64>().map_err(|_| IesError::NotANumber(t.to_string()))
+        };
+        if tilt_line == "TILT=INCLUDE" {
+            let _geometry = next("the tilt geometry")?;
+            let pairs = next("the tilt angle count")? as usize;
+            for _ in 0..2 * pairs {
+                next("the tilt table")?;
+            }
+        }
+        let _lamps = next("the lamp count")?;
+        let _lumens = next("the lamp lumens")?;
+        let multiplier = next("the candela multiplier")?;
+        let n_vertical = next("the vertical angle count")? as usize;
+        let n_horizontal = next("the horizontal angle count")? as usize;
+        let kind = next("the photometric type")? as i64;
+        if kind != 1 {
+            return Err(IesError::UnsupportedType(kind));
+        }
+        for what in [
+            "the units type",
+            "the width",
+            "the length",
+            "the height",
+            "the ballast factor",
+            "the future-use field",
+            "the input watts",
+        ] {
+            next(what)?;
+        }
+        let vertical = (0..n_vertical).map(|_| next("the vertical angles")).collect::<Result<Vec<_>, _>>()?;
+        let horizontal = (0..n_horizontal).map(|_| next("the horizontal angles")).collect::<Result<Vec<_>, _>>()?;
+        let mut candela = Vec::with_capacity(n_horizontal);
+        for _ in 0..n_horizontal {
+            candela.push(
+                (0..n_vertical)
+                    .map(|_| next("the candela values").map(|c| c * multiplier))
+                    .collect::<Result<Vec<_>, _>>()?,
+            );
+        }
+        if vertical.windows(2).any(|w| w[1] <= w[0]) || vertical.is_empty() {
+            return Err(IesError::Unordered("vertical"));
+        }
+        if horizontal.windows(2).any(|w| w[1] <= w[0]) || horizontal.is_empty() {
+            return Err(IesError::Unordered("horizontal"));
+        }
+        Ok(Self { vertical, horizontal, candela })
+    }
+
+    /// Folds a horizontal angle (degrees) into the range the file covers, by its symmetry.
+    fn fold_horizontal(&self, c: f64) -> f64 {
+        let c = c.rem_euclid(360.0);
+        let last = *self.horizontal.last().expect("validated non-empty");
+        if self.horizontal.len() == 1 {
+            self.horizontal[0]
+        } else if last <= 90.0 {
+            let q = c % 180.0;
+            if q > 90.0 { 180.0 - q } else { q }
+        } else if last <= 180.0 {
+            if c > 180.0 { 360.0 - c } else { c }
+        } else {
+            c
+        }
+    }
+
+    /// Linear interpolation position of `x` in increasing `grid`: (index, weight of index+1).
+    fn locate(grid: &[f64], x: f64) -> Option<(usize, f64)> {
+        if grid.len() == 1 {
+            return (x == grid[0]).then_some((0, 0.0));
+        }
+        if x < grid[0] || x > grid[grid.len() - 1] {
+            return None;
+        }
+        let i = grid.partition_point(|&g| g <= x).saturating_sub(1).min(grid.len() - 2);
+        Some((i, (x - grid[i]) / (grid[i + 1] - grid[i])))
+    }
+
+    /// Intensity (cd) at vertical angle `gamma` and horizontal angle `c`, both degrees.
+    pub fn candela_at(&self, gamma: f64, c: f64) -> f64 {
+        let Some((v, tv)) = Self::locate(&self.vertical, gamma) else { return 0.0 };
+        let along = |h: usize| {
+            let row = &self.candela[h];
+            if tv == 0.0 { row[v] } else { row[v] * (1.0 - tv) + row[v + 1] * tv }
+        };
+        let c = self.fold_horizontal(c);
+        match Self::locate(&self.horizontal, c) {
+            Some((h, th)) if th > 0.0 => along(h) * (1.0 - th) + along(h + 1) * th,
+            Some((h, _)) => along(h),
+            None => 0.0,
+        }
+    }
+
+    /// Intensity (cd) towards local direction `d` (unit; nadir −Y, C = 0° along +X).
+    pub fn candela_towards(&self, d: Vec3) -> f64 {
+        let gamma = f64::from(-d.y).clamp(-1.0, 1.0).acos().to_degrees();
+        let c = f64::from(d.z).atan2(f64::from(d.x)).to_degrees();
+        self.candela_at(gamma, c)
+    }
+
+    /// Total luminous flux (lm): `∫ I dω`, by the midpoint rule on a 0.25° × 1° grid.
+    pub fn flux(&self) -> f64 {
+        let (nv, nh) = (720, 360);
+        let (dg, dc) = (180.0 / nv as f64, 360.0 / nh as f64);
+        let mut sum = 0.0;
+        for i in 0..nv {
+            let g = (i as f64 + 0.5) * dg;
+            let band = (g.to_radians()).sin() * dg.to_radians() * dc.to_radians();
+            let row: f64 = (0..nh).map(|j| self.candela_at(g, (j as f64 + 0.5) * dc)).sum();
+            sum += row * band;
+        }
+        sum
+    }
+
+    /// The largest intensity in the table (cd).
+    pub fn peak_candela(&self) -> f64 {
+        self.candela.iter().flatten().copied().fold(0.0, f64::max)
+    }
+}
+
+/// 4π, for callers comparing against isotropic sources.
+pub const FULL_SPHERE_SR: f64 = 4.0 * PI;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A rotationally symmetric downlight, I(γ) = 200 cos γ below the horizon, written the
+    /// way photometric labs do (wrapped lines, a multiplier of 2).
+    fn cosine_downlight() -> String {
+        let angles: Vec<f64> = (0..=18).map(|i| 5.0 * i as f64).collect();
+        let candela: Vec<String> = angles.iter().map(|g| format!("{:.4}", 100.0 * g.to_radians().cos())).collect();
+        let angle_text: Vec<String> = angles.iter().map(|a| format!("{a}")).collect();
+        format!(
+            "IESNA:LM-63-2002\n[TEST] jnd unit test\n[MANUFAC] none\nTILT=NONE\n1 -1 2.0 {} 1 1 2 0.1 0.1 0.0\n1.0 1.0 20\n{}\n{}\n0\n{}\n{}\n",
+            angles.len(),
+            angle_text[..10].join(" "),
+            angle_text[10..].join(" "),
+            candela[..9].join(" "),
+            candela[9..].join(" ")
+        )
+    }
+
+    #[test]
+    fn a_cosine_downlight_is_read_and_interpolated() {
+        let p = IesProfile::parse(&cosine_downlight()).unwrap();
+        assert_eq!(p.vertical.len(), 19);
+        assert!((p.candela_at(0.0, 0.0) - 200.0).abs() < 1e-9);
+        assert!((p.candela_at(60.0, 123.0) - 100.0).abs() < 1e-3);
+        // Between grid points, linear: γ = 62.5° lies between cos 60° and cos 65° (the file
+        // rounds to 4 decimals, doubled by the multiplier).
+        let expect = 100.0 * (60f64.to_radians().cos() + 65f64.to_radians().cos());
+        assert!((p.candela_at(62.5, 0.0) - expect).abs() < 2e-4);
+        assert_eq!(p.candela_at(120.0, 0.0), 0.0);
+        assert!((p.candela_towards(Vec3::NEG_Y) - 200.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn the_flux_of_a_cosine_downlight_is_pi_times_its_peak() {
+        // Φ = ∫₀^{π/2} I₀ cos γ · 2π sin γ dγ = π I₀.
+        let p = IesProfile::parse(&cosine_downlight()).unwrap();
+        let flux = p.flux();
+        let exact = PI * 200.0;
+        assert!((flux - exact).abs() / exact < 0.005, "{flux} vs {exact}");
+    }
+
+    #[test]
+    fn symmetries_fold_horizontal_angles() {
+        let text = "IESNA:LM-63-2002\nTILT=NONE\n1 -1 1 2 3 1 2 0 0 0\n1 1 1\n0 90\n0 45 90\n10 10 20 20 30 30\n";
+        let p = IesProfile::parse(text).unwrap();
+        // Quadrant symmetry: C = 135° mirrors to 45°, 270° to 90°.
+        assert!((p.candela_at(0.0, 135.0) - 20.0).abs() < 1e-9);
+        assert!((p.candela_at(0.0, 270.0) - 30.0).abs() < 1e-9);
+        assert!((p.candela_at(0.0, 22.5) - 15.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn bad_files_are_refused() {
+        assert_eq!(IesProfile::parse("hello"), Err(IesError::NoTilt));
+        assert!(matches!(IesProfile::parse("TILT=NONE\n1 -1 1 2"), Err(IesError::Truncated(_))));
+        assert!(matches!(IesProfile::parse("TILT=NONE\n1 -1 1 x"), Err(IesError::NotANumber(_))));
+        assert_eq!(IesProfile::parse("TILT=NONE\n1 -1 1 1 1 2 2 0 0 0 1 1 1 0 0 5"), Err(IesError::UnsupportedType(2)));
+    }
+}

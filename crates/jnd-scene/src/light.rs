@@ -1,0 +1,308 @@
+//! Light sources in photometric units.
+//!
+//! - [`Light::Point`], [`Light::Spot`]: KHR_lights_punctual, intensity in candela; the
+//!   spot's angular falloff is the extension's: with `s = 1 / (cos θ_inner − cos θ_outer)`,
+//!   attenuation `clamp((cos θ − cos θ_outer) · s, 0, 1)²`.
+//! - [`Light::Directional`]: illuminance in lux on a surface facing it.
+//! - [`Light::Area`]: an emissive triangle of luminance L (cd/m²), Lambertian, emitting on
+//!   the side its normal faces.
+//! - [`Light::Goniometric`]: a point light whose intensity follows an IES diagram.
+//!
+//! glTF gives a light colour and an intensity; jnd keeps photometry exact by normalising the
+//! colour to unit luminance, so the light's luminous intensity (or illuminance, luminance)
+//! is the number in the file and the colour only tints it.
+//!
+//! Every light reports its flux (lm), samples a point on itself as seen from a receiver (for
+//! shadow rays), and emits photons distributed like its flux.
+
+use std::f32::consts::PI;
+use std::sync::Arc;
+
+use glam::{Mat3, Vec3};
+use jnd_image::{Rgb, luminance};
+
+use crate::ies::IesProfile;
+use crate::sampling::{frame, uniform_cone, uniform_sphere};
+
+/// A light source.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Light {
+    /// Isotropic point light.
+    Point {
+        /// Position (m).
+        position: Vec3,
+        /// Luminous intensity (cd) per colour channel.
+        intensity: Rgb,
+    },
+    /// Spot light.
+    Spot {
+        /// Position (m).
+        position: Vec3,
+        /// Unit axis of the cone.
+        direction: Vec3,
+        /// Luminous intensity on the axis (cd) per channel.
+        intensity: Rgb,
+        /// Cosine of the inner cone angle.
+        cos_inner: f32,
+        /// Cosine of the outer cone angle.
+        cos_outer: f32,
+    },
+    /// Light from infinitely far away.
+    Directional {
+        /// Unit direction the light travels in.
+        direction: Vec3,
+        /// Illuminance (lux) on a surface facing the light, per channel.
+        illuminance: Rgb,
+    },
+    /// Emissive triangle.
+    Area {
+        /// The scene triangle it is.
+        triangle: u32,
+        /// Corners (m).
+        vertices: [Vec3; 3],
+        /// Luminance (cd/m²) per channel.
+        luminance: Rgb,
+    },
+    /// Point light with an IES intensity distribution.
+    Goniometric {
+        /// Position (m).
+        position: Vec3,
+        /// Local-to-world rotation (the profile's nadir is local −Y).
+        orientation: Mat3,
+        /// The diagram.
+        profile: Arc<IesProfile>,
+        /// Colour with unit luminance, times the multiplier of the scene file.
+        tint: Rgb,
+    },
+}
+
+/// A point on a light as seen from a receiver.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LightSample {
+    /// The point on the light (for directional lights, far along `direction`).
+    pub point: Vec3,
+    /// Unit direction from the receiver to the light.
+    pub direction: Vec3,
+    /// Distance to the light (m); infinite for directional lights.
+    pub distance: f32,
+    /// Unbiased estimate of the illuminance (lux) the light gives the receiver on a surface
+    /// perpendicular to `direction`; multiply by the receiver's cos θ. Zero when the light
+    /// faces away.
+    pub illuminance: Rgb,
+}
+
+/// A photon leaving a light.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Photon {
+    /// Where it starts (m).
+    pub origin: Vec3,
+    /// Unit direction.
+    pub direction: Vec3,
+    /// Its share of the light's flux (lm per colour channel) if it is the only photon;
+    /// divide by the number of photons shot.
+    pub flux: Rgb,
+}
+
+fn scale(c: Rgb, k: f32) -> Rgb {
+    c.map(|v| v * k)
+}
+
+/// The KHR_lights_punctual spot attenuation for `cos_theta` off the axis.
+pub fn spot_attenuation(cos_theta: f32, cos_inner: f32, cos_outer: f32) -> f32 {
+    let s = 1.0 / (cos_inner - cos_outer).max(1e-3);
+    ((cos_theta - cos_outer) * s).clamp(0.0, 1.0).powi(2)
+}
+
+/// A colour scaled to unit luminance (white when it has none).
+pub fn unit_luminance(colour: Rgb) -> Rgb {
+    let y = luminance(colour);
+    if y > 0.0 { scale(colour, 1.0 / y) } else { [1.0; 3] }
+}
+
+impl Light {
+    /// Total luminous flux (lm); `None` for directional lights, whose flux depends on the
+    /// area they fall on.
+    pub fn flux(&self) -> Option<f64> {
+        let y = |c: &Rgb| f64::from(luminance(*c));
+        match self {
+            Self::Point { intensity, .. } => Some(4.0 * std::f64::consts::PI * y(intensity)),
+            Self::Spot { intensity, cos_inner, cos_outer, .. } => {
+                // ∫ att dω = 2π [(1 − cos_i) + (cos_i − cos_o)/3] for the quadratic ramp in cos θ.
+                let (ci, co) = (f64::from(*cos_inner), f64::from(*cos_outer));
+                let ramp = (ci - co).max(1e-3);
+                Some(2.0 * std::f64::consts::PI * y(intensity) * ((1.0 - ci) + ramp / 3.0))
+            }
+            Self::Directional { .. } => None,
+            Self::Area { vertices, luminance: l, .. } => {
+                let area = 0.5 * (vertices[1] - vertices[0]).cross(vertices[2] - vertices[0]).length();
+                Some(std::f64::consts::PI * y(l) * f64::from(area))
+            }
+            Self::Goniometric { profile, tint, .. } => Some(profile.flux() * y(tint)),
+        }
+    }
+
+    /// Luminous intensity (cd per channel) of a point light towards unit `d`.
+    fn intensity_towards(&self, d: Vec3) -> Rgb {
+        match self {
+            Self::Point { intensity, .. } => *intensity,
+            Self::Spot { direction, intensity, cos_inner, cos_outer, .. } => {
+                scale(*intensity, spot_attenuation(direction.dot(d), *cos_inner, *cos_outer))
+            }
+            Self::Goniometric { orientation, profile, tint, .. } => {
+                let local = orientation.transpose() * d;
+                scale(*tint, profile.candela_towards(local) as f32)
+            }
+            Self::Directional { .. } | Self::Area { .. } => [0.0; 3],
+        }
+    }
+
+    /// A point on the light for the receiver at `p`, from two uniform numbers: the shadow
+    /// ray's target and the illuminance it carries.
+    pub fn sample_towards(&self, p: Vec3, u: [f32; 2]) -> LightSample {
+        match self {
+            Self::Point { position, .. } | Self::Spot { position, .. } | Self::Goniometric { position, .. } => {
+                let to = *position - p;
+                let d2 = to.length_squared().max(1e-12);
+                let distance = d2.sqrt();
+                let direction = to / distance;
+                let illuminance = scale(self.intensity_towards(-direction), 1.0 / d2);
+                LightSample { point: *position, direction, distance, illuminance }
+            }
+            Self::Directional { direction, illuminance } => LightSample {
+                point: p - 1e9 * *direction,
+                direction: -*direction,
+                distance: f32::INFINITY,
+                illuminance: *illuminance,
+            },
+            Self::Area { vertices, luminance: l, .. } => {
+                let s = u[0].sqrt();
+                let q = (1.0 - s) * vertices[0] + s * (1.0 - u[1]) * vertices[1] + s * u[1] * vertices[2];
+                let cross = (vertices[1] - vertices[0]).cross(vertices[2] - vertices[0]);
+                let area = 0.5 * cross.length();
+                let n = cross.normalize_or_zero();
+                let to = q - p;
+                let d2 = to.length_squared().max(1e-12);
+                let distance = d2.sqrt();
+                let direction = to / distance;
+                // E⊥ = L cos θ_light A / d² for a uniform point on the triangle.
+                let cos_l = (-direction).dot(n).max(0.0);
+                LightSample { point: q, direction, distance, illuminance: scale(*l, cos_l * area / d2) }
+            }
+        }
+    }
+
+    /// A photon from four uniform numbers, distributed like the light's flux. Directional
+    /// lights need the scene's extent to emit from and are handled by the photon tracer.
+    pub fn emit(&self, u: [f32; 4]) -> Option<Photon> {
+        match self {
+            Self::Point { position, intensity } => Some(Photon {
+                origin: *position,
+                direction: uniform_sphere(u[0], u[1]),
+                flux: scale(*intensity, 4.0 * PI),
+            }),
+            Self::Spot { position, direction, intensity, cos_inner, cos_outer } => {
+                let d = uniform_cone(*direction, *cos_outer, u[0], u[1]);
+                let solid_angle = 2.0 * PI * (1.0 - cos_outer);
+                let att = spot_attenuation(direction.dot(d), *cos_inner, *cos_outer);
+                Some(Photon { origin: *position, direction: d, flux: scale(*intensity, att * solid_angle) })
+            }
+            Self::Goniometric { position, .. } => {
+                let d = uniform_sphere(u[0], u[1]);
+                Some(Photon { origin: *position, direction: d, flux: scale(self.intensity_towards(d), 4.0 * PI) })
+            }
+            Self::Area { vertices, luminance: l, .. } => {
+                let s = u[0].sqrt();
+                let origin = (1.0 - s) * vertices[0] + s * (1.0 - u[1]) * vertices[1] + s * u[1] * vertices[2];
+                let cross = (vertices[1] - vertices[0]).cross(vertices[2] - vertices[0]);
+                let area = 0.5 * cross.length();
+                let n = cross.normalize_or_zero();
+                let (t, b) = frame(n);
+                let phi = 2.0 * PI * u[2];
+                let r = u[3].sqrt();
+                let direction = (r * phi.cos() * t + r * phi.sin() * b + (1.0 - u[3]).max(0.0).sqrt() * n).normalize();
+                Some(Photon { origin, direction, flux: scale(*l, PI * area) })
+            }
+            Self::Directional { .. } => None,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_point_lights_flux_is_four_pi_intensity_and_its_illuminance_inverse_square() {
+        let l = Light::Point { position: Vec3::ZERO, intensity: [100.0; 3] };
+        assert!((l.flux().unwrap() - 400.0 * std::f64::consts::PI).abs() < 1e-6);
+        let s = l.sample_towards(Vec3::new(0.0, -2.0, 0.0), [0.5, 0.5]);
+        assert!((s.illuminance[1] - 25.0).abs() < 1e-5 && (s.distance - 2.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn the_spot_falloff_is_the_extensions() {
+        let (ci, co) = (20f32.to_radians().cos(), 40f32.to_radians().cos());
+        assert_eq!(spot_attenuation(1.0, ci, co), 1.0);
+        assert_eq!(spot_attenuation(ci, ci, co), 1.0);
+        assert_eq!(spot_attenuation(co, ci, co), 0.0);
+        let mid = 0.5 * (ci + co);
+        assert!((spot_attenuation(mid, ci, co) - 0.25).abs() < 1e-6);
+        // The flux formula against a numerical integral of the falloff.
+        let l = Light::Spot {
+            position: Vec3::ZERO,
+            direction: Vec3::NEG_Y,
+            intensity: [50.0; 3],
+            cos_inner: ci,
+            cos_outer: co,
+        };
+        let n = 100_000;
+        let numeric: f64 = (0..n)
+            .map(|i| {
+                let c = -1.0 + 2.0 * (i as f64 + 0.5) / n as f64;
+                f64::from(spot_attenuation(c as f32, ci, co)) * 2.0 / n as f64
+            })
+            .sum::<f64>()
+            * 2.0
+            * std::f64::consts::PI
+            * 50.0;
+        assert!((l.flux().unwrap() - numeric).abs() / numeric < 1e-3, "{} vs {numeric}", l.flux().unwrap());
+    }
+
+    #[test]
+    fn photons_carry_the_flux_on_average() {
+        let lights = [
+            Light::Point { position: Vec3::ZERO, intensity: [10.0; 3] },
+            Light::Spot {
+                position: Vec3::ZERO,
+                direction: Vec3::X,
+                intensity: [10.0; 3],
+                cos_inner: 0.9,
+                cos_outer: 0.7,
+            },
+            Light::Area { triangle: 0, vertices: [Vec3::ZERO, Vec3::X, Vec3::Z], luminance: [1000.0; 3] },
+        ];
+        for l in lights {
+            let k = 64;
+            let mut sum = 0.0;
+            for i in 0..k {
+                for j in 0..k {
+                    let u = [(i as f32 + 0.5) / k as f32, (j as f32 + 0.5) / k as f32, 0.3, 0.6];
+                    sum += f64::from(luminance(l.emit(u).unwrap().flux));
+                }
+            }
+            let mean = sum / (k * k) as f64;
+            let flux = l.flux().unwrap();
+            assert!((mean - flux).abs() / flux < 0.01, "{l:?}: {mean} vs {flux}");
+        }
+    }
+
+    #[test]
+    fn an_area_light_seen_head_on_from_far_is_a_point_of_intensity_la() {
+        let l =
+            Light::Area { triangle: 0, vertices: [Vec3::ZERO, Vec3::X * 0.01, Vec3::Z * 0.01], luminance: [2e4; 3] };
+        // Normal is −Y (right-hand rule over X then Z); receiver below at 5 m.
+        let s = l.sample_towards(Vec3::new(0.0, -5.0, 0.0), [0.3, 0.3]);
+        let expect = 2e4 * 0.5 * 0.01 * 0.01 / 25.0;
+        assert!((s.illuminance[0] - expect).abs() / expect < 1e-3, "{:?}", s.illuminance);
+    }
+}
