@@ -52,6 +52,13 @@ pub struct Hit {
     pub shading_normal: Vec3,
 }
 
+/// The direction handed to obvhs, with −0.0 components made +0.0: its traversal orders
+/// children by the sign bits, and a negative zero sends axis-aligned rays down the wrong
+/// octant (a ray along −x from the centre of a box would miss its walls).
+fn traversal_direction(d: Vec3) -> Vec3A {
+    Vec3A::from(d + Vec3::ZERO)
+}
+
 /// The acceleration structure of a scene.
 pub struct Bvh {
     cwbvh: CwBvh,
@@ -104,7 +111,7 @@ impl Bvh {
         if self.ordered.is_empty() {
             return None;
         }
-        let ob = ObRay::new(Vec3A::from(ray.origin), Vec3A::from(ray.direction), ray.t_min, ray.t_max);
+        let ob = ObRay::new(Vec3A::from(ray.origin), traversal_direction(ray.direction), ray.t_min, ray.t_max);
         let mut hit = RayHit::none();
         let found = self.cwbvh.ray_traverse(ob, &mut hit, |r, id| {
             self.ordered[id]
@@ -144,7 +151,7 @@ impl Bvh {
             return false;
         }
         let dir = span / length;
-        let ob = ObRay::new(Vec3A::from(origin), Vec3A::from(dir), self.epsilon, length - self.epsilon);
+        let ob = ObRay::new(Vec3A::from(origin), traversal_direction(dir), self.epsilon, length - self.epsilon);
         !self.cwbvh.ray_traverse_miss(ob, |r, id| {
             self.ordered[id]
                 .intersect(Vec3::from(r.origin), Vec3::from(r.direction), r.tmin, r.tmax)

@@ -87,6 +87,33 @@ impl Triangle {
     }
 }
 
+/// The two triangles of the planar quad a–b–c–d (corners in order; the normal follows the
+/// right-hand rule over a → b → c).
+pub fn quad(a: Vec3, b: Vec3, c: Vec3, d: Vec3, material: u32) -> [Triangle; 2] {
+    [Triangle::flat([a, b, c], material), Triangle::flat([a, c, d], material)]
+}
+
+/// The twelve triangles of the box from `min` to `max`, normals facing in (an enclosure,
+/// `inward`) or out (a solid block).
+pub fn axis_aligned_box(min: Vec3, max: Vec3, inward: bool, material: u32) -> Vec<Triangle> {
+    let corner = |i: usize| {
+        Vec3::new(
+            if i & 1 == 0 { min.x } else { max.x },
+            if i & 2 == 0 { min.y } else { max.y },
+            if i & 4 == 0 { min.z } else { max.z },
+        )
+    };
+    // Faces with outward normals: −x, +x, −y, +y, −z, +z.
+    let faces = [[0, 4, 6, 2], [1, 3, 7, 5], [0, 1, 5, 4], [2, 6, 7, 3], [0, 2, 3, 1], [4, 5, 7, 6]];
+    faces
+        .iter()
+        .flat_map(|f| {
+            let [a, b, c, d] = f.map(corner);
+            if inward { quad(a, d, c, b, material) } else { quad(a, b, c, d, material) }
+        })
+        .collect()
+}
+
 /// An axis-aligned bounding box.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Bounds {

@@ -1,0 +1,90 @@
+//! Ray queries against hand-computed answers.
+
+use glam::{Vec3, vec3};
+use jnd_scene::{Bvh, Ray, axis_aligned_box};
+use rand::{RngExt, SeedableRng};
+
+/// The analytic cube: 2 m on a side, centred at the origin, walls facing in.
+fn cube() -> (Vec<jnd_scene::Triangle>, Bvh) {
+    let tris = axis_aligned_box(Vec3::splat(-1.0), Vec3::splat(1.0), true, 0);
+    let bvh = Bvh::build(&tris);
+    (tris, bvh)
+}
+
+#[test]
+fn box_faces_point_in_for_an_enclosure_and_out_for_a_block() {
+    for (inward, sign) in [(true, -1.0), (false, 1.0)] {
+        for t in axis_aligned_box(Vec3::splat(-1.0), Vec3::splat(1.0), inward, 0) {
+            let centre = (t.vertices[0] + t.vertices[1] + t.vertices[2]) / 3.0;
+            assert!(t.geometric_normal().dot(centre) * sign > 0.0);
+        }
+    }
+}
+
+#[test]
+fn rays_from_the_centre_hit_the_expected_wall_at_the_expected_distance() {
+    let (tris, bvh) = cube();
+    // −Vec3::X is (−1, −0, −0): signed zeros must not change the answer.
+    for axis in [Vec3::X, -Vec3::X, Vec3::Y, -Vec3::Y, Vec3::Z, -Vec3::Z] {
+        let hit = bvh.closest_hit(&Ray::new(Vec3::ZERO, axis)).unwrap();
+        assert!((hit.distance - 1.0).abs() < 1e-6, "{axis}: {}", hit.distance);
+        assert!((hit.geometric_normal + axis).length() < 1e-6, "{axis}: normal {}", hit.geometric_normal);
+        assert!(
+            (tris[hit.triangle as usize].point(hit.barycentrics.0, hit.barycentrics.1) - hit.point).length() < 1e-5
+        );
+    }
+    // Oblique: towards (1, 0.5, 0.25) the x = 1 wall is met at distance |(1, 0.5, 0.25)|.
+    let d = vec3(1.0, 0.5, 0.25);
+    let hit = bvh.closest_hit(&Ray::new(Vec3::ZERO, d.normalize())).unwrap();
+    assert!((hit.distance - d.length()).abs() < 1e-5 && (hit.point - d).length() < 1e-5);
+    // Through a cube edge and corner: still a hit (no cracks between triangles).
+    for d in [vec3(1.0, 1.0, 0.0), vec3(1.0, 1.0, 1.0), vec3(0.3, 0.3, 1.0)] {
+        assert!(bvh.closest_hit(&Ray::new(Vec3::ZERO, d.normalize())).is_some(), "{d}");
+    }
+}
+
+#[test]
+fn shadow_rays_are_blocked_by_occluders_and_never_by_their_own_surface() {
+    let mut tris = axis_aligned_box(Vec3::splat(-1.0), Vec3::splat(1.0), true, 0);
+    // A small block between the floor centre and the light at the top.
+    tris.extend(axis_aligned_box(vec3(-0.1, -0.6, -0.1), vec3(0.1, -0.4, 0.1), false, 0));
+    let bvh = Bvh::build(&tris);
+    let light = vec3(0.0, 0.9, 0.0);
+    let floor_n = Vec3::Y;
+    assert!(bvh.occluded(vec3(0.0, -1.0, 0.0), floor_n, light));
+    assert!(!bvh.occluded(vec3(0.7, -1.0, 0.0), floor_n, light));
+
+    let empty = cube().1;
+    let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(3);
+    for _ in 0..2000 {
+        let (a, b): (f32, f32) = (rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+        // Points exactly on each wall, with the wall's inward normal.
+        for (p, n) in [
+            (vec3(a, -1.0, b), Vec3::Y),
+            (vec3(a, 1.0, b), -Vec3::Y),
+            (vec3(-1.0, a, b), Vec3::X),
+            (vec3(a, b, 1.0), -Vec3::Z),
+        ] {
+            assert!(!empty.occluded(p, n, Vec3::ZERO), "self-shadowed at {p}");
+        }
+    }
+}
+
+#[test]
+fn batch_queries_agree_with_single_ones() {
+    let (_, bvh) = cube();
+    let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(9);
+    let rays: Vec<Ray> = (0..500)
+        .map(|_| {
+            let d = vec3(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+            Ray::new(vec3(0.1, -0.2, 0.3), d.normalize())
+        })
+        .collect();
+    let batch = bvh.closest_hits(&rays);
+    for (r, h) in rays.iter().zip(batch) {
+        assert_eq!(h, bvh.closest_hit(r));
+        let h = h.unwrap();
+        // Every hit lies on the cube's surface.
+        assert!((h.point.abs().max_element() - 1.0).abs() < 1e-5);
+    }
+}
