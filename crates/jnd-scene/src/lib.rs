@@ -2,14 +2,22 @@
 #![deny(missing_docs)]
 
 mod bvh;
+mod camera;
+mod error;
 mod geometry;
+mod gltf_import;
 pub mod ies;
 mod light;
 mod material;
 pub mod sampling;
+mod scene;
 
 pub use crate::bvh::{Bvh, Hit, Ray};
+pub use crate::camera::Camera;
+pub use crate::error::SceneError;
 pub use crate::geometry::{Bounds, Triangle, axis_aligned_box, quad};
+pub use crate::gltf_import::SUPPORTED_EXTENSIONS;
 pub use crate::ies::{IesError, IesProfile};
 pub use crate::light::{Light, LightSample, Photon, spot_attenuation, unit_luminance};
 pub use crate::material::{Kind, Material, Sample};
+pub use crate::scene::{Scene, SurfaceMaterial};

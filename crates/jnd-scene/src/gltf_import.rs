@@ -1,0 +1,300 @@
+//! glTF 2.0 import (`.gltf` with its buffers, or `.glb`).
+//!
+//! Meshes are flattened to world space through the node hierarchy; normals go through the
+//! inverse transpose, and mirroring transforms flip the winding so geometric and shading
+//! normals agree. Only triangle primitives are accepted: any other mode is an error naming
+//! the mesh and primitive, because silently dropping geometry would change the light.
+//! Texture images are not read yet; a textured material uses its `baseColorFactor`.
+//!
+//! Extensions: KHR_lights_punctual (candela, lux), KHR_materials_emissive_strength
+//! (luminance = emissiveFactor × strength, cd/m²), KHR_materials_transmission and
+//! KHR_materials_ior (dielectrics), and EXT_lights_ies on nodes:
+//! `{"EXT_lights_ies": {"light": i, "multiplier": m, "color": [r, g, b]}}` with the root's
+//! `{"EXT_lights_ies": {"lights": [{"uri": "profile.ies"}]}}` (paths relative to the file).
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use glam::{Mat3, Mat4, Vec2, Vec3};
+use jnd_image::Rgb;
+
+use crate::scene::SurfaceMaterial;
+use crate::{Camera, IesProfile, Light, Material, Scene, SceneError, Triangle, unit_luminance};
+
+/// The extensions jnd reads; any other in `extensionsRequired` is refused.
+pub const SUPPORTED_EXTENSIONS: &[&str] = &[
+    "KHR_lights_punctual",
+    "KHR_materials_emissive_strength",
+    "KHR_materials_transmission",
+    "KHR_materials_ior",
+    "EXT_lights_ies",
+];
+
+fn scale(c: Rgb, k: f32) -> Rgb {
+    c.map(|v| v * k)
+}
+
+impl Scene {
+    /// Loads a `.gltf` or `.glb` file.
+    pub fn load(path: &Path) -> Result<Scene, SceneError> {
+        let bytes = std::fs::read(path).map_err(|source| SceneError::Read { path: path.to_path_buf(), source })?;
+        let gltf_err = |what: &str| {
+            let path = path.to_path_buf();
+            let what = what.to_string();
+            move |source| SceneError::Gltf { path, what, source }
+        };
+        let bytes = strip_own_required_extensions(path, bytes)?;
+        let gltf = gltf::Gltf::from_slice(&bytes).map_err(gltf_err("not a valid glTF 2.0 file"))?;
+        let base = path.parent().unwrap_or(Path::new("."));
+        let buffers = gltf::import_buffers(&gltf.document, Some(base), gltf.blob.clone())
+            .map_err(gltf_err("cannot load a buffer"))?;
+        Importer { path, base, buffers: &buffers, ies: Vec::new() }.scene(&gltf.document)
+    }
+}
+
+/// Checks `extensionsRequired` against [`SUPPORTED_EXTENSIONS`] and removes the ones the
+/// gltf crate does not know (EXT_lights_ies), which jnd reads itself. Binary files are
+/// passed through (the gltf crate checks their requirements).
+fn strip_own_required_extensions(path: &Path, bytes: Vec<u8>) -> Result<Vec<u8>, SceneError> {
+    if bytes.starts_with(b"glTF") {
+        return Ok(bytes);
+    }
+    let Ok(mut json) = serde_json::from_slice::<serde_json::Value>(&bytes) else { return Ok(bytes) };
+    let Some(required) = json.get_mut("extensionsRequired").and_then(|r| r.as_array_mut()) else { return Ok(bytes) };
+    for ext in required.iter() {
+        let name = ext.as_str().unwrap_or_default();
+        if !SUPPORTED_EXTENSIONS.contains(&name) {
+            return Err(SceneError::UnsupportedExtension { path: path.to_path_buf(), extension: name.to_string() });
+        }
+    }
+    required.retain(|e| e.as_str() != Some("EXT_lights_ies"));
+    Ok(serde_json::to_vec(&json).unwrap_or(bytes))
+}
+
+struct Importer<'a> {
+    path: &'a Path,
+    base: &'a Path,
+    buffers: &'a [gltf::buffer::Data],
+    ies: Vec<Option<Arc<IesProfile>>>,
+}
+
+impl Importer<'_> {
+    fn scene(mut self, doc: &gltf::Document) -> Result<Scene, SceneError> {
+        let materials = doc.materials().map(|m| self.material(&m)).collect::<Vec<_>>();
+        let default_material = materials.len() as u32;
+        let mut materials = materials;
+        materials.push(SurfaceMaterial {
+            name: "default".into(),
+            material: Material::Lambertian { reflectance: [0.5; 3] },
+            emission: [0.0; 3],
+        });
+        self.ies = self.ies_profiles(doc)?;
+
+        let mut triangles = Vec::new();
+        let mut lights = Vec::new();
+        let mut cameras = Vec::new();
+        let roots: Vec<gltf::Node<'_>> = match doc.default_scene().or_else(|| doc.scenes().next()) {
+            Some(s) => s.nodes().collect(),
+            None => doc.nodes().collect(),
+        };
+        let mut stack: Vec<(gltf::Node<'_>, Mat4)> = roots.into_iter().map(|n| (n, Mat4::IDENTITY)).collect();
+        while let Some((node, parent)) = stack.pop() {
+            let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
+            if let Some(mesh) = node.mesh() {
+                self.mesh(&mesh, world, default_material, &mut triangles)?;
+            }
+            if let Some(light) = node.light() {
+                lights.push(self.punctual(&light, &node, world)?);
+            }
+            if let Some(l) = self.ies_light(&node, world)? {
+                lights.push(l);
+            }
+            if let Some(cam) = node.camera()
+                && let gltf::camera::Projection::Perspective(p) = cam.projection()
+            {
+                let forward = world.transform_vector3(Vec3::NEG_Z).normalize();
+                let up = world.transform_vector3(Vec3::Y);
+                let up = (up - up.dot(forward) * forward).normalize();
+                cameras.push(Camera {
+                    name: node.name().or(cam.name()).map_or_else(|| format!("camera {}", node.index()), String::from),
+                    position: world.transform_point3(Vec3::ZERO),
+                    forward,
+                    up,
+                    vertical_fov: p.yfov(),
+                    aspect_ratio: p.aspect_ratio(),
+                });
+            }
+            stack.extend(node.children().map(|c| (c, world)));
+        }
+        if triangles.is_empty() {
+            return Err(SceneError::NoGeometry { path: self.path.to_path_buf() });
+        }
+        Ok(Scene::new(triangles, materials, lights, cameras))
+    }
+
+    fn material(&self, m: &gltf::Material<'_>) -> SurfaceMaterial {
+        let pbr = m.pbr_metallic_roughness();
+        let [r, g, b, _] = pbr.base_color_factor();
+        let transmission = m.transmission().map_or(0.0, |t| t.transmission_factor());
+        let ior = m.ior().unwrap_or(1.5);
+        let strength = m.emissive_strength().unwrap_or(1.0);
+        SurfaceMaterial {
+            name: m.name().map_or_else(|| format!("material {}", m.index().unwrap_or(0)), String::from),
+            material: Material::from_metallic_roughness(
+                [r, g, b],
+                pbr.metallic_factor(),
+                pbr.roughness_factor(),
+                transmission,
+                ior,
+            ),
+            emission: scale(m.emissive_factor(), strength),
+        }
+    }
+
+    fn mesh(
+        &self,
+        mesh: &gltf::Mesh<'_>,
+        world: Mat4,
+        default_material: u32,
+        out: &mut Vec<Triangle>,
+    ) -> Result<(), SceneError> {
+        let mesh_name = mesh.name().map_or_else(|| format!("#{}", mesh.index()), String::from);
+        let normal_matrix = Mat3::from_mat4(world).inverse().transpose();
+        let mirrored = Mat3::from_mat4(world).determinant() < 0.0;
+        for (pi, prim) in mesh.primitives().enumerate() {
+            let bad = |reason: String| SceneError::Primitive {
+                path: self.path.to_path_buf(),
+                mesh: mesh_name.clone(),
+                primitive: pi,
+                reason,
+            };
+            if prim.mode() != gltf::mesh::Mode::Triangles {
+                return Err(bad(format!("mode {:?} is not supported (only triangles)", prim.mode())));
+            }
+            let reader = prim.reader(|b| self.buffers.get(b.index()).map(|d| &d.0[..]));
+            let positions: Vec<Vec3> = reader
+                .read_positions()
+                .ok_or_else(|| bad("has no POSITION attribute".into()))?
+                .map(Vec3::from)
+                .collect();
+            if let Some(i) = positions.iter().position(|p| !p.is_finite()) {
+                return Err(bad(format!("POSITION {i} is not finite: {}", positions[i])));
+            }
+            let normals: Option<Vec<Vec3>> = reader.read_normals().map(|n| n.map(Vec3::from).collect());
+            let uvs: Option<Vec<Vec2>> = reader.read_tex_coords(0).map(|t| t.into_f32().map(Vec2::from).collect());
+            let indices: Vec<u32> = match reader.read_indices() {
+                Some(i) => i.into_u32().collect(),
+                None => (0..positions.len() as u32).collect(),
+            };
+            if !indices.len().is_multiple_of(3) {
+                return Err(bad(format!("{} indices do not make whole triangles", indices.len())));
+            }
+            if let Some(&i) = indices.iter().find(|&&i| i as usize >= positions.len()) {
+                return Err(bad(format!("index {i} is out of range ({} vertices)", positions.len())));
+            }
+            let material = prim.material().index().map_or(default_material, |i| i as u32);
+            for tri in indices.chunks_exact(3) {
+                let mut idx = [tri[0] as usize, tri[1] as usize, tri[2] as usize];
+                if mirrored {
+                    idx.swap(1, 2);
+                }
+                let vertices = idx.map(|i| world.transform_point3(positions[i]));
+                let mut t = Triangle::flat(vertices, material);
+                if t.area() == 0.0 {
+                    continue;
+                }
+                if let Some(n) = &normals {
+                    t.normals = idx.map(|i| (normal_matrix * n[i]).normalize_or(t.geometric_normal()));
+                }
+                t.uvs = uvs.as_ref().map(|uv| idx.map(|i| uv[i]));
+                out.push(t);
+            }
+        }
+        Ok(())
+    }
+
+    fn punctual(
+        &self,
+        light: &gltf::khr_lights_punctual::Light<'_>,
+        node: &gltf::Node<'_>,
+        world: Mat4,
+    ) -> Result<Light, SceneError> {
+        use gltf::khr_lights_punctual::Kind;
+        let element = format!("node {:?} light {}", node.name().unwrap_or(""), light.index());
+        let intensity = light.intensity();
+        if !(intensity.is_finite() && intensity >= 0.0) {
+            return Err(SceneError::Light {
+                path: self.path.to_path_buf(),
+                element,
+                reason: format!("intensity {intensity} is not a non-negative number"),
+            });
+        }
+        let colour = scale(unit_luminance(light.color()), intensity);
+        let position = world.transform_point3(Vec3::ZERO);
+        let direction = world.transform_vector3(Vec3::NEG_Z).normalize();
+        Ok(match light.kind() {
+            Kind::Point => Light::Point { position, intensity: colour },
+            Kind::Directional => Light::Directional { direction, illuminance: colour },
+            Kind::Spot { inner_cone_angle, outer_cone_angle } => Light::Spot {
+                position,
+                direction,
+                intensity: colour,
+                cos_inner: inner_cone_angle.cos(),
+                cos_outer: outer_cone_angle.cos(),
+            },
+        })
+    }
+
+    fn ies_profiles(&self, doc: &gltf::Document) -> Result<Vec<Option<Arc<IesProfile>>>, SceneError> {
+        let Some(list) = doc.extension_value("EXT_lights_ies").and_then(|v| v.get("lights")).and_then(|l| l.as_array())
+        else {
+            return Ok(Vec::new());
+        };
+        list.iter()
+            .map(|entry| {
+                let Some(uri) = entry.get("uri").and_then(|u| u.as_str()) else { return Ok(None) };
+                let ies_path: PathBuf = self.base.join(uri);
+                let err = |source: Box<dyn std::error::Error + Send + Sync>| SceneError::Ies {
+                    path: self.path.to_path_buf(),
+                    ies: ies_path.clone(),
+                    source,
+                };
+                let text = std::fs::read_to_string(&ies_path).map_err(|e| err(Box::new(e)))?;
+                Ok(Some(Arc::new(IesProfile::parse(&text).map_err(|e| err(Box::new(e)))?)))
+            })
+            .collect()
+    }
+
+    fn ies_light(&self, node: &gltf::Node<'_>, world: Mat4) -> Result<Option<Light>, SceneError> {
+        let Some(ext) = node.extension_value("EXT_lights_ies") else { return Ok(None) };
+        let element = format!("node {:?} EXT_lights_ies", node.name().unwrap_or(""));
+        let index = ext.get("light").and_then(|l| l.as_u64()).ok_or_else(|| SceneError::Light {
+            path: self.path.to_path_buf(),
+            element: element.clone(),
+            reason: "has no \"light\" index".into(),
+        })? as usize;
+        let profile = self.ies.get(index).cloned().flatten().ok_or_else(|| SceneError::Light {
+            path: self.path.to_path_buf(),
+            element,
+            reason: format!("light {index} is not in the root's EXT_lights_ies list"),
+        })?;
+        let multiplier = ext.get("multiplier").and_then(|m| m.as_f64()).unwrap_or(1.0) as f32;
+        let colour = ext
+            .get("color")
+            .and_then(|c| c.as_array())
+            .map(|c| std::array::from_fn(|k| c.get(k).and_then(|v| v.as_f64()).unwrap_or(1.0) as f32))
+            .unwrap_or([1.0; 3]);
+        let orientation = Mat3::from_mat4(world);
+        let orientation = Mat3::from_cols(
+            orientation.x_axis.normalize(),
+            orientation.y_axis.normalize(),
+            orientation.z_axis.normalize(),
+        );
+        Ok(Some(Light::Goniometric {
+            position: world.transform_point3(Vec3::ZERO),
+            orientation,
+            profile,
+            tint: scale(unit_luminance(colour), multiplier),
+        }))
+    }
+}

@@ -1,0 +1,98 @@
+//! A scene: triangles, their materials and emission, lights, cameras, and the BVH.
+
+use jnd_image::{Rgb, luminance};
+
+use crate::{Bounds, Bvh, Camera, Light, Material, Triangle};
+
+/// A material as the scene uses it: its name, how it scatters, and what it emits.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SurfaceMaterial {
+    /// Name in the file (or its index).
+    pub name: String,
+    /// Scattering.
+    pub material: Material,
+    /// Emitted luminance (cd/m²) per channel; zero for non-emitters.
+    pub emission: Rgb,
+}
+
+/// Everything a lighting simulation needs, flattened to world space.
+#[derive(Debug)]
+pub struct Scene {
+    triangles: Vec<Triangle>,
+    materials: Vec<SurfaceMaterial>,
+    lights: Vec<Light>,
+    cameras: Vec<Camera>,
+    bvh: Bvh,
+}
+
+impl Scene {
+    /// A scene from its parts. Every triangle whose material emits becomes an area light
+    /// (appended to `lights`); the BVH is built here, once.
+    ///
+    /// # Panics
+    /// When a triangle names a material index that `materials` does not have.
+    pub fn new(
+        triangles: Vec<Triangle>,
+        materials: Vec<SurfaceMaterial>,
+        mut lights: Vec<Light>,
+        cameras: Vec<Camera>,
+    ) -> Self {
+        for (i, t) in triangles.iter().enumerate() {
+            let m = &materials[t.material as usize];
+            if luminance(m.emission) > 0.0 {
+                lights.push(Light::Area { triangle: i as u32, vertices: t.vertices, luminance: m.emission });
+            }
+        }
+        let bvh = Bvh::build(&triangles);
+        Self { triangles, materials, lights, cameras, bvh }
+    }
+
+    /// The triangles.
+    pub fn triangles(&self) -> &[Triangle] {
+        &self.triangles
+    }
+
+    /// The materials, indexed by `Triangle::material`.
+    pub fn materials(&self) -> &[SurfaceMaterial] {
+        &self.materials
+    }
+
+    /// The material of triangle `t`.
+    pub fn material_of(&self, t: u32) -> &SurfaceMaterial {
+        &self.materials[self.triangles[t as usize].material as usize]
+    }
+
+    /// The lights, area lights last.
+    pub fn lights(&self) -> &[Light] {
+        &self.lights
+    }
+
+    /// The cameras of the file.
+    pub fn cameras(&self) -> &[Camera] {
+        &self.cameras
+    }
+
+    /// The camera named `name`, or the first one, or one framing the scene.
+    pub fn camera(&self, name: Option<&str>) -> Option<Camera> {
+        match name {
+            Some(n) => self.cameras.iter().find(|c| c.name == n).cloned(),
+            None => Some(self.cameras.first().cloned().unwrap_or_else(|| Camera::framing(&self.bounds()))),
+        }
+    }
+
+    /// The ray queries.
+    pub fn bvh(&self) -> &Bvh {
+        &self.bvh
+    }
+
+    /// The bounding box of all triangles.
+    pub fn bounds(&self) -> Bounds {
+        Bounds::around(self.triangles.iter().flat_map(|t| t.vertices))
+            .unwrap_or(Bounds { min: glam::Vec3::ZERO, max: glam::Vec3::ZERO })
+    }
+
+    /// Total flux of the lights that have one (lm).
+    pub fn total_flux(&self) -> f64 {
+        self.lights.iter().filter_map(Light::flux).sum()
+    }
+}

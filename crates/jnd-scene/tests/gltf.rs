@@ -1,0 +1,227 @@
+//! glTF import: transforms, lights, materials, and bad files.
+
+use std::path::{Path, PathBuf};
+
+use glam::{Quat, Vec3};
+use jnd_scene::{Light, Scene, SceneError};
+use serde_json::{Value, json};
+
+fn base64(data: &[u8]) -> String {
+    const T: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut s = String::new();
+    for c in data.chunks(3) {
+        let n =
+            (u32::from(c[0]) << 16) | (u32::from(*c.get(1).unwrap_or(&0)) << 8) | u32::from(*c.get(2).unwrap_or(&0));
+        for k in 0..4 {
+            if k <= c.len() {
+                s.push(T[(n >> (18 - 6 * k) & 63) as usize] as char);
+            } else {
+                s.push('=');
+            }
+        }
+    }
+    s
+}
+
+/// A glTF document with one mesh of `positions` (and `indices`), `extra` merged into the
+/// root, the mesh's node carrying `node`.
+fn document(positions: &[[f32; 3]], indices: &[u32], node: Value, extra: Value, buffer_uri: Option<&str>) -> Value {
+    let mut bytes: Vec<u8> = positions.iter().flatten().flat_map(|v| v.to_le_bytes()).collect();
+    let pos_len = bytes.len();
+    bytes.extend(indices.iter().flat_map(|i| i.to_le_bytes()));
+    let finite: Vec<&[f32; 3]> = positions.iter().filter(|p| p.iter().all(|v| v.is_finite())).collect();
+    let min: Vec<f32> = (0..3).map(|k| finite.iter().map(|p| p[k]).fold(f32::INFINITY, f32::min)).collect();
+    let max: Vec<f32> = (0..3).map(|k| finite.iter().map(|p| p[k]).fold(f32::NEG_INFINITY, f32::max)).collect();
+    let uri =
+        buffer_uri.map_or_else(|| format!("data:application/octet-stream;base64,{}", base64(&bytes)), String::from);
+    let mut node = node;
+    node["mesh"] = json!(0);
+    let mut doc = json!({
+        "asset": {"version": "2.0"},
+        "scene": 0,
+        "scenes": [{"nodes": [0]}],
+        "nodes": [node],
+        "meshes": [{"name": "walls", "primitives": [{"attributes": {"POSITION": 0}, "indices": 1, "material": 0}]}],
+        "materials": [{"name": "grey", "pbrMetallicRoughness": {"baseColorFactor": [0.5, 0.5, 0.5, 1.0], "metallicFactor": 0.0, "roughnessFactor": 1.0}}],
+        "buffers": [{"byteLength": bytes.len(), "uri": uri}],
+        "bufferViews": [
+            {"buffer": 0, "byteOffset": 0, "byteLength": pos_len},
+            {"buffer": 0, "byteOffset": pos_len, "byteLength": bytes.len() - pos_len}
+        ],
+        "accessors": [
+            {"bufferView": 0, "componentType": 5126, "count": positions.len(), "type": "VEC3", "min": min, "max": max},
+            {"bufferView": 1, "componentType": 5125, "count": indices.len(), "type": "SCALAR"}
+        ]
+    });
+    if let (Some(d), Some(e)) = (doc.as_object_mut(), extra.as_object()) {
+        for (k, v) in e {
+            d.insert(k.clone(), v.clone());
+        }
+    }
+    doc
+}
+
+const TRI: [[f32; 3]; 3] = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
+
+fn write(dir: &Path, name: &str, doc: &Value) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, serde_json::to_vec_pretty(doc).unwrap()).unwrap();
+    p
+}
+
+#[test]
+fn node_transforms_move_rotate_and_scale_and_normals_stay_perpendicular() {
+    let dir = tempfile::tempdir().unwrap();
+    let rotation = Quat::from_rotation_y(std::f32::consts::FRAC_PI_2);
+    let node = json!({"translation": [1.0, 2.0, 3.0], "rotation": rotation.to_array(), "scale": [2.0, 1.0, 0.5]});
+    let doc = document(&TRI, &[0, 1, 2], node, json!({}), None);
+    let scene = Scene::load(&write(dir.path(), "t.gltf", &doc)).unwrap();
+    let t = scene.triangles()[0];
+    // x' = R (S x) + T: (1,0,0) → scale (2,0,0) → rotate about y by 90° → (0,0,−2) → (1,2,1).
+    let expect = [Vec3::new(1.0, 2.0, 3.0), Vec3::new(1.0, 2.0, 1.0), Vec3::new(1.0, 3.0, 3.0)];
+    for (v, e) in t.vertices.iter().zip(expect) {
+        assert!((*v - e).length() < 1e-5, "{v} vs {e}");
+    }
+    let n = t.geometric_normal();
+    assert!(n.dot(t.vertices[1] - t.vertices[0]).abs() < 1e-5 && n.dot(t.vertices[2] - t.vertices[0]).abs() < 1e-5);
+    assert!((t.normals[0] - n).length() < 1e-5);
+}
+
+#[test]
+fn mirroring_transforms_keep_normals_consistent() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut doc = document(&TRI, &[0, 1, 2], json!({"scale": [-1.0, 1.0, 1.0]}), json!({}), None);
+    // Give the vertices shading normals +z, so the mirrored geometric normal must follow.
+    doc["meshes"][0]["primitives"][0]["attributes"]["NORMAL"] = json!(2);
+    let normals: Vec<u8> = (0..3).flat_map(|_| [0f32, 0.0, 1.0]).flat_map(|v| v.to_le_bytes()).collect();
+    doc["buffers"]
+        .as_array_mut()
+        .unwrap()
+        .push(json!({"byteLength": 36, "uri": format!("data:application/octet-stream;base64,{}", base64(&normals))}));
+    doc["bufferViews"].as_array_mut().unwrap().push(json!({"buffer": 1, "byteLength": 36}));
+    doc["accessors"]
+        .as_array_mut()
+        .unwrap()
+        .push(json!({"bufferView": 2, "componentType": 5126, "count": 3, "type": "VEC3"}));
+    let scene = Scene::load(&write(dir.path(), "m.gltf", &doc)).unwrap();
+    let t = scene.triangles()[0];
+    assert!(t.geometric_normal().dot(t.normals[0]) > 0.99, "{} vs {}", t.geometric_normal(), t.normals[0]);
+}
+
+#[test]
+fn punctual_emissive_and_ies_lights_report_their_flux() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("down.ies"),
+        "IESNA:LM-63-2002\nTILT=NONE\n1 -1 10 3 1 1 2 0 0 0\n1 1 10\n0 45 90\n0\n300 150 0\n",
+    )
+    .unwrap();
+    let extra = json!({
+        "extensionsUsed": ["KHR_lights_punctual", "KHR_materials_emissive_strength", "EXT_lights_ies"],
+        "extensionsRequired": ["EXT_lights_ies"],
+        "extensions": {
+            "KHR_lights_punctual": {"lights": [
+                {"type": "point", "intensity": 100.0, "color": [1.0, 0.5, 0.25]},
+                {"type": "spot", "intensity": 50.0, "spot": {"innerConeAngle": 0.3, "outerConeAngle": 0.6}},
+                {"type": "directional", "intensity": 1000.0}
+            ]},
+            "EXT_lights_ies": {"lights": [{"uri": "down.ies"}]}
+        }
+    });
+    let mut doc = document(&TRI, &[0, 1, 2], json!({}), extra, None);
+    doc["materials"][0]["emissiveFactor"] = json!([1.0, 1.0, 1.0]);
+    doc["materials"][0]["extensions"] = json!({"KHR_materials_emissive_strength": {"emissiveStrength": 200.0}});
+    let nodes = doc["nodes"].as_array_mut().unwrap();
+    nodes.push(json!({"translation": [0.0, 2.0, 0.0], "extensions": {"KHR_lights_punctual": {"light": 0}}}));
+    nodes.push(json!({"extensions": {"KHR_lights_punctual": {"light": 1}}}));
+    nodes.push(json!({"extensions": {"KHR_lights_punctual": {"light": 2}}}));
+    nodes.push(
+        json!({"translation": [0.0, 3.0, 0.0], "extensions": {"EXT_lights_ies": {"light": 0, "multiplier": 2.0}}}),
+    );
+    doc["scenes"][0]["nodes"] = json!([0, 1, 2, 3, 4]);
+    let scene = Scene::load(&write(dir.path(), "lights.gltf", &doc)).unwrap();
+    let pi = std::f64::consts::PI;
+    let find = |f: fn(&Light) -> bool| scene.lights().iter().find(|l| f(l)).unwrap().clone();
+
+    let point = find(|l| matches!(l, Light::Point { .. }));
+    assert!((point.flux().unwrap() - 400.0 * pi).abs() < 1e-3, "colour must not change the lumens");
+    if let Light::Point { position, intensity } = point {
+        assert_eq!(position, Vec3::new(0.0, 2.0, 0.0));
+        assert!(intensity[0] > intensity[2], "the tint is kept");
+    }
+    let spot = find(|l| matches!(l, Light::Spot { .. }));
+    let (ci, co) = (0.3f64.cos(), 0.6f64.cos());
+    assert!((spot.flux().unwrap() - 2.0 * pi * 50.0 * ((1.0 - ci) + (ci - co) / 3.0)).abs() < 1e-3);
+    assert!(find(|l| matches!(l, Light::Directional { .. })).flux().is_none());
+    // The emissive triangle: Φ = π L A = π · 200 · 0.5.
+    let area = find(|l| matches!(l, Light::Area { .. }));
+    assert!((area.flux().unwrap() - pi * 100.0).abs() < 1e-3);
+    // IES: I(γ) = 300 (1 − γ/45°) up to 45° then 150 (1 − (γ − 45°)/45°), ×10 ×2.
+    let ies = find(|l| matches!(l, Light::Goniometric { .. }));
+    let numeric: f64 = (0..9000)
+        .map(|i| {
+            let g = (i as f64 + 0.5) * 0.01f64;
+            let c = if g < 45.0 { 300.0 - 150.0 * g / 45.0 } else { 150.0 - 150.0 * (g - 45.0) / 45.0 };
+            c * 20.0 * 2.0 * pi * g.to_radians().sin() * 0.01f64.to_radians()
+        })
+        .sum();
+    assert!((ies.flux().unwrap() - numeric).abs() / numeric < 0.005, "{} vs {numeric}", ies.flux().unwrap());
+}
+
+fn load_err(dir: &Path, name: &str, doc: &Value) -> String {
+    let path = write(dir, name, doc);
+    let err = Scene::load(&path).unwrap_err();
+    let msg = err.to_string();
+    assert!(msg.contains(name), "the message must name the file: {msg}");
+    msg
+}
+
+#[test]
+fn bad_files_name_the_file_and_the_element() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let missing_bin = document(&TRI, &[0, 1, 2], json!({}), json!({}), Some("gone.bin"));
+    let msg = load_err(d, "nobin.gltf", &missing_bin);
+    assert!(msg.contains("buffer"), "{msg}");
+
+    let mut lines = document(&TRI, &[0, 1, 2], json!({}), json!({}), None);
+    lines["meshes"][0]["primitives"][0]["mode"] = json!(1);
+    let msg = load_err(d, "lines.gltf", &lines);
+    assert!(msg.contains("mesh \"walls\" primitive 0") && msg.contains("Lines"), "{msg}");
+
+    let nan =
+        document(&[[0.0, 0.0, 0.0], [f32::NAN, 0.0, 0.0], [0.0, 1.0, 0.0]], &[0, 1, 2], json!({}), json!({}), None);
+    let msg = load_err(d, "nan.gltf", &nan);
+    assert!(msg.contains("POSITION 1 is not finite"), "{msg}");
+
+    let out_of_range = document(&TRI, &[0, 1, 7], json!({}), json!({}), None);
+    let msg = load_err(d, "range.gltf", &out_of_range);
+    assert!(msg.contains("index 7 is out of range"), "{msg}");
+
+    let ext = document(
+        &TRI,
+        &[0, 1, 2],
+        json!({}),
+        json!({"extensionsUsed": ["KHR_draco_mesh_compression"], "extensionsRequired": ["KHR_draco_mesh_compression"]}),
+        None,
+    );
+    let msg = load_err(d, "draco.gltf", &ext);
+    assert!(msg.contains("KHR_draco_mesh_compression"), "{msg}");
+
+    let err = Scene::load(&d.join("absent.gltf")).unwrap_err();
+    assert!(matches!(err, SceneError::Read { .. }));
+    std::fs::write(d.join("junk.gltf"), b"{ not json").unwrap();
+    assert!(matches!(Scene::load(&d.join("junk.gltf")).unwrap_err(), SceneError::Gltf { .. }));
+}
+
+#[test]
+fn a_scene_without_a_camera_gets_one_that_frames_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene =
+        Scene::load(&write(dir.path(), "c.gltf", &document(&TRI, &[0, 1, 2], json!({}), json!({}), None))).unwrap();
+    assert!(scene.cameras().is_empty());
+    let cam = scene.camera(None).unwrap();
+    let centre = scene.bounds().centre();
+    assert!((centre - cam.position).normalize().dot(cam.forward) > 0.999);
+    assert!(scene.camera(Some("nope")).is_none());
+}
