@@ -247,3 +247,38 @@ fn vdp_refuses_mismatched_and_non_finite_images() {
     assert_eq!(jnd(&["vdp", arg(&a), arg(&a), "--ppd", "0"]).status.code(), Some(2));
     assert_eq!(jnd(&["vdp", arg(&a), arg(&a), "--ppd", "30", "--display-diagonal", "0.3"]).status.code(), Some(2));
 }
+
+fn bundled(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes").join(name)
+}
+
+#[test]
+fn info_summarises_a_scene() {
+    let out = jnd(&["info", bundled("analytic-cube.gltf").to_str().unwrap(), "--json"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["triangles"], 768);
+    assert_eq!(v["materials"]["diffuse"], 1);
+    let lumens = v["total_lumens"].as_f64().unwrap();
+    assert!((lumens - 400.0 * std::f64::consts::PI).abs() < 1e-3, "{lumens}");
+    assert_eq!(v["bounds"]["max"], serde_json::json!([1.0, 1.0, 1.0]));
+}
+
+#[test]
+fn info_refuses_broken_scenes_with_exit_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(bundled("analytic-cube.gltf")).unwrap();
+    let cases = [
+        ("nobin.gltf", text.clone(), "buffer"),
+        ("draco.gltf", text.replacen("\"asset\"", "\"extensionsRequired\": [\"KHR_draco_mesh_compression\"], \"extensionsUsed\": [\"KHR_draco_mesh_compression\"], \"asset\"", 1), "KHR_draco_mesh_compression"),
+        ("broken.gltf", "{ \"asset\": ".to_string(), "not a valid glTF"),
+    ];
+    for (name, body, why) in cases {
+        let path = dir.path().join(name);
+        std::fs::write(&path, body).unwrap();
+        let out = jnd(&["info", arg(&path)]);
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(2), "{name}: {err}");
+        assert!(err.contains(name) && err.contains(why), "{name}: {err}");
+    }
+}

@@ -33,6 +33,13 @@ impl From<jnd_image::ImageError> for Failure {
     }
 }
 
+/// A scene file that cannot be used is bad input.
+impl From<jnd_scene::SceneError> for Failure {
+    fn from(e: jnd_scene::SceneError) -> Self {
+        Self::input(e)
+    }
+}
+
 /// Unclassified errors are internal failures.
 impl From<anyhow::Error> for Failure {
     fn from(error: anyhow::Error) -> Self {

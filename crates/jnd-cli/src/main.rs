@@ -25,7 +25,8 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
-    /// Summarise an image: size, layers, luminance statistics, NaN and infinite pixels.
+    /// Summarise an image (size, layers, luminance statistics, NaN and infinite pixels) or a
+    /// glTF scene (triangles, materials, lights and their lumens, cameras, bounds).
     Info(cmd::info::Args),
     /// Tone-map a scene-referred image (EXR or Radiance HDR, cd/m²) to an 8-bit PNG.
     Tonemap(cmd::tonemap::Args),

@@ -10,7 +10,7 @@ use crate::failure::Failure;
 /// Flags of `jnd info`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// The image (.exr, .hdr, .png, .jpg).
+    /// The image (.exr, .hdr, .png, .jpg) or scene (.gltf, .glb).
     pub file: PathBuf,
     /// Print one JSON object instead of text.
     #[arg(long)]
@@ -35,6 +35,10 @@ struct LayerSummary {
 /// Runs `jnd info`.
 pub fn run(args: &Args, limits: &ReadLimits) -> Result<(), Failure> {
     let path = &args.file;
+    let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    if matches!(ext.as_deref(), Some("gltf" | "glb")) {
+        return scene_info(args);
+    }
     let format =
         Format::from_path(path).ok_or_else(|| jnd_image::ImageError::UnknownExtension { path: path.clone() })?;
     let display =
@@ -127,4 +131,88 @@ fn summary(
         infinite: nf.map_or(0, |n| n.infinite_pixels),
         first_bad: nf.map(|n| n.first),
     }
+}
+
+/// `jnd info SCENE.gltf`.
+fn scene_info(args: &Args) -> Result<(), Failure> {
+    use jnd_scene::{Kind, Light, Scene};
+    let scene = Scene::load(&args.file)?;
+    let mut kinds = [0usize; 3];
+    let mut emissive = 0;
+    let used: std::collections::BTreeSet<u32> = scene.triangles().iter().map(|t| t.material).collect();
+    for m in used.iter().map(|&i| &scene.materials()[i as usize]) {
+        kinds[match m.material.kind() {
+            Kind::Diffuse => 0,
+            Kind::Specular => 1,
+            Kind::Glossy => 2,
+        }] += 1;
+        emissive += usize::from(jnd_image::luminance(m.emission) > 0.0);
+    }
+    let names = ["point", "spot", "directional", "area", "goniometric"];
+    let mut count = [0usize; 5];
+    let mut lumens = [0f64; 5];
+    let mut lux = 0f64;
+    for l in scene.lights() {
+        let k = match l {
+            Light::Point { .. } => 0,
+            Light::Spot { .. } => 1,
+            Light::Directional { illuminance, .. } => {
+                lux += f64::from(jnd_image::luminance(*illuminance));
+                2
+            }
+            Light::Area { .. } => 3,
+            Light::Goniometric { .. } => 4,
+        };
+        count[k] += 1;
+        lumens[k] += l.flux().unwrap_or(0.0);
+    }
+    let b = scene.bounds();
+    let cameras: Vec<&str> = scene.cameras().iter().map(|c| c.name.as_str()).collect();
+    if args.json {
+        let lights: Vec<_> = (0..5)
+            .filter(|&k| count[k] > 0)
+            .map(|k| {
+                if k == 2 {
+                    json!({"kind": names[k], "count": count[k], "lux": lux})
+                } else {
+                    json!({"kind": names[k], "count": count[k], "lumens": lumens[k]})
+                }
+            })
+            .collect();
+        println!(
+            "{}",
+            json!({
+                "file": args.file.display().to_string(),
+                "triangles": scene.triangles().len(),
+                "materials": {"diffuse": kinds[0], "specular": kinds[1], "glossy": kinds[2], "emissive": emissive},
+                "lights": lights,
+                "total_lumens": scene.total_flux(),
+                "cameras": cameras,
+                "bounds": {"min": b.min.to_array(), "max": b.max.to_array()},
+            })
+        );
+        return Ok(());
+    }
+    println!("{}: glTF scene, {} triangles", args.file.display(), scene.triangles().len());
+    println!(
+        "  materials in use: {} diffuse, {} specular, {} glossy ({} emissive)",
+        kinds[0], kinds[1], kinds[2], emissive
+    );
+    for k in (0..5).filter(|&k| count[k] > 0) {
+        if k == 2 {
+            println!("  lights: {} directional, {lux:.1} lux in all", count[k]);
+        } else {
+            println!("  lights: {} {}, {:.1} lm in all", count[k], names[k], lumens[k]);
+        }
+    }
+    println!("  total flux: {:.1} lm", scene.total_flux());
+    println!(
+        "  cameras: {}",
+        if cameras.is_empty() { "none (a default camera frames the scene)".into() } else { cameras.join(", ") }
+    );
+    println!(
+        "  bounds: ({:.3}, {:.3}, {:.3}) to ({:.3}, {:.3}, {:.3}) m",
+        b.min.x, b.min.y, b.min.z, b.max.x, b.max.y, b.max.z
+    );
+    Ok(())
 }

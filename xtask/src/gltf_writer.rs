@@ -1,0 +1,123 @@
+//! A small glTF 2.0 writer for the bundled scenes: one `.gltf` (JSON) and one `.bin`,
+//! byte-for-byte the same on every run (no maps with random order, no timestamps).
+
+use std::path::Path;
+
+use anyhow::{Context, Result};
+use serde_json::{Value, json};
+
+/// A scene under construction.
+#[derive(Default)]
+pub struct GltfWriter {
+    bin: Vec<u8>,
+    buffer_views: Vec<Value>,
+    accessors: Vec<Value>,
+    meshes: Vec<Value>,
+    materials: Vec<Value>,
+    nodes: Vec<Value>,
+    lights: Vec<Value>,
+    extensions_used: Vec<&'static str>,
+}
+
+impl GltfWriter {
+    fn view(&mut self, bytes: &[u8]) -> usize {
+        while self.bin.len() % 4 != 0 {
+            self.bin.push(0);
+        }
+        self.buffer_views.push(json!({"buffer": 0, "byteOffset": self.bin.len(), "byteLength": bytes.len()}));
+        self.bin.extend_from_slice(bytes);
+        self.buffer_views.len() - 1
+    }
+
+    /// A Lambertian material of linear RGB reflectance `rho`, optionally emitting luminance
+    /// `emission` (cd/m²) through KHR_materials_emissive_strength.
+    pub fn lambertian(&mut self, name: &str, rho: [f32; 3], emission: Option<f32>) -> usize {
+        let mut m = json!({
+            "name": name,
+            "pbrMetallicRoughness": {"baseColorFactor": [rho[0], rho[1], rho[2], 1.0], "metallicFactor": 0.0, "roughnessFactor": 1.0}
+        });
+        if let Some(l) = emission {
+            m["emissiveFactor"] = json!([1.0, 1.0, 1.0]);
+            m["extensions"] = json!({"KHR_materials_emissive_strength": {"emissiveStrength": l}});
+            self.use_extension("KHR_materials_emissive_strength");
+        }
+        self.materials.push(m);
+        self.materials.len() - 1
+    }
+
+    fn use_extension(&mut self, e: &'static str) {
+        if !self.extensions_used.contains(&e) {
+            self.extensions_used.push(e);
+        }
+    }
+
+    /// A mesh node from world-space triangles (flat normals), all of one material.
+    pub fn mesh(&mut self, name: &str, triangles: &[[[f32; 3]; 3]], material: usize) {
+        let mut positions = Vec::with_capacity(triangles.len() * 36);
+        let mut normals = Vec::with_capacity(triangles.len() * 36);
+        let (mut min, mut max) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+        for t in triangles {
+            let e1 = [t[1][0] - t[0][0], t[1][1] - t[0][1], t[1][2] - t[0][2]];
+            let e2 = [t[2][0] - t[0][0], t[2][1] - t[0][1], t[2][2] - t[0][2]];
+            let n = [e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]];
+            let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+            for v in t {
+                for k in 0..3 {
+                    positions.extend_from_slice(&v[k].to_le_bytes());
+                    normals.extend_from_slice(&(n[k] / len).to_le_bytes());
+                    min[k] = min[k].min(v[k]);
+                    max[k] = max[k].max(v[k]);
+                }
+            }
+        }
+        let count = triangles.len() * 3;
+        let pv = self.view(&positions);
+        self.accessors.push(
+            json!({"bufferView": pv, "componentType": 5126, "count": count, "type": "VEC3", "min": min, "max": max}),
+        );
+        let nv = self.view(&normals);
+        self.accessors.push(json!({"bufferView": nv, "componentType": 5126, "count": count, "type": "VEC3"}));
+        let (pa, na) = (self.accessors.len() - 2, self.accessors.len() - 1);
+        self.meshes.push(
+            json!({"name": name, "primitives": [{"attributes": {"POSITION": pa, "NORMAL": na}, "material": material}]}),
+        );
+        self.nodes.push(json!({"name": name, "mesh": self.meshes.len() - 1}));
+    }
+
+    /// An isotropic point light of `candela` at `position`.
+    pub fn point_light(&mut self, name: &str, position: [f32; 3], candela: f32) {
+        self.use_extension("KHR_lights_punctual");
+        self.lights.push(json!({"name": name, "type": "point", "intensity": candela, "color": [1.0, 1.0, 1.0]}));
+        self.nodes.push(json!({"name": name, "translation": position, "extensions": {"KHR_lights_punctual": {"light": self.lights.len() - 1}}}));
+    }
+
+    /// Writes `dir/name.gltf` and `dir/name.bin`.
+    pub fn write(self, dir: &Path, name: &str, generator: &str) -> Result<()> {
+        let bin_name = format!("{name}.bin");
+        let mut doc = json!({
+            "asset": {"version": "2.0", "generator": generator},
+            "scene": 0,
+            "scenes": [{"nodes": (0..self.nodes.len()).collect::<Vec<_>>()}],
+            "nodes": self.nodes,
+            "meshes": self.meshes,
+            "materials": self.materials,
+            "accessors": self.accessors,
+            "bufferViews": self.buffer_views,
+            "buffers": [{"byteLength": self.bin.len(), "uri": bin_name}],
+        });
+        if !self.extensions_used.is_empty() {
+            doc["extensionsUsed"] = json!(self.extensions_used);
+        }
+        if !self.lights.is_empty() {
+            doc["extensions"] = json!({"KHR_lights_punctual": {"lights": self.lights}});
+        }
+        let json_path = dir.join(format!("{name}.gltf"));
+        let mut text = serde_json::to_string_pretty(&doc)?;
+        text.push('\n');
+        jnd_image::write_bytes_atomically(&dir.join(&bin_name), &self.bin)
+            .with_context(|| format!("writing {bin_name}"))?;
+        jnd_image::write_bytes_atomically(&json_path, text.as_bytes())
+            .with_context(|| format!("writing {}", json_path.display()))?;
+        Ok(())
+    }
+}
