@@ -16,6 +16,7 @@ pub struct GltfWriter {
     materials: Vec<Value>,
     nodes: Vec<Value>,
     lights: Vec<Value>,
+    cameras: Vec<Value>,
     extensions_used: Vec<&'static str>,
 }
 
@@ -43,6 +44,32 @@ impl GltfWriter {
         }
         self.materials.push(m);
         self.materials.len() - 1
+    }
+
+    /// A perfect mirror of reflectance `r`.
+    pub fn mirror(&mut self, name: &str, r: f32) -> usize {
+        self.materials.push(json!({
+            "name": name,
+            "pbrMetallicRoughness": {"baseColorFactor": [r, r, r, 1.0], "metallicFactor": 1.0, "roughnessFactor": 0.0}
+        }));
+        self.materials.len() - 1
+    }
+
+    /// An emitter of luminance `luminance` (cd/m²) and colour `colour` (unit luminance), with
+    /// Lambertian reflectance `rho`.
+    pub fn emitter(&mut self, name: &str, rho: [f32; 3], colour: [f32; 3], luminance: f32) -> usize {
+        let m = self.lambertian(name, rho, Some(luminance));
+        self.materials[m]["emissiveFactor"] = json!(colour);
+        m
+    }
+
+    /// A perspective camera at `position` looking along the −z axis of a node rotated by
+    /// `rotation` (unit quaternion x, y, z, w), vertical field of view `yfov` radians.
+    pub fn camera(&mut self, name: &str, position: [f32; 3], rotation: [f32; 4], yfov: f32) {
+        self.cameras.push(json!({"name": name, "type": "perspective", "perspective": {"yfov": yfov, "znear": 0.01, "aspectRatio": 1.0}}));
+        self.nodes.push(
+            json!({"name": name, "translation": position, "rotation": rotation, "camera": self.cameras.len() - 1}),
+        );
     }
 
     fn use_extension(&mut self, e: &'static str) {
@@ -105,6 +132,9 @@ impl GltfWriter {
             "bufferViews": self.buffer_views,
             "buffers": [{"byteLength": self.bin.len(), "uri": bin_name}],
         });
+        if !self.cameras.is_empty() {
+            doc["cameras"] = json!(self.cameras);
+        }
         if !self.extensions_used.is_empty() {
             doc["extensionsUsed"] = json!(self.extensions_used);
         }

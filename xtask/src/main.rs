@@ -4,6 +4,7 @@
 //!   deterministically (the same bytes on every run).
 
 mod gltf_writer;
+mod scenes;
 
 use std::path::{Path, PathBuf};
 
@@ -28,44 +29,9 @@ fn scenes(dir: &Path) -> Result<()> {
     let (beauty, illuminance) = point_light_floor();
     write_exr(&path, &[Layer::rgb("beauty", beauty), Layer::gray("illuminance", illuminance)])?;
     println!("wrote {}", path.display());
-    analytic_cube(dir)?;
-    println!("wrote {}", dir.join("analytic-cube.gltf").display());
+    scenes::write_all(dir)?;
+    println!("wrote the glTF scenes into {}", dir.display());
     Ok(())
-}
-
-/// The analytic cube of ALGORITHMS.md §6: the inside of a 2 m cube centred at the origin,
-/// Lambertian walls of ρ = 0.5 facing in, an isotropic 100 cd point light at the centre.
-/// Each wall is an 8 × 8 grid of quads so lighting meshes start from reasonable elements.
-fn analytic_cube(dir: &Path) -> Result<()> {
-    const N: usize = 8;
-    let mut w = gltf_writer::GltfWriter::default();
-    let walls = w.lambertian("walls rho 0.5", [0.5, 0.5, 0.5], None);
-    let mut tris = Vec::new();
-    // For each face: the fixed axis, its coordinate, and the two in-plane axes ordered so
-    // that (a × b) points into the cube.
-    for (axis, side) in [(0usize, -1.0f32), (0, 1.0), (1, -1.0), (1, 1.0), (2, -1.0), (2, 1.0)] {
-        let (mut a, mut b) = ((axis + 1) % 3, (axis + 2) % 3);
-        if side > 0.0 {
-            std::mem::swap(&mut a, &mut b);
-        }
-        let at = |i: usize, j: usize| {
-            let mut p = [0.0f32; 3];
-            p[axis] = side;
-            p[a] = -1.0 + 2.0 * i as f32 / N as f32;
-            p[b] = -1.0 + 2.0 * j as f32 / N as f32;
-            p
-        };
-        for i in 0..N {
-            for j in 0..N {
-                let (p00, p10, p11, p01) = (at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
-                tris.push([p00, p10, p11]);
-                tris.push([p00, p11, p01]);
-            }
-        }
-    }
-    w.mesh("cube walls", &tris, walls);
-    w.point_light("isotropic 100 cd", [0.0, 0.0, 0.0], 100.0);
-    w.write(dir, "analytic-cube", "jnd xtask scenes")
 }
 
 /// A floor seen from straight above, lit by an isotropic point light, in cd/m².
@@ -126,7 +92,7 @@ mod tests {
     #[test]
     fn the_analytic_cube_faces_in_and_holds_a_100_cd_light() {
         let dir = tempfile::tempdir().unwrap();
-        analytic_cube(dir.path()).unwrap();
+        scenes::analytic_cube(dir.path()).unwrap();
         let text = std::fs::read_to_string(dir.path().join("analytic-cube.gltf")).unwrap();
         let doc: serde_json::Value = serde_json::from_str(&text).unwrap();
         assert_eq!(doc["extensions"]["KHR_lights_punctual"]["lights"][0]["intensity"], 100.0);

@@ -1,0 +1,372 @@
+//! The bundled glTF scenes. Units: metres, candela, cd/m²; provenance in `scenes/README.md`.
+
+use std::f32::consts::PI;
+use std::path::Path;
+
+use anyhow::Result;
+
+use crate::gltf_writer::GltfWriter;
+
+type Tri = [[f32; 3]; 3];
+
+const GENERATOR: &str = "jnd xtask scenes";
+
+/// Writes every glTF scene into `dir`.
+pub fn write_all(dir: &Path) -> Result<()> {
+    analytic_cube(dir)?;
+    sphere(dir)?;
+    mirror_hemisphere(dir)?;
+    mirror_quarter_sphere(dir)?;
+    cornell_box(dir)?;
+    Ok(())
+}
+
+/// Orients `t` so its normal points towards `inside` (or away, for `outward`).
+fn orient(t: Tri, reference: [f32; 3], outward: bool) -> Tri {
+    let e1 = sub(t[1], t[0]);
+    let e2 = sub(t[2], t[0]);
+    let n = cross(e1, e2);
+    let c =
+        [(t[0][0] + t[1][0] + t[2][0]) / 3.0, (t[0][1] + t[1][1] + t[2][1]) / 3.0, (t[0][2] + t[1][2] + t[2][2]) / 3.0];
+    let towards = dot(n, sub(reference, c)) > 0.0;
+    if towards != outward { t } else { [t[0], t[2], t[1]] }
+}
+
+fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+fn cross(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+
+fn dot(a: [f32; 3], b: [f32; 3]) -> f32 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// The analytic cube of ALGORITHMS.md §6: the inside of a 2 m cube centred at the origin,
+/// Lambertian walls of ρ = 0.5 facing in, an isotropic 100 cd point light at the centre.
+/// Each wall is an 8 × 8 grid of quads so lighting meshes start from reasonable elements.
+pub fn analytic_cube(dir: &Path) -> Result<()> {
+    const N: usize = 8;
+    let mut w = GltfWriter::default();
+    let walls = w.lambertian("walls rho 0.5", [0.5, 0.5, 0.5], None);
+    let mut tris = Vec::new();
+    for (axis, side) in [(0usize, -1.0f32), (0, 1.0), (1, -1.0), (1, 1.0), (2, -1.0), (2, 1.0)] {
+        let (a, b) = ((axis + 1) % 3, (axis + 2) % 3);
+        let at = |i: usize, j: usize| {
+            let mut p = [0.0f32; 3];
+            p[axis] = side;
+            p[a] = -1.0 + 2.0 * i as f32 / N as f32;
+            p[b] = -1.0 + 2.0 * j as f32 / N as f32;
+            p
+        };
+        for i in 0..N {
+            for j in 0..N {
+                let (p00, p10, p11, p01) = (at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
+                tris.push(orient([p00, p10, p11], [0.0; 3], false));
+                tris.push(orient([p00, p11, p01], [0.0; 3], false));
+            }
+        }
+    }
+    w.mesh("cube walls", &tris, walls);
+    w.point_light("isotropic 100 cd", [0.0, 0.0, 0.0], 100.0);
+    w.write(dir, "analytic-cube", GENERATOR)
+}
+
+/// Latitude–longitude patch of the unit sphere: polar angle θ from +y over [0, θ_max] in
+/// `n_theta` steps, azimuth φ (x = sin θ cos φ, z = sin θ sin φ) over [φ0, φ1] in `n_phi`
+/// steps; normals face the centre.
+fn sphere_patch(theta_max: f32, phi: (f32, f32), n_theta: usize, n_phi: usize) -> Vec<Tri> {
+    let at = |i: usize, j: usize| {
+        let t = theta_max * i as f32 / n_theta as f32;
+        let p = phi.0 + (phi.1 - phi.0) * j as f32 / n_phi as f32;
+        snap([t.sin() * p.cos(), t.cos(), t.sin() * p.sin()])
+    };
+    let mut tris = Vec::new();
+    for i in 0..n_theta {
+        for j in 0..n_phi {
+            let (a, b, c, d) = (at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
+            // At the poles one of the two is degenerate; it is dropped below.
+            tris.push(orient([a, b, c], [0.0; 3], false));
+            tris.push(orient([a, c, d], [0.0; 3], false));
+        }
+    }
+    tris.retain(|t| {
+        let n = cross(sub(t[1], t[0]), sub(t[2], t[0]));
+        dot(n, n) > 1e-12
+    });
+    tris
+}
+
+/// Rounds f32 trigonometry's near-zeros (cos π/2 = −4 · 10⁻⁸) to zero, so rims lie exactly
+/// in the mirror planes that close them.
+fn snap(p: [f32; 3]) -> [f32; 3] {
+    p.map(|v| if v.abs() < 1e-6 { 0.0 } else { v })
+}
+
+/// A fan from the origin over `arc` (consecutive points), normals facing `towards`.
+fn fan(arc: &[[f32; 3]], towards: [f32; 3]) -> Vec<Tri> {
+    arc.windows(2).map(|w| orient([[0.0; 3], w[0], w[1]], towards, false)).collect()
+}
+
+/// Steps in polar angle per quarter turn. Facets of Δ = π/48 sit at most
+/// `1 − cos(Δ/2)` = 5 · 10⁻⁴ of R inside the sphere, so the illuminance of a source at the
+/// centre (`∝ 1/d²`) and the enclosure's area are off by about 0.1 %, well inside 0.5 %.
+const QUARTER: usize = 24;
+
+/// A diffuse sphere, R = 1 m, ρ = 0.5, an isotropic 100 cd light at the centre.
+pub fn sphere(dir: &Path) -> Result<()> {
+    let mut w = GltfWriter::default();
+    let m = w.lambertian("sphere rho 0.5", [0.5; 3], None);
+    w.mesh("sphere", &sphere_patch(PI, (0.0, 2.0 * PI), 2 * QUARTER, 4 * QUARTER), m);
+    w.point_light("isotropic 100 cd", [0.0, 0.0, 0.0], 100.0);
+    w.write(dir, "sphere", GENERATOR)
+}
+
+/// A diffuse hemisphere (y ≥ 0, R = 1 m, ρ = 0.5) closed by a perfect mirror in y = 0, an
+/// isotropic 100 cd light 0.3 m above the mirror on the axis.
+pub fn mirror_hemisphere(dir: &Path) -> Result<()> {
+    let mut w = GltfWriter::default();
+    let diffuse = w.lambertian("hemisphere rho 0.5", [0.5; 3], None);
+    let mirror = w.mirror("mirror", 1.0);
+    w.mesh("hemisphere", &sphere_patch(0.5 * PI, (0.0, 2.0 * PI), QUARTER, 4 * QUARTER), diffuse);
+    let rim: Vec<[f32; 3]> = (0..=4 * QUARTER)
+        .map(|j| {
+            let p = 2.0 * PI * j as f32 / (4 * QUARTER) as f32;
+            snap([p.cos(), 0.0, p.sin()])
+        })
+        .collect();
+    w.mesh("mirror y=0", &fan(&rim, [0.0, 1.0, 0.0]), mirror);
+    w.point_light("isotropic 100 cd", [0.0, 0.3, 0.0], 100.0);
+    w.write(dir, "mirror-hemisphere", GENERATOR)
+}
+
+/// A diffuse quarter sphere (x ≥ 0, y ≥ 0, R = 1 m, ρ = 0.5) closed by perfect mirrors in
+/// y = 0 and x = 0, an isotropic 100 cd light 0.3 m off both (at (0.3, 0.3, 0)).
+pub fn mirror_quarter_sphere(dir: &Path) -> Result<()> {
+    let mut w = GltfWriter::default();
+    let diffuse = w.lambertian("quarter sphere rho 0.5", [0.5; 3], None);
+    let mirror = w.mirror("mirror", 1.0);
+    w.mesh("quarter sphere", &sphere_patch(0.5 * PI, (-0.5 * PI, 0.5 * PI), QUARTER, 2 * QUARTER), diffuse);
+    let floor_rim: Vec<[f32; 3]> = (0..=2 * QUARTER)
+        .map(|j| {
+            let p = -0.5 * PI + PI * j as f32 / (2 * QUARTER) as f32;
+            snap([p.cos(), 0.0, p.sin()])
+        })
+        .collect();
+    w.mesh("mirror y=0", &fan(&floor_rim, [0.5, 1.0, 0.0]), mirror);
+    let wall_rim: Vec<[f32; 3]> = (0..=2 * QUARTER)
+        .map(|j| {
+            let t = -0.5 * PI + PI * j as f32 / (2 * QUARTER) as f32;
+            snap([0.0, t.cos(), t.sin()])
+        })
+        .collect();
+    w.mesh("mirror x=0", &fan(&wall_rim, [1.0, 0.5, 0.0]), mirror);
+    w.point_light("isotropic 100 cd", [0.3, 0.3, 0.0], 100.0);
+    w.write(dir, "mirror-quarter-sphere", GENERATOR)
+}
+
+/// CIE 1931 2° colour matching functions, by the multi-lobe Gaussian fit of Wyman, Sloan
+/// and Shirley, "Simple Analytic Approximations to the CIE XYZ Color Matching Functions",
+/// JCGT 2(2), 2013 (their Eq. 2; within the variability of the measured tables).
+fn cie_xyz(lambda: f32) -> [f32; 3] {
+    let g = |mu: f32, s1: f32, s2: f32| {
+        let t = (lambda - mu) / if lambda < mu { s1 } else { s2 };
+        (-0.5 * t * t).exp()
+    };
+    [
+        1.056 * g(599.8, 37.9, 31.0) + 0.362 * g(442.0, 16.0, 26.7) - 0.065 * g(501.1, 20.4, 26.2),
+        0.821 * g(568.8, 46.9, 40.5) + 0.286 * g(530.9, 16.3, 31.1),
+        1.217 * g(437.0, 11.8, 36.0) + 0.681 * g(459.0, 26.0, 13.8),
+    ]
+}
+
+/// Linear sRGB (Rec. 709 primaries, D65) from CIE XYZ.
+fn xyz_to_rgb([x, y, z]: [f32; 3]) -> [f32; 3] {
+    [3.2406 * x - 1.5372 * y - 0.4986 * z, -0.9689 * x + 1.8758 * y + 0.0415 * z, 0.0557 * x - 0.2040 * y + 1.0570 * z]
+}
+
+/// RGB of a spectrum sampled every 4 nm from 400 nm, weighted by `illuminant(λ)`.
+fn spectrum_rgb(values: &[f32], illuminant: impl Fn(f32) -> f32) -> [f32; 3] {
+    let mut xyz = [0.0f32; 3];
+    for (i, v) in values.iter().enumerate() {
+        let l = 400.0 + 4.0 * i as f32;
+        let c = cie_xyz(l);
+        for k in 0..3 {
+            xyz[k] += v * illuminant(l) * c[k];
+        }
+    }
+    xyz_to_rgb(xyz)
+}
+
+/// Reflectance spectra of the measured Cornell box, 400–700 nm in 4 nm steps (Cornell
+/// University Program of Computer Graphics, "Cornell Box Data").
+const WHITE: [f32; 76] = [
+    0.343, 0.445, 0.551, 0.624, 0.665, 0.687, 0.708, 0.723, 0.715, 0.710, 0.745, 0.758, 0.739, 0.767, 0.777, 0.765,
+    0.751, 0.745, 0.748, 0.729, 0.745, 0.757, 0.753, 0.750, 0.746, 0.747, 0.735, 0.732, 0.739, 0.734, 0.725, 0.721,
+    0.733, 0.725, 0.732, 0.743, 0.744, 0.748, 0.728, 0.716, 0.733, 0.726, 0.713, 0.740, 0.754, 0.764, 0.752, 0.736,
+    0.734, 0.741, 0.740, 0.732, 0.745, 0.755, 0.751, 0.744, 0.731, 0.733, 0.744, 0.731, 0.712, 0.708, 0.729, 0.730,
+    0.727, 0.707, 0.703, 0.729, 0.750, 0.760, 0.751, 0.739, 0.724, 0.730, 0.740, 0.737,
+];
+const GREEN: [f32; 76] = [
+    0.092, 0.096, 0.098, 0.097, 0.098, 0.095, 0.095, 0.097, 0.095, 0.094, 0.097, 0.098, 0.096, 0.101, 0.103, 0.104,
+    0.107, 0.109, 0.112, 0.115, 0.125, 0.140, 0.160, 0.187, 0.229, 0.285, 0.343, 0.390, 0.435, 0.464, 0.472, 0.476,
+    0.481, 0.462, 0.447, 0.441, 0.426, 0.406, 0.373, 0.347, 0.337, 0.314, 0.285, 0.277, 0.266, 0.250, 0.230, 0.207,
+    0.186, 0.171, 0.160, 0.148, 0.141, 0.136, 0.130, 0.126, 0.123, 0.121, 0.122, 0.119, 0.114, 0.115, 0.117, 0.117,
+    0.118, 0.120, 0.122, 0.128, 0.132, 0.139, 0.144, 0.146, 0.150, 0.152, 0.157, 0.159,
+];
+const RED: [f32; 76] = [
+    0.040, 0.046, 0.048, 0.053, 0.049, 0.050, 0.053, 0.055, 0.057, 0.056, 0.059, 0.057, 0.061, 0.061, 0.060, 0.062,
+    0.062, 0.062, 0.061, 0.062, 0.060, 0.059, 0.057, 0.058, 0.058, 0.058, 0.056, 0.055, 0.056, 0.059, 0.057, 0.055,
+    0.059, 0.059, 0.058, 0.059, 0.061, 0.061, 0.063, 0.063, 0.067, 0.068, 0.072, 0.080, 0.090, 0.099, 0.124, 0.154,
+    0.192, 0.255, 0.287, 0.349, 0.402, 0.443, 0.487, 0.513, 0.558, 0.584, 0.620, 0.606, 0.609, 0.651, 0.612, 0.610,
+    0.650, 0.638, 0.627, 0.620, 0.630, 0.628, 0.642, 0.639, 0.657, 0.639, 0.635, 0.642,
+];
+
+/// The Cornell light's relative spectrum, linear between 400, 500, 600, 700 nm.
+fn cornell_light(lambda: f32) -> f32 {
+    let knots = [(400.0, 0.0), (500.0, 8.0), (600.0, 15.6), (700.0, 18.4)];
+    let i = knots.iter().rposition(|k| k.0 <= lambda).unwrap_or(0).min(2);
+    let ((l0, v0), (l1, v1)) = (knots[i], knots[i + 1]);
+    v0 + (v1 - v0) * ((lambda - l0) / (l1 - l0)).clamp(0.0, 1.0)
+}
+
+/// Reflectance RGB under the equal-energy illuminant, normalised so ρ(λ) = 1 gives (1, 1, 1).
+pub fn reflectance_rgb(spectrum: &[f32; 76]) -> [f32; 3] {
+    let rgb = spectrum_rgb(spectrum, |_| 1.0);
+    let white = spectrum_rgb(&[1.0; 76], |_| 1.0);
+    std::array::from_fn(|k| rgb[k] / white[k])
+}
+
+/// The light's colour (unit luminance) from its spectrum.
+pub fn cornell_light_colour() -> [f32; 3] {
+    let rgb = spectrum_rgb(&[1.0; 76], cornell_light);
+    let y = 0.2126 * rgb[0] + 0.7152 * rgb[1] + 0.0722 * rgb[2];
+    rgb.map(|c| c.max(0.0) / y)
+}
+
+/// Luminance chosen for the Cornell light (cd/m²): 130 mm × 105 mm then emits
+/// π · 10⁴ · 0.01365 ≈ 429 lm, about a 40 W incandescent lamp.
+pub const CORNELL_LIGHT_LUMINANCE: f32 = 1.0e4;
+
+/// The measured Cornell box (mm → m), its camera, RGB reflectances from the spectra.
+pub fn cornell_box(dir: &Path) -> Result<()> {
+    let mm = |p: [f32; 3]| p.map(|v| v / 1000.0);
+    let centre = mm([278.0, 274.4, 279.6]);
+    let mut w = GltfWriter::default();
+    let white = w.lambertian("white", reflectance_rgb(&WHITE), None);
+    let green = w.lambertian("green", reflectance_rgb(&GREEN), None);
+    let red = w.lambertian("red", reflectance_rgb(&RED), None);
+    let light = w.emitter("light", [0.78; 3], cornell_light_colour(), CORNELL_LIGHT_LUMINANCE);
+    let quad = |c: [[f32; 3]; 4], towards: [f32; 3], outward: bool| -> Vec<Tri> {
+        let c = c.map(mm);
+        vec![orient([c[0], c[1], c[2]], towards, outward), orient([c[0], c[2], c[3]], towards, outward)]
+    };
+    let walls = [
+        ("floor", white, [[552.8, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 559.2], [549.6, 0.0, 559.2]]),
+        ("ceiling", white, [[556.0, 548.8, 0.0], [556.0, 548.8, 559.2], [0.0, 548.8, 559.2], [0.0, 548.8, 0.0]]),
+        ("back wall", white, [[549.6, 0.0, 559.2], [0.0, 0.0, 559.2], [0.0, 548.8, 559.2], [556.0, 548.8, 559.2]]),
+        ("right wall", green, [[0.0, 0.0, 559.2], [0.0, 0.0, 0.0], [0.0, 548.8, 0.0], [0.0, 548.8, 559.2]]),
+        ("left wall", red, [[552.8, 0.0, 0.0], [549.6, 0.0, 559.2], [556.0, 548.8, 559.2], [556.0, 548.8, 0.0]]),
+    ];
+    for (name, material, corners) in walls {
+        w.mesh(name, &quad(corners, centre, false), material);
+    }
+    // The light sits a hair below the ceiling so the two never overlap.
+    let light_y = 548.8 - 0.1;
+    w.mesh(
+        "light",
+        &quad(
+            [[343.0, light_y, 227.0], [343.0, light_y, 332.0], [213.0, light_y, 332.0], [213.0, light_y, 227.0]],
+            [278.0 / 1000.0, 0.0, 279.6 / 1000.0],
+            false,
+        ),
+        light,
+    );
+    for (name, top, height) in [
+        ("short block", [[130.0, 65.0], [82.0, 225.0], [240.0, 272.0], [290.0, 114.0]], 165.0f32),
+        ("tall block", [[423.0, 247.0], [265.0, 296.0], [314.0, 456.0], [472.0, 406.0]], 330.0),
+    ] {
+        let mid =
+            [top.iter().map(|p| p[0]).sum::<f32>() / 4.0, height / 2.0, top.iter().map(|p| p[1]).sum::<f32>() / 4.0];
+        let mid = mm(mid);
+        let mut tris = quad(top.map(|p| [p[0], height, p[1]]), mid, true);
+        for k in 0..4 {
+            let (a, b) = (top[k], top[(k + 1) % 4]);
+            tris.extend(quad(
+                [[a[0], height, a[1]], [b[0], height, b[1]], [b[0], 0.0, b[1]], [a[0], 0.0, a[1]]],
+                mid,
+                true,
+            ));
+        }
+        w.mesh(name, &tris, white);
+    }
+    // 35 mm lens on 25 mm film: yfov = 2 atan(12.5 / 35). The camera looks along +z: a
+    // half turn about y maps the node's −z onto +z.
+    w.camera("camera", mm([278.0, 273.0, -800.0]), [0.0, 1.0, 0.0, 0.0], 2.0 * (12.5f32 / 35.0).atan());
+    w.write(dir, "cornell-box", GENERATOR)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_colour_matching_fit_peaks_where_the_cie_tables_do() {
+        let peak =
+            |k: usize| (380..780).max_by(|&a, &b| cie_xyz(a as f32)[k].total_cmp(&cie_xyz(b as f32)[k])).unwrap();
+        // CIE 1931: x̄ peaks at 599 nm (1.062), ȳ at 555 nm (1.000), z̄ at 446 nm (1.782).
+        assert!(
+            (peak(0) as i32 - 599).abs() <= 3 && (peak(1) as i32 - 556).abs() <= 4 && (peak(2) as i32 - 446).abs() <= 4
+        );
+        assert!((cie_xyz(555.0)[1] - 1.0).abs() < 0.02);
+    }
+
+    #[test]
+    fn cornell_reflectances_have_the_expected_hues() {
+        let (w, g, r) = (reflectance_rgb(&WHITE), reflectance_rgb(&GREEN), reflectance_rgb(&RED));
+        assert!(w.iter().all(|&c| (0.6..0.8).contains(&c)), "{w:?}");
+        assert!(g[1] > g[0] && g[1] > g[2], "{g:?}");
+        assert!(r[0] > r[1] && r[0] > r[2], "{r:?}");
+        let light = cornell_light_colour();
+        assert!(light[0] > light[2], "the light is warm: {light:?}");
+    }
+}
+
+#[cfg(test)]
+mod enclosure_tests {
+    use glam::Vec3;
+    use jnd_scene::{Light, Ray, Scene};
+    use rand::{RngExt, SeedableRng};
+
+    /// No ray from the light escapes a closed scene, and the sphere's vertices are on R = 1.
+    #[test]
+    fn the_analytic_enclosures_are_closed() {
+        let dir = tempfile::tempdir().unwrap();
+        super::write_all(dir.path()).unwrap();
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(17);
+        // The Cornell box is open at the front by design, so it is not among them.
+        for name in ["analytic-cube", "sphere", "mirror-hemisphere", "mirror-quarter-sphere"] {
+            let scene = Scene::load(&dir.path().join(format!("{name}.gltf"))).unwrap();
+            let Light::Point { position: from, .. } = scene.lights()[0] else { panic!("{name} has a point light") };
+            for _ in 0..20_000 {
+                let d =
+                    Vec3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+                if d.length() < 1e-3 {
+                    continue;
+                }
+                assert!(
+                    scene.bvh().closest_hit(&Ray::new(from, d.normalize())).is_some(),
+                    "{name}: a ray escapes along {d}"
+                );
+            }
+            if name == "sphere" {
+                for t in scene.triangles() {
+                    assert!(t.vertices.iter().all(|v| (v.length() - 1.0).abs() < 1e-6));
+                    assert!(t.geometric_normal().dot(t.vertices[0]) < 0.0, "normals face the centre");
+                }
+            }
+        }
+    }
+}
