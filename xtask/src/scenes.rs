@@ -315,11 +315,9 @@ mod tests {
     #[test]
     fn the_colour_matching_fit_peaks_where_the_cie_tables_do() {
         let peak =
-            |k: usize| (380..780).max_by(|&a, &b| cie_xyz(a as f32)[k].total_cmp(&cie_xyz(b as f32)[k])).unwrap();
+            |k: usize| (380i32..780).max_by(|&a, &b| cie_xyz(a as f32)[k].total_cmp(&cie_xyz(b as f32)[k])).unwrap();
         // CIE 1931: x̄ peaks at 599 nm (1.062), ȳ at 555 nm (1.000), z̄ at 446 nm (1.782).
-        assert!(
-            (peak(0) as i32 - 599).abs() <= 3 && (peak(1) as i32 - 556).abs() <= 4 && (peak(2) as i32 - 446).abs() <= 4
-        );
+        assert!((peak(0) - 599).abs() <= 3 && (peak(1) - 556).abs() <= 4 && (peak(2) - 446).abs() <= 4);
         assert!((cie_xyz(555.0)[1] - 1.0).abs() < 0.02);
     }
 
