@@ -63,6 +63,17 @@ impl GltfWriter {
         m
     }
 
+    /// A spot light of `candela` on its axis at `position`, pointing along `direction`, with
+    /// inner and outer cone half-angles in radians.
+    pub fn spot_light(&mut self, name: &str, position: [f32; 3], direction: [f32; 3], candela: f32, cones: (f32, f32)) {
+        self.use_extension("KHR_lights_punctual");
+        self.lights.push(json!({"name": name, "type": "spot", "intensity": candela, "color": [1.0, 1.0, 1.0],
+            "spot": {"innerConeAngle": cones.0, "outerConeAngle": cones.1}}));
+        let rotation = rotation_from_minus_z(direction);
+        self.nodes.push(json!({"name": name, "translation": position, "rotation": rotation,
+            "extensions": {"KHR_lights_punctual": {"light": self.lights.len() - 1}}}));
+    }
+
     /// A perspective camera at `position` looking along the −z axis of a node rotated by
     /// `rotation` (unit quaternion x, y, z, w), vertical field of view `yfov` radians.
     pub fn camera(&mut self, name: &str, position: [f32; 3], rotation: [f32; 4], yfov: f32) {
@@ -150,4 +161,18 @@ impl GltfWriter {
             .with_context(|| format!("writing {}", json_path.display()))?;
         Ok(())
     }
+}
+
+/// The unit quaternion (x, y, z, w) turning −z onto the unit vector `d`.
+fn rotation_from_minus_z(d: [f32; 3]) -> [f32; 4] {
+    let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+    let d = d.map(|v| v / len);
+    // Half-way vector trick: q = (−z × d, 1 + (−z · d)), normalised.
+    let (cx, cy, cz) = (d[1], -d[0], 0.0f32);
+    let w = 1.0 - d[2];
+    if w < 1e-6 {
+        return [0.0, 1.0, 0.0, 0.0];
+    }
+    let n = (cx * cx + cy * cy + cz * cz + w * w).sqrt();
+    [cx / n, cy / n, cz / n, w / n]
 }

@@ -18,7 +18,160 @@ pub fn write_all(dir: &Path) -> Result<()> {
     mirror_hemisphere(dir)?;
     mirror_quarter_sphere(dir)?;
     cornell_box(dir)?;
+    point_room(dir)?;
+    theater(dir)?;
     Ok(())
+}
+
+/// The twelve triangles of an axis-aligned block, normals facing out.
+fn block(min: [f32; 3], max: [f32; 3]) -> Vec<Tri> {
+    let c = |i: usize| {
+        [
+            if i & 1 == 0 { min[0] } else { max[0] },
+            if i & 2 == 0 { min[1] } else { max[1] },
+            if i & 4 == 0 { min[2] } else { max[2] },
+        ]
+    };
+    let mid = [(min[0] + max[0]) / 2.0, (min[1] + max[1]) / 2.0, (min[2] + max[2]) / 2.0];
+    [[0, 4, 6, 2], [1, 3, 7, 5], [0, 1, 5, 4], [2, 6, 7, 3], [0, 2, 3, 1], [4, 5, 7, 6]]
+        .iter()
+        .flat_map(|f| {
+            let [a, b, cc, d] = f.map(c);
+            [orient([a, b, cc], mid, true), orient([a, cc, d], mid, true)]
+        })
+        .collect()
+}
+
+/// The inside of the box `min`–`max`, each face a grid of squares of about `cell` metres,
+/// normals facing in; returned per face (−x, +x, floor, ceiling, −z, +z).
+fn room_shell(min: [f32; 3], max: [f32; 3], cell: f32) -> Vec<Vec<Tri>> {
+    let centre = [(min[0] + max[0]) / 2.0, (min[1] + max[1]) / 2.0, (min[2] + max[2]) / 2.0];
+    let mut faces = Vec::new();
+    for (axis, at_max) in [(0usize, false), (0, true), (1, false), (1, true), (2, false), (2, true)] {
+        let (a, b) = ((axis + 1) % 3, (axis + 2) % 3);
+        let (na, nb) = (
+            ((max[a] - min[a]) / cell).round().max(1.0) as usize,
+            ((max[b] - min[b]) / cell).round().max(1.0) as usize,
+        );
+        let at = |i: usize, j: usize| {
+            let mut p = [0.0f32; 3];
+            p[axis] = if at_max { max[axis] } else { min[axis] };
+            p[a] = min[a] + (max[a] - min[a]) * i as f32 / na as f32;
+            p[b] = min[b] + (max[b] - min[b]) * j as f32 / nb as f32;
+            p
+        };
+        let mut tris = Vec::new();
+        for i in 0..na {
+            for j in 0..nb {
+                let (p00, p10, p11, p01) = (at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
+                tris.push(orient([p00, p10, p11], centre, false));
+                tris.push(orient([p00, p11, p01], centre, false));
+            }
+        }
+        faces.push(tris);
+    }
+    faces
+}
+
+/// A furnished room in the spirit of the seed's POINT scene: 5 m × 3 m × 4 m, walls in
+/// 0.25 m elements, a table with four chairs, a sofa and a bookshelf with 96 books, lit
+/// by a 600 cd ceiling lamp and a 150 cd reading lamp (direct and interreflected light
+/// both matter: the walls and ceiling are light).
+pub fn point_room(dir: &Path) -> Result<()> {
+    let mut w = GltfWriter::default();
+    let wall = w.lambertian("wall paint", [0.72, 0.70, 0.66], None);
+    let ceiling = w.lambertian("ceiling paint", [0.82, 0.82, 0.82], None);
+    let floor = w.lambertian("oak floor", [0.45, 0.30, 0.18], None);
+    let wood = w.lambertian("dark wood", [0.25, 0.15, 0.09], None);
+    let fabric = w.lambertian("blue fabric", [0.10, 0.18, 0.40], None);
+    let shell = room_shell([0.0, 0.0, 0.0], [5.0, 3.0, 4.0], 0.25);
+    for (k, tris) in shell.iter().enumerate() {
+        let (name, m) = match k {
+            2 => ("floor", floor),
+            3 => ("ceiling", ceiling),
+            _ => ("wall", wall),
+        };
+        w.mesh(&format!("{name} {k}"), tris, m);
+    }
+    let mut furniture: Vec<Tri> = block([1.8, 0.72, 1.5], [3.2, 0.76, 2.5]);
+    for (x, z) in [(1.85, 1.55), (3.1, 1.55), (1.85, 2.4), (3.1, 2.4)] {
+        furniture.extend(block([x, 0.0, z], [x + 0.05, 0.72, z + 0.05]));
+    }
+    for (x, z, back) in [(2.2, 1.0, -1.0f32), (2.8, 1.0, -1.0), (2.2, 3.0, 1.0), (2.8, 3.0, 1.0)] {
+        furniture.extend(block([x - 0.22, 0.43, z - 0.22], [x + 0.22, 0.47, z + 0.22]));
+        let bz = z + back * 0.2;
+        furniture.extend(block([x - 0.22, 0.47, bz - 0.02], [x + 0.22, 0.95, bz + 0.02]));
+        for (dx, dz) in [(-0.2, -0.2), (0.17, -0.2), (-0.2, 0.17), (0.17, 0.17)] {
+            furniture.extend(block([x + dx, 0.0, z + dz], [x + dx + 0.03, 0.43, z + dz + 0.03]));
+        }
+    }
+    w.mesh("table and chairs", &furniture, wood);
+    let mut sofa = block([0.2, 0.0, 0.5], [0.9, 0.45, 3.0]);
+    sofa.extend(block([0.05, 0.0, 0.5], [0.2, 0.9, 3.0]));
+    sofa.extend(block([0.2, 0.0, 0.3], [0.9, 0.65, 0.5]));
+    sofa.extend(block([0.2, 0.0, 3.0], [0.9, 0.65, 3.2]));
+    w.mesh("sofa", &sofa, fabric);
+    let mut shelf = Vec::new();
+    for k in 0..5 {
+        let y = 0.02 + 0.5 * k as f32;
+        shelf.extend(block([4.6, y, 1.0], [4.95, y + 0.03, 3.0]));
+    }
+    shelf.extend(block([4.6, 0.0, 0.97], [4.95, 2.05, 1.0]));
+    shelf.extend(block([4.6, 0.0, 3.0], [4.95, 2.05, 3.03]));
+    let mut books = Vec::new();
+    for k in 0..4 {
+        let y = 0.05 + 0.5 * k as f32;
+        for b in 0..24 {
+            let z = 1.02 + b as f32 * 0.082;
+            let h = 0.22 + 0.08 * ((b * 7 + k * 3) % 5) as f32 / 4.0;
+            books.push(block([4.65, y, z], [4.9, y + h, z + 0.07]));
+        }
+    }
+    w.mesh("bookshelf", &shelf, wood);
+    w.mesh("books", &books.concat(), fabric);
+    w.point_light("ceiling lamp 600 cd", [2.5, 2.7, 2.0], 600.0);
+    w.point_light("reading lamp 150 cd", [0.6, 1.4, 0.35], 150.0);
+    w.camera("camera", [2.5, 1.6, 3.9], [0.0, 0.0, 0.0, 1.0], 1.0);
+    w.write(dir, "point-room", GENERATOR)
+}
+
+/// A theatre hall for scale, in the spirit of the seed's THEATER (581 lights): 30 m wide,
+/// 12 m high, 40 m deep, a stage, 20 rows of 40 seats, 576 ceiling downlights (24 × 24
+/// isotropic 60 cd) and 5 spots of 20 000 cd on the stage.
+pub fn theater(dir: &Path) -> Result<()> {
+    let mut w = GltfWriter::default();
+    let wall = w.lambertian("hall walls", [0.55, 0.45, 0.40], None);
+    let floor = w.lambertian("carpet", [0.30, 0.08, 0.08], None);
+    let seat = w.lambertian("seat velvet", [0.45, 0.05, 0.07], None);
+    let stage_wood = w.lambertian("stage", [0.35, 0.22, 0.12], None);
+    let shell = room_shell([-15.0, 0.0, 0.0], [15.0, 12.0, 40.0], 2.0);
+    for (k, tris) in shell.iter().enumerate() {
+        w.mesh(&format!("hall {k}"), tris, if k == 2 { floor } else { wall });
+    }
+    w.mesh("stage", &block([-12.0, 0.0, 0.0], [12.0, 1.2, 8.0]), stage_wood);
+    let mut seats = Vec::new();
+    for row in 0..20 {
+        let z = 11.0 + 1.1 * row as f32;
+        let rise = 0.15 * row as f32;
+        for s in 0..40 {
+            let x = -12.0 + 0.6 * s as f32;
+            seats.extend(block([x + 0.05, rise + 0.42, z], [x + 0.55, rise + 0.5, z + 0.5]));
+            seats.extend(block([x + 0.05, rise + 0.5, z + 0.5], [x + 0.55, rise + 1.0, z + 0.58]));
+        }
+    }
+    w.mesh("seats", &seats, seat);
+    for i in 0..24 {
+        for j in 0..24 {
+            let (x, z) = (-13.8 + 1.2 * i as f32, 1.0 + 1.6 * j as f32);
+            w.point_light(&format!("downlight {i} {j}"), [x, 11.5, z], 60.0);
+        }
+    }
+    for k in 0..5 {
+        let x = -8.0 + 4.0 * k as f32;
+        w.spot_light(&format!("stage spot {k}"), [x, 10.0, 14.0], [-x * 0.3, -8.8, -10.0], 20_000.0, (0.15, 0.25));
+    }
+    w.camera("camera", [0.0, 5.0, 38.0], [0.0, 0.0, 0.0, 1.0], 0.9);
+    w.write(dir, "theater", GENERATOR)
 }
 
 /// Orients `t` so its normal points towards `inside` (or away, for `outward`).

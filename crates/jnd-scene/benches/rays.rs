@@ -42,7 +42,7 @@ fn diffuse_rays(scene: &Scene) -> Vec<Ray> {
 fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("rays");
     group.throughput(Throughput::Elements(RAYS as u64));
-    for name in ["cornell-box.gltf", "sphere.gltf"] {
+    for name in ["cornell-box.gltf", "theater.gltf"] {
         let scene = load(name);
         for (kind, rays) in [("coherent", camera_rays(&scene)), ("incoherent", diffuse_rays(&scene))] {
             group.bench_function(BenchmarkId::new(format!("closest-hit/{kind}"), name), |b| {
@@ -55,10 +55,10 @@ fn bench(c: &mut Criterion) {
         }
     }
     group.finish();
-    let sphere = load("sphere.gltf");
+    let theater = load("theater.gltf");
     let mut build = c.benchmark_group("bvh-build");
     build.sample_size(20);
-    build.bench_function("sphere.gltf", |b| b.iter(|| jnd_scene::Bvh::build(sphere.triangles())));
+    build.bench_function("theater.gltf", |b| b.iter(|| jnd_scene::Bvh::build(theater.triangles())));
     build.finish();
 }
 
