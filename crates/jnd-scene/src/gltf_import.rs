@@ -4,7 +4,8 @@
 //! inverse transpose, and mirroring transforms flip the winding so geometric and shading
 //! normals agree. Only triangle primitives are accepted: any other mode is an error naming
 //! the mesh and primitive, because silently dropping geometry would change the light.
-//! Texture images are not read yet; a textured material uses its `baseColorFactor`.
+//! A `baseColorTexture` (with its `texCoord` set 0) is sRGB-decoded and multiplies the
+//! base colour factor, as the specification says.
 //!
 //! Extensions: KHR_lights_punctual (candela, lux), KHR_materials_emissive_strength
 //! (luminance = emissiveFactor × strength, cd/m²), KHR_materials_transmission and
@@ -19,7 +20,7 @@ use glam::{Mat3, Mat4, Vec2, Vec3};
 use jnd_image::Rgb;
 
 use crate::scene::SurfaceMaterial;
-use crate::{Camera, IesProfile, Light, Material, Scene, SceneError, Triangle, unit_luminance};
+use crate::{Camera, IesProfile, Light, Material, Scene, SceneError, Texture, Triangle, unit_luminance};
 
 /// The extensions jnd reads; any other in `extensionsRequired` is refused.
 pub const SUPPORTED_EXTENSIONS: &[&str] = &[
@@ -48,7 +49,12 @@ impl Scene {
         let base = path.parent().unwrap_or(Path::new("."));
         let buffers = gltf::import_buffers(&gltf.document, Some(base), gltf.blob.clone())
             .map_err(gltf_err("cannot load a buffer"))?;
-        Importer { path, base, buffers: &buffers, ies: Vec::new() }.scene(&gltf.document)
+        let images = if gltf.document.textures().next().is_some() {
+            gltf::import_images(&gltf.document, Some(base), &buffers).map_err(gltf_err("cannot load an image"))?
+        } else {
+            Vec::new()
+        };
+        Importer { path, base, buffers: &buffers, images: &images, ies: Vec::new() }.scene(&gltf.document)
     }
 }
 
@@ -75,6 +81,7 @@ struct Importer<'a> {
     path: &'a Path,
     base: &'a Path,
     buffers: &'a [gltf::buffer::Data],
+    images: &'a [gltf::image::Data],
     ies: Vec<Option<Arc<IesProfile>>>,
 }
 
@@ -87,6 +94,7 @@ impl Importer<'_> {
             name: "default".into(),
             material: Material::Lambertian { reflectance: [0.5; 3] },
             emission: [0.0; 3],
+            base_colour_texture: None,
         });
         self.ies = self.ies_profiles(doc)?;
 
@@ -148,7 +156,22 @@ impl Importer<'_> {
                 ior,
             ),
             emission: scale(m.emissive_factor(), strength),
+            base_colour_texture: pbr.base_color_texture().and_then(|info| self.texture(&info.texture())),
         }
+    }
+
+    /// An 8-bit texture image as linear reflectance (16-bit and float images are not read).
+    fn texture(&self, texture: &gltf::Texture<'_>) -> Option<Arc<Texture>> {
+        use gltf::image::Format;
+        let data = self.images.get(texture.source().index())?;
+        let channels = match data.format {
+            Format::R8 => 1,
+            Format::R8G8 => 2,
+            Format::R8G8B8 => 3,
+            Format::R8G8B8A8 => 4,
+            _ => return None,
+        };
+        Texture::from_srgb8(data.width as usize, data.height as usize, channels, &data.pixels).map(Arc::new)
     }
 
     fn mesh(

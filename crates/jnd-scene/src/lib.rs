@@ -11,6 +11,7 @@ mod light;
 mod material;
 pub mod sampling;
 mod scene;
+mod texture;
 
 pub use crate::bvh::{Bvh, Hit, Ray};
 pub use crate::camera::Camera;
@@ -21,3 +22,4 @@ pub use crate::ies::{IesError, IesProfile};
 pub use crate::light::{Light, LightSample, Photon, spot_attenuation, unit_luminance};
 pub use crate::material::{Kind, Material, Sample};
 pub use crate::scene::{Scene, SurfaceMaterial};
+pub use crate::texture::Texture;

@@ -1,8 +1,11 @@
 //! A scene: triangles, their materials and emission, lights, cameras, and the BVH.
 
+use std::sync::Arc;
+
+use glam::Vec2;
 use jnd_image::{Rgb, luminance};
 
-use crate::{Bounds, Bvh, Camera, Light, Material, Triangle};
+use crate::{Bounds, Bvh, Camera, Light, Material, Texture, Triangle};
 
 /// A material as the scene uses it: its name, how it scatters, and what it emits.
 #[derive(Debug, Clone, PartialEq)]
@@ -13,6 +16,26 @@ pub struct SurfaceMaterial {
     pub material: Material,
     /// Emitted luminance (cd/m²) per channel; zero for non-emitters.
     pub emission: Rgb,
+    /// Base-colour texture multiplying the material's reflectance, where the file has one.
+    pub base_colour_texture: Option<Arc<Texture>>,
+}
+
+impl SurfaceMaterial {
+    /// The material at texture coordinates `uv`: its reflectances multiplied by the
+    /// base-colour texture there (unchanged without a texture or coordinates).
+    pub fn at(&self, uv: Option<Vec2>) -> Material {
+        let (Some(tex), Some(uv)) = (&self.base_colour_texture, uv) else { return self.material.clone() };
+        let t = tex.sample(uv);
+        let mul = |c: Rgb| -> Rgb { std::array::from_fn(|k| c[k] * t[k]) };
+        match &self.material {
+            Material::Lambertian { reflectance } => Material::Lambertian { reflectance: mul(*reflectance) },
+            Material::Mirror { reflectance } => Material::Mirror { reflectance: mul(*reflectance) },
+            Material::Glossy { diffuse, specular, exponent } => {
+                Material::Glossy { diffuse: mul(*diffuse), specular: *specular, exponent: *exponent }
+            }
+            other => other.clone(),
+        }
+    }
 }
 
 /// Everything a lighting simulation needs, flattened to world space.

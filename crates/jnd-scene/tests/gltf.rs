@@ -225,3 +225,37 @@ fn a_scene_without_a_camera_gets_one_that_frames_it() {
     assert!((centre - cam.position).normalize().dot(cam.forward) > 0.999);
     assert!(scene.camera(Some("nope")).is_none());
 }
+
+#[test]
+fn a_base_colour_texture_multiplies_the_factor() {
+    let dir = tempfile::tempdir().unwrap();
+    // 2 × 1 texture: sRGB 255 (linear 1) on the left, sRGB 128 (linear 0.2159) on the right.
+    let img = jnd_image::Image::from_pixels(2, 1, vec![[255u8; 3], [128u8; 3]]).unwrap();
+    jnd_image::write_png(&dir.path().join("tex.png"), &img).unwrap();
+    let mut doc = document(&TRI, &[0, 1, 2], json!({}), json!({}), None);
+    let uvs: Vec<u8> =
+        [[0.25f32, 0.5], [0.75, 0.5], [0.25, 0.5]].iter().flatten().flat_map(|v| v.to_le_bytes()).collect();
+    doc["buffers"]
+        .as_array_mut()
+        .unwrap()
+        .push(json!({"byteLength": 24, "uri": format!("data:application/octet-stream;base64,{}", base64(&uvs))}));
+    doc["bufferViews"].as_array_mut().unwrap().push(json!({"buffer": 1, "byteLength": 24}));
+    doc["accessors"]
+        .as_array_mut()
+        .unwrap()
+        .push(json!({"bufferView": 2, "componentType": 5126, "count": 3, "type": "VEC2"}));
+    doc["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_0"] = json!(2);
+    doc["images"] = json!([{"uri": "tex.png"}]);
+    doc["textures"] = json!([{"source": 0}]);
+    doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] = json!({"index": 0});
+    let scene = Scene::load(&write(dir.path(), "tex.gltf", &doc)).unwrap();
+    let t = scene.triangles()[0];
+    let m = &scene.materials()[t.material as usize];
+    let refl = |u: f32, v: f32| match m.at(t.uv(u, v)) {
+        jnd_scene::Material::Lambertian { reflectance } => reflectance[0],
+        other => panic!("{other:?}"),
+    };
+    // Vertex 0 samples the left texel, vertex 1 the right one; the factor is 0.5.
+    assert!((refl(0.0, 0.0) - 0.5).abs() < 1e-5, "{}", refl(0.0, 0.0));
+    assert!((refl(1.0, 0.0) - 0.5 * 0.215_861).abs() < 1e-4, "{}", refl(1.0, 0.0));
+}
