@@ -66,6 +66,19 @@ pub enum SceneError {
         #[source]
         source: Box<dyn std::error::Error + Send + Sync>,
     },
+    /// A measured BRDF named in a material's extras could not be used.
+    #[error("{}: material {material:?}: measured BRDF {}", path.display(), brdf.display())]
+    Brdf {
+        /// The scene file.
+        path: PathBuf,
+        /// The material.
+        material: String,
+        /// The MERL file.
+        brdf: PathBuf,
+        /// Why.
+        #[source]
+        source: crate::MerlError,
+    },
     /// The file is valid glTF but holds no triangles.
     #[error("{}: the scene has no triangles", path.display())]
     NoGeometry {

@@ -87,7 +87,7 @@ struct Importer<'a> {
 
 impl Importer<'_> {
     fn scene(mut self, doc: &gltf::Document) -> Result<Scene, SceneError> {
-        let materials = doc.materials().map(|m| self.material(&m)).collect::<Vec<_>>();
+        let materials = doc.materials().map(|m| self.material(&m)).collect::<Result<Vec<_>, _>>()?;
         let default_material = materials.len() as u32;
         let mut materials = materials;
         materials.push(SurfaceMaterial {
@@ -140,24 +140,45 @@ impl Importer<'_> {
         Ok(Scene::new(triangles, materials, lights, cameras))
     }
 
-    fn material(&self, m: &gltf::Material<'_>) -> SurfaceMaterial {
+    /// A material; `{"jnd": {"merl": "file.binary"}}` in its extras replaces the
+    /// metallic–roughness model by the measured BRDF.
+    fn material(&self, m: &gltf::Material<'_>) -> Result<SurfaceMaterial, SceneError> {
         let pbr = m.pbr_metallic_roughness();
         let [r, g, b, _] = pbr.base_color_factor();
         let transmission = m.transmission().map_or(0.0, |t| t.transmission_factor());
         let ior = m.ior().unwrap_or(1.5);
         let strength = m.emissive_strength().unwrap_or(1.0);
-        SurfaceMaterial {
-            name: m.name().map_or_else(|| format!("material {}", m.index().unwrap_or(0)), String::from),
-            material: Material::from_metallic_roughness(
+        let name = m.name().map_or_else(|| format!("material {}", m.index().unwrap_or(0)), String::from);
+        let merl = m
+            .extras()
+            .as_ref()
+            .and_then(|raw| serde_json::from_str::<serde_json::Value>(raw.get()).ok())
+            .and_then(|v| v.get("jnd")?.get("merl")?.as_str().map(String::from));
+        let material = match merl {
+            Some(file) => {
+                let brdf = self.base.join(&file);
+                let measured = crate::MerlBrdf::load(&brdf).map_err(|source| SceneError::Brdf {
+                    path: self.path.to_path_buf(),
+                    material: name.clone(),
+                    brdf,
+                    source,
+                })?;
+                Material::measured(measured)
+            }
+            None => Material::from_metallic_roughness(
                 [r, g, b],
                 pbr.metallic_factor(),
                 pbr.roughness_factor(),
                 transmission,
                 ior,
             ),
+        };
+        Ok(SurfaceMaterial {
+            name,
+            material,
             emission: scale(m.emissive_factor(), strength),
             base_colour_texture: pbr.base_color_texture().and_then(|info| self.texture(&info.texture())),
-        }
+        })
     }
 
     /// An 8-bit texture image as linear reflectance (16-bit and float images are not read).

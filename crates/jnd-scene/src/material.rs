@@ -11,12 +11,16 @@
 //! - otherwise [`Material::Glossy`]: a normalised modified Phong lobe (Lafortune and
 //!   Willems 1994) with diffuse `(1 − m) c`, specular `m c + (1 − m) 0.04` and exponent
 //!   `n = 2 / r⁴ − 2` (the Blinn–Phong exponent matching a Beckmann lobe of α = r²).
+//!
+//! A material whose extras name a MERL file is [`Material::Measured`] instead, sampled
+//! cosine-weighted (weight `π f`).
 
 use std::f32::consts::PI;
 
 use glam::Vec3;
 use jnd_image::Rgb;
 
+use crate::MerlBrdf;
 use crate::sampling::{cosine_hemisphere, frame};
 
 /// How a material scatters.
@@ -56,6 +60,15 @@ pub enum Material {
     Dielectric {
         /// Index of refraction inside (outside is 1).
         ior: f32,
+    },
+    /// A measured BRDF (MERL), with its averaged diffuse and specular coefficients.
+    Measured {
+        /// The measurement.
+        brdf: std::sync::Arc<MerlBrdf>,
+        /// Averaged diffuse coefficient k_d.
+        diffuse: Rgb,
+        /// Averaged specular coefficient k_s.
+        specular: Rgb,
     },
 }
 
@@ -113,12 +126,18 @@ impl Material {
         }
     }
 
+    /// A measured BRDF, with its averaged coefficients computed once.
+    pub fn measured(brdf: MerlBrdf) -> Self {
+        let (diffuse, specular) = brdf.averaged_coefficients();
+        Self::Measured { brdf: std::sync::Arc::new(brdf), diffuse, specular }
+    }
+
     /// How the material scatters.
     pub fn kind(&self) -> Kind {
         match self {
             Self::Lambertian { .. } => Kind::Diffuse,
             Self::Mirror { .. } | Self::Dielectric { .. } => Kind::Specular,
-            Self::Glossy { .. } => Kind::Glossy,
+            Self::Glossy { .. } | Self::Measured { .. } => Kind::Glossy,
         }
     }
 
@@ -127,7 +146,9 @@ impl Material {
     pub fn albedo(&self) -> Rgb {
         match self {
             Self::Lambertian { reflectance } | Self::Mirror { reflectance } => *reflectance,
-            Self::Glossy { diffuse, specular, .. } => std::array::from_fn(|k| diffuse[k] + specular[k]),
+            Self::Glossy { diffuse, specular, .. } | Self::Measured { diffuse, specular, .. } => {
+                std::array::from_fn(|k| diffuse[k] + specular[k])
+            }
             Self::Dielectric { .. } => [1.0; 3],
         }
     }
@@ -136,7 +157,7 @@ impl Material {
     pub fn diffuse_reflectance(&self) -> Rgb {
         match self {
             Self::Lambertian { reflectance } => *reflectance,
-            Self::Glossy { diffuse, .. } => *diffuse,
+            Self::Glossy { diffuse, .. } | Self::Measured { diffuse, .. } => *diffuse,
             _ => [0.0; 3],
         }
     }
@@ -154,6 +175,7 @@ impl Material {
                 let lobe = (exponent + 2.0) / (2.0 * PI) * c.powf(*exponent);
                 std::array::from_fn(|k| diffuse[k] / PI + specular[k] * lobe)
             }
+            Self::Measured { brdf, .. } => brdf.eval(wi, wo, n),
             Self::Mirror { .. } | Self::Dielectric { .. } => [0.0; 3],
         }
     }
@@ -169,6 +191,14 @@ impl Material {
                 Some(Sample { direction: d, weight: *reflectance, pdf: d.dot(n) / PI })
             }
             Self::Mirror { reflectance } => Some(Sample { direction: reflect(wo, n), weight: *reflectance, pdf: 0.0 }),
+            Self::Measured { brdf, .. } => {
+                if cos_o <= 0.0 {
+                    return None;
+                }
+                let d = cosine_hemisphere(n, u[0], u[1]);
+                let f = brdf.eval(d, wo, n);
+                Some(Sample { direction: d, weight: f.map(|v| v * PI), pdf: d.dot(n) / PI })
+            }
             Self::Glossy { diffuse, specular, exponent } => {
                 let (pd, ps) = (mean(*diffuse), mean(*specular));
                 let total = pd + ps;

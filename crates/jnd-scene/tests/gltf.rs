@@ -259,3 +259,33 @@ fn a_base_colour_texture_multiplies_the_factor() {
     assert!((refl(0.0, 0.0) - 0.5).abs() < 1e-5, "{}", refl(0.0, 0.0));
     assert!((refl(1.0, 0.0) - 0.5 * 0.215_861).abs() < 1e-4, "{}", refl(1.0, 0.0));
 }
+
+/// A MERL file of a constant BRDF ρ/π (the format's channel scales undone).
+fn constant_merl(rho: f32) -> Vec<u8> {
+    let mut bytes: Vec<u8> = [90i32, 90, 180].iter().flat_map(|d| d.to_le_bytes()).collect();
+    for scale in [1.0f64 / 1500.0, 1.15 / 1500.0, 1.66 / 1500.0] {
+        let raw = (f64::from(rho) / std::f64::consts::PI / scale).to_le_bytes();
+        for _ in 0..90 * 90 * 180 {
+            bytes.extend_from_slice(&raw);
+        }
+    }
+    bytes
+}
+
+#[test]
+fn a_merl_file_named_in_extras_becomes_a_measured_material() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("paint.binary"), constant_merl(0.4)).unwrap();
+    let mut doc = document(&TRI, &[0, 1, 2], json!({}), json!({}), None);
+    doc["materials"][0]["extras"] = json!({"jnd": {"merl": "paint.binary"}});
+    let scene = Scene::load(&write(dir.path(), "merl.gltf", &doc)).unwrap();
+    match &scene.materials()[0].material {
+        jnd_scene::Material::Measured { diffuse, specular, .. } => {
+            assert!((diffuse[0] - 0.4).abs() < 1e-3 && specular[0] < 1e-3, "{diffuse:?} {specular:?}");
+        }
+        other => panic!("{other:?}"),
+    }
+    doc["materials"][0]["extras"] = json!({"jnd": {"merl": "missing.binary"}});
+    let msg = load_err(dir.path(), "nomerl.gltf", &doc);
+    assert!(msg.contains("material \"grey\"") && msg.contains("missing.binary"), "{msg}");
+}
