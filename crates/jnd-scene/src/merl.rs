@@ -179,10 +179,10 @@ mod tests {
     fn half_difference_angles_index_the_table() {
         // A table that is 1 only in the θ_h bin of the mirror direction (θ_h = 0).
         let mut bytes = lambertian_file([0.0; 3]);
-        for c in 0..3 {
+        for (c, scale) in SCALE.iter().enumerate() {
             for i in 0..THETA_D * PHI_D {
                 let at = 12 + 8 * (c * PER_CHANNEL + i);
-                bytes[at..at + 8].copy_from_slice(&f64::from(1.0 / SCALE[c]).to_le_bytes());
+                bytes[at..at + 8].copy_from_slice(&f64::from(1.0 / scale).to_le_bytes());
             }
         }
         let brdf = MerlBrdf::from_bytes(&bytes).unwrap();
