@@ -35,7 +35,7 @@ pub enum IesError {
 }
 
 /// A luminaire's intensity distribution.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct IesProfile {
     /// Vertical angles, degrees, increasing.
     pub vertical: Vec<f64>,
@@ -44,7 +44,26 @@ pub struct IesProfile {
     /// Candela, `candela[h][v]` for horizontal index h and vertical index v, with the
     /// file's multiplier applied.
     pub candela: Vec<Vec<f64>>,
+    /// Built on first use by [`IesProfile::sample_direction`].
+    emission: std::sync::OnceLock<EmissionTable>,
 }
+
+impl PartialEq for IesProfile {
+    fn eq(&self, other: &Self) -> bool {
+        self.vertical == other.vertical && self.horizontal == other.horizontal && self.candela == other.candela
+    }
+}
+
+/// Cells of 0.5° in γ by 2° in C, each weighted by an upper bound of its flux (the largest
+/// intensity at its corners and centre times its solid angle), with their running sum.
+#[derive(Debug, Clone, PartialEq)]
+struct EmissionTable {
+    bound: Vec<f64>,
+    cumulative: Vec<f64>,
+}
+
+const CELLS_GAMMA: usize = 360;
+const CELLS_C: usize = 180;
 
 impl IesProfile {
     /// Parses the text of an LM-63 file.
@@ -100,7 +119,7 @@ impl IesProfile {
         if horizontal.windows(2).any(|w| w[1] <= w[0]) || horizontal.is_empty() {
             return Err(IesError::Unordered("horizontal"));
         }
-        Ok(Self { vertical, horizontal, candela })
+        Ok(Self { vertical, horizontal, candela, emission: std::sync::OnceLock::new() })
     }
 
     /// Folds a horizontal angle (degrees) into the range the file covers, by its symmetry.
@@ -167,6 +186,55 @@ impl IesProfile {
         sum
     }
 
+    fn emission_table(&self) -> &EmissionTable {
+        self.emission.get_or_init(|| {
+            let (dg, dc) = (180.0 / CELLS_GAMMA as f64, 360.0 / CELLS_C as f64);
+            let mut bound = Vec::with_capacity(CELLS_GAMMA * CELLS_C);
+            let mut cumulative = Vec::with_capacity(CELLS_GAMMA * CELLS_C);
+            let mut total = 0.0;
+            for i in 0..CELLS_GAMMA {
+                let (g0, g1) = (i as f64 * dg, (i + 1) as f64 * dg);
+                let solid = (g0.to_radians().cos() - g1.to_radians().cos()) * dc.to_radians();
+                for j in 0..CELLS_C {
+                    let (c0, c1) = (j as f64 * dc, (j + 1) as f64 * dc);
+                    let peak = [(g0, c0), (g1, c0), (g0, c1), (g1, c1), (0.5 * (g0 + g1), 0.5 * (c0 + c1))]
+                        .iter()
+                        .map(|&(g, c)| self.candela_at(g, c))
+                        .fold(0.0, f64::max);
+                    bound.push(peak);
+                    total += peak * solid;
+                    cumulative.push(total);
+                }
+            }
+            EmissionTable { bound, cumulative }
+        })
+    }
+
+    /// A direction (local frame) distributed like the luminaire's flux, from three uniform
+    /// numbers, and the flux (lm) a photon in that direction carries if it is the only one:
+    /// `I(ω) / pdf(ω)`. Cells are chosen by their flux bound and sampled uniformly in solid
+    /// angle, so photons carry nearly equal flux (exactly the bound's total where the
+    /// intensity is flat within a cell).
+    pub fn sample_direction(&self, u: [f32; 3]) -> (Vec3, f64) {
+        let t = self.emission_table();
+        let total = *t.cumulative.last().unwrap_or(&0.0);
+        if total <= 0.0 {
+            return (Vec3::NEG_Y, 0.0);
+        }
+        let target = f64::from(u[0]) * total;
+        let cell = t.cumulative.partition_point(|&c| c <= target).min(t.cumulative.len() - 1);
+        let (i, j) = (cell / CELLS_C, cell % CELLS_C);
+        let (dg, dc) = (180.0 / CELLS_GAMMA as f64, 360.0 / CELLS_C as f64);
+        let (cos0, cos1) = ((i as f64 * dg).to_radians().cos(), ((i + 1) as f64 * dg).to_radians().cos());
+        let cos_g = cos0 + f64::from(u[1]) * (cos1 - cos0);
+        let c = (j as f64 + f64::from(u[2])) * dc;
+        let gamma = cos_g.clamp(-1.0, 1.0).acos().to_degrees();
+        let sin_g = (1.0 - cos_g * cos_g).max(0.0).sqrt();
+        let d = Vec3::new((sin_g * c.to_radians().cos()) as f32, -cos_g as f32, (sin_g * c.to_radians().sin()) as f32);
+        // pdf(ω) = bound / total within the cell, so I / pdf = I · total / bound.
+        (d, self.candela_at(gamma, c) * total / t.bound[cell])
+    }
+
     /// The largest intensity in the table (cd).
     pub fn peak_candela(&self) -> f64 {
         self.candela.iter().flatten().copied().fold(0.0, f64::max)
@@ -217,6 +285,28 @@ mod tests {
         let flux = p.flux();
         let exact = PI * 200.0;
         assert!((flux - exact).abs() / exact < 0.005, "{flux} vs {exact}");
+    }
+
+    #[test]
+    fn photons_follow_the_diagram_and_carry_its_flux() {
+        let p = IesProfile::parse(&cosine_downlight()).unwrap();
+        let (k, mut flux, mut below_45) = (200, 0.0, 0.0);
+        for a in 0..k {
+            for b in 0..k {
+                let u = [(a as f32 + 0.5) / k as f32, (b as f32 + 0.37) / k as f32, (a * 7 % k) as f32 / k as f32];
+                let (d, f) = p.sample_direction(u);
+                assert!(d.y <= 1e-6, "a downlight emits downwards: {d}");
+                flux += f;
+                if d.y < -(45f32.to_radians().cos()) {
+                    below_45 += f;
+                }
+            }
+        }
+        let n = (k * k) as f64;
+        let exact = PI * 200.0;
+        assert!((flux / n - exact).abs() / exact < 0.005, "{} vs {exact}", flux / n);
+        // Share of a cosine source's flux within 45° of nadir: sin² 45° = 1/2.
+        assert!((below_45 / flux - 0.5).abs() < 0.01, "{}", below_45 / flux);
     }
 
     #[test]

@@ -206,9 +206,13 @@ impl Light {
                 let att = spot_attenuation(direction.dot(d), *cos_inner, *cos_outer);
                 Some(Photon { origin: *position, direction: d, flux: scale(*intensity, att * solid_angle) })
             }
-            Self::Goniometric { position, .. } => {
-                let d = uniform_sphere(u[0], u[1]);
-                Some(Photon { origin: *position, direction: d, flux: scale(self.intensity_towards(d), 4.0 * PI) })
+            Self::Goniometric { position, orientation, profile, tint } => {
+                let (local, flux) = profile.sample_direction([u[0], u[1], u[2]]);
+                Some(Photon {
+                    origin: *position,
+                    direction: (*orientation * local).normalize(),
+                    flux: scale(*tint, flux as f32),
+                })
             }
             Self::Area { vertices, luminance: l, .. } => {
                 let s = u[0].sqrt();

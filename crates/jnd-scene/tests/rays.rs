@@ -88,3 +88,18 @@ fn batch_queries_agree_with_single_ones() {
         assert!((h.point.abs().max_element() - 1.0).abs() < 1e-5);
     }
 }
+
+#[test]
+fn the_bundled_analytic_cube_is_hit_where_its_walls_are() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/analytic-cube.gltf");
+    let scene = jnd_scene::Scene::load(&path).unwrap();
+    let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(21);
+    for _ in 0..1000 {
+        let d = vec3(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)).normalize();
+        let hit = scene.bvh().closest_hit(&Ray::new(Vec3::ZERO, d)).unwrap();
+        // The wall met is the one of the largest direction component, at 1 / |d_max|.
+        let expect = 1.0 / d.abs().max_element();
+        assert!((hit.distance - expect).abs() < 1e-5, "{d}: {} vs {expect}", hit.distance);
+        assert!(hit.geometric_normal.dot(d) < -0.99 * d.abs().max_element());
+    }
+}
