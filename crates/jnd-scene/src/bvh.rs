@@ -62,7 +62,9 @@ fn traversal_direction(d: Vec3) -> Vec3A {
 /// The acceleration structure of a scene.
 pub struct Bvh {
     cwbvh: CwBvh,
-    /// Triangles in BVH leaf order, for the leaf test.
+    /// Triangles in BVH leaf order: obvhs' SIMD form for the traversal's leaf test, and
+    /// ours for the barycentrics of the final hit.
+    leaf: Vec<obvhs::triangle::Triangle>,
     ordered: Vec<Triangle>,
     /// Scene triangle index of each ordered triangle.
     order: Vec<u32>,
@@ -96,11 +98,12 @@ impl Bvh {
         };
         let order = cwbvh.primitive_indices.clone();
         let ordered = order.iter().map(|&i| triangles[i as usize]).collect();
+        let leaf = order.iter().map(|&i| tris[i as usize]).collect();
         let extent = triangles
             .iter()
             .flat_map(|t| t.vertices)
             .fold(1.0f32, |m, v| m.max(v.x.abs()).max(v.y.abs()).max(v.z.abs()));
-        Self { cwbvh, ordered, order, epsilon: 1e-5 * extent }
+        Self { cwbvh, leaf, ordered, order, epsilon: 1e-5 * extent }
     }
 
     /// The distance rays keep from the surface they start on (m).
@@ -115,11 +118,7 @@ impl Bvh {
         }
         let ob = ObRay::new(Vec3A::from(ray.origin), traversal_direction(ray.direction), ray.t_min, ray.t_max);
         let mut hit = RayHit::none();
-        let found = self.cwbvh.ray_traverse(ob, &mut hit, |r, id| {
-            self.ordered[id]
-                .intersect(Vec3::from(r.origin), Vec3::from(r.direction), r.tmin, r.tmax)
-                .map_or(f32::INFINITY, |(t, ..)| t)
-        });
+        let found = self.cwbvh.ray_traverse(ob, &mut hit, |r, id| self.leaf[id].intersect(r));
         if !found {
             return None;
         }
@@ -154,11 +153,7 @@ impl Bvh {
         }
         let dir = span / length;
         let ob = ObRay::new(Vec3A::from(origin), traversal_direction(dir), self.epsilon, length - self.epsilon);
-        !self.cwbvh.ray_traverse_miss(ob, |r, id| {
-            self.ordered[id]
-                .intersect(Vec3::from(r.origin), Vec3::from(r.direction), r.tmin, r.tmax)
-                .map_or(f32::INFINITY, |(t, ..)| t)
-        })
+        !self.cwbvh.ray_traverse_miss(ob, |r, id| self.leaf[id].intersect(r))
     }
 
     /// `true` when a ray leaving `from` (off its surface) in `direction` hits nothing
