@@ -87,8 +87,9 @@ pub struct VdpConfig {
 /// with P ≈ 0.75. Without it, a grating on a band's centre frequency reaches P = 0.75 at
 /// 1.13× the CSF threshold, and one between two bands (its energy split over two channels,
 /// which probability summation with β = 3.5 only partly recovers) at 1.85×; the gain is
-/// their geometric mean, so the model's threshold stays within ±30 % of the CSF's at every
-/// frequency (`examples/gabor_thresholds.rs` prints the curve; a test keeps it there).
+/// their geometric mean, so the model's threshold stays between 0.77× and 1.52× the CSF's
+/// from 1 to 16 cpd (`examples/gabor_thresholds.rs` prints the curve; a test keeps it within
+/// a factor 1.6).
 pub const DETECTION_GAIN: f32 = 1.45;
 
 /// σ (pixels) of the local mean for adaptation and contrast: the baseband's spatial width,
