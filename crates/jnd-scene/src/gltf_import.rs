@@ -17,10 +17,9 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use glam::{Mat3, Mat4, Vec2, Vec3};
-use jnd_image::Rgb;
 
 use crate::scene::SurfaceMaterial;
-use crate::{Camera, IesProfile, Light, Material, Scene, SceneError, Texture, Triangle, unit_luminance};
+use crate::{Camera, IesProfile, Light, Material, Scene, SceneError, Texture, Triangle, scale, unit_luminance};
 
 /// The extensions jnd reads; any other in `extensionsRequired` is refused.
 pub const SUPPORTED_EXTENSIONS: &[&str] = &[
@@ -30,10 +29,6 @@ pub const SUPPORTED_EXTENSIONS: &[&str] = &[
     "KHR_materials_ior",
     "EXT_lights_ies",
 ];
-
-fn scale(c: Rgb, k: f32) -> Rgb {
-    c.map(|v| v * k)
-}
 
 impl Scene {
     /// Loads a `.gltf` or `.glb` file.

@@ -25,3 +25,8 @@ pub use crate::material::{Kind, Material, Sample};
 pub use crate::merl::{MerlBrdf, MerlError};
 pub use crate::scene::{Scene, SurfaceMaterial};
 pub use crate::texture::Texture;
+
+/// A colour times a scalar.
+pub(crate) fn scale(c: jnd_image::Rgb, k: f32) -> jnd_image::Rgb {
+    c.map(|v| v * k)
+}

@@ -23,6 +23,7 @@ use jnd_image::{Rgb, luminance};
 
 use crate::ies::IesProfile;
 use crate::sampling::{frame, uniform_cone, uniform_sphere};
+use crate::{Triangle, scale};
 
 /// A light source.
 #[derive(Debug, Clone, PartialEq)]
@@ -103,8 +104,10 @@ pub struct Photon {
     pub flux: Rgb,
 }
 
-fn scale(c: Rgb, k: f32) -> Rgb {
-    c.map(|v| v * k)
+/// A uniform point on an emissive triangle, its unit normal and its area.
+fn area_sample(vertices: &[Vec3; 3], r1: f32, r2: f32) -> (Vec3, Vec3, f32) {
+    let t = Triangle::flat(*vertices, 0);
+    (t.sample_uniform(r1, r2), t.geometric_normal(), t.area())
 }
 
 /// The KHR_lights_punctual spot attenuation for `cos_theta` off the axis.
@@ -134,8 +137,7 @@ impl Light {
             }
             Self::Directional { .. } => None,
             Self::Area { vertices, luminance: l, .. } => {
-                let area = 0.5 * (vertices[1] - vertices[0]).cross(vertices[2] - vertices[0]).length();
-                Some(std::f64::consts::PI * y(l) * f64::from(area))
+                Some(std::f64::consts::PI * y(l) * f64::from(Triangle::flat(*vertices, 0).area()))
             }
             Self::Goniometric { profile, tint, .. } => Some(profile.flux() * y(tint)),
         }
@@ -175,11 +177,7 @@ impl Light {
                 illuminance: *illuminance,
             },
             Self::Area { vertices, luminance: l, .. } => {
-                let s = u[0].sqrt();
-                let q = (1.0 - s) * vertices[0] + s * (1.0 - u[1]) * vertices[1] + s * u[1] * vertices[2];
-                let cross = (vertices[1] - vertices[0]).cross(vertices[2] - vertices[0]);
-                let area = 0.5 * cross.length();
-                let n = cross.normalize_or_zero();
+                let (q, n, area) = area_sample(vertices, u[0], u[1]);
                 let to = q - p;
                 let d2 = to.length_squared().max(1e-12);
                 let distance = d2.sqrt();
@@ -215,11 +213,7 @@ impl Light {
                 })
             }
             Self::Area { vertices, luminance: l, .. } => {
-                let s = u[0].sqrt();
-                let origin = (1.0 - s) * vertices[0] + s * (1.0 - u[1]) * vertices[1] + s * u[1] * vertices[2];
-                let cross = (vertices[1] - vertices[0]).cross(vertices[2] - vertices[0]);
-                let area = 0.5 * cross.length();
-                let n = cross.normalize_or_zero();
+                let (origin, n, area) = area_sample(vertices, u[0], u[1]);
                 let (t, b) = frame(n);
                 let phi = 2.0 * PI * u[2];
                 let r = u[3].sqrt();

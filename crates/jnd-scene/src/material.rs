@@ -20,8 +20,8 @@ use std::f32::consts::PI;
 use glam::Vec3;
 use jnd_image::Rgb;
 
-use crate::MerlBrdf;
 use crate::sampling::{cosine_hemisphere, frame};
+use crate::{MerlBrdf, scale};
 
 /// How a material scatters.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -81,10 +81,6 @@ pub struct Sample {
     pub weight: Rgb,
     /// Probability density of `direction` (solid angle); 0 for delta lobes.
     pub pdf: f32,
-}
-
-fn scale(c: Rgb, k: f32) -> Rgb {
-    c.map(|v| v * k)
 }
 
 fn mean(c: Rgb) -> f32 {
