@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use jnd_image::{DisplayModel, Format, GrayImage, ReadLimits};
+use jnd_image::{Format, GrayImage, ReadLimits};
 use serde_json::json;
 
 use crate::failure::Failure;
@@ -15,12 +15,9 @@ pub struct Args {
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
-    /// Peak luminance of the display PNG/JPEG values are shown on (cd/m²).
-    #[arg(long, default_value_t = 100.0)]
-    pub peak_luminance: f32,
-    /// Black level of that display (cd/m²).
-    #[arg(long, default_value_t = 0.5)]
-    pub black_level: f32,
+    /// The display PNG/JPEG values are shown on.
+    #[command(flatten)]
+    pub display: super::DisplayArgs,
 }
 
 struct LayerSummary {
@@ -41,8 +38,7 @@ pub fn run(args: &Args, limits: &ReadLimits) -> Result<(), Failure> {
     }
     let format =
         Format::from_path(path).ok_or_else(|| jnd_image::ImageError::UnknownExtension { path: path.clone() })?;
-    let display =
-        DisplayModel { peak_luminance: args.peak_luminance, black_level: args.black_level, ..Default::default() };
+    let display = args.display.model()?;
     let layers: Vec<LayerSummary> = if format == Format::Exr {
         jnd_image::read_exr_layers(path, limits)?
             .into_iter()

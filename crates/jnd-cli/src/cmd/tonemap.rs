@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use anyhow::anyhow;
-use jnd_image::{DisplayModel, Exposure, ImageError, PixelEncoding, ReadLimits, ToneMap, TumblinRushmeier, Ward};
+use jnd_image::{Exposure, ImageError, PixelEncoding, ReadLimits, ToneMap, TumblinRushmeier, Ward};
 
 use crate::failure::{Failure, usage};
 
@@ -32,12 +32,9 @@ pub struct Args {
     /// Exposure compensation in stops (EV), for --operator exposure.
     #[arg(long, allow_negative_numbers = true)]
     pub exposure: Option<f32>,
-    /// Display peak luminance (cd/m²).
-    #[arg(long, default_value_t = 100.0)]
-    pub peak_luminance: f32,
-    /// Display black level (cd/m²).
-    #[arg(long, default_value_t = 0.5)]
-    pub black_level: f32,
+    /// The display.
+    #[command(flatten)]
+    pub display: super::DisplayArgs,
     /// Scene adaptation luminance (cd/m²); the image's log-mean by default.
     #[arg(long)]
     pub adaptation_luminance: Option<f32>,
@@ -51,12 +48,7 @@ pub fn run(args: &Args, limits: &ReadLimits) -> Result<(), Failure> {
     if args.exposure.is_some() && args.operator != Operator::Exposure {
         return Err(usage("--exposure applies to --operator exposure only"));
     }
-    if !(args.peak_luminance > args.black_level && args.black_level >= 0.0) {
-        return Err(usage(format!(
-            "the display needs 0 ≤ black level < peak luminance (got {} and {} cd/m²)",
-            args.black_level, args.peak_luminance
-        )));
-    }
+    let display = args.display.model()?;
     if let Some(l) = args.adaptation_luminance.filter(|l| !(*l > 0.0 && l.is_finite())) {
         return Err(usage(format!("--adaptation-luminance must be positive (got {l})")));
     }
@@ -73,8 +65,6 @@ pub fn run(args: &Args, limits: &ReadLimits) -> Result<(), Failure> {
     if let Some(report) = input.rgb.non_finite() {
         return Err(ImageError::NonFinite { path: args.input.clone(), report }.into());
     }
-    let display =
-        DisplayModel { peak_luminance: args.peak_luminance, black_level: args.black_level, ..Default::default() };
     let shown = match args.operator {
         Operator::TumblinRushmeier => {
             TumblinRushmeier { display, scene_adaptation: args.adaptation_luminance }.tone_map(&input.rgb)

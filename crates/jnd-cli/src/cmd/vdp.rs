@@ -77,12 +77,9 @@ pub struct Args {
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
-    /// Display peak luminance (cd/m²).
-    #[arg(long, default_value_t = 100.0)]
-    pub peak_luminance: f32,
-    /// Display black level (cd/m²).
-    #[arg(long, default_value_t = 0.5)]
-    pub black_level: f32,
+    /// The display.
+    #[command(flatten)]
+    pub display: super::DisplayArgs,
     /// Viewing distance (m).
     #[arg(long, default_value_t = 0.5)]
     pub viewing_distance: f64,
@@ -133,8 +130,8 @@ impl Args {
             return Err(usage(format!("--exr-scale must be positive (got {})", self.exr_scale)));
         }
         let viewing = ViewingConditions {
-            peak_luminance: self.peak_luminance,
-            black_level: self.black_level,
+            peak_luminance: self.display.peak_luminance,
+            black_level: self.display.black_level,
             viewing_distance_m: self.viewing_distance,
             size: match self.ppd {
                 Some(p) => ImageSize::PixelsPerDegree(p),
