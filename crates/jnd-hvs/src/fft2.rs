@@ -60,18 +60,20 @@ impl Fft2 {
 
     /// Transposed spectrum → spatial (row-major), fused with the work before and after so
     /// each row is touched while it is in cache. `prepare(kx, row)` writes spectrum row kx
-    /// (fixed kx, all ky) for the rows flagged in `rows`; the others are zero and skipped.
-    /// After the transform, `finish(y, row, out_row)` receives spatial row y with the
-    /// matching `width`-long row of `out`. `data` and `spare` are scratch of `len()` values.
-    pub fn inverse_fused(
+    /// (fixed kx, all ky) into `data` for the rows flagged in `rows`; the others are zero and
+    /// skipped. Then blocks of eight spatial rows are gathered straight from the column
+    /// transforms (eight consecutive values of each column are one cache line, so no full
+    /// transpose is written), transformed, and handed to `finish(y, row, out_row)` with the
+    /// matching `width`-long row of `out`.
+    pub fn inverse_fused<T: Send>(
         &self,
         data: &mut [Complex32],
-        spare: &mut [Complex32],
         rows: &[bool],
         prepare: impl Fn(usize, &mut [Complex32]) + Sync,
-        out: &mut [f32],
-        finish: impl Fn(usize, &[Complex32], &mut [f32]) + Sync,
+        out: &mut [T],
+        finish: impl Fn(usize, &[Complex32], &mut [T]) + Sync,
     ) {
+        const GATHER: usize = 8;
         let (w, h) = (self.width, self.height);
         let column = &*self.column_inverse;
         data.par_chunks_mut(h * ROWS_PER_TASK).enumerate().for_each_init(
@@ -88,14 +90,24 @@ impl Fft2 {
                 }
             },
         );
-        transpose(data, spare, h, w);
+        let data = &*data;
         let row_fft = &*self.row_inverse;
-        spare.par_chunks_mut(w * ROWS_PER_TASK).zip(out.par_chunks_mut(w * ROWS_PER_TASK)).enumerate().for_each_init(
-            || vec![Complex32::default(); row_fft.get_inplace_scratch_len()],
-            |scratch, (chunk, (block, out_block))| {
-                for (i, (row, out_row)) in block.chunks_exact_mut(w).zip(out_block.chunks_exact_mut(w)).enumerate() {
-                    row_fft.process_with_scratch(row, scratch);
-                    finish(chunk * ROWS_PER_TASK + i, row, out_row);
+        out.par_chunks_mut(w * GATHER).enumerate().for_each_init(
+            || (vec![Complex32::default(); w * GATHER], vec![Complex32::default(); row_fft.get_inplace_scratch_len()]),
+            |(lines, scratch), (block, out_block)| {
+                let y0 = block * GATHER;
+                let ny = out_block.len() / w;
+                for kx in 0..w {
+                    let column = &data[kx * h + y0..][..ny];
+                    for (k, &v) in column.iter().enumerate() {
+                        lines[k * w + kx] = v;
+                    }
+                }
+                for (k, (line, out_row)) in
+                    lines[..ny * w].chunks_exact_mut(w).zip(out_block.chunks_exact_mut(w)).enumerate()
+                {
+                    row_fft.process_with_scratch(line, scratch);
+                    finish(y0 + k, line, out_row);
                 }
             },
         );
@@ -181,7 +193,6 @@ mod tests {
         let mut re = vec![0f32; w * h];
         f.inverse_fused(
             &mut data,
-            &mut spare,
             &vec![true; w],
             |kx, row| row.copy_from_slice(&spectrum[kx * h..][..h]),
             &mut re,
@@ -215,7 +226,6 @@ mod tests {
         let mut im = vec![0f32; w * h];
         f.inverse_fused(
             &mut data,
-            &mut spare,
             &flags,
             |k, row| row.copy_from_slice(&spectrum[k * h..][..h]),
             &mut im,

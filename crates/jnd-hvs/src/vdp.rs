@@ -216,10 +216,9 @@ impl Vdp {
         plan.levels[0].fft.forward(&mut ws.spectrum, &mut ws.spare[0]);
         for cp in &plan.channels {
             let level = plan.bands[cp.band].level;
-            let Workspace { channel, spare, exponent, .. } = &mut ws;
+            let Workspace { channel, exponent, .. } = &mut ws;
             plan.levels[level].fft.inverse_fused(
                 &mut channel[level],
-                &mut spare[level],
                 &cp.rows,
                 |_, _| {},
                 &mut exponent[level],
@@ -370,34 +369,23 @@ impl Vdp {
                 |kx: usize, row: &mut [Complex32]| level.fill_row(kx, row, spectrum, &band.radial, orientation);
             let norm = &normaliser[lv];
             if cfg.phase_uncertainty {
-                level.fft.inverse_fused(
-                    &mut channel[lv],
-                    &mut spare[lv],
-                    &cp.rows,
-                    prepare,
-                    &mut exponent[lv],
-                    |_, _, _| {},
-                );
+                // The whole band is needed to low-pass the elevation maps: keep it in `spare`.
+                level.fft.inverse_fused(&mut channel[lv], &cp.rows, prepare, &mut spare[lv], |_, row, out| {
+                    out.copy_from_slice(row)
+                });
                 let sigma = band.phase_uncertainty_sigma_px / level.d as f64;
                 accumulate_phase_uncertain(&spare[lv], norm, &mut exponent[lv], (qw, qh), slope, cfg.masking, sigma);
             } else {
                 let mutual = cfg.masking == Masking::Mutual;
-                level.fft.inverse_fused(
-                    &mut channel[lv],
-                    &mut spare[lv],
-                    &cp.rows,
-                    prepare,
-                    &mut exponent[lv],
-                    |y, row, e| {
-                        let g = &norm[y * qw..][..qw];
-                        match (mutual, slope == 1.0) {
-                            (true, true) => accumulate::<true>(row, g, e, 1.0, k1b, k2),
-                            (true, false) => accumulate::<true>(row, g, e, slope, k1b, k2),
-                            (false, true) => accumulate::<false>(row, g, e, 1.0, k1b, k2),
-                            (false, false) => accumulate::<false>(row, g, e, slope, k1b, k2),
-                        }
-                    },
-                );
+                level.fft.inverse_fused(&mut channel[lv], &cp.rows, prepare, &mut exponent[lv], |y, row, e| {
+                    let g = &norm[y * qw..][..qw];
+                    match (mutual, slope == 1.0) {
+                        (true, true) => accumulate::<true>(row, g, e, 1.0, k1b, k2),
+                        (true, false) => accumulate::<true>(row, g, e, slope, k1b, k2),
+                        (false, true) => accumulate::<false>(row, g, e, 1.0, k1b, k2),
+                        (false, false) => accumulate::<false>(row, g, e, slope, k1b, k2),
+                    }
+                });
             }
         }
         let (full, coarse) = exponent.split_at_mut(1);
