@@ -1,8 +1,9 @@
 //! Two-dimensional complex FFTs over rustfft, planned once per size.
 //!
-//! A 2D transform is a batch of row FFTs, a cache-blocked transpose, and a second batch of
-//! row FFTs. The spectrum is kept **transposed** (index `kx · height + ky`), so the forward
-//! and inverse transforms each need a single transpose. Rows and transposes run in parallel;
+//! The forward transform is a batch of row FFTs, a cache-blocked transpose, and a second
+//! batch of row FFTs; the spectrum is kept **transposed** (index `kx · height + ky`). The
+//! inverse runs the column transforms in place on that layout and then gathers eight spatial
+//! rows at a time straight from it, so no second transpose is written. Rows and transposes run in parallel;
 //! each value is computed by exactly one task, so results do not depend on the thread count.
 //! Transforms are unnormalised.
 
