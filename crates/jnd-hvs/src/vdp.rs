@@ -30,8 +30,9 @@
 //! with factors 2, 3, 5 and 7 so borders do not ring. Bands whose spectrum stops well below
 //! Nyquist are transformed on a grid decimated by 2, 4 or 8 (sampled at 1.5× the band's
 //! highest frequency), their detection exponents summed there and upsampled bilinearly.
-//! Channels are streamed in parallel: each thread holds one channel's buffers and its own
-//! accumulators, so peak memory is a few image-sized buffers.
+//! Channels are streamed one after another, each one's transform and pixel loop spread over
+//! the threads row by row, so peak memory is a few image-sized buffers and the exponents are
+//! summed in a fixed order (the same bits at any thread count).
 
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
