@@ -57,7 +57,7 @@ impl Scene {
 /// gltf crate does not know (EXT_lights_ies), which jnd reads itself. Binary files are
 /// passed through (the gltf crate checks their requirements).
 fn strip_own_required_extensions(path: &Path, bytes: Vec<u8>) -> Result<Vec<u8>, SceneError> {
-    if bytes.starts_with(b"glTF") {
+    if bytes.starts_with(b"glTF") || !bytes.windows(18).any(|w| w == b"extensionsRequired") {
         return Ok(bytes);
     }
     let Ok(mut json) = serde_json::from_slice::<serde_json::Value>(&bytes) else { return Ok(bytes) };

@@ -10,8 +10,6 @@
 //! Orientation in jnd: nadir (γ = 0) is the light's local −Y axis, and C = 0° is its local
 //! +X axis, C = 90° its local +Z axis.
 
-use std::f64::consts::PI;
-
 use glam::Vec3;
 
 /// Why an IES file could not be read.
@@ -234,18 +232,12 @@ impl IesProfile {
         // pdf(ω) = bound / total within the cell, so I / pdf = I · total / bound.
         (d, self.candela_at(gamma, c) * total / t.bound[cell])
     }
-
-    /// The largest intensity in the table (cd).
-    pub fn peak_candela(&self) -> f64 {
-        self.candela.iter().flatten().copied().fold(0.0, f64::max)
-    }
 }
-
-/// 4π, for callers comparing against isotropic sources.
-pub const FULL_SPHERE_SR: f64 = 4.0 * PI;
 
 #[cfg(test)]
 mod tests {
+    use std::f64::consts::PI;
+
     use super::*;
 
     /// A rotationally symmetric downlight, I(γ) = 200 cos γ below the horizon, written the

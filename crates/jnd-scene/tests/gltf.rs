@@ -61,6 +61,25 @@ fn document(positions: &[[f32; 3]], indices: &[u32], node: Value, extra: Value, 
     doc
 }
 
+/// Adds a float vertex attribute (`VEC2`/`VEC3`) in a buffer of its own to the first primitive.
+fn add_attribute(doc: &mut Value, name: &str, values: &[f32], kind: &str) {
+    let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
+    let per = if kind == "VEC2" { 2 } else { 3 };
+    let (buffer, view, accessor) = (
+        doc["buffers"].as_array().unwrap().len(),
+        doc["bufferViews"].as_array().unwrap().len(),
+        doc["accessors"].as_array().unwrap().len(),
+    );
+    let uri = format!("data:application/octet-stream;base64,{}", base64(&bytes));
+    doc["buffers"].as_array_mut().unwrap().push(json!({"byteLength": bytes.len(), "uri": uri}));
+    doc["bufferViews"].as_array_mut().unwrap().push(json!({"buffer": buffer, "byteLength": bytes.len()}));
+    doc["accessors"]
+        .as_array_mut()
+        .unwrap()
+        .push(json!({"bufferView": view, "componentType": 5126, "count": values.len() / per, "type": kind}));
+    doc["meshes"][0]["primitives"][0]["attributes"][name] = json!(accessor);
+}
+
 const TRI: [[f32; 3]; 3] = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
 
 fn write(dir: &Path, name: &str, doc: &Value) -> PathBuf {
@@ -92,17 +111,7 @@ fn mirroring_transforms_keep_normals_consistent() {
     let dir = tempfile::tempdir().unwrap();
     let mut doc = document(&TRI, &[0, 1, 2], json!({"scale": [-1.0, 1.0, 1.0]}), json!({}), None);
     // Give the vertices shading normals +z, so the mirrored geometric normal must follow.
-    doc["meshes"][0]["primitives"][0]["attributes"]["NORMAL"] = json!(2);
-    let normals: Vec<u8> = (0..3).flat_map(|_| [0f32, 0.0, 1.0]).flat_map(|v| v.to_le_bytes()).collect();
-    doc["buffers"]
-        .as_array_mut()
-        .unwrap()
-        .push(json!({"byteLength": 36, "uri": format!("data:application/octet-stream;base64,{}", base64(&normals))}));
-    doc["bufferViews"].as_array_mut().unwrap().push(json!({"buffer": 1, "byteLength": 36}));
-    doc["accessors"]
-        .as_array_mut()
-        .unwrap()
-        .push(json!({"bufferView": 2, "componentType": 5126, "count": 3, "type": "VEC3"}));
+    add_attribute(&mut doc, "NORMAL", &[0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0], "VEC3");
     let scene = Scene::load(&write(dir.path(), "m.gltf", &doc)).unwrap();
     let t = scene.triangles()[0];
     assert!(t.geometric_normal().dot(t.normals[0]) > 0.99, "{} vs {}", t.geometric_normal(), t.normals[0]);
@@ -233,18 +242,7 @@ fn a_base_colour_texture_multiplies_the_factor() {
     let img = jnd_image::Image::from_pixels(2, 1, vec![[255u8; 3], [128u8; 3]]).unwrap();
     jnd_image::write_png(&dir.path().join("tex.png"), &img).unwrap();
     let mut doc = document(&TRI, &[0, 1, 2], json!({}), json!({}), None);
-    let uvs: Vec<u8> =
-        [[0.25f32, 0.5], [0.75, 0.5], [0.25, 0.5]].iter().flatten().flat_map(|v| v.to_le_bytes()).collect();
-    doc["buffers"]
-        .as_array_mut()
-        .unwrap()
-        .push(json!({"byteLength": 24, "uri": format!("data:application/octet-stream;base64,{}", base64(&uvs))}));
-    doc["bufferViews"].as_array_mut().unwrap().push(json!({"buffer": 1, "byteLength": 24}));
-    doc["accessors"]
-        .as_array_mut()
-        .unwrap()
-        .push(json!({"bufferView": 2, "componentType": 5126, "count": 3, "type": "VEC2"}));
-    doc["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_0"] = json!(2);
+    add_attribute(&mut doc, "TEXCOORD_0", &[0.25, 0.5, 0.75, 0.5, 0.25, 0.5], "VEC2");
     doc["images"] = json!([{"uri": "tex.png"}]);
     doc["textures"] = json!([{"source": 0}]);
     doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] = json!({"index": 0});
