@@ -1,4 +1,16 @@
-//! Global illumination stored on a view-independent lighting mesh, direct and indirect apart: density-estimation photon tracing, deterministic direct lighting with perceptually adaptive subdivision, shooting hierarchical radiosity, the hybrid schedule, energy and perceptual stopping, and the ray-traced final pass.
-//!
-//! This crate holds only its documentation until its issue lands.
+#![doc = include_str!("../README.md")]
 #![deny(missing_docs)]
+
+pub mod density;
+pub mod dept;
+mod error;
+pub mod final_pass;
+pub mod mesh;
+mod shading;
+pub mod sensors;
+
+pub use crate::dept::{Budget, Dept, DeptConfig, Progress, StopReason};
+pub use crate::error::LightingError;
+pub use crate::final_pass::{RenderSettings, Rendering, render, render_preview};
+pub use crate::mesh::{Estimate, Illuminance, LightingMesh, VertexIlluminance};
+pub use crate::sensors::{Reading, Sensor, SensorSettings, parse_points, read_sensors, readings_csv};

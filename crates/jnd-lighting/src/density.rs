@@ -1,0 +1,149 @@
+//! Density estimation onto the vertices: the seed's filtered illumination map (§1.4.1,
+//! Fig. 1.8; Zareski, Walter et al.'s density-estimation photon tracing).
+//!
+//! Photons are bucketed per element; the illuminance at a vertex `v` is estimated from the
+//! buckets of the elements of its own surface whose centroids lie within a radius `r`:
+//!
+//! ```text
+//! E(v) = Σ_e w_e Φ_e / Σ_e w_e A_e,    w_e = 1 − (d_e / r)²,
+//! Var E(v) = Σ_e w_e² Var Φ_e / (Σ_e w_e A_e)²
+//! ```
+//!
+//! with `Φ_e` the flux in element `e`'s bucket, `A_e` its area and `d_e` the distance from
+//! `v` to its centroid. The ratio form is exact for uniform illuminance whatever the element
+//! sizes, and at the border of a surface (where the kernel is cut off) it does not darken.
+//!
+//! The radius trades noise for blur and shrinks as photons accumulate, as in the original:
+//! it is the distance within which the buckets hold `K = 1/ε²` photons for a target relative
+//! error `ε` (Poisson statistics), clamped to `[r_min, r_max]` — wide early, so the first
+//! images are smooth and meaningful, narrow late, so the estimate loses its blur as it
+//! converges. `r_min = r_max` gives a fixed filter.
+
+use std::collections::HashMap;
+
+use glam::Vec3;
+use jnd_image::Rgb;
+use rayon::prelude::*;
+
+use crate::mesh::{Estimate, LightingMesh};
+
+/// The filter's parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DensityFilter {
+    /// Target relative error ε of a vertex's estimate: the support grows until it holds
+    /// `1/ε²` photons (within the radius limits).
+    pub target_relative_error: f32,
+    /// Smallest radius (m); at least the reach of a vertex's own elements.
+    pub min_radius: f32,
+    /// Largest radius (m).
+    pub max_radius: f32,
+}
+
+impl DensityFilter {
+    /// The defaults for a mesh of element size `h`: ε = 5 %, radii 1.5 h to 8 h.
+    pub fn for_element_size(h: f32) -> Self {
+        Self { target_relative_error: 0.05, min_radius: 1.5 * h, max_radius: 8.0 * h }
+    }
+
+    fn photons_wanted(&self) -> f64 {
+        1.0 / f64::from(self.target_relative_error.max(1e-4)).powi(2)
+    }
+}
+
+/// The buckets of one kind of photon (direct or indirect), per element.
+#[derive(Debug, Clone, Copy)]
+pub struct Buckets<'a> {
+    /// Flux per element (lm, RGB): the mean over batches.
+    pub flux: &'a [[f64; 3]],
+    /// Photons per element, all batches.
+    pub photons: &'a [u64],
+    /// Variance of each element's mean luminous flux (lm²).
+    pub variance: &'a [f64],
+}
+
+/// For every vertex, the leaf elements of its surface within the largest radius, nearest
+/// first. Built once per mesh (rebuild after splitting elements).
+#[derive(Debug, Clone)]
+pub struct Neighbourhoods {
+    near: Vec<Vec<(u32, f32)>>,
+    elements: usize,
+}
+
+impl Neighbourhoods {
+    /// Finds the neighbours within `radius` of every vertex of `mesh`.
+    pub fn new(mesh: &LightingMesh, radius: f32) -> Self {
+        let cell = radius.max(1e-6);
+        let key = |p: Vec3| (p / cell).floor().as_ivec3().to_array();
+        let mut grid: HashMap<[i32; 3], Vec<(u32, Vec3)>> = HashMap::new();
+        for (id, _) in mesh.leaves() {
+            let c = mesh.centroid(id);
+            grid.entry(key(c)).or_default().push((id, c));
+        }
+        let elements = mesh.elements();
+        let near = mesh
+            .vertices()
+            .par_iter()
+            .map(|v| {
+                let [x, y, z] = key(v.position);
+                let mut found = Vec::new();
+                for dx in -1..=1 {
+                    for dy in -1..=1 {
+                        for dz in -1..=1 {
+                            let Some(list) = grid.get(&[x + dx, y + dy, z + dz]) else { continue };
+                            for &(id, c) in list {
+                                let d = c.distance(v.position);
+                                if d < radius && elements[id as usize].surface == v.surface {
+                                    found.push((id, d));
+                                }
+                            }
+                        }
+                    }
+                }
+                found.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
+                found
+            })
+            .collect();
+        Self { near, elements: elements.len() }
+    }
+
+    /// `true` when built for a mesh with this many elements (splitting adds elements).
+    pub fn matches(&self, mesh: &LightingMesh) -> bool {
+        self.elements == mesh.elements().len() && self.near.len() == mesh.vertices().len()
+    }
+
+    /// The filtered estimate at every vertex.
+    pub fn estimate(&self, mesh: &LightingMesh, buckets: Buckets<'_>, filter: &DensityFilter) -> Vec<Estimate> {
+        let wanted = filter.photons_wanted();
+        self.near
+            .par_iter()
+            .map(|near| {
+                let mut count = 0.0;
+                let mut radius = filter.max_radius;
+                for &(id, d) in near {
+                    count += buckets.photons[id as usize] as f64;
+                    if count >= wanted {
+                        radius = 1.25 * d;
+                        break;
+                    }
+                }
+                let radius = radius.clamp(filter.min_radius, filter.max_radius);
+                let (mut flux, mut area, mut var, mut photons) = ([0.0f64; 3], 0.0f64, 0.0f64, 0u64);
+                for &(id, d) in near.iter().take_while(|&&(_, d)| d < radius) {
+                    let w = f64::from(1.0 - (d / radius).powi(2));
+                    let e = id as usize;
+                    for (f, b) in flux.iter_mut().zip(buckets.flux[e]) {
+                        *f += w * b;
+                    }
+                    area += w * f64::from(mesh.elements()[e].area);
+                    var += w * w * buckets.variance[e];
+                    photons += buckets.photons[e];
+                }
+                if area <= 0.0 {
+                    return Estimate::default();
+                }
+                let lux: Rgb = flux.map(|f| (f / area) as f32);
+                Estimate { lux, samples: photons, variance: (var / (area * area)) as f32 }
+            })
+            .collect()
+    }
+}

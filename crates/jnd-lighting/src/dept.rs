@@ -1,0 +1,470 @@
+//! DEPT: density-estimation photon tracing onto the lighting mesh (seed §1.4.1; Walter,
+//! Hubbard, Shirley and Greenberg 1997; Volevich, Myszkowski, Khodulev and Kopylov 2000).
+//!
+//! Photons leave every light in proportion to its luminous flux (light `j` is chosen with
+//! probability `p_j = Φ_j / Φ`, and its own [`jnd_scene::Light::emit`] distributes them like
+//! its flux, goniometric diagrams included), so each of the `N` photons of a batch carries
+//! `Φ / N` lumens. At every surface a photon reaches from the front, its flux is added to the
+//! bucket of the mesh element it lands in: the **DDEPT** bucket when it comes straight from a
+//! light, the **IDEPT** bucket after at least one reflection or transmission. It then
+//! scatters by its material's sampling (diffuse, mirror, glossy, dielectric) and survives
+//! Russian roulette with probability `q = min(1, max_k w_k)` of its scattering weight `w`
+//! (the reflectance, for a Lambertian surface), its flux multiplied by `w / q`. A photon
+//! reaching the back of an opaque surface is absorbed there: the mesh is one-sided.
+//!
+//! Batches are independent estimates. After every batch the buckets hold the mean over
+//! batches and the vertices the [filtered density estimate](crate::density), so the mesh is
+//! always a valid solution. The variance of every bucket comes from the spread between
+//! batches, and with it the RMS error of the indirect solution (the energy stopping test of
+//! seed §1.4.3).
+//!
+//! Determinism: a batch is traced in chunks of [`CHUNK_PHOTONS`], each with its own
+//! rand_pcg stream `(seed, batch · 2²⁰ + chunk)`; deposits are merged in chunk order. The
+//! result does not depend on the number of threads; it depends on time only through how
+//! many batches a time budget allows.
+
+use std::time::{Duration, Instant};
+
+use glam::Vec3;
+use jnd_image::{Rgb, luminance};
+use jnd_scene::{Light, Material, Photon, Ray, Scene};
+use rand::RngExt;
+use rand_pcg::Pcg64;
+use rayon::prelude::*;
+
+use crate::LightingError;
+use crate::density::{Buckets, DensityFilter, Neighbourhoods};
+use crate::mesh::LightingMesh;
+
+/// Photons per random stream.
+pub const CHUNK_PHOTONS: u32 = 4096;
+
+/// Parameters of the photon tracer.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DeptConfig {
+    /// Seed of all random streams.
+    pub seed: u64,
+    /// Photons per batch.
+    pub photons_per_batch: u32,
+    /// Bounces after which a photon is dropped (a safety net for mirror enclosures; Russian
+    /// roulette ends paths long before it in any absorbing scene).
+    pub max_bounces: u32,
+    /// The density-estimation filter.
+    pub filter: DensityFilter,
+}
+
+impl DeptConfig {
+    /// Defaults for a mesh: 2¹⁶ photons per batch, 100 bounces, the mesh's default filter.
+    pub fn for_mesh(mesh: &LightingMesh, seed: u64) -> Self {
+        Self {
+            seed,
+            photons_per_batch: 1 << 16,
+            max_bounces: 100,
+            filter: DensityFilter::for_element_size(mesh.element_size()),
+        }
+    }
+}
+
+/// When to stop photon tracing.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Budget {
+    /// After this many photons (rounded up to whole batches).
+    Photons(u64),
+    /// After the batch that crosses this much tracing time.
+    Time(Duration),
+    /// When the relative RMS error of the indirect solution falls below `relative_error`,
+    /// or after `time`, whichever comes first.
+    Energy {
+        /// Relative RMS error to reach.
+        relative_error: f32,
+        /// Time limit.
+        time: Duration,
+    },
+}
+
+/// Why tracing stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StopReason {
+    /// The photon budget was spent.
+    Photons,
+    /// The time limit was reached.
+    Time,
+    /// The indirect solution reached its target error.
+    Energy,
+}
+
+impl StopReason {
+    /// The name used in reports: `photons`, `time`, `energy`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Photons => "photons",
+            Self::Time => "time",
+            Self::Energy => "energy",
+        }
+    }
+}
+
+/// The state after a batch.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Progress {
+    /// Batches traced.
+    pub batches: u64,
+    /// Photons traced.
+    pub photons: u64,
+    /// Tracing and estimation time so far (not counting the caller's work between batches).
+    pub elapsed: Duration,
+    /// RMS error of the indirect illuminance over the mesh (lux); infinite before two batches.
+    pub indirect_rms_error: f32,
+    /// That error relative to the mean indirect illuminance.
+    pub indirect_relative_error: f32,
+}
+
+/// Per-element sums over batches of one kind of bucket.
+#[derive(Debug, Clone, Default)]
+struct Accumulator {
+    sum: Vec<[f64; 3]>,
+    sum_sq: Vec<f64>,
+    photons: Vec<u64>,
+    batch: Vec<[f64; 3]>,
+    batch_photons: Vec<u64>,
+}
+
+impl Accumulator {
+    fn new(elements: usize) -> Self {
+        Self {
+            sum: vec![[0.0; 3]; elements],
+            sum_sq: vec![0.0; elements],
+            photons: vec![0; elements],
+            batch: vec![[0.0; 3]; elements],
+            batch_photons: vec![0; elements],
+        }
+    }
+
+    fn add(&mut self, element: u32, flux: Rgb) {
+        let e = element as usize;
+        for (b, f) in self.batch[e].iter_mut().zip(flux) {
+            *b += f64::from(f);
+        }
+        self.batch_photons[e] += 1;
+    }
+
+    /// Folds the current batch into the sums.
+    fn close_batch(&mut self) {
+        for e in 0..self.sum.len() {
+            let b = std::mem::take(&mut self.batch[e]);
+            for k in 0..3 {
+                self.sum[e][k] += b[k];
+            }
+            let y = f64::from(luminance(b.map(|x| x as f32)));
+            self.sum_sq[e] += y * y;
+            self.photons[e] += std::mem::take(&mut self.batch_photons[e]);
+        }
+    }
+
+    /// Mean flux per batch and the variance of that mean, per element.
+    fn mean_and_variance(&self, batches: u64) -> (Vec<[f64; 3]>, Vec<f64>) {
+        let b = batches.max(1) as f64;
+        let mean: Vec<[f64; 3]> = self.sum.iter().map(|s| s.map(|x| x / b)).collect();
+        let variance = self
+            .sum
+            .iter()
+            .zip(&self.sum_sq)
+            .map(|(s, &sq)| {
+                if batches < 2 {
+                    return 0.0;
+                }
+                let m = f64::from(luminance(s.map(|x| (x / b) as f32)));
+                ((sq / b - m * m).max(0.0) * b / (b - 1.0)) / b
+            })
+            .collect();
+        (mean, variance)
+    }
+}
+
+/// The lights photons leave from, with their selection probabilities.
+#[derive(Debug, Clone)]
+struct Emitters {
+    lights: Vec<(usize, f64)>,
+    cdf: Vec<f64>,
+    total: f64,
+    centre: Vec3,
+    radius: f32,
+}
+
+impl Emitters {
+    fn new(scene: &Scene) -> Result<Self, LightingError> {
+        let bounds = scene.bounds();
+        let (centre, radius) = (bounds.centre(), (0.5 * bounds.size().length()).max(1e-3));
+        let mut lights = Vec::new();
+        for (i, light) in scene.lights().iter().enumerate() {
+            let flux = match light {
+                // A directional light's photons leave a disc covering the scene.
+                Light::Directional { illuminance, .. } => {
+                    f64::from(luminance(*illuminance)) * std::f64::consts::PI * f64::from(radius).powi(2)
+                }
+                other => other.flux().unwrap_or(0.0),
+            };
+            if flux > 0.0 && flux.is_finite() {
+                lights.push((i, flux));
+            }
+        }
+        if lights.is_empty() {
+            return Err(LightingError::NoLights);
+        }
+        let mut cdf = Vec::with_capacity(lights.len());
+        let mut acc = 0.0;
+        for &(_, f) in &lights {
+            acc += f;
+            cdf.push(acc);
+        }
+        Ok(Self { lights, cdf, total: acc, centre, radius })
+    }
+
+    /// A photon carrying `1/p_j` times its light's flux, from five uniform numbers.
+    fn emit(&self, scene: &Scene, u: [f32; 5]) -> Option<Photon> {
+        let target = f64::from(u[0]) * self.total;
+        let pick = self.cdf.partition_point(|&c| c <= target).min(self.lights.len() - 1);
+        let (index, flux) = self.lights[pick];
+        let p = flux / self.total;
+        let light = &scene.lights()[index];
+        let photon = match light {
+            Light::Directional { direction, illuminance } => {
+                let (t, b) = jnd_scene::sampling::frame(*direction);
+                let r = self.radius * u[1].sqrt();
+                let phi = 2.0 * std::f32::consts::PI * u[2];
+                let origin = self.centre - 2.0 * self.radius * *direction + r * (phi.cos() * t + phi.sin() * b);
+                let area = std::f32::consts::PI * self.radius * self.radius;
+                Photon { origin, direction: *direction, flux: illuminance.map(|e| e * area) }
+            }
+            other => other.emit([u[1], u[2], u[3], u[4]])?,
+        };
+        Some(Photon { flux: photon.flux.map(|f| (f64::from(f) / p) as f32), ..photon })
+    }
+}
+
+/// A photon's flux landing in an element.
+#[derive(Debug, Clone, Copy)]
+struct Deposit {
+    element: u32,
+    indirect: bool,
+    flux: Rgb,
+}
+
+/// The photon tracer and its solution on the mesh.
+#[derive(Debug)]
+pub struct Dept<'s> {
+    scene: &'s Scene,
+    mesh: LightingMesh,
+    config: DeptConfig,
+    emitters: Emitters,
+    neighbourhoods: Neighbourhoods,
+    direct: Accumulator,
+    indirect: Accumulator,
+    batches: u64,
+    elapsed: Duration,
+    errors: (f32, f32),
+}
+
+impl<'s> Dept<'s> {
+    /// A tracer for `scene` storing its solution on `mesh`.
+    ///
+    /// # Errors
+    /// [`LightingError::NoLights`] when no light in the scene emits.
+    pub fn new(scene: &'s Scene, mesh: LightingMesh, config: DeptConfig) -> Result<Self, LightingError> {
+        let emitters = Emitters::new(scene)?;
+        let neighbourhoods = Neighbourhoods::new(&mesh, config.filter.max_radius);
+        let elements = mesh.elements().len();
+        Ok(Self {
+            scene,
+            mesh,
+            config,
+            emitters,
+            neighbourhoods,
+            direct: Accumulator::new(elements),
+            indirect: Accumulator::new(elements),
+            batches: 0,
+            elapsed: Duration::ZERO,
+            errors: (f32::INFINITY, f32::INFINITY),
+        })
+    }
+
+    /// The mesh with the current estimate at its vertices.
+    pub fn mesh(&self) -> &LightingMesh {
+        &self.mesh
+    }
+
+    /// The mesh, giving up the tracer.
+    pub fn into_mesh(self) -> LightingMesh {
+        self.mesh
+    }
+
+    /// The parameters.
+    pub fn config(&self) -> &DeptConfig {
+        &self.config
+    }
+
+    /// The state after the last batch.
+    pub fn progress(&self) -> Progress {
+        Progress {
+            batches: self.batches,
+            photons: self.batches * u64::from(self.config.photons_per_batch),
+            elapsed: self.elapsed,
+            indirect_rms_error: self.errors.0,
+            indirect_relative_error: self.errors.1,
+        }
+    }
+
+    /// Luminous flux (lm) in all DDEPT and all IDEPT buckets: what the surfaces received,
+    /// straight from the lights and after reflection.
+    pub fn received_flux(&self) -> (f64, f64) {
+        let b = self.batches.max(1) as f64;
+        let total = |a: &Accumulator| a.sum.iter().map(|s| f64::from(luminance(s.map(|x| x as f32)))).sum::<f64>() / b;
+        (total(&self.direct), total(&self.indirect))
+    }
+
+    /// Traces one batch and updates the vertices.
+    pub fn run_batch(&mut self) -> Progress {
+        let start = Instant::now();
+        let batch = self.batches;
+        let n = self.config.photons_per_batch;
+        let chunks = n.div_ceil(CHUNK_PHOTONS);
+        let scale = 1.0 / n as f32;
+        let deposits: Vec<Vec<Deposit>> = (0..chunks)
+            .into_par_iter()
+            .map(|chunk| {
+                let mut rng = Pcg64::new(state_of(self.config.seed), u128::from(batch << 20 | u64::from(chunk)));
+                let count = CHUNK_PHOTONS.min(n - chunk * CHUNK_PHOTONS);
+                let mut out = Vec::with_capacity(count as usize * 3);
+                for _ in 0..count {
+                    let u = [rng.random(), rng.random(), rng.random(), rng.random(), rng.random()];
+                    if let Some(photon) = self.emitters.emit(self.scene, u) {
+                        let photon = Photon { flux: photon.flux.map(|f| f * scale), ..photon };
+                        trace(self.scene, &self.mesh, photon, self.config.max_bounces, &mut rng, &mut out);
+                    }
+                }
+                out
+            })
+            .collect();
+        for d in deposits.iter().flatten() {
+            if d.indirect { self.indirect.add(d.element, d.flux) } else { self.direct.add(d.element, d.flux) }
+        }
+        self.direct.close_batch();
+        self.indirect.close_batch();
+        self.batches += 1;
+        self.update_vertices();
+        self.elapsed += start.elapsed();
+        self.progress()
+    }
+
+    /// Runs batches until the budget is spent, calling `after_batch` after each.
+    pub fn run(&mut self, budget: Budget, mut after_batch: impl FnMut(&Self, &Progress)) -> StopReason {
+        loop {
+            let progress = self.run_batch();
+            after_batch(self, &progress);
+            match budget {
+                Budget::Photons(n) if progress.photons >= n => return StopReason::Photons,
+                Budget::Time(t) if progress.elapsed >= t => return StopReason::Time,
+                Budget::Energy { relative_error, .. } if progress.indirect_relative_error <= relative_error => {
+                    return StopReason::Energy;
+                }
+                Budget::Energy { time, .. } if progress.elapsed >= time => return StopReason::Time,
+                _ => {}
+            }
+        }
+    }
+
+    fn update_vertices(&mut self) {
+        if !self.neighbourhoods.matches(&self.mesh) {
+            self.neighbourhoods = Neighbourhoods::new(&self.mesh, self.config.filter.max_radius);
+        }
+        let (dm, dv) = self.direct.mean_and_variance(self.batches);
+        let (im, iv) = self.indirect.mean_and_variance(self.batches);
+        let filter = &self.config.filter;
+        let direct = self.neighbourhoods.estimate(
+            &self.mesh,
+            Buckets { flux: &dm, photons: &self.direct.photons, variance: &dv },
+            filter,
+        );
+        let indirect = self.neighbourhoods.estimate(
+            &self.mesh,
+            Buckets { flux: &im, photons: &self.indirect.photons, variance: &iv },
+            filter,
+        );
+        for ((s, d), i) in self.mesh.illuminance_mut().iter_mut().zip(direct).zip(indirect) {
+            s.direct = d;
+            s.indirect = i;
+        }
+        self.errors = self.indirect_error();
+    }
+
+    /// Area-weighted RMS error of the vertices' indirect estimates, absolute and relative.
+    fn indirect_error(&self) -> (f32, f32) {
+        if self.batches < 2 {
+            return (f32::INFINITY, f32::INFINITY);
+        }
+        let (mut var, mut mean, mut area) = (0.0f64, 0.0f64, 0.0f64);
+        let values = self.mesh.illuminance();
+        for (_, e) in self.mesh.leaves() {
+            let a = f64::from(e.area) / 3.0;
+            for &v in &e.vertices {
+                let s = &values[v as usize].indirect;
+                var += a * f64::from(s.variance);
+                mean += a * f64::from(luminance(s.lux));
+                area += a;
+            }
+        }
+        let rms = (var / area).sqrt();
+        let relative = if mean > 0.0 { rms / (mean / area) } else if rms == 0.0 { 0.0 } else { f64::INFINITY };
+        (rms as f32, relative as f32)
+    }
+}
+
+/// The PCG state for a user's seed (SplitMix64 spreads small seeds over the state).
+pub(crate) fn state_of(seed: u64) -> u128 {
+    let mix = |mut z: u64| {
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    };
+    let a = mix(seed.wrapping_add(0x9e37_79b9_7f4a_7c15));
+    u128::from(a) << 64 | u128::from(mix(a))
+}
+
+/// Follows one photon, recording where its flux lands.
+fn trace(scene: &Scene, mesh: &LightingMesh, photon: Photon, max_bounces: u32, rng: &mut Pcg64, out: &mut Vec<Deposit>) {
+    let bvh = scene.bvh();
+    let eps = bvh.epsilon();
+    let Photon { mut origin, mut direction, mut flux } = photon;
+    let mut t_min = eps;
+    for bounce in 0..max_bounces {
+        let ray = Ray { origin, direction, t_min, t_max: f32::INFINITY };
+        let Some(hit) = bvh.closest_hit(&ray) else { return };
+        let ng = hit.geometric_normal;
+        let surface = scene.material_of(hit.triangle);
+        let front = direction.dot(ng) < 0.0;
+        let transmissive = matches!(surface.material, Material::Dielectric { .. });
+        if front {
+            out.push(Deposit { element: mesh.locate(hit.triangle, hit.barycentrics), indirect: bounce > 0, flux });
+        } else if !transmissive {
+            return;
+        }
+        let (u, v) = hit.barycentrics;
+        let material = surface.at(scene.triangles()[hit.triangle as usize].uv(u, v));
+        let n = if hit.shading_normal.dot(ng) < 0.0 { -hit.shading_normal } else { hit.shading_normal };
+        let wo = -direction;
+        let Some(s) = material.sample(wo, n, [rng.random(), rng.random(), rng.random()]) else { return };
+        let q = s.weight.iter().fold(0.0f32, |m, &w| m.max(w)).min(1.0);
+        if q <= 0.0 || rng.random::<f32>() >= q {
+            return;
+        }
+        let side = s.direction.dot(ng);
+        // A reflection that shading normals bend below the geometric surface is absorbed.
+        if side == 0.0 || (!transmissive && side * wo.dot(ng) < 0.0) {
+            return;
+        }
+        flux = std::array::from_fn(|k| flux[k] * s.weight[k] / q);
+        origin = hit.point + eps * side.signum() * ng;
+        direction = s.direction;
+        t_min = 0.0;
+    }
+}

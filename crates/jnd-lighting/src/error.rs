@@ -1,0 +1,17 @@
+//! What can go wrong in lighting simulation.
+
+/// Errors of the lighting crate.
+#[derive(Debug, thiserror::Error)]
+pub enum LightingError {
+    /// Nothing in the scene emits light.
+    #[error("the scene has no light sources (no light with positive intensity and no emissive surface)")]
+    NoLights,
+    /// A sensor file that cannot be read as sensors.
+    #[error("line {line}: {reason}")]
+    Points {
+        /// 1-based line number.
+        line: usize,
+        /// What is wrong there.
+        reason: String,
+    },
+}

@@ -1,0 +1,313 @@
+//! Illuminance at sensor points: what a lux meter at a point, facing a direction, reads.
+//!
+//! **Direct** illuminance is computed exactly, not from the mesh:
+//! - point, spot and goniometric lights: one shadow ray, `E = I(ω) cos θ / d²`;
+//! - directional lights: one shadow ray to infinity, `E = E⊥ cos θ`;
+//! - area lights: the triangle is clipped to the half-space in front of the sensor and its
+//!   unoccluded illuminance is Lambert's polygon formula, `E = π L F` with the point-to-polygon
+//!   configuration factor ([`configuration_factor`]); the share of it that reaches the sensor
+//!   is estimated from stratified shadow rays to the triangle, each weighted by its
+//!   contribution `cos θ cos θ' / d²` (so a fully visible or fully hidden source is exact).
+//!
+//! **Indirect** illuminance is a local gather over the mesh solution:
+//! `E_i = ∫ L(ω) cos θ dω`, estimated with stratified cosine-weighted rays (`E_i = π · mean L`),
+//! where `L` is the luminance of what each ray hits shaded from the mesh (`ρ (E_d + E_i) / π`,
+//! mirrors followed, emitters excluded at the first hit). A gather rather than the mesh's
+//! value at the point because sensors usually float in space (a work plane above a floor)
+//! where no mesh vertex is, and because a gather reads the mesh over the whole visible
+//! hemisphere, so its error is the mesh's error averaged rather than one vertex's filter
+//! noise and blur.
+//!
+//! Input and output are CSV (DESIGN.md): `x,y,z,nx,ny,nz` per sensor in, the same columns
+//! plus `lux,direct_lux,indirect_lux` out (luminance `Y` of the RGB illuminance).
+
+use std::f32::consts::PI;
+use std::fmt::Write as _;
+
+use glam::Vec3;
+use jnd_image::{Rgb, luminance};
+use jnd_scene::{Light, Ray, Scene};
+use rand::RngExt;
+use rand_pcg::Pcg64;
+use rayon::prelude::*;
+
+use crate::LightingError;
+use crate::final_pass::far;
+use crate::mesh::LightingMesh;
+use crate::shading::mesh_luminance;
+
+/// The columns of a sensor file.
+pub const POINTS_HEADER: &str = "x,y,z,nx,ny,nz";
+
+/// A sensor: a position and the unit normal of its sensing surface.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sensor {
+    /// Position (m).
+    pub position: Vec3,
+    /// Unit normal.
+    pub normal: Vec3,
+}
+
+/// What a sensor reads (lux, RGB).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Reading {
+    /// Straight from the lights.
+    pub direct: Rgb,
+    /// After at least one reflection.
+    pub indirect: Rgb,
+}
+
+impl Reading {
+    /// Direct plus indirect luminous illuminance (lux).
+    pub fn lux(&self) -> f32 {
+        luminance(self.direct) + luminance(self.indirect)
+    }
+}
+
+/// How sensors are evaluated.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SensorSettings {
+    /// Shadow rays per area-light triangle (a square number is stratified fully).
+    pub area_light_rays: u32,
+    /// Gather rays per sensor for the indirect part.
+    pub gather_rays: u32,
+    /// Seed of the gather streams (one per sensor).
+    pub seed: u64,
+}
+
+impl Default for SensorSettings {
+    fn default() -> Self {
+        Self { area_light_rays: 64, gather_rays: 1024, seed: 0 }
+    }
+}
+
+/// Parses a sensor file: the header `x,y,z,nx,ny,nz`, then one sensor per line.
+///
+/// # Errors
+/// [`LightingError::Points`] naming the line when the header is wrong, a field is missing or
+/// not a finite number, or a normal has zero length.
+pub fn parse_points(text: &str) -> Result<Vec<Sensor>, LightingError> {
+    let bad = |line: usize, reason: String| LightingError::Points { line, reason };
+    let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l.trim()));
+    let header = lines.next().map(|(_, l)| l.replace(' ', "")).unwrap_or_default();
+    if header != POINTS_HEADER {
+        return Err(bad(1, format!("the header must be `{POINTS_HEADER}`, found `{header}`")));
+    }
+    let mut sensors = Vec::new();
+    for (number, line) in lines.filter(|(_, l)| !l.is_empty()) {
+        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+        if fields.len() != 6 {
+            return Err(bad(number, format!("expected 6 fields, found {}", fields.len())));
+        }
+        let mut v = [0.0f32; 6];
+        for (slot, (field, name)) in v.iter_mut().zip(fields.iter().zip(POINTS_HEADER.split(','))) {
+            *slot = field
+                .parse::<f32>()
+                .ok()
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| bad(number, format!("{name} = `{field}` is not a finite number")))?;
+        }
+        let normal = Vec3::new(v[3], v[4], v[5]);
+        let Some(normal) = normal.try_normalize() else {
+            return Err(bad(number, "the normal (nx, ny, nz) has zero length".into()));
+        };
+        sensors.push(Sensor { position: Vec3::new(v[0], v[1], v[2]), normal });
+    }
+    Ok(sensors)
+}
+
+/// The output CSV: the sensor columns plus `lux,direct_lux,indirect_lux`.
+pub fn readings_csv(sensors: &[Sensor], readings: &[Reading]) -> String {
+    let mut out = format!("{POINTS_HEADER},lux,direct_lux,indirect_lux\n");
+    for (s, r) in sensors.iter().zip(readings) {
+        let (p, n) = (s.position, s.normal);
+        let _ = writeln!(
+            out,
+            "{},{},{},{},{},{},{:.6},{:.6},{:.6}",
+            p.x,
+            p.y,
+            p.z,
+            n.x,
+            n.y,
+            n.z,
+            r.lux(),
+            luminance(r.direct),
+            luminance(r.indirect)
+        );
+    }
+    out
+}
+
+/// Reads every sensor: exact direct light, indirect gathered over `mesh`.
+pub fn read_sensors(scene: &Scene, mesh: &LightingMesh, sensors: &[Sensor], settings: &SensorSettings) -> Vec<Reading> {
+    let state = crate::dept::state_of(settings.seed ^ 0xbb67_ae85_84ca_a73b);
+    sensors
+        .par_iter()
+        .enumerate()
+        .map(|(i, s)| {
+            let mut rng = Pcg64::new(state, i as u128);
+            Reading {
+                direct: direct_illuminance(scene, s, settings.area_light_rays),
+                indirect: gathered_indirect(scene, mesh, s, settings.gather_rays, &mut rng),
+            }
+        })
+        .collect()
+}
+
+/// Direct illuminance at a sensor from every light (lux, RGB).
+pub fn direct_illuminance(scene: &Scene, sensor: &Sensor, area_light_rays: u32) -> Rgb {
+    let (p, n) = (sensor.position, sensor.normal);
+    let bvh = scene.bvh();
+    let mut e = [0.0f32; 3];
+    for light in scene.lights() {
+        let add = match light {
+            Light::Area { vertices, luminance: l, .. } => area_illuminance(scene, p, n, vertices, *l, area_light_rays),
+            _ => {
+                let s = light.sample_towards(p, [0.5, 0.5]);
+                let cos = n.dot(s.direction);
+                let blocked = cos <= 0.0
+                    || match light {
+                        Light::Directional { .. } => bvh.occluded_towards(p, n, s.direction, far(scene, p)),
+                        _ => bvh.occluded(p, n, s.point),
+                    };
+                if blocked { [0.0; 3] } else { s.illuminance.map(|x| x * cos) }
+            }
+        };
+        for k in 0..3 {
+            e[k] += add[k];
+        }
+    }
+    e
+}
+
+/// Illuminance from a Lambertian triangle of luminance `l`: Lambert's formula for the part
+/// in front of the sensor, times the visible share of it.
+fn area_illuminance(scene: &Scene, p: Vec3, n: Vec3, vertices: &[Vec3; 3], l: Rgb, rays: u32) -> Rgb {
+    let light_normal = (vertices[1] - vertices[0]).cross(vertices[2] - vertices[0]).normalize_or_zero();
+    if light_normal.dot(p - vertices[0]) <= 0.0 {
+        return [0.0; 3];
+    }
+    let clipped = clip_above(vertices, p, n);
+    if clipped.len() < 3 {
+        return [0.0; 3];
+    }
+    let f = configuration_factor(p, n, &clipped);
+    if f <= 0.0 {
+        return [0.0; 3];
+    }
+    let tri = jnd_scene::Triangle::flat(*vertices, 0);
+    let side = (rays.max(1) as f32).sqrt().ceil() as u32;
+    let (mut seen, mut all) = (0.0f64, 0.0f64);
+    for i in 0..side {
+        for j in 0..side {
+            let q = tri.sample_uniform((i as f32 + 0.5) / side as f32, (j as f32 + 0.5) / side as f32);
+            let d = q - p;
+            let d2 = d.length_squared();
+            let w = f64::from((n.dot(d).max(0.0) * light_normal.dot(-d).max(0.0)) / (d2 * d2).max(1e-20));
+            if w <= 0.0 {
+                continue;
+            }
+            all += w;
+            if !scene.bvh().occluded(p, n, q) {
+                seen += w;
+            }
+        }
+    }
+    let visible = if all > 0.0 { (seen / all) as f32 } else { 1.0 };
+    l.map(|x| PI * x * f * visible)
+}
+
+/// The part of a convex polygon in front of the plane through `p` with normal `n`
+/// (Sutherland–Hodgman).
+fn clip_above(polygon: &[Vec3], p: Vec3, n: Vec3) -> Vec<Vec3> {
+    let height = |q: Vec3| n.dot(q - p);
+    let mut out = Vec::with_capacity(polygon.len() + 1);
+    for (i, &a) in polygon.iter().enumerate() {
+        let b = polygon[(i + 1) % polygon.len()];
+        let (ha, hb) = (height(a), height(b));
+        if ha > 0.0 {
+            out.push(a);
+        }
+        if (ha > 0.0) != (hb > 0.0) {
+            out.push(a + (b - a) * (ha / (ha - hb)));
+        }
+    }
+    out
+}
+
+/// The point-to-polygon configuration factor for a receiver at `p` with unit normal `n` and
+/// a polygon entirely in front of it (Lambert; e.g. Howell's catalogue, factor B-3):
+/// `F = (1/2π) |Σ_k γ_k n · (R_k × R_{k+1}) / |R_k × R_{k+1}||`, with `R_k` the vectors to the
+/// vertices and `γ_k` the angle between consecutive ones.
+pub fn configuration_factor(p: Vec3, n: Vec3, polygon: &[Vec3]) -> f32 {
+    let mut sum = 0.0f64;
+    for (i, &a) in polygon.iter().enumerate() {
+        let b = polygon[(i + 1) % polygon.len()];
+        let (ra, rb) = ((a - p).as_dvec3(), (b - p).as_dvec3());
+        let c = ra.cross(rb);
+        let len = c.length();
+        if len <= 0.0 {
+            continue;
+        }
+        let gamma = c.length().atan2(ra.dot(rb));
+        sum += gamma * n.as_dvec3().dot(c) / len;
+    }
+    (sum.abs() / (2.0 * std::f64::consts::PI)) as f32
+}
+
+/// `π · mean L` over stratified cosine-weighted rays, `L` shaded from the mesh.
+fn gathered_indirect(scene: &Scene, mesh: &LightingMesh, sensor: &Sensor, rays: u32, rng: &mut Pcg64) -> Rgb {
+    let side = (rays.max(1) as f32).sqrt().ceil() as u32;
+    let origin = sensor.position + scene.bvh().epsilon() * sensor.normal;
+    let mut sum = [0.0f64; 3];
+    for i in 0..side {
+        for j in 0..side {
+            let (r1, r2) = ((i as f32 + rng.random::<f32>()) / side as f32, (j as f32 + rng.random::<f32>()) / side as f32);
+            let d = jnd_scene::sampling::cosine_hemisphere(sensor.normal, r1, r2);
+            let seen = mesh_luminance(scene, mesh, &Ray::new(origin, d), 8, false, rng).total();
+            for k in 0..3 {
+                sum[k] += f64::from(seen[k]);
+            }
+        }
+    }
+    let count = f64::from(side * side);
+    sum.map(|s| (std::f64::consts::PI * s / count) as f32)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_unit_square_corner_factor_is_the_catalogues() {
+        // A 1 × 1 square parallel to the receiver at distance 1, normal through a corner.
+        let square = [Vec3::new(0.0, 0.0, 1.0), Vec3::new(1.0, 0.0, 1.0), Vec3::new(1.0, 1.0, 1.0), Vec3::new(0.0, 1.0, 1.0)];
+        let f = configuration_factor(Vec3::ZERO, Vec3::Z, &square);
+        assert!((f - 0.138_532).abs() < 1e-5, "{f}");
+    }
+
+    #[test]
+    fn clipping_keeps_only_what_is_in_front() {
+        let tri = [Vec3::new(-1.0, 0.0, -1.0), Vec3::new(1.0, 0.0, -1.0), Vec3::new(0.0, 0.0, 1.0)];
+        let clipped = clip_above(&tri, Vec3::ZERO, Vec3::Z);
+        assert_eq!(clipped.len(), 3);
+        assert!(clipped.iter().all(|q| q.z >= -1e-6));
+        // A hemisphere-filling polygon has F → 1: a huge square just above the receiver.
+        let big = [Vec3::new(-1e3, -1e3, 1.0), Vec3::new(1e3, -1e3, 1.0), Vec3::new(1e3, 1e3, 1.0), Vec3::new(-1e3, 1e3, 1.0)];
+        assert!((configuration_factor(Vec3::ZERO, Vec3::Z, &big) - 1.0).abs() < 2e-3);
+    }
+
+    #[test]
+    fn a_bad_points_file_names_its_line() {
+        let line = |text: &str| match parse_points(text) {
+            Err(LightingError::Points { line, .. }) => line,
+            other => panic!("{other:?}"),
+        };
+        assert_eq!(line("x,y,z\n1,2,3\n"), 1);
+        assert_eq!(line("x,y,z,nx,ny,nz\n0,0,0,0,1,0\n1,2,three,0,1,0\n"), 3);
+        assert_eq!(line("x,y,z,nx,ny,nz\n0,0,0,0,0,0\n"), 2);
+        assert_eq!(line("x,y,z,nx,ny,nz\n0,0,0,0,1\n"), 2);
+        let ok = parse_points("x, y, z, nx, ny, nz\n\n1,2,3,0,2,0\n").unwrap();
+        assert_eq!(ok, vec![Sensor { position: Vec3::new(1.0, 2.0, 3.0), normal: Vec3::Y }]);
+    }
+}
