@@ -282,3 +282,133 @@ fn info_refuses_broken_scenes_with_exit_2() {
         assert!(err.contains(name) && err.contains(why), "{name}: {err}");
     }
 }
+
+/// `jnd render` on the Cornell box with a small budget, as a test can afford.
+fn quick_render(out: &Path, extra: &[&str], threads: &str) -> Output {
+    let scene = bundled("cornell-box.gltf");
+    let mut args = vec!["render", arg(&scene), "-o", arg(out), "--photons", "70000", "--width", "48", "--height", "40"];
+    args.extend_from_slice(&["--spp", "2", "--json"]);
+    args.extend_from_slice(extra);
+    Command::new(env!("CARGO_BIN_EXE_jnd"))
+        .args(&args)
+        .env("RAYON_NUM_THREADS", threads)
+        .output()
+        .expect("the jnd binary runs")
+}
+
+#[test]
+fn render_writes_the_layers_and_reports_its_summary() {
+    let dir = tempfile::tempdir().unwrap();
+    let exr = dir.path().join("cornell.exr");
+    let png = dir.path().join("cornell.png");
+    let progress = dir.path().join("progress");
+    let out = quick_render(&exr, &["--png", arg(&png), "--progress-dir", arg(&progress)], "2");
+    assert!(out.status.success(), "{}", stderr(&out));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for key in ["method", "seconds", "stop_reason", "photons", "mesh_vertices", "output"] {
+        assert!(v.get(key).is_some(), "no `{key}` in {v}");
+    }
+    assert_eq!(v["method"], "dept");
+    assert_eq!(v["stop_reason"], "photons");
+    // Two batches: 65 536 photons, then the rest rounded up to a second batch.
+    assert!(v["photons"].as_u64().unwrap() >= 70_000);
+    assert!(png.is_file());
+    let layers = jnd_image::read_exr_layers(&exr, &jnd_image::ReadLimits::default()).unwrap();
+    let names: Vec<&str> = layers.iter().map(|l| l.name.as_str()).collect();
+    assert_eq!(names, ["beauty", "direct", "indirect", "depth", "object_id"]);
+    let [beauty, direct, indirect] = [0, 1, 2].map(|i| layers[i].pixels.to_rgb());
+    // beauty = direct + indirect, and interreflection adds a visible share of the light.
+    let sum = |img: &RgbImage| img.pixels().iter().map(|p| f64::from(jnd_image::luminance(*p))).sum::<f64>();
+    assert!((sum(&beauty) - sum(&direct) - sum(&indirect)).abs() < 1e-3 * sum(&beauty));
+    assert!(sum(&indirect) > 0.1 * sum(&beauty), "indirect {} of {}", sum(&indirect), sum(&beauty));
+    // The camera sits 0.8 m in front of the open box (0.56 m deep): the back wall is about
+    // 1.36 m away straight ahead (above the blocks), rays past the box's rim see nothing (+∞).
+    let depth = layers[3].pixels.to_gray();
+    let ids = layers[4].pixels.to_gray();
+    let back_wall = depth.pixels()[12 * 48 + 24];
+    assert!((back_wall - 1.37).abs() < 0.05, "back wall at {back_wall} m");
+    assert!(
+        depth
+            .pixels()
+            .iter()
+            .zip(ids.pixels())
+            .all(|(&d, &id)| (d > 0.7 && d < 2.0 && id >= 1.0) || (d.is_infinite() && id == 0.0))
+    );
+    // One preview per batch, named by its time.
+    let previews: Vec<String> =
+        std::fs::read_dir(&progress).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    assert_eq!(previews.len(), 2, "{previews:?}");
+    assert!(previews.iter().all(|n| n.starts_with("preview-") && n.ends_with("ms.exr")), "{previews:?}");
+}
+
+#[test]
+fn the_same_seed_gives_the_same_bytes_at_one_and_two_threads() {
+    let dir = tempfile::tempdir().unwrap();
+    let (one, two) = (dir.path().join("one.exr"), dir.path().join("two.exr"));
+    assert!(quick_render(&one, &["--seed", "5"], "1").status.success());
+    assert!(quick_render(&two, &["--seed", "5"], "2").status.success());
+    assert_eq!(std::fs::read(&one).unwrap(), std::fs::read(&two).unwrap());
+}
+
+#[test]
+fn render_refuses_what_it_cannot_do() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out.exr");
+    std::fs::write(&out, b"keep me").unwrap();
+    let scene = bundled("cornell-box.gltf");
+    for method in ["hybrid", "ddl+idept", "ddl+shr"] {
+        assert_refused(&["render", arg(&scene), "-o", arg(&out), "--method", method], "not available yet", &out);
+    }
+    assert_refused(&["render", arg(&scene), "-o", arg(&out), "--stop", "perceptual"], "not available yet", &out);
+    assert_refused(&["render", arg(&scene), "-o", arg(&out), "--camera", "nobody"], "nobody", &out);
+    // A scene whose only light has zero intensity.
+    let dark = dir.path().join("dark.gltf");
+    let text = std::fs::read_to_string(bundled("analytic-cube.gltf")).unwrap();
+    std::fs::write(&dark, text.replace("\"intensity\": 100.0", "\"intensity\": 0.0")).unwrap();
+    std::fs::copy(bundled("analytic-cube.bin"), dir.path().join("analytic-cube.bin")).unwrap();
+    assert_refused(&["render", arg(&dark), "-o", arg(&out), "--photons", "1000"], "no light sources", &out);
+    // A missing output directory: refused before any work, nothing written.
+    let missing = dir.path().join("no/such/dir/out.exr");
+    let o = jnd(&["render", arg(&scene), "-o", arg(&missing), "--photons", "1000"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("no/such/dir") && !dir.path().join("no").exists());
+}
+
+#[test]
+fn lux_reads_inverse_square_direct_light_and_refuses_bad_points() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = bundled("analytic-cube.gltf");
+    let points = dir.path().join("points.csv");
+    let out = dir.path().join("lux.csv");
+    // Floor centre, a floor point off-centre, a wall point.
+    std::fs::write(&points, "x,y,z,nx,ny,nz\n0,-1,0,0,1,0\n0.5,-1,0.5,0,1,0\n1,0.3,-0.2,-1,0,0\n").unwrap();
+    let o = jnd(&["lux", arg(&scene), "--points", arg(&points), "-o", arg(&out), "--photons", "100000"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&out).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("x,y,z,nx,ny,nz,lux,direct_lux,indirect_lux"));
+    let expected = [100.0, 100.0 * 1.0 / 1.5f32.powf(1.5), 100.0 / 1.13f32.powf(1.5)];
+    for (line, e) in lines.zip(expected) {
+        let v: Vec<f32> = line.split(',').map(|f| f.parse().unwrap()).collect();
+        assert!((v[7] / e - 1.0).abs() < 0.01, "direct {} vs {e}", v[7]);
+        assert!((v[6] - v[7] - v[8]).abs() < 1e-3 * v[6]);
+        // Interreflection in a ρ = 0.5 cube is about as much again as the mean direct light.
+        assert!(v[8] > 20.0 && v[8] < 80.0, "indirect {}", v[8]);
+    }
+    std::fs::write(&out, b"keep me").unwrap();
+    let cases = [
+        ("header.csv", "x,y,z\n0,0,0\n", "line 1"),
+        ("field.csv", "x,y,z,nx,ny,nz\n0,-1,0,0,1,0\n0,abc,0,0,1,0\n", "line 3"),
+        ("normal.csv", "x,y,z,nx,ny,nz\n0,-1,0,0,0,0\n", "line 2"),
+    ];
+    for (name, body, line) in cases {
+        let p = dir.path().join(name);
+        std::fs::write(&p, body).unwrap();
+        assert_refused(&["lux", arg(&scene), "--points", arg(&p), "-o", arg(&out)], line, &out);
+        assert!(stderr(&jnd(&["lux", arg(&scene), "--points", arg(&p), "-o", arg(&out)])).contains(name));
+    }
+    let missing = dir.path().join("nowhere/lux.csv");
+    let o = jnd(&["lux", arg(&scene), "--points", arg(&points), "-o", arg(&missing), "--photons", "1000"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(!dir.path().join("nowhere").exists());
+}

@@ -32,6 +32,10 @@ enum Command {
     Tonemap(cmd::tonemap::Args),
     /// Predict where a person sees differences between two images (Daly's VDP).
     Vdp(cmd::vdp::Args),
+    /// Simulate the light in a glTF scene and ray trace an image (EXR layers, PNG).
+    Render(cmd::render::Args),
+    /// Illuminance (lux) at sensor points, direct and indirect.
+    Lux(cmd::lux::Args),
 }
 
 fn main() -> ExitCode {
@@ -42,6 +46,8 @@ fn main() -> ExitCode {
         Command::Info(args) => cmd::info::run(&args, &limits),
         Command::Tonemap(args) => cmd::tonemap::run(&args, &limits),
         Command::Vdp(args) => cmd::vdp::run(&args, &limits),
+        Command::Render(args) => cmd::render::run(&args),
+        Command::Lux(args) => cmd::lux::run(&args),
     };
     match outcome {
         Ok(()) => ExitCode::SUCCESS,

@@ -82,6 +82,23 @@ pub enum Budget {
     },
 }
 
+impl Budget {
+    /// Why to stop now, if the budget is spent at `progress`.
+    pub fn spent(&self, progress: &Progress) -> Option<StopReason> {
+        match *self {
+            Self::Photons(n) => (progress.photons >= n).then_some(StopReason::Photons),
+            Self::Time(t) => (progress.elapsed >= t).then_some(StopReason::Time),
+            Self::Energy { relative_error, time } => {
+                if progress.indirect_relative_error <= relative_error {
+                    Some(StopReason::Energy)
+                } else {
+                    (progress.elapsed >= time).then_some(StopReason::Time)
+                }
+            }
+        }
+    }
+}
+
 /// Why tracing stopped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum StopReason {
@@ -361,14 +378,8 @@ impl<'s> Dept<'s> {
         loop {
             let progress = self.run_batch();
             after_batch(self, &progress);
-            match budget {
-                Budget::Photons(n) if progress.photons >= n => return StopReason::Photons,
-                Budget::Time(t) if progress.elapsed >= t => return StopReason::Time,
-                Budget::Energy { relative_error, .. } if progress.indirect_relative_error <= relative_error => {
-                    return StopReason::Energy;
-                }
-                Budget::Energy { time, .. } if progress.elapsed >= time => return StopReason::Time,
-                _ => {}
+            if let Some(reason) = budget.spent(&progress) {
+                return reason;
             }
         }
     }
@@ -414,7 +425,13 @@ impl<'s> Dept<'s> {
             }
         }
         let rms = (var / area).sqrt();
-        let relative = if mean > 0.0 { rms / (mean / area) } else if rms == 0.0 { 0.0 } else { f64::INFINITY };
+        let relative = if mean > 0.0 {
+            rms / (mean / area)
+        } else if rms == 0.0 {
+            0.0
+        } else {
+            f64::INFINITY
+        };
         (rms as f32, relative as f32)
     }
 }
@@ -431,7 +448,14 @@ pub(crate) fn state_of(seed: u64) -> u128 {
 }
 
 /// Follows one photon, recording where its flux lands.
-fn trace(scene: &Scene, mesh: &LightingMesh, photon: Photon, max_bounces: u32, rng: &mut Pcg64, out: &mut Vec<Deposit>) {
+fn trace(
+    scene: &Scene,
+    mesh: &LightingMesh,
+    photon: Photon,
+    max_bounces: u32,
+    rng: &mut Pcg64,
+    out: &mut Vec<Deposit>,
+) {
     let bvh = scene.bvh();
     let eps = bvh.epsilon();
     let Photon { mut origin, mut direction, mut flux } = photon;

@@ -119,11 +119,7 @@ pub fn render_preview(scene: &Scene, mesh: &LightingMesh, camera: &Camera, width
 
 fn centre(scene: &Scene, camera: &Camera, x: usize, y: usize, w: usize, h: usize, light: Luminance) -> Pixel {
     let hit = scene.bvh().closest_hit(&camera.ray(x as f32 + 0.5, y as f32 + 0.5, w, h));
-    Pixel {
-        light,
-        depth: hit.map_or(f32::INFINITY, |h| h.distance),
-        id: hit.map_or(0.0, |h| (h.triangle + 1) as f32),
-    }
+    Pixel { light, depth: hit.map_or(f32::INFINITY, |h| h.distance), id: hit.map_or(0.0, |h| (h.triangle + 1) as f32) }
 }
 
 /// Renders `w × h` pixels in tiles, each tile with its own random stream.

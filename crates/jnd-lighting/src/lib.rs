@@ -1,13 +1,15 @@
 #![doc = include_str!("../README.md")]
 #![deny(missing_docs)]
+// Colour channels are combined from several arrays at once; `for k in 0..3` says so best.
+#![allow(clippy::needless_range_loop)]
 
 pub mod density;
 pub mod dept;
 mod error;
 pub mod final_pass;
 pub mod mesh;
-mod shading;
 pub mod sensors;
+mod shading;
 
 pub use crate::dept::{Budget, Dept, DeptConfig, Progress, StopReason};
 pub use crate::error::LightingError;

@@ -369,7 +369,14 @@ impl LightingMesh {
         let first = self.elements.len() as u32;
         for (vertices, corners) in children {
             let area = self.triangle_area(vertices);
-            self.elements.push(Element { vertices, triangle: e.triangle, corners, area, surface: e.surface, children: None });
+            self.elements.push(Element {
+                vertices,
+                triangle: e.triangle,
+                corners,
+                area,
+                surface: e.surface,
+                children: None,
+            });
         }
         let ids = [first, first + 1, first + 2, first + 3];
         self.elements[element as usize].children = Some(ids);
@@ -390,7 +397,8 @@ impl LightingMesh {
             samples: x.samples.min(y.samples),
             variance: 0.5 * (x.variance + y.variance),
         };
-        self.illuminance.push(VertexIlluminance { direct: mix(ia.direct, ib.direct), indirect: mix(ia.indirect, ib.indirect) });
+        self.illuminance
+            .push(VertexIlluminance { direct: mix(ia.direct, ib.direct), indirect: mix(ia.indirect, ib.indirect) });
         self.midpoints.insert(key, m);
         m
     }

@@ -262,7 +262,8 @@ fn gathered_indirect(scene: &Scene, mesh: &LightingMesh, sensor: &Sensor, rays: 
     let mut sum = [0.0f64; 3];
     for i in 0..side {
         for j in 0..side {
-            let (r1, r2) = ((i as f32 + rng.random::<f32>()) / side as f32, (j as f32 + rng.random::<f32>()) / side as f32);
+            let (r1, r2) =
+                ((i as f32 + rng.random::<f32>()) / side as f32, (j as f32 + rng.random::<f32>()) / side as f32);
             let d = jnd_scene::sampling::cosine_hemisphere(sensor.normal, r1, r2);
             let seen = mesh_luminance(scene, mesh, &Ray::new(origin, d), 8, false, rng).total();
             for k in 0..3 {
@@ -281,7 +282,8 @@ mod tests {
     #[test]
     fn the_unit_square_corner_factor_is_the_catalogues() {
         // A 1 × 1 square parallel to the receiver at distance 1, normal through a corner.
-        let square = [Vec3::new(0.0, 0.0, 1.0), Vec3::new(1.0, 0.0, 1.0), Vec3::new(1.0, 1.0, 1.0), Vec3::new(0.0, 1.0, 1.0)];
+        let square =
+            [Vec3::new(0.0, 0.0, 1.0), Vec3::new(1.0, 0.0, 1.0), Vec3::new(1.0, 1.0, 1.0), Vec3::new(0.0, 1.0, 1.0)];
         let f = configuration_factor(Vec3::ZERO, Vec3::Z, &square);
         assert!((f - 0.138_532).abs() < 1e-5, "{f}");
     }
@@ -293,7 +295,12 @@ mod tests {
         assert_eq!(clipped.len(), 3);
         assert!(clipped.iter().all(|q| q.z >= -1e-6));
         // A hemisphere-filling polygon has F → 1: a huge square just above the receiver.
-        let big = [Vec3::new(-1e3, -1e3, 1.0), Vec3::new(1e3, -1e3, 1.0), Vec3::new(1e3, 1e3, 1.0), Vec3::new(-1e3, 1e3, 1.0)];
+        let big = [
+            Vec3::new(-1e3, -1e3, 1.0),
+            Vec3::new(1e3, -1e3, 1.0),
+            Vec3::new(1e3, 1e3, 1.0),
+            Vec3::new(-1e3, 1e3, 1.0),
+        ];
         assert!((configuration_factor(Vec3::ZERO, Vec3::Z, &big) - 1.0).abs() < 2e-3);
     }
 

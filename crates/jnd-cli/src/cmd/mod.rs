@@ -33,5 +33,8 @@ impl DisplayArgs {
 }
 
 pub mod info;
+pub mod lux;
+pub mod render;
+pub mod solve;
 pub mod tonemap;
 pub mod vdp;

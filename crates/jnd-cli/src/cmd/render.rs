@@ -1,0 +1,158 @@
+//! `jnd render SCENE -o OUT.exr`: simulate the light, then ray trace the image.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::anyhow;
+use jnd_image::{ImageError, ToneMap, TumblinRushmeier};
+use jnd_lighting::{RenderSettings, render, render_preview};
+use jnd_scene::Scene;
+use serde_json::json;
+
+use super::solve::{self, SolveArgs};
+use crate::failure::{Failure, usage};
+
+/// Flags of `jnd render`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// The scene (glTF 2.0, .gltf or .glb).
+    pub scene: PathBuf,
+    /// Output EXR with layers beauty, direct, indirect, depth, object_id (cd/m², m).
+    #[arg(short, long, value_name = "OUT.exr")]
+    pub output: PathBuf,
+    /// Also write the beauty layer tone-mapped for the display (Tumblin–Rushmeier).
+    #[arg(long, value_name = "OUT.png")]
+    pub png: Option<PathBuf>,
+    /// The camera node to render from (the file's first camera by default).
+    #[arg(long)]
+    pub camera: Option<String>,
+    /// Image width in pixels (512 by default, or from the height and the camera's aspect).
+    #[arg(long)]
+    pub width: Option<usize>,
+    /// Image height in pixels (from the width and the camera's aspect ratio by default).
+    #[arg(long)]
+    pub height: Option<usize>,
+    /// Camera rays per pixel, stratified.
+    #[arg(long, default_value_t = 16)]
+    pub spp: u32,
+    /// Write the illumination-map preview (EXR) into this directory after every photon
+    /// batch, named by the tracing time so far.
+    #[arg(long, value_name = "DIR")]
+    pub progress_dir: Option<PathBuf>,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+    /// The simulation.
+    #[command(flatten)]
+    pub solve: SolveArgs,
+    /// The display the PNG is for.
+    #[command(flatten)]
+    pub display: super::DisplayArgs,
+}
+
+/// Fails unless the directory that `path` is to be written into exists.
+pub fn require_directory(path: &Path) -> Result<(), Failure> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    if dir.is_dir() { Ok(()) } else { Err(ImageError::MissingDirectory { path: path.to_path_buf(), dir }.into()) }
+}
+
+/// Runs `jnd render`.
+pub fn run(args: &Args) -> Result<(), Failure> {
+    let budget = args.solve.validate()?;
+    let display = args.display.model()?;
+    if args.spp == 0 {
+        return Err(usage("--spp must be at least 1"));
+    }
+    if args.width == Some(0) || args.height == Some(0) {
+        return Err(usage("--width and --height must be at least 1 pixel"));
+    }
+    require_directory(&args.output)?;
+    if let Some(png) = &args.png {
+        require_directory(png)?;
+    }
+    if let Some(dir) = &args.progress_dir {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| Failure::input(anyhow!("{}: cannot create the progress directory: {e}", dir.display())))?;
+    }
+    let started = Instant::now();
+    let scene = Scene::load(&args.scene)?;
+    let camera = scene.camera(args.camera.as_deref()).ok_or_else(|| {
+        let names: Vec<&str> = scene.cameras().iter().map(|c| c.name.as_str()).collect();
+        Failure::input(anyhow!(
+            "{}: no camera named `{}` (the file has: {})",
+            args.scene.display(),
+            args.camera.as_deref().unwrap_or_default(),
+            if names.is_empty() { "none".to_string() } else { names.join(", ") }
+        ))
+    })?;
+    let aspect = camera.aspect_ratio.unwrap_or(1.0);
+    let (width, height) = match (args.width, args.height) {
+        (Some(w), Some(h)) => (w, h),
+        (Some(w), None) => (w, ((w as f32 / aspect).round() as usize).max(1)),
+        (None, Some(h)) => (((h as f32 * aspect).round() as usize).max(1), h),
+        (None, None) => (512, ((512.0 / aspect).round() as usize).max(1)),
+    };
+    let mut dept = args.solve.tracer(&scene, &args.scene)?;
+    let stop_reason = solve::run(&mut dept, budget, |d, p| {
+        if let Some(dir) = &args.progress_dir {
+            let preview = render_preview(&scene, d.mesh(), &camera, width, height);
+            let path = dir.join(format!("preview-{:08}ms.exr", p.elapsed.as_millis()));
+            jnd_image::write_exr(&path, &preview.into_layers())?;
+        }
+        Ok(())
+    })?;
+    let progress = dept.progress();
+    let settings = RenderSettings { width, height, samples_per_pixel: args.spp, seed: args.solve.seed, max_depth: 8 };
+    let image = render(&scene, dept.mesh(), &camera, &settings);
+    if let Some(png) = &args.png {
+        let shown = TumblinRushmeier { display, scene_adaptation: None }.tone_map(&image.beauty);
+        jnd_image::write_png(png, &shown)?;
+    }
+    jnd_image::write_exr(&args.output, &image.into_layers())?;
+    let seconds = started.elapsed().as_secs_f64();
+    let mesh = dept.mesh();
+    if args.json {
+        let v = json!({
+            "scene": args.scene.display().to_string(),
+            "method": args.solve.method.name(),
+            "seconds": seconds,
+            "photon_seconds": progress.elapsed.as_secs_f64(),
+            "stop_reason": stop_reason.as_str(),
+            "photons": progress.photons,
+            "batches": progress.batches,
+            "indirect_rms_error_lux": finite(progress.indirect_rms_error),
+            "indirect_relative_error": finite(progress.indirect_relative_error),
+            "mesh_vertices": mesh.vertices().len(),
+            "mesh_elements": mesh.leaves().count(),
+            "element_size": mesh.element_size(),
+            "camera": camera.name,
+            "width": width,
+            "height": height,
+            "spp": args.spp,
+            "seed": args.solve.seed,
+            "output": args.output.display().to_string(),
+            "png": args.png.as_ref().map(|p| p.display().to_string()),
+        });
+        println!("{v}");
+    } else {
+        println!(
+            "{}: {} photons in {:.1} s ({}), indirect RMS error {:.2} %, {} vertices",
+            args.scene.display(),
+            progress.photons,
+            progress.elapsed.as_secs_f64(),
+            stop_reason.as_str(),
+            100.0 * progress.indirect_relative_error,
+            mesh.vertices().len()
+        );
+        println!("  wrote {} ({width}×{height}, {} spp) in {seconds:.1} s", args.output.display(), args.spp);
+    }
+    Ok(())
+}
+
+/// JSON has no infinity: an error not yet estimated is `null`.
+pub fn finite(x: f32) -> Option<f32> {
+    x.is_finite().then_some(x)
+}

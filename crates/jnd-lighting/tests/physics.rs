@@ -1,0 +1,170 @@
+//! Physics of the lighting mesh and DEPT against analytic answers (ALGORITHMS.md §6).
+
+use std::f32::consts::PI;
+use std::path::PathBuf;
+
+use glam::Vec3;
+use jnd_image::luminance;
+use jnd_lighting::density::DensityFilter;
+use jnd_lighting::sensors::direct_illuminance;
+use jnd_lighting::{Budget, Dept, DeptConfig, LightingMesh, Sensor, SensorSettings, read_sensors};
+use jnd_scene::{Light, Material, Scene, SurfaceMaterial, axis_aligned_box};
+
+fn bundled(name: &str) -> Scene {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scenes").join(name);
+    Scene::load(&path).unwrap()
+}
+
+fn lambertian(rho: f32, emission: f32) -> SurfaceMaterial {
+    SurfaceMaterial {
+        name: format!("rho {rho}"),
+        material: Material::Lambertian { reflectance: [rho; 3] },
+        emission: [emission; 3],
+        base_colour_texture: None,
+    }
+}
+
+/// The inside of a 2 m cube centred at the origin.
+fn cube(rho: f32, emission: f32, lights: Vec<Light>) -> Scene {
+    let walls = axis_aligned_box(Vec3::splat(-1.0), Vec3::splat(1.0), true, 0);
+    Scene::new(walls, vec![lambertian(rho, emission)], lights, Vec::new())
+}
+
+/// A wide filter for fields known to be smooth, so that a vertex's estimate holds
+/// thousands of photons.
+fn smooth_filter(target: f32, max_radius: f32, h: f32) -> DensityFilter {
+    DensityFilter { target_relative_error: target, min_radius: 1.5 * h, max_radius }
+}
+
+fn solve<'s>(scene: &'s Scene, h: f32, photons: u64, filter: Option<DensityFilter>) -> Dept<'s> {
+    let mesh = LightingMesh::build(scene, h);
+    let mut config = DeptConfig::for_mesh(&mesh, 11);
+    if let Some(f) = filter {
+        config.filter = f;
+    }
+    let mut dept = Dept::new(scene, mesh, config).unwrap();
+    dept.run(Budget::Photons(photons), |_, _| {});
+    dept
+}
+
+/// Points on the cube's walls away from the edges, with inward normals.
+fn wall_points(count: usize) -> Vec<Sensor> {
+    (0..count)
+        .map(|i| {
+            let axis = i % 3;
+            let side = if (i / 3) % 2 == 0 { -1.0 } else { 1.0 };
+            let s = (i as f32 * 0.618_034).fract() * 1.6 - 0.8;
+            let t = (i as f32 * 0.381_966 + 0.2).fract() * 1.6 - 0.8;
+            let mut p = [0.0f32; 3];
+            p[axis] = side;
+            p[(axis + 1) % 3] = s;
+            p[(axis + 2) % 3] = t;
+            let mut n = [0.0f32; 3];
+            n[axis] = -side;
+            Sensor { position: Vec3::from(p), normal: Vec3::from(n) }
+        })
+        .collect()
+}
+
+#[test]
+fn furnace_every_surface_reads_exitance_over_one_minus_rho() {
+    // L = 10 cd/m² emitted everywhere: M = πL; E = M / (1 − ρ) with ρ = 0.5.
+    let scene = cube(0.5, 10.0, Vec::new());
+    let expected = PI * 10.0 / 0.5;
+    let dept = solve(&scene, 0.2, 2_000_000, Some(smooth_filter(0.01, 1.0, 0.2)));
+    let mesh = dept.mesh();
+    let worst = mesh
+        .illuminance()
+        .iter()
+        .map(|s| ((luminance(s.direct.lux) + luminance(s.indirect.lux)) / expected - 1.0).abs())
+        .fold(0.0f32, f32::max);
+    assert!(worst < 0.02, "worst vertex off by {:.2} %", 100.0 * worst);
+    // Sensors: exact direct (πL from the enclosure) plus the gather.
+    let sensors = wall_points(20);
+    for (s, r) in sensors.iter().zip(read_sensors(&scene, mesh, &sensors, &SensorSettings::default())) {
+        assert!((luminance(r.direct) / (PI * 10.0) - 1.0).abs() < 0.01, "direct {:?} at {:?}", r.direct, s.position);
+        assert!((r.lux() / expected - 1.0).abs() < 0.02, "{} lx at {:?}, expected {expected}", r.lux(), s.position);
+    }
+}
+
+#[test]
+fn analytic_cube_direct_is_inverse_square_and_the_mean_balances_energy() {
+    let scene = bundled("analytic-cube.gltf");
+    let intensity = 100.0f32;
+    for s in wall_points(20) {
+        let d = s.position.length();
+        let cos = s.normal.dot(-s.position / d);
+        let expected = intensity * cos / (d * d);
+        let e = luminance(direct_illuminance(&scene, &s, 64));
+        assert!((e / expected - 1.0).abs() < 0.01, "{e} lx vs {expected} at {:?}", s.position);
+    }
+    // Area mean of direct + indirect: Φ / (A (1 − ρ)) with Φ = 400π lm, A = 24 m², ρ = 0.5.
+    let dept = solve(&scene, 0.125, 500_000, None);
+    let mean = dept.mesh().mean_illuminance();
+    let total = luminance(mean.total());
+    let expected = 400.0 * PI / (24.0 * 0.5);
+    assert!((total / expected - 1.0).abs() < 0.02, "mean {total} lx, expected {expected}");
+}
+
+#[test]
+fn sphere_indirect_is_uniform() {
+    // ρΦ / (4πR² (1 − ρ)) = 0.5 · 400π / (4π · 0.5) = 100 lux.
+    let scene = bundled("sphere.gltf");
+    let expected = 100.0f32;
+    let dept = solve(&scene, 0.1, 2_000_000, Some(smooth_filter(0.01, 0.6, 0.1)));
+    let mesh = dept.mesh();
+    let triangles = scene.triangles().len() as u32;
+    let mut sensors = Vec::new();
+    for i in 0..10u32 {
+        let t = (i * 977 + 13) % triangles;
+        let e = mesh.illuminance_at(t, (0.3, 0.3));
+        let indirect = luminance(e.indirect);
+        assert!((indirect / expected - 1.0).abs() < 0.03, "mesh indirect {indirect} lx on triangle {t}");
+        let tri = &scene.triangles()[t as usize];
+        sensors.push(Sensor { position: tri.point(0.3, 0.3), normal: tri.geometric_normal() });
+    }
+    for r in read_sensors(&scene, mesh, &sensors, &SensorSettings::default()) {
+        let indirect = luminance(r.indirect);
+        assert!((indirect / expected - 1.0).abs() < 0.03, "gathered indirect {indirect} lx");
+    }
+}
+
+#[test]
+fn black_walls_absorb_all_the_flux_and_reflect_none() {
+    let light = Light::Point { position: Vec3::new(0.2, -0.3, 0.1), intensity: [100.0; 3] };
+    let scene = cube(0.0, 0.0, vec![light]);
+    let dept = solve(&scene, 0.25, 200_000, None);
+    let (direct, indirect) = dept.received_flux();
+    let emitted = scene.total_flux();
+    assert!((direct / emitted - 1.0).abs() < 0.01, "received {direct} of {emitted} lm");
+    assert_eq!(indirect, 0.0);
+    assert!(dept.mesh().illuminance().iter().all(|s| s.indirect.lux == [0.0; 3]));
+}
+
+#[test]
+fn grey_walls_absorb_what_the_light_emits() {
+    // Each lumen is received 1/(1 − ρ) times in all; the walls absorb (1 − ρ) of it.
+    let light = Light::Point { position: Vec3::new(0.2, -0.3, 0.1), intensity: [100.0; 3] };
+    let scene = cube(0.5, 0.0, vec![light]);
+    let dept = solve(&scene, 0.25, 400_000, None);
+    let (direct, indirect) = dept.received_flux();
+    let absorbed = 0.5 * (direct + indirect);
+    let emitted = scene.total_flux();
+    assert!((absorbed / emitted - 1.0).abs() < 0.01, "absorbed {absorbed} of {emitted} lm");
+    // The batches' spread gives an error estimate that is small and finite.
+    let p = dept.progress();
+    assert!(p.indirect_relative_error.is_finite() && p.indirect_relative_error < 0.2, "{p:?}");
+}
+
+#[test]
+fn the_solution_does_not_depend_on_the_number_of_threads() {
+    let scene = bundled("cornell-box.gltf");
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let dept = solve(&scene, 0.05, 3 * 4096 + 100, None);
+            dept.mesh().illuminance().to_vec()
+        })
+    };
+    assert_eq!(run(1), run(2));
+}
