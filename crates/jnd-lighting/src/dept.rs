@@ -384,7 +384,8 @@ impl<'s> Dept<'s> {
         }
     }
 
-    fn update_vertices(&mut self) {
+    /// Recomputes the vertex estimates from the buckets (each batch ends with it).
+    pub fn update_vertices(&mut self) {
         if !self.neighbourhoods.matches(&self.mesh) {
             self.neighbourhoods = Neighbourhoods::new(&self.mesh, self.config.filter.max_radius);
         }

@@ -1,0 +1,29 @@
+//! Where a DEPT batch spends its time on a bundled scene: tracing, or the vertex update.
+//!
+//! `cargo run --release -p jnd-lighting --example dept_timing -- scenes/point-room.gltf`
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use jnd_lighting::{Dept, DeptConfig, LightingMesh};
+use jnd_scene::Scene;
+
+fn main() {
+    let path = PathBuf::from(std::env::args().nth(1).unwrap_or_else(|| "scenes/cornell-box.gltf".into()));
+    let scene = Scene::load(&path).expect("a scene");
+    let t = Instant::now();
+    let mesh = LightingMesh::build(&scene, scene.bounds().size().length() / 50.0);
+    println!("mesh: {} vertices, {} elements in {:.3} s", mesh.vertices().len(), mesh.elements().len(), t.elapsed().as_secs_f64());
+    let config = DeptConfig::for_mesh(&mesh, 1);
+    let t = Instant::now();
+    let mut dept = Dept::new(&scene, mesh, config).expect("lights");
+    println!("neighbourhoods: {:.3} s", t.elapsed().as_secs_f64());
+    for _ in 0..5 {
+        let t = Instant::now();
+        let p = dept.run_batch();
+        let total = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        dept.update_vertices();
+        println!("batch {}: {:.3} s, of which the vertex update {:.3} s", p.batches, total, t.elapsed().as_secs_f64());
+    }
+}
