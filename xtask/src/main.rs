@@ -2,9 +2,11 @@
 //!
 //! - `scenes`: writes the bundled procedural scenes and images into `scenes/`,
 //!   deterministically (the same bytes on every run).
+//! - `validate [--quick] [--merl FILE]`: runs the validation cases and writes the report.
 
 mod gltf_writer;
 mod scenes;
+mod validate;
 
 use std::path::{Path, PathBuf};
 
@@ -12,10 +14,11 @@ use anyhow::{Context, Result, bail};
 use jnd_image::{GrayImage, Layer, RgbImage, write_exr};
 
 fn main() -> Result<()> {
-    let task = std::env::args().nth(1).unwrap_or_default();
-    match task.as_str() {
-        "scenes" => scenes(&workspace_root().join("scenes")),
-        _ => bail!("usage: cargo xtask scenes"),
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    match args.first().map(String::as_str) {
+        Some("scenes") => scenes(&workspace_root().join("scenes")),
+        Some("validate") => validate::run(&workspace_root(), &args[1..]),
+        _ => bail!("usage: cargo xtask scenes | cargo xtask validate [--quick] [--merl FILE.binary]"),
     }
 }
 

@@ -13,7 +13,12 @@ fn main() {
     let scene = Scene::load(&path).expect("a scene");
     let t = Instant::now();
     let mesh = LightingMesh::build(&scene, scene.bounds().size().length() / 50.0);
-    println!("mesh: {} vertices, {} elements in {:.3} s", mesh.vertices().len(), mesh.elements().len(), t.elapsed().as_secs_f64());
+    println!(
+        "mesh: {} vertices, {} elements in {:.3} s",
+        mesh.vertices().len(),
+        mesh.elements().len(),
+        t.elapsed().as_secs_f64()
+    );
     let config = DeptConfig::for_mesh(&mesh, 1);
     let t = Instant::now();
     let mut dept = Dept::new(&scene, mesh, config).expect("lights");

@@ -1,4 +1,12 @@
-//! Validation of the lighting simulation: analytic cases (the point source in a cube, the furnace, spheres closed by mirrors), reference sensor data with CIE-style error summaries, discretisation studies and the reports of `cargo xtask validate`.
-//!
-//! This crate holds only its documentation until its issue lands.
+#![doc = include_str!("../README.md")]
 #![deny(missing_docs)]
+
+pub mod analytic;
+pub mod cases;
+mod error;
+pub mod report;
+pub mod summary;
+
+pub use crate::cases::{Case, CaseResult, Effort, Outcome, PointResult, StudyRow, all_cases, discretisation_study};
+pub use crate::error::ValidationError;
+pub use crate::summary::{Summary, Tolerance};

@@ -1,0 +1,276 @@
+//! The report a person reads: `report.md` with the summary table, each case's points, the
+//! discretisation study, and SVG plots (computed vs reference along lines of points as in
+//! the seed's Fig. 3.2, the histogram of errors, error vs mesh size).
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use plotters::prelude::*;
+
+use crate::ValidationError;
+use crate::cases::{CaseResult, Outcome, StudyRow};
+
+/// One row of the summary table, as written and as parsed back.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TableRow {
+    /// Case name.
+    pub case: String,
+    /// Points compared.
+    pub points: usize,
+    /// Mean relative error (%).
+    pub mean_error_percent: f64,
+    /// Largest relative error (%).
+    pub max_error_percent: f64,
+    /// `pass`, `FAIL` or `skipped`.
+    pub status: String,
+}
+
+const TABLE_HEADER: &str =
+    "| case | points | mean error | max error | ≤ 5 % | ≤ 10 % | ≤ 20 % | tolerance (mean / max) | result | seconds |";
+
+/// The summary table in Markdown.
+pub fn results_table(outcomes: &[Outcome]) -> String {
+    let mut out = format!("{TABLE_HEADER}\n|---|---:|---:|---:|---:|---:|---:|---|---|---:|\n");
+    for o in outcomes {
+        match o {
+            Outcome::Ran(r) => {
+                let s = &r.summary;
+                let _ = writeln!(
+                    out,
+                    "| {} | {} | {:.2} % | {:.2} % | {:.0} % | {:.0} % | {:.0} % | {:.1} % / {:.1} % | {} | {:.1} |",
+                    r.name,
+                    s.points,
+                    100.0 * s.mean_relative_error,
+                    100.0 * s.max_relative_error,
+                    100.0 * s.within_5,
+                    100.0 * s.within_10,
+                    100.0 * s.within_20,
+                    100.0 * r.tolerance.mean,
+                    100.0 * r.tolerance.max,
+                    if s.passed { "pass" } else { "FAIL" },
+                    r.seconds
+                );
+            }
+            Outcome::Skipped { name, reason } => {
+                let _ = writeln!(out, "| {name} | 0 | – | – | – | – | – | – | skipped: {reason} | – |");
+            }
+        }
+    }
+    out
+}
+
+/// Reads the summary table back from a report.
+pub fn parse_results_table(markdown: &str) -> Vec<TableRow> {
+    let percent = |s: &str| s.trim().trim_end_matches('%').trim().parse::<f64>().unwrap_or(f64::NAN);
+    markdown
+        .lines()
+        .skip_while(|l| *l != TABLE_HEADER)
+        .skip(2)
+        .take_while(|l| l.starts_with('|'))
+        .filter_map(|l| {
+            let cells: Vec<&str> = l.trim_matches('|').split('|').map(str::trim).collect();
+            (cells.len() == 10).then(|| TableRow {
+                case: cells[0].to_string(),
+                points: cells[1].parse().unwrap_or(0),
+                mean_error_percent: percent(cells[2]),
+                max_error_percent: percent(cells[3]),
+                status: cells[8].split(':').next().unwrap_or_default().to_string(),
+            })
+        })
+        .collect()
+}
+
+/// The discretisation study in Markdown.
+pub fn study_table(rows: &[StudyRow]) -> String {
+    let mut out =
+        "| element size (m) | elements | photons | mean error | max error |\n|---:|---:|---:|---:|---:|\n".to_string();
+    for r in rows {
+        let _ = writeln!(
+            out,
+            "| {} | {} | {} | {:.2} % | {:.2} % |",
+            r.element_size,
+            r.elements,
+            r.photons,
+            100.0 * r.mean_relative_error,
+            100.0 * r.max_relative_error
+        );
+    }
+    out
+}
+
+/// Writes `report.md` and its plots into `dir` (created if missing); returns the report's path.
+///
+/// # Errors
+/// When a file cannot be written or a plot drawn.
+pub fn write_report(
+    dir: &Path,
+    outcomes: &[Outcome],
+    study: &[StudyRow],
+    title: &str,
+) -> Result<PathBuf, ValidationError> {
+    std::fs::create_dir_all(dir).map_err(|source| ValidationError::Write { path: dir.into(), source })?;
+    let mut md = format!("# {title}\n\n## Summary\n\n{}\n", results_table(outcomes));
+    let all_errors: Vec<f64> = outcomes
+        .iter()
+        .filter_map(|o| if let Outcome::Ran(r) = o { Some(r) } else { None })
+        .flat_map(|r| r.points.iter().map(|p| 100.0 * crate::summary::relative_error(p.computed, p.reference)))
+        .collect();
+    histogram(&dir.join("errors.svg"), &all_errors)?;
+    md.push_str("![Relative errors of all points](errors.svg)\n\n## Cases\n\n");
+    for o in outcomes {
+        match o {
+            Outcome::Ran(r) => {
+                let _ = write!(md, "### {}\n\n{}\n\nReference: {}\n\n", r.name, r.checks, r.reference);
+                if r.line.is_some() {
+                    let file = format!("{}.svg", r.name);
+                    line_plot(&dir.join(&file), r)?;
+                    let _ = write!(md, "![{} computed vs reference]({file})\n\n", r.name);
+                }
+                md.push_str("| point | computed (lx) | reference (lx) | error |\n|---|---:|---:|---:|\n");
+                for p in &r.points {
+                    let _ = writeln!(
+                        md,
+                        "| {} | {:.3} | {:.3} | {:+.2} % |",
+                        p.label,
+                        p.computed,
+                        p.reference,
+                        100.0 * (p.computed - p.reference) / p.reference
+                    );
+                }
+                md.push('\n');
+            }
+            Outcome::Skipped { name, reason } => {
+                let _ = write!(md, "### {name}\n\nSkipped: {reason}.\n\n");
+            }
+        }
+    }
+    if !study.is_empty() {
+        study_plot(&dir.join("discretisation.svg"), study)?;
+        let _ = write!(
+            md,
+            "## Discretisation study\n\nDirect illuminance interpolated from a non-adaptive mesh (DDEPT buckets, a filter one \
+             element ring wide) at the 20 wall points of the analytic cube, against I cos θ / d², with the same photon count \
+             at every size: coarse meshes are biased, fine ones noisy.\n\n{}\n![Error vs element count](discretisation.svg)\n",
+            study_table(study)
+        );
+    }
+    let path = dir.join("report.md");
+    jnd_image::write_bytes_atomically(&path, md.as_bytes())
+        .map_err(|e| ValidationError::Write { path: path.clone(), source: std::io::Error::other(e.to_string()) })?;
+    Ok(path)
+}
+
+fn plot_error(path: &Path) -> impl Fn(String) -> ValidationError + '_ {
+    move |reason| ValidationError::Plot { path: path.into(), reason }
+}
+
+fn line_plot(path: &Path, r: &CaseResult) -> Result<(), ValidationError> {
+    let err = plot_error(path);
+    let xs = r.points.iter().map(|p| p.x);
+    let (x0, x1) = xs.clone().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
+    let y1 = r.points.iter().map(|p| p.computed.max(p.reference)).fold(0.0f64, f64::max) * 1.1;
+    let pad = 0.05 * (x1 - x0).max(1e-9);
+    let root = SVGBackend::new(path, (720, 420)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(format!("{}: computed vs reference", r.name), ("sans-serif", 18))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(64)
+        .build_cartesian_2d((x0 - pad)..(x1 + pad), 0.0..y1.max(1e-9))
+        .map_err(|e| err(e.to_string()))?;
+    chart
+        .configure_mesh()
+        .x_desc(r.line.clone().unwrap_or_default())
+        .y_desc("illuminance (lx)")
+        .draw()
+        .map_err(|e| err(e.to_string()))?;
+    chart
+        .draw_series(LineSeries::new(r.points.iter().map(|p| (p.x, p.reference)), BLACK.stroke_width(2)))
+        .map_err(|e| err(e.to_string()))?
+        .label("reference")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
+    chart
+        .draw_series(r.points.iter().map(|p| Circle::new((p.x, p.computed), 4, RED.filled())))
+        .map_err(|e| err(e.to_string()))?
+        .label("jnd (DEPT)")
+        .legend(|(x, y)| Circle::new((x + 10, y), 4, RED.filled()));
+    chart
+        .configure_series_labels()
+        .background_style(WHITE)
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| err(e.to_string()))?;
+    root.present().map_err(|e| err(e.to_string()))
+}
+
+fn histogram(path: &Path, errors_percent: &[f64]) -> Result<(), ValidationError> {
+    let err = plot_error(path);
+    // 0.5 % bins up to 10 %, the last bin holding everything beyond.
+    let bins = 21usize;
+    let mut counts = vec![0u32; bins];
+    for &e in errors_percent {
+        counts[((e / 0.5) as usize).min(bins - 1)] += 1;
+    }
+    let top = counts.iter().copied().max().unwrap_or(0).max(1);
+    let root = SVGBackend::new(path, (720, 360)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption("Relative error of every validation point", ("sans-serif", 18))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(48)
+        .build_cartesian_2d(0.0..(bins as f64 * 0.5), 0u32..(top + 1))
+        .map_err(|e| err(e.to_string()))?;
+    chart
+        .configure_mesh()
+        .x_desc("relative error (%), last bin ≥ 10 %")
+        .y_desc("points")
+        .draw()
+        .map_err(|e| err(e.to_string()))?;
+    chart
+        .draw_series(counts.iter().enumerate().map(|(i, &c)| {
+            let x = i as f64 * 0.5;
+            Rectangle::new([(x + 0.03, 0), (x + 0.47, c)], BLUE.mix(0.6).filled())
+        }))
+        .map_err(|e| err(e.to_string()))?;
+    root.present().map_err(|e| err(e.to_string()))
+}
+
+fn study_plot(path: &Path, rows: &[StudyRow]) -> Result<(), ValidationError> {
+    let err = plot_error(path);
+    let (n0, n1) =
+        rows.iter().fold((f64::INFINITY, 0.0f64), |(a, b), r| (a.min(r.elements as f64), b.max(r.elements as f64)));
+    let top = rows.iter().map(|r| 100.0 * r.max_relative_error).fold(0.0f64, f64::max) * 1.15;
+    let root = SVGBackend::new(path, (720, 420)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption("Discretisation error of a non-adaptive mesh (analytic cube, direct)", ("sans-serif", 18))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(56)
+        .build_cartesian_2d((n0 * 0.7..n1 * 1.4).log_scale(), 0.0..top.max(1e-6))
+        .map_err(|e| err(e.to_string()))?;
+    chart.configure_mesh().x_desc("elements").y_desc("relative error (%)").draw().map_err(|e| err(e.to_string()))?;
+    for (name, colour, pick) in [
+        ("mean", BLUE, (|r: &StudyRow| r.mean_relative_error) as fn(&StudyRow) -> f64),
+        ("max", RED, |r| r.max_relative_error),
+    ] {
+        let points: Vec<(f64, f64)> = rows.iter().map(|r| (r.elements as f64, 100.0 * pick(r))).collect();
+        chart
+            .draw_series(LineSeries::new(points.clone(), colour.stroke_width(2)))
+            .map_err(|e| err(e.to_string()))?
+            .label(name)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour));
+        chart
+            .draw_series(points.into_iter().map(|p| Circle::new(p, 4, colour.filled())))
+            .map_err(|e| err(e.to_string()))?;
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE)
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| err(e.to_string()))?;
+    root.present().map_err(|e| err(e.to_string()))
+}

@@ -1,0 +1,92 @@
+//! `cargo xtask validate [--quick] [--merl FILE]`: every validation case, one line each,
+//! the report in `target/validation/`, and (full runs) `docs/validation.md`. Exits non-zero
+//! when a case is out of tolerance.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use jnd_validation::report::{results_table, study_table, write_report};
+use jnd_validation::{Effort, Outcome, all_cases, discretisation_study};
+
+pub fn run(root: &Path, args: &[String]) -> Result<()> {
+    let mut quick = false;
+    let mut merl = std::env::var_os("JND_MERL").map(PathBuf::from);
+    let mut rest = args.iter();
+    while let Some(a) = rest.next() {
+        match a.as_str() {
+            "--quick" => quick = true,
+            "--merl" => merl = Some(rest.next().context("--merl needs a file")?.into()),
+            other => bail!("unknown argument `{other}`; usage: cargo xtask validate [--quick] [--merl FILE.binary]"),
+        }
+    }
+    let effort = Effort { quick, scenes: root.join("scenes"), seed: 1, merl };
+    let started = Instant::now();
+    let mut outcomes = Vec::new();
+    for case in all_cases() {
+        let outcome = case.run(&effort).with_context(|| format!("case {}", case.name))?;
+        match &outcome {
+            Outcome::Ran(r) => println!(
+                "{:<22} {:>4}  {:>2} points  mean {:6.2} %  max {:6.2} %  ({:.1} s)",
+                r.name,
+                if r.summary.passed { "pass" } else { "FAIL" },
+                r.summary.points,
+                100.0 * r.summary.mean_relative_error,
+                100.0 * r.summary.max_relative_error,
+                r.seconds
+            ),
+            Outcome::Skipped { name, reason } => println!("{name:<22} skip  {reason}"),
+        }
+        outcomes.push(outcome);
+    }
+    let study = discretisation_study(&effort)?;
+    for r in &study {
+        println!(
+            "{:<22} h = {:<6} {:>6} elements  mean {:6.2} %  max {:6.2} %",
+            "discretisation",
+            r.element_size,
+            r.elements,
+            100.0 * r.mean_relative_error,
+            100.0 * r.max_relative_error
+        );
+    }
+    let mode = if quick { "quick" } else { "full" };
+    let dir = root.join("target/validation");
+    let report = write_report(&dir, &outcomes, &study, &format!("jnd validation report ({mode} run)"))?;
+    println!("wrote {} in {:.0} s", report.display(), started.elapsed().as_secs_f64());
+    if !quick {
+        let docs = root.join("docs/validation.md");
+        std::fs::write(&docs, validation_doc(&outcomes, &study))
+            .with_context(|| format!("writing {}", docs.display()))?;
+        println!("wrote {}", docs.display());
+    }
+    let failed: Vec<&str> = outcomes
+        .iter()
+        .filter_map(|o| match o {
+            Outcome::Ran(r) if !r.summary.passed => Some(r.name.as_str()),
+            _ => None,
+        })
+        .collect();
+    if !failed.is_empty() {
+        bail!("out of tolerance: {}", failed.join(", "));
+    }
+    Ok(())
+}
+
+/// `docs/validation.md`: what each case checks and the latest full results.
+fn validation_doc(outcomes: &[Outcome], study: &[jnd_validation::StudyRow]) -> String {
+    let mut md = String::from(
+        "# Validation\n\n<!-- Written by `cargo xtask validate`; do not edit by hand. -->\n\n\
+         Every case runs the lighting simulation as a user would (DEPT on the lighting mesh, then the sensor \
+         readings of `jnd lux` or the mesh's own values) and compares lux with a reference. `cargo xtask validate` \
+         runs them all and writes `target/validation/report.md` with the per-point tables and plots; \
+         `--quick` is the reduced set CI runs.\n\n## Cases\n\n| case | what it checks | reference |\n|---|---|---|\n",
+    );
+    for case in all_cases() {
+        let _ = writeln!(md, "| {} | {} | {} |", case.name, case.checks, case.reference);
+    }
+    let _ = write!(md, "\n## Latest results (full run)\n\n{}\n", results_table(outcomes));
+    let _ = write!(md, "## Discretisation study\n\n{}", study_table(study));
+    md
+}
