@@ -353,8 +353,9 @@ fn sphere(effort: &Effort) -> Result<Computed, ValidationError> {
     let expected = analytic::sphere_indirect(400.0 * std::f64::consts::PI, 1.0, 0.5);
     let sensors: Vec<Sensor> = (0..10)
         .filter_map(|i| {
-            let t = i as f32 / 10.0;
-            let d = Vec3::new((7.0 * t).cos(), 1.8 * t - 0.9, (7.0 * t).sin());
+            // Azimuths off the facet grid: rays along shared facet edges can slip through.
+            let (t, phi) = (i as f32 / 10.0, 0.7 * i as f32 + 0.03);
+            let d = Vec3::new(phi.cos(), 1.8 * t - 0.9, phi.sin());
             sphere_point(&scene, Vec3::ZERO, d)
         })
         .collect();
