@@ -124,8 +124,9 @@ impl Bvh {
         }
         let id = hit.primitive_id as usize;
         let tri = &self.ordered[id];
-        // The same test on the winning triangle alone gives its barycentrics.
-        let (_, u, v) = tri.intersect(ray.origin, ray.direction, ray.t_min, f32::INFINITY)?;
+        // The winning triangle's barycentrics, clamped: obvhs' leaf test and ours round
+        // differently, and a hit on a shared edge must not be lost to that.
+        let (u, v) = tri.barycentrics_along(ray.origin, ray.direction);
         Some(Hit {
             triangle: self.order[id],
             distance: hit.t,

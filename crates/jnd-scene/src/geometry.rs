@@ -59,6 +59,22 @@ impl Triangle {
         self.point(s * (1.0 - r2), s * r2)
     }
 
+    /// The barycentrics (u, v) where the line `origin + t · direction` crosses the
+    /// triangle's plane, clamped onto the triangle (for a hit already found).
+    pub fn barycentrics_along(&self, origin: Vec3, direction: Vec3) -> (f32, f32) {
+        let e1 = self.vertices[1] - self.vertices[0];
+        let e2 = self.vertices[2] - self.vertices[0];
+        let p = direction.cross(e2);
+        let det = e1.dot(p);
+        if det == 0.0 || !det.is_finite() {
+            return (1.0 / 3.0, 1.0 / 3.0);
+        }
+        let s = origin - self.vertices[0];
+        let u = (s.dot(p) / det).clamp(0.0, 1.0);
+        let v = (direction.dot(s.cross(e1)) / det).clamp(0.0, 1.0 - u);
+        (u, v)
+    }
+
     /// Ray–triangle intersection (Möller and Trumbore 1997): the distance along `direction`
     /// and the barycentrics (u, v) of the hit, for `t` in (`t_min`, `t_max`). Edges belong
     /// to the triangle (u, v, 1 − u − v ≥ 0), so a ray through an edge shared by two

@@ -1,7 +1,9 @@
 //! Ray queries against hand-computed answers.
 
 use glam::{Vec3, vec3};
-use jnd_scene::{Bvh, Ray, axis_aligned_box};
+use std::path::Path;
+
+use jnd_scene::{Bvh, Ray, Scene, axis_aligned_box};
 use rand::{RngExt, SeedableRng};
 
 /// The analytic cube: 2 m on a side, centred at the origin, walls facing in.
@@ -101,5 +103,19 @@ fn the_bundled_analytic_cube_is_hit_where_its_walls_are() {
         let expect = 1.0 / d.abs().max_element();
         assert!((hit.distance - expect).abs() < 1e-5, "{d}: {} vs {expect}", hit.distance);
         assert!(hit.geometric_normal.dot(d) < -0.99 * d.abs().max_element());
+    }
+}
+
+#[test]
+fn rays_along_shared_facet_edges_still_hit() {
+    // The bundled sphere's facets meet along the meridian φ = 0 (z = 0, x > 0): rays from the
+    // centre straight down that seam must find the surface at R = 1 m.
+    let scene = Scene::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/sphere.gltf")).unwrap();
+    for k in 1..48 {
+        let theta = std::f32::consts::PI * k as f32 / 48.0;
+        let d = Vec3::new(theta.sin(), theta.cos(), 0.0);
+        let hit = scene.bvh().closest_hit(&Ray::new(Vec3::ZERO, d));
+        let hit = hit.unwrap_or_else(|| panic!("the ray at θ = {theta} slipped through the seam"));
+        assert!((hit.distance - 1.0).abs() < 2e-3, "{}", hit.distance);
     }
 }

@@ -353,9 +353,8 @@ fn sphere(effort: &Effort) -> Result<Computed, ValidationError> {
     let expected = analytic::sphere_indirect(400.0 * std::f64::consts::PI, 1.0, 0.5);
     let sensors: Vec<Sensor> = (0..10)
         .filter_map(|i| {
-            // Azimuths off the facet grid: rays along shared facet edges can slip through.
-            let (t, phi) = (i as f32 / 10.0, 0.7 * i as f32 + 0.03);
-            let d = Vec3::new(phi.cos(), 1.8 * t - 0.9, phi.sin());
+            let t = i as f32 / 10.0;
+            let d = Vec3::new((7.0 * t).cos(), 1.8 * t - 0.9, (7.0 * t).sin());
             sphere_point(&scene, Vec3::ZERO, d)
         })
         .collect();
@@ -408,10 +407,8 @@ fn mirrored(
 }
 
 fn mirror_hemisphere(effort: &Effort) -> Result<Computed, ValidationError> {
-    // The meridian 0.03 rad off φ = 0, which runs along facet edges.
-    let (c, s) = (0.03f32.cos(), 0.03f32.sin());
-    mirrored(effort, "mirror-hemisphere.gltf", DVec3::new(0.0, 0.3, 0.0), &[DVec3::Y], move |a| {
-        Vec3::new(a.sin() * c, a.cos(), a.sin() * s)
+    mirrored(effort, "mirror-hemisphere.gltf", DVec3::new(0.0, 0.3, 0.0), &[DVec3::Y], |a| {
+        Vec3::new(a.sin(), a.cos(), 0.0)
     })
 }
 
