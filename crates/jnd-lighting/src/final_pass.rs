@@ -3,9 +3,10 @@
 //!
 //! Every pixel takes `spp` camera rays, stratified over a `⌈√spp⌉`-wide grid of its area
 //! and jittered inside each cell. At a diffuse or glossy hit the **direct** light is
-//! recomputed for that sample: one shadow ray to every light (a fresh point on each area
-//! light, so soft shadows converge with the samples), weighted by the BRDF,
-//! `L_d = Σ_lights f(ω_o, ω_l) E⊥_l cos θ_l`. The **indirect** light is read from the mesh,
+//! recomputed for that sample with shadow rays (a fresh point on each area light, so soft
+//! shadows converge with the samples), weighted by the BRDF,
+//! `L_d = Σ_lights f(ω_o, ω_l) E⊥_l cos θ_l`: one ray per light up to 16 lights, and 16 lights
+//! drawn by their unoccluded contribution beyond that. The **indirect** light is read from the mesh,
 //! `L_i = ρ_d E_i / π`, the mesh's indirect illuminance interpolated at the hit. Mirrors and
 //! dielectrics are traced recursively (their direct and indirect parts carried through
 //! unchanged, so a mirror shows what it reflects as it is), and a glossy lobe by one sampled
@@ -197,26 +198,59 @@ fn add(a: Rgb, b: Rgb) -> Rgb {
     std::array::from_fn(|k| a[k] + b[k])
 }
 
-/// `Σ_lights f E⊥ cos θ` with one shadow ray per light.
+/// Up to this many lights every light gets a shadow ray per sample; beyond, the sample
+/// picks this many of them.
+const SHADOW_RAYS_PER_SAMPLE: usize = 16;
+
+/// `Σ_lights f E⊥ cos θ`. With few lights, one shadow ray to each. With many (a theatre's
+/// hundreds of downlights), [`SHADOW_RAYS_PER_SAMPLE`] lights drawn with probability
+/// proportional to their unoccluded contribution `w_j`, each visible one adding its
+/// contribution divided by `K p_j`: unbiased, and exact but for visibility when the
+/// occlusion is uniform.
 fn direct_luminance(scene: &Scene, it: &Interaction, rng: &mut Pcg64) -> Rgb {
     let p = it.hit.point;
-    let mut out = [0.0f32; 3];
-    for light in scene.lights() {
+    let lights = scene.lights();
+    let mut candidates = Vec::with_capacity(lights.len());
+    for (j, light) in lights.iter().enumerate() {
         let s = light.sample_towards(p, [rng.random(), rng.random()]);
         let cos = it.normal.dot(s.direction);
         if cos <= 0.0 || s.direction.dot(it.geometric) <= 0.0 || luminance(s.illuminance) <= 0.0 {
             continue;
         }
-        let blocked = match light {
-            Light::Directional { .. } => scene.bvh().occluded_towards(p, it.geometric, s.direction, far(scene, p)),
-            _ => scene.bvh().occluded(p, it.geometric, s.point),
-        };
-        if blocked {
-            continue;
-        }
         let f = it.material.eval(it.wo, s.direction, it.normal);
-        for k in 0..3 {
-            out[k] += f[k] * s.illuminance[k] * cos;
+        let contribution: Rgb = std::array::from_fn(|k| f[k] * s.illuminance[k] * cos);
+        let weight = luminance(contribution);
+        if weight > 0.0 {
+            candidates.push((j, s, contribution, weight));
+        }
+    }
+    let visible = |j: usize, s: &jnd_scene::LightSample| match lights[j] {
+        Light::Directional { .. } => !scene.bvh().occluded_towards(p, it.geometric, s.direction, far(scene, p)),
+        _ => !scene.bvh().occluded(p, it.geometric, s.point),
+    };
+    let mut out = [0.0f32; 3];
+    if candidates.len() <= SHADOW_RAYS_PER_SAMPLE {
+        for (j, s, c, _) in &candidates {
+            if visible(*j, s) {
+                out = add(out, *c);
+            }
+        }
+        return out;
+    }
+    let total: f32 = candidates.iter().map(|c| c.3).sum();
+    for _ in 0..SHADOW_RAYS_PER_SAMPLE {
+        let mut target = rng.random::<f32>() * total;
+        let pick = candidates
+            .iter()
+            .position(|c| {
+                target -= c.3;
+                target < 0.0
+            })
+            .unwrap_or(candidates.len() - 1);
+        let (j, s, c, w) = &candidates[pick];
+        if visible(*j, s) {
+            let scale = total / (w * SHADOW_RAYS_PER_SAMPLE as f32);
+            out = add(out, c.map(|x| x * scale));
         }
     }
     out
@@ -226,4 +260,67 @@ fn direct_luminance(scene: &Scene, it: &Interaction, rng: &mut Pcg64) -> Rgb {
 pub(crate) fn far(scene: &Scene, p: glam::Vec3) -> f32 {
     let b = scene.bounds();
     2.0 * b.size().length() + p.distance(b.centre()) + 1.0
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Vec3;
+    use jnd_scene::{Material, SurfaceMaterial, quad};
+
+    #[test]
+    fn choosing_among_many_lights_is_unbiased() {
+        // A grey floor under 40 point lights of different intensities and heights.
+        let floor = quad(
+            Vec3::new(-5.0, 0.0, -5.0),
+            Vec3::new(-5.0, 0.0, 5.0),
+            Vec3::new(5.0, 0.0, 5.0),
+            Vec3::new(5.0, 0.0, -5.0),
+            0,
+        );
+        let grey = SurfaceMaterial {
+            name: "floor".into(),
+            material: Material::Lambertian { reflectance: [0.5; 3] },
+            emission: [0.0; 3],
+            base_colour_texture: None,
+        };
+        let lights: Vec<Light> = (0..40)
+            .map(|i| {
+                let a = i as f32 * 0.9;
+                let position = Vec3::new(3.0 * a.cos(), 1.0 + (i % 5) as f32, 3.0 * a.sin());
+                Light::Point { position, intensity: [10.0 + 5.0 * (i % 7) as f32; 3] }
+            })
+            .collect();
+        // A small roof over the shaded point hides some of them.
+        let roof = quad(
+            Vec3::new(0.0, 0.8, 0.0),
+            Vec3::new(1.5, 0.8, 0.0),
+            Vec3::new(1.5, 0.8, 1.5),
+            Vec3::new(0.0, 0.8, 1.5),
+            0,
+        );
+        let scene = Scene::new([floor, roof].concat(), vec![grey], lights, Vec::new());
+        let ray = Ray::new(Vec3::new(0.5, 0.5, 0.6), Vec3::NEG_Y);
+        let it = Interaction::find(&scene, &ray).unwrap();
+        // Exact: ρ/π Σ I cos θ / d² over the lights the roof leaves visible.
+        let p = it.hit.point;
+        let mut hidden = 0;
+        let exact: f32 = scene
+            .lights()
+            .iter()
+            .map(|l| {
+                let s = l.sample_towards(p, [0.5, 0.5]);
+                if scene.bvh().occluded(p, Vec3::Y, s.point) {
+                    hidden += 1;
+                    return 0.0;
+                }
+                0.5 / PI * s.illuminance[1] * s.direction.y
+            })
+            .sum();
+        assert!(hidden > 3 && hidden < 30, "{hidden} lights hidden");
+        let mut rng = Pcg64::new(7, 1);
+        let n = 4000;
+        let mean: f32 = (0..n).map(|_| direct_luminance(&scene, &it, &mut rng)[1]).sum::<f32>() / n as f32;
+        assert!((mean / exact - 1.0).abs() < 0.02, "{mean} vs {exact}");
+    }
 }
