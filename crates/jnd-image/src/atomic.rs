@@ -6,7 +6,7 @@
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use crate::ImageError;
@@ -22,13 +22,7 @@ where
     E: From<ImageError>,
 {
     static COUNTER: AtomicU64 = AtomicU64::new(0);
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => Path::new(".").to_path_buf(),
-    };
-    if !dir.is_dir() {
-        return Err(ImageError::MissingDirectory { path: path.to_path_buf(), dir }.into());
-    }
+    let dir = output_directory(path)?;
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     let tmp = dir.join(format!(".{name}.{}.{}.tmp", std::process::id(), COUNTER.fetch_add(1, Ordering::Relaxed)));
     let io_err = |source| ImageError::Write { path: path.to_path_buf(), source };
@@ -44,6 +38,19 @@ where
         let _ = std::fs::remove_file(&tmp);
     }
     outcome
+}
+
+/// The existing directory `path` is to be written into: what every write checks first, and
+/// what a command checks before long work so that a bad output path fails at once.
+///
+/// # Errors
+/// [`ImageError::MissingDirectory`] when it does not exist.
+pub fn output_directory(path: &Path) -> Result<PathBuf, ImageError> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    if dir.is_dir() { Ok(dir) } else { Err(ImageError::MissingDirectory { path: path.to_path_buf(), dir }) }
 }
 
 /// Writes `bytes` to `path` atomically.

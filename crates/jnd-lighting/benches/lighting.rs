@@ -16,8 +16,7 @@ fn scene(name: &str) -> Scene {
 fn bench(c: &mut Criterion) {
     for name in ["cornell-box.gltf", "point-room.gltf"] {
         let scene = scene(name);
-        let h = scene.bounds().size().length() / 50.0;
-        let mesh = LightingMesh::build(&scene, h);
+        let mesh = LightingMesh::build(&scene, LightingMesh::default_element_size(&scene));
         let mut config = DeptConfig::for_mesh(&mesh, 1);
         config.photons_per_batch = 1 << 16;
 

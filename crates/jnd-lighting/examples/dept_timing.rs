@@ -12,7 +12,7 @@ fn main() {
     let path = PathBuf::from(std::env::args().nth(1).unwrap_or_else(|| "scenes/cornell-box.gltf".into()));
     let scene = Scene::load(&path).expect("a scene");
     let t = Instant::now();
-    let mesh = LightingMesh::build(&scene, scene.bounds().size().length() / 50.0);
+    let mesh = LightingMesh::build(&scene, LightingMesh::default_element_size(&scene));
     println!(
         "mesh: {} vertices, {} elements in {:.3} s",
         mesh.vertices().len(),

@@ -25,16 +25,14 @@
 //! Pixels are rendered in 16 × 16 tiles, each with its own rand_pcg stream `(seed, tile)`,
 //! so the image does not depend on the number of threads.
 
-use std::f32::consts::PI;
-
-use jnd_image::{GrayImage, Layer, Rgb, RgbImage, luminance};
-use jnd_scene::{Camera, Kind, Light, Ray, Scene};
+use jnd_image::{GrayImage, Layer, Rgb, RgbImage};
+use jnd_scene::{Camera, Scene};
 use rand::RngExt;
 use rand_pcg::Pcg64;
 use rayon::prelude::*;
 
 use crate::mesh::LightingMesh;
-use crate::shading::{Interaction, Luminance, mesh_luminance};
+use crate::shading::{DirectLight, Luminance, luminance_along};
 
 const TILE: usize = 16;
 
@@ -100,7 +98,8 @@ pub fn render(scene: &Scene, mesh: &LightingMesh, camera: &Camera, settings: &Re
             let (cx, cy) = (s % columns, s / columns);
             let px = x as f32 + (cx as f32 + rng.random::<f32>()) / columns as f32;
             let py = y as f32 + (cy as f32 + rng.random::<f32>()) / rows as f32;
-            let seen = radiance(scene, mesh, &camera.ray(px, py, w, h), settings.max_depth, true, rng);
+            let ray = camera.ray(px, py, w, h);
+            let seen = luminance_along(scene, mesh, &ray, settings.max_depth, true, DirectLight::Sampled, rng);
             sum.add_weighted(seen, [1.0; 3]);
         }
         let mut light = Luminance::default();
@@ -113,7 +112,7 @@ pub fn render(scene: &Scene, mesh: &LightingMesh, camera: &Camera, settings: &Re
 pub fn render_preview(scene: &Scene, mesh: &LightingMesh, camera: &Camera, width: usize, height: usize) -> Rendering {
     tiles(width, height, 0, |x, y, rng| {
         let ray = camera.ray(x as f32 + 0.5, y as f32 + 0.5, width, height);
-        let light = mesh_luminance(scene, mesh, &ray, 4, true, rng);
+        let light = luminance_along(scene, mesh, &ray, 4, true, DirectLight::FromMesh, rng);
         centre(scene, camera, x, y, width, height, light)
     })
 }
@@ -156,171 +155,5 @@ fn tiles(w: usize, h: usize, seed: u64, pixel: impl Fn(usize, usize, &mut Pcg64)
         indirect: layer(&|p| p.light.indirect),
         depth: GrayImage::from_fn(w, h, |x, y| grid[y * w + x].depth),
         object_id: GrayImage::from_fn(w, h, |x, y| grid[y * w + x].id),
-    }
-}
-
-/// The luminance along a camera (or specular) ray: direct light by shadow rays, indirect
-/// from the mesh, specular and glossy reflections traced.
-fn radiance(scene: &Scene, mesh: &LightingMesh, ray: &Ray, depth: u32, emission: bool, rng: &mut Pcg64) -> Luminance {
-    let Some(it) = Interaction::find(scene, ray) else { return Luminance::default() };
-    let mut out = Luminance::default();
-    if emission {
-        out.direct = it.emission;
-    }
-    if it.material.kind() == Kind::Specular {
-        if depth > 0
-            && let Some(s) = it.material.sample(it.wo, it.outward, [rng.random(), rng.random(), rng.random()])
-        {
-            out.add_weighted(radiance(scene, mesh, &it.spawn(scene, s.direction), depth - 1, true, rng), s.weight);
-        }
-        return out;
-    }
-    out.direct = add(out.direct, direct_luminance(scene, &it, rng));
-    if it.front {
-        let rho = it.material.diffuse_reflectance();
-        let e = mesh.illuminance_at(it.hit.triangle, it.hit.barycentrics).indirect;
-        for k in 0..3 {
-            out.indirect[k] += rho[k] * e[k] / PI;
-        }
-    }
-    if depth > 0
-        && let Some((d, w)) = it.sample_glossy([rng.random(), rng.random(), rng.random()])
-    {
-        let seen = radiance(scene, mesh, &it.spawn(scene, d), depth - 1, false, rng).total();
-        for k in 0..3 {
-            out.indirect[k] += w[k] * seen[k];
-        }
-    }
-    out
-}
-
-fn add(a: Rgb, b: Rgb) -> Rgb {
-    std::array::from_fn(|k| a[k] + b[k])
-}
-
-/// Up to this many lights every light gets a shadow ray per sample; beyond, the sample
-/// picks this many of them.
-const SHADOW_RAYS_PER_SAMPLE: usize = 16;
-
-/// `Σ_lights f E⊥ cos θ`. With few lights, one shadow ray to each. With many (a theatre's
-/// hundreds of downlights), [`SHADOW_RAYS_PER_SAMPLE`] lights drawn with probability
-/// proportional to their unoccluded contribution `w_j`, each visible one adding its
-/// contribution divided by `K p_j`: unbiased, and exact but for visibility when the
-/// occlusion is uniform.
-fn direct_luminance(scene: &Scene, it: &Interaction, rng: &mut Pcg64) -> Rgb {
-    let p = it.hit.point;
-    let lights = scene.lights();
-    let mut candidates = Vec::with_capacity(lights.len());
-    for (j, light) in lights.iter().enumerate() {
-        let s = light.sample_towards(p, [rng.random(), rng.random()]);
-        let cos = it.normal.dot(s.direction);
-        if cos <= 0.0 || s.direction.dot(it.geometric) <= 0.0 || luminance(s.illuminance) <= 0.0 {
-            continue;
-        }
-        let f = it.material.eval(it.wo, s.direction, it.normal);
-        let contribution: Rgb = std::array::from_fn(|k| f[k] * s.illuminance[k] * cos);
-        let weight = luminance(contribution);
-        if weight > 0.0 {
-            candidates.push((j, s, contribution, weight));
-        }
-    }
-    let visible = |j: usize, s: &jnd_scene::LightSample| match lights[j] {
-        Light::Directional { .. } => !scene.bvh().occluded_towards(p, it.geometric, s.direction, far(scene, p)),
-        _ => !scene.bvh().occluded(p, it.geometric, s.point),
-    };
-    let mut out = [0.0f32; 3];
-    if candidates.len() <= SHADOW_RAYS_PER_SAMPLE {
-        for (j, s, c, _) in &candidates {
-            if visible(*j, s) {
-                out = add(out, *c);
-            }
-        }
-        return out;
-    }
-    let total: f32 = candidates.iter().map(|c| c.3).sum();
-    for _ in 0..SHADOW_RAYS_PER_SAMPLE {
-        let mut target = rng.random::<f32>() * total;
-        let pick = candidates
-            .iter()
-            .position(|c| {
-                target -= c.3;
-                target < 0.0
-            })
-            .unwrap_or(candidates.len() - 1);
-        let (j, s, c, w) = &candidates[pick];
-        if visible(*j, s) {
-            let scale = total / (w * SHADOW_RAYS_PER_SAMPLE as f32);
-            out = add(out, c.map(|x| x * scale));
-        }
-    }
-    out
-}
-
-/// A distance from `p` beyond everything in the scene (m).
-pub(crate) fn far(scene: &Scene, p: glam::Vec3) -> f32 {
-    let b = scene.bounds();
-    2.0 * b.size().length() + p.distance(b.centre()) + 1.0
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use glam::Vec3;
-    use jnd_scene::{Material, SurfaceMaterial, quad};
-
-    #[test]
-    fn choosing_among_many_lights_is_unbiased() {
-        // A grey floor under 40 point lights of different intensities and heights.
-        let floor = quad(
-            Vec3::new(-5.0, 0.0, -5.0),
-            Vec3::new(-5.0, 0.0, 5.0),
-            Vec3::new(5.0, 0.0, 5.0),
-            Vec3::new(5.0, 0.0, -5.0),
-            0,
-        );
-        let grey = SurfaceMaterial {
-            name: "floor".into(),
-            material: Material::Lambertian { reflectance: [0.5; 3] },
-            emission: [0.0; 3],
-            base_colour_texture: None,
-        };
-        let lights: Vec<Light> = (0..40)
-            .map(|i| {
-                let a = i as f32 * 0.9;
-                let position = Vec3::new(3.0 * a.cos(), 1.0 + (i % 5) as f32, 3.0 * a.sin());
-                Light::Point { position, intensity: [10.0 + 5.0 * (i % 7) as f32; 3] }
-            })
-            .collect();
-        // A small roof over the shaded point hides some of them.
-        let roof = quad(
-            Vec3::new(0.0, 0.8, 0.0),
-            Vec3::new(1.5, 0.8, 0.0),
-            Vec3::new(1.5, 0.8, 1.5),
-            Vec3::new(0.0, 0.8, 1.5),
-            0,
-        );
-        let scene = Scene::new([floor, roof].concat(), vec![grey], lights, Vec::new());
-        let ray = Ray::new(Vec3::new(0.5, 0.5, 0.6), Vec3::NEG_Y);
-        let it = Interaction::find(&scene, &ray).unwrap();
-        // Exact: ρ/π Σ I cos θ / d² over the lights the roof leaves visible.
-        let p = it.hit.point;
-        let mut hidden = 0;
-        let exact: f32 = scene
-            .lights()
-            .iter()
-            .map(|l| {
-                let s = l.sample_towards(p, [0.5, 0.5]);
-                if scene.bvh().occluded(p, Vec3::Y, s.point) {
-                    hidden += 1;
-                    return 0.0;
-                }
-                0.5 / PI * s.illuminance[1] * s.direction.y
-            })
-            .sum();
-        assert!(hidden > 3 && hidden < 30, "{hidden} lights hidden");
-        let mut rng = Pcg64::new(7, 1);
-        let n = 4000;
-        let mean: f32 = (0..n).map(|_| direct_luminance(&scene, &it, &mut rng)[1]).sum::<f32>() / n as f32;
-        assert!((mean / exact - 1.0).abs() < 0.02, "{mean} vs {exact}");
     }
 }

@@ -132,6 +132,12 @@ pub struct LightingMesh {
 }
 
 impl LightingMesh {
+    /// The element size used when none is given: 1/50 of the scene's bounding-box diagonal
+    /// (at least 1 mm).
+    pub fn default_element_size(scene: &Scene) -> f32 {
+        (scene.bounds().size().length() / 50.0).max(1e-3)
+    }
+
     /// Subdivides every scene triangle into elements no longer than `element_size` (m).
     ///
     /// # Panics
@@ -177,8 +183,7 @@ impl LightingMesh {
             let bary = |i: u32, j: u32| Vec2::new(i as f32, j as f32) / n as f32;
             roots.push(Root { first: elements.len() as u32, n });
             let mut push = |ids: [u32; 3], corners: [Vec2; 3]| {
-                let p = ids.map(|v| vertices[v as usize].position);
-                let area = 0.5 * (p[1] - p[0]).cross(p[2] - p[0]).length();
+                let area = area_of(ids.map(|v| vertices[v as usize].position));
                 elements.push(Element { vertices: ids, triangle: t as u32, corners, area, surface: 0, children: None });
             };
             for i in 0..n {
@@ -204,11 +209,6 @@ impl LightingMesh {
         };
         mesh.label_surfaces();
         mesh
-    }
-
-    fn triangle_area(&self, v: [u32; 3]) -> f32 {
-        let p = v.map(|i| self.vertices[i as usize].position);
-        0.5 * (p[1] - p[0]).cross(p[2] - p[0]).length()
     }
 
     /// Connected components of elements joined by shared vertices.
@@ -368,7 +368,7 @@ impl LightingMesh {
         ];
         let first = self.elements.len() as u32;
         for (vertices, corners) in children {
-            let area = self.triangle_area(vertices);
+            let area = area_of(vertices.map(|v| self.vertices[v as usize].position));
             self.elements.push(Element {
                 vertices,
                 triangle: e.triangle,
@@ -404,18 +404,17 @@ impl LightingMesh {
     }
 }
 
+fn area_of(p: [Vec3; 3]) -> f32 {
+    0.5 * (p[1] - p[0]).cross(p[2] - p[0]).length()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use jnd_scene::{Material, SurfaceMaterial, Triangle, axis_aligned_box};
+    use jnd_scene::{SurfaceMaterial, Triangle, axis_aligned_box};
 
     fn grey(name: &str) -> SurfaceMaterial {
-        SurfaceMaterial {
-            name: name.into(),
-            material: Material::Lambertian { reflectance: [0.5; 3] },
-            emission: [0.0; 3],
-            base_colour_texture: None,
-        }
+        SurfaceMaterial::lambertian(name, [0.5; 3], [0.0; 3])
     }
 
     fn cube() -> Scene {

@@ -32,9 +32,8 @@ use rand_pcg::Pcg64;
 use rayon::prelude::*;
 
 use crate::LightingError;
-use crate::final_pass::far;
 use crate::mesh::LightingMesh;
-use crate::shading::mesh_luminance;
+use crate::shading::{DirectLight, far, luminance_along};
 
 /// The columns of a sensor file.
 pub const POINTS_HEADER: &str = "x,y,z,nx,ny,nz";
@@ -265,7 +264,8 @@ fn gathered_indirect(scene: &Scene, mesh: &LightingMesh, sensor: &Sensor, rays: 
             let (r1, r2) =
                 ((i as f32 + rng.random::<f32>()) / side as f32, (j as f32 + rng.random::<f32>()) / side as f32);
             let d = jnd_scene::sampling::cosine_hemisphere(sensor.normal, r1, r2);
-            let seen = mesh_luminance(scene, mesh, &Ray::new(origin, d), 8, false, rng).total();
+            let ray = Ray::new(origin, d);
+            let seen = luminance_along(scene, mesh, &ray, 8, false, DirectLight::FromMesh, rng).total();
             for k in 0..3 {
                 sum[k] += f64::from(seen[k]);
             }

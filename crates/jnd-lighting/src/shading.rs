@@ -1,6 +1,6 @@
-//! What a ray sees: the surface interaction shared by the final pass, the illumination-map
-//! preview and the sensors' gather, and the luminance of a surface shaded from the mesh
-//! alone.
+//! What a ray sees: the surface interaction and the tracer shared by the final pass, the
+//! illumination-map preview and the sensors' gather, which differ only in whether direct
+//! light comes from the mesh or from shadow rays.
 //!
 //! A Lambertian point of diffuse reflectance ρ under mesh illuminance E has luminance
 //! `ρ E / π`; perfect mirrors and dielectrics are followed; a glossy lobe is followed by one
@@ -9,8 +9,8 @@
 use std::f32::consts::PI;
 
 use glam::Vec3;
-use jnd_image::Rgb;
-use jnd_scene::{Hit, Kind, Material, Ray, Scene};
+use jnd_image::{Rgb, luminance};
+use jnd_scene::{Hit, Kind, Light, Material, Ray, Scene};
 use rand::{Rng, RngExt};
 
 use crate::mesh::LightingMesh;
@@ -101,15 +101,27 @@ impl Interaction {
     }
 }
 
-/// The luminance along `ray` shaded from the mesh alone: emission (when `emission` is set;
-/// always after a specular bounce), `ρ E / π` from the mesh's direct and indirect parts, and
-/// specular and glossy reflections followed up to `depth` more bounces.
-pub(crate) fn mesh_luminance(
+/// How a diffuse or glossy hit finds its direct light.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum DirectLight {
+    /// From the mesh, `ρ E_d / π`: the illumination map (preview, sensor gathers).
+    FromMesh,
+    /// Recomputed with shadow rays: the final pass.
+    Sampled,
+}
+
+/// The luminance along `ray`: emission (when `emission` is set; always after a specular
+/// bounce), direct light from the mesh or by shadow rays, `ρ E_i / π` from the mesh, and
+/// specular and glossy reflections followed up to `depth` more bounces. What a glossy ray
+/// brings back is indirect; with sampled direct light it leaves out the emitters it hits,
+/// which light sampling has counted.
+pub(crate) fn luminance_along(
     scene: &Scene,
     mesh: &LightingMesh,
     ray: &Ray,
     depth: u32,
     emission: bool,
+    direct: DirectLight,
     rng: &mut impl Rng,
 ) -> Luminance {
     let Some(it) = Interaction::find(scene, ray) else { return Luminance::default() };
@@ -121,27 +133,163 @@ pub(crate) fn mesh_luminance(
         if depth > 0
             && let Some(s) = it.material.sample(it.wo, it.outward, [rng.random(), rng.random(), rng.random()])
         {
-            let seen = mesh_luminance(scene, mesh, &it.spawn(scene, s.direction), depth - 1, true, rng);
+            let seen = luminance_along(scene, mesh, &it.spawn(scene, s.direction), depth - 1, true, direct, rng);
             out.add_weighted(seen, s.weight);
         }
         return out;
     }
-    if !it.front {
-        return out;
+    match direct {
+        DirectLight::Sampled => {
+            let d = direct_luminance(scene, &it, rng);
+            for k in 0..3 {
+                out.direct[k] += d[k];
+            }
+        }
+        // The mesh knows nothing of a surface's back.
+        DirectLight::FromMesh if !it.front => return out,
+        DirectLight::FromMesh => {}
     }
-    let rho = it.material.diffuse_reflectance();
-    let e = mesh.illuminance_at(it.hit.triangle, it.hit.barycentrics);
-    for k in 0..3 {
-        out.direct[k] += rho[k] * e.direct[k] / PI;
-        out.indirect[k] += rho[k] * e.indirect[k] / PI;
+    if it.front {
+        let rho = it.material.diffuse_reflectance();
+        let e = mesh.illuminance_at(it.hit.triangle, it.hit.barycentrics);
+        for k in 0..3 {
+            if direct == DirectLight::FromMesh {
+                out.direct[k] += rho[k] * e.direct[k] / PI;
+            }
+            out.indirect[k] += rho[k] * e.indirect[k] / PI;
+        }
     }
     if depth > 0
         && let Some((d, w)) = it.sample_glossy([rng.random(), rng.random(), rng.random()])
     {
-        let seen = mesh_luminance(scene, mesh, &it.spawn(scene, d), depth - 1, true, rng).total();
+        let ray = it.spawn(scene, d);
+        let seen = luminance_along(scene, mesh, &ray, depth - 1, direct == DirectLight::FromMesh, direct, rng).total();
         for k in 0..3 {
             out.indirect[k] += w[k] * seen[k];
         }
     }
     out
+}
+
+/// Up to this many lights every light gets a shadow ray per sample; beyond, the sample
+/// picks this many of them.
+const SHADOW_RAYS_PER_SAMPLE: usize = 16;
+
+/// `Σ_lights f E⊥ cos θ`. With few lights, one shadow ray to each. With many (a theatre's
+/// hundreds of downlights), [`SHADOW_RAYS_PER_SAMPLE`] lights drawn with probability
+/// proportional to their unoccluded contribution `w_j`, each visible one adding its
+/// contribution divided by `K p_j`: unbiased, and exact but for visibility when the
+/// occlusion is uniform.
+fn direct_luminance(scene: &Scene, it: &Interaction, rng: &mut impl Rng) -> Rgb {
+    let p = it.hit.point;
+    let lights = scene.lights();
+    let mut candidates = Vec::with_capacity(lights.len());
+    for (j, light) in lights.iter().enumerate() {
+        let s = light.sample_towards(p, [rng.random(), rng.random()]);
+        let cos = it.normal.dot(s.direction);
+        if cos <= 0.0 || s.direction.dot(it.geometric) <= 0.0 || luminance(s.illuminance) <= 0.0 {
+            continue;
+        }
+        let f = it.material.eval(it.wo, s.direction, it.normal);
+        let contribution: Rgb = std::array::from_fn(|k| f[k] * s.illuminance[k] * cos);
+        let weight = luminance(contribution);
+        if weight > 0.0 {
+            candidates.push((j, s, contribution, weight));
+        }
+    }
+    let visible = |j: usize, s: &jnd_scene::LightSample| match lights[j] {
+        Light::Directional { .. } => !scene.bvh().occluded_towards(p, it.geometric, s.direction, far(scene, p)),
+        _ => !scene.bvh().occluded(p, it.geometric, s.point),
+    };
+    let mut out = [0.0f32; 3];
+    if candidates.len() <= SHADOW_RAYS_PER_SAMPLE {
+        for (j, s, c, _) in &candidates {
+            if visible(*j, s) {
+                out = std::array::from_fn(|k| out[k] + c[k]);
+            }
+        }
+        return out;
+    }
+    let total: f32 = candidates.iter().map(|c| c.3).sum();
+    for _ in 0..SHADOW_RAYS_PER_SAMPLE {
+        let mut target = rng.random::<f32>() * total;
+        let pick = candidates
+            .iter()
+            .position(|c| {
+                target -= c.3;
+                target < 0.0
+            })
+            .unwrap_or(candidates.len() - 1);
+        let (j, s, c, w) = &candidates[pick];
+        if visible(*j, s) {
+            let scale = total / (w * SHADOW_RAYS_PER_SAMPLE as f32);
+            out = std::array::from_fn(|k| out[k] + c[k] * scale);
+        }
+    }
+    out
+}
+
+/// A distance from `p` beyond everything in the scene (m).
+pub(crate) fn far(scene: &Scene, p: glam::Vec3) -> f32 {
+    let b = scene.bounds();
+    2.0 * b.size().length() + p.distance(b.centre()) + 1.0
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Vec3;
+    use jnd_scene::{SurfaceMaterial, quad};
+    use rand_pcg::Pcg64;
+
+    #[test]
+    fn choosing_among_many_lights_is_unbiased() {
+        // A grey floor under 40 point lights of different intensities and heights.
+        let floor = quad(
+            Vec3::new(-5.0, 0.0, -5.0),
+            Vec3::new(-5.0, 0.0, 5.0),
+            Vec3::new(5.0, 0.0, 5.0),
+            Vec3::new(5.0, 0.0, -5.0),
+            0,
+        );
+        let grey = SurfaceMaterial::lambertian("floor", [0.5; 3], [0.0; 3]);
+        let lights: Vec<Light> = (0..40)
+            .map(|i| {
+                let a = i as f32 * 0.9;
+                let position = Vec3::new(3.0 * a.cos(), 1.0 + (i % 5) as f32, 3.0 * a.sin());
+                Light::Point { position, intensity: [10.0 + 5.0 * (i % 7) as f32; 3] }
+            })
+            .collect();
+        // A small roof over the shaded point hides some of them.
+        let roof = quad(
+            Vec3::new(0.0, 0.8, 0.0),
+            Vec3::new(1.5, 0.8, 0.0),
+            Vec3::new(1.5, 0.8, 1.5),
+            Vec3::new(0.0, 0.8, 1.5),
+            0,
+        );
+        let scene = Scene::new([floor, roof].concat(), vec![grey], lights, Vec::new());
+        let ray = Ray::new(Vec3::new(0.5, 0.5, 0.6), Vec3::NEG_Y);
+        let it = Interaction::find(&scene, &ray).unwrap();
+        // Exact: ρ/π Σ I cos θ / d² over the lights the roof leaves visible.
+        let p = it.hit.point;
+        let mut hidden = 0;
+        let exact: f32 = scene
+            .lights()
+            .iter()
+            .map(|l| {
+                let s = l.sample_towards(p, [0.5, 0.5]);
+                if scene.bvh().occluded(p, Vec3::Y, s.point) {
+                    hidden += 1;
+                    return 0.0;
+                }
+                0.5 / PI * s.illuminance[1] * s.direction.y
+            })
+            .sum();
+        assert!(hidden > 3 && hidden < 30, "{hidden} lights hidden");
+        let mut rng = Pcg64::new(7, 1);
+        let n = 4000;
+        let mean: f32 = (0..n).map(|_| direct_luminance(&scene, &it, &mut rng)[1]).sum::<f32>() / n as f32;
+        assert!((mean / exact - 1.0).abs() < 0.02, "{mean} vs {exact}");
+    }
 }

@@ -8,7 +8,7 @@ use jnd_image::luminance;
 use jnd_lighting::density::DensityFilter;
 use jnd_lighting::sensors::direct_illuminance;
 use jnd_lighting::{Budget, Dept, DeptConfig, LightingMesh, Sensor, SensorSettings, read_sensors};
-use jnd_scene::{Light, Material, Scene, SurfaceMaterial, axis_aligned_box};
+use jnd_scene::{Light, Scene, SurfaceMaterial, axis_aligned_box};
 
 fn bundled(name: &str) -> Scene {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scenes").join(name);
@@ -16,12 +16,7 @@ fn bundled(name: &str) -> Scene {
 }
 
 fn lambertian(rho: f32, emission: f32) -> SurfaceMaterial {
-    SurfaceMaterial {
-        name: format!("rho {rho}"),
-        material: Material::Lambertian { reflectance: [rho; 3] },
-        emission: [emission; 3],
-        base_colour_texture: None,
-    }
+    SurfaceMaterial::lambertian(format!("rho {rho}"), [rho; 3], [emission; 3])
 }
 
 /// The inside of a 2 m cube centred at the origin.

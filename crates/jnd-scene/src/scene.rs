@@ -21,6 +21,12 @@ pub struct SurfaceMaterial {
 }
 
 impl SurfaceMaterial {
+    /// An untextured Lambertian surface of `reflectance`, emitting `emission` (cd/m²; zero
+    /// for a surface that only reflects).
+    pub fn lambertian(name: impl Into<String>, reflectance: Rgb, emission: Rgb) -> Self {
+        Self { name: name.into(), material: Material::Lambertian { reflectance }, emission, base_colour_texture: None }
+    }
+
     /// The material at texture coordinates `uv`: its reflectances multiplied by the
     /// base-colour texture there (unchanged without a texture or coordinates).
     pub fn at(&self, uv: Option<Vec2>) -> Material {
@@ -46,6 +52,7 @@ pub struct Scene {
     lights: Vec<Light>,
     cameras: Vec<Camera>,
     bvh: Bvh,
+    bounds: Bounds,
 }
 
 impl Scene {
@@ -67,7 +74,9 @@ impl Scene {
             }
         }
         let bvh = Bvh::build(&triangles);
-        Self { triangles, materials, lights, cameras, bvh }
+        let bounds = Bounds::around(triangles.iter().flat_map(|t| t.vertices))
+            .unwrap_or(Bounds { min: glam::Vec3::ZERO, max: glam::Vec3::ZERO });
+        Self { triangles, materials, lights, cameras, bvh, bounds }
     }
 
     /// The triangles.
@@ -110,8 +119,7 @@ impl Scene {
 
     /// The bounding box of all triangles.
     pub fn bounds(&self) -> Bounds {
-        Bounds::around(self.triangles.iter().flat_map(|t| t.vertices))
-            .unwrap_or(Bounds { min: glam::Vec3::ZERO, max: glam::Vec3::ZERO })
+        self.bounds
     }
 
     /// Total flux of the lights that have one (lm).

@@ -303,12 +303,7 @@ fn cube_energy(effort: &Effort) -> Result<Computed, ValidationError> {
 }
 
 fn grey(rho: f32, emission: f32) -> SurfaceMaterial {
-    SurfaceMaterial {
-        name: format!("rho {rho}"),
-        material: Material::Lambertian { reflectance: [rho; 3] },
-        emission: [emission; 3],
-        base_colour_texture: None,
-    }
+    SurfaceMaterial::lambertian(format!("rho {rho}"), [rho; 3], [emission; 3])
 }
 
 fn sensor_points(scene: &Scene, mesh: &LightingMesh, sensors: &[Sensor], seed: u64) -> Vec<(Sensor, f64, f64, f64)> {

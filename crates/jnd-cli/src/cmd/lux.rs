@@ -6,7 +6,6 @@ use anyhow::anyhow;
 use jnd_lighting::{LightingError, SensorSettings, parse_points, read_sensors, readings_csv};
 use jnd_scene::Scene;
 
-use super::render::require_directory;
 use super::solve::{self, SolveArgs};
 use crate::failure::{Failure, usage};
 
@@ -38,7 +37,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     if args.gather_rays == 0 || args.area_light_rays == 0 {
         return Err(usage("--gather-rays and --area-light-rays must be at least 1"));
     }
-    require_directory(&args.output)?;
+    jnd_image::output_directory(&args.output)?;
     let text = std::fs::read_to_string(&args.points)
         .map_err(|e| Failure::input(anyhow!("{}: cannot read the sensor points: {e}", args.points.display())))?;
     let sensors = parse_points(&text).map_err(|e| match e {

@@ -1,10 +1,10 @@
 //! `jnd render SCENE -o OUT.exr`: simulate the light, then ray trace the image.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::anyhow;
-use jnd_image::{ImageError, ToneMap, TumblinRushmeier};
+use jnd_image::{ToneMap, TumblinRushmeier};
 use jnd_lighting::{RenderSettings, render, render_preview};
 use jnd_scene::Scene;
 use serde_json::json;
@@ -50,15 +50,6 @@ pub struct Args {
     pub display: super::DisplayArgs,
 }
 
-/// Fails unless the directory that `path` is to be written into exists.
-pub fn require_directory(path: &Path) -> Result<(), Failure> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    if dir.is_dir() { Ok(()) } else { Err(ImageError::MissingDirectory { path: path.to_path_buf(), dir }.into()) }
-}
-
 /// Runs `jnd render`.
 pub fn run(args: &Args) -> Result<(), Failure> {
     let budget = args.solve.validate()?;
@@ -69,9 +60,9 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     if args.width == Some(0) || args.height == Some(0) {
         return Err(usage("--width and --height must be at least 1 pixel"));
     }
-    require_directory(&args.output)?;
+    jnd_image::output_directory(&args.output)?;
     if let Some(png) = &args.png {
-        require_directory(png)?;
+        jnd_image::output_directory(png)?;
     }
     if let Some(dir) = &args.progress_dir {
         std::fs::create_dir_all(dir)
@@ -153,6 +144,6 @@ pub fn run(args: &Args) -> Result<(), Failure> {
 }
 
 /// JSON has no infinity: an error not yet estimated is `null`.
-pub fn finite(x: f32) -> Option<f32> {
+fn finite(x: f32) -> Option<f32> {
     x.is_finite().then_some(x)
 }

@@ -111,7 +111,7 @@ impl SolveArgs {
 
     /// The lighting mesh and the photon tracer for `scene` (read from `path`).
     pub fn tracer<'s>(&self, scene: &'s Scene, path: &Path) -> Result<Dept<'s>, Failure> {
-        let h = self.element_size.unwrap_or_else(|| (scene.bounds().size().length() / 50.0).max(1e-3));
+        let h = self.element_size.unwrap_or_else(|| LightingMesh::default_element_size(scene));
         let mesh = LightingMesh::build(scene, h);
         let mut config = DeptConfig::for_mesh(&mesh, self.seed);
         if let Some(n) = self.photons {
