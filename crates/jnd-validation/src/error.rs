@@ -29,7 +29,10 @@ pub enum ValidationError {
         /// What is wrong.
         reason: String,
     },
-    /// A report could not be written.
+    /// A report file could not be written (the error names it).
+    #[error(transparent)]
+    Image(#[from] jnd_image::ImageError),
+    /// The report's directory could not be created.
     #[error("{}: {source}", path.display())]
     Write {
         /// The file.

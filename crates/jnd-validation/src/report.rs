@@ -115,7 +115,7 @@ pub fn write_report(
         .filter_map(|o| if let Outcome::Ran(r) = o { Some(r) } else { None })
         .flat_map(|r| r.points.iter().map(|p| 100.0 * crate::summary::relative_error(p.computed, p.reference)))
         .collect();
-    histogram(&dir.join("errors.svg"), &all_errors)?;
+    plot(&dir.join("errors.svg"), |p| histogram(p, &all_errors))?;
     md.push_str("![Relative errors of all points](errors.svg)\n\n## Cases\n\n");
     for o in outcomes {
         match o {
@@ -123,7 +123,7 @@ pub fn write_report(
                 let _ = write!(md, "### {}\n\n{}\n\nReference: {}\n\n", r.name, r.checks, r.reference);
                 if r.line.is_some() {
                     let file = format!("{}.svg", r.name);
-                    line_plot(&dir.join(&file), r)?;
+                    plot(&dir.join(&file), |p| line_plot(p, r))?;
                     let _ = write!(md, "![{} computed vs reference]({file})\n\n", r.name);
                 }
                 md.push_str("| point | computed (lx) | reference (lx) | error |\n|---|---:|---:|---:|\n");
@@ -145,7 +145,7 @@ pub fn write_report(
         }
     }
     if !study.is_empty() {
-        study_plot(&dir.join("discretisation.svg"), study)?;
+        plot(&dir.join("discretisation.svg"), |p| study_plot(p, study))?;
         let _ = write!(
             md,
             "## Discretisation study\n\nDirect illuminance interpolated from a non-adaptive mesh (DDEPT buckets, a filter one \
@@ -155,57 +155,44 @@ pub fn write_report(
         );
     }
     let path = dir.join("report.md");
-    jnd_image::write_bytes_atomically(&path, md.as_bytes())
-        .map_err(|e| ValidationError::Write { path: path.clone(), source: std::io::Error::other(e.to_string()) })?;
+    jnd_image::write_bytes_atomically(&path, md.as_bytes())?;
     Ok(path)
 }
 
-fn plot_error(path: &Path) -> impl Fn(String) -> ValidationError + '_ {
-    move |reason| ValidationError::Plot { path: path.into(), reason }
+type PlotResult = Result<(), Box<dyn std::error::Error>>;
+
+/// Draws one plot, reporting a failure with the file's name.
+fn plot(path: &Path, draw: impl FnOnce(&Path) -> PlotResult) -> Result<(), ValidationError> {
+    draw(path).map_err(|e| ValidationError::Plot { path: path.into(), reason: e.to_string() })
 }
 
-fn line_plot(path: &Path, r: &CaseResult) -> Result<(), ValidationError> {
-    let err = plot_error(path);
+fn line_plot(path: &Path, r: &CaseResult) -> PlotResult {
     let xs = r.points.iter().map(|p| p.x);
     let (x0, x1) = xs.clone().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
     let y1 = r.points.iter().map(|p| p.computed.max(p.reference)).fold(0.0f64, f64::max) * 1.1;
     let pad = 0.05 * (x1 - x0).max(1e-9);
     let root = SVGBackend::new(path, (720, 420)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+    root.fill(&WHITE)?;
     let mut chart = ChartBuilder::on(&root)
         .caption(format!("{}: computed vs reference", r.name), ("sans-serif", 18))
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(64)
-        .build_cartesian_2d((x0 - pad)..(x1 + pad), 0.0..y1.max(1e-9))
-        .map_err(|e| err(e.to_string()))?;
+        .build_cartesian_2d((x0 - pad)..(x1 + pad), 0.0..y1.max(1e-9))?;
+    chart.configure_mesh().x_desc(r.line.clone().unwrap_or_default()).y_desc("illuminance (lx)").draw()?;
     chart
-        .configure_mesh()
-        .x_desc(r.line.clone().unwrap_or_default())
-        .y_desc("illuminance (lx)")
-        .draw()
-        .map_err(|e| err(e.to_string()))?;
-    chart
-        .draw_series(LineSeries::new(r.points.iter().map(|p| (p.x, p.reference)), BLACK.stroke_width(2)))
-        .map_err(|e| err(e.to_string()))?
+        .draw_series(LineSeries::new(r.points.iter().map(|p| (p.x, p.reference)), BLACK.stroke_width(2)))?
         .label("reference")
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
     chart
-        .draw_series(r.points.iter().map(|p| Circle::new((p.x, p.computed), 4, RED.filled())))
-        .map_err(|e| err(e.to_string()))?
+        .draw_series(r.points.iter().map(|p| Circle::new((p.x, p.computed), 4, RED.filled())))?
         .label("jnd (DEPT)")
         .legend(|(x, y)| Circle::new((x + 10, y), 4, RED.filled()));
-    chart
-        .configure_series_labels()
-        .background_style(WHITE)
-        .border_style(BLACK)
-        .draw()
-        .map_err(|e| err(e.to_string()))?;
-    root.present().map_err(|e| err(e.to_string()))
+    chart.configure_series_labels().background_style(WHITE).border_style(BLACK).draw()?;
+    Ok(root.present()?)
 }
 
-fn histogram(path: &Path, errors_percent: &[f64]) -> Result<(), ValidationError> {
-    let err = plot_error(path);
+fn histogram(path: &Path, errors_percent: &[f64]) -> PlotResult {
     // 0.5 % bins up to 10 %, the last bin holding everything beyond.
     let bins = 21usize;
     let mut counts = vec![0u32; bins];
@@ -214,63 +201,45 @@ fn histogram(path: &Path, errors_percent: &[f64]) -> Result<(), ValidationError>
     }
     let top = counts.iter().copied().max().unwrap_or(0).max(1);
     let root = SVGBackend::new(path, (720, 360)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+    root.fill(&WHITE)?;
     let mut chart = ChartBuilder::on(&root)
         .caption("Relative error of every validation point", ("sans-serif", 18))
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(48)
-        .build_cartesian_2d(0.0..(bins as f64 * 0.5), 0u32..(top + 1))
-        .map_err(|e| err(e.to_string()))?;
-    chart
-        .configure_mesh()
-        .x_desc("relative error (%), last bin ≥ 10 %")
-        .y_desc("points")
-        .draw()
-        .map_err(|e| err(e.to_string()))?;
-    chart
-        .draw_series(counts.iter().enumerate().map(|(i, &c)| {
-            let x = i as f64 * 0.5;
-            Rectangle::new([(x + 0.03, 0), (x + 0.47, c)], BLUE.mix(0.6).filled())
-        }))
-        .map_err(|e| err(e.to_string()))?;
-    root.present().map_err(|e| err(e.to_string()))
+        .build_cartesian_2d(0.0..(bins as f64 * 0.5), 0u32..(top + 1))?;
+    chart.configure_mesh().x_desc("relative error (%), last bin ≥ 10 %").y_desc("points").draw()?;
+    chart.draw_series(counts.iter().enumerate().map(|(i, &c)| {
+        let x = i as f64 * 0.5;
+        Rectangle::new([(x + 0.03, 0), (x + 0.47, c)], BLUE.mix(0.6).filled())
+    }))?;
+    Ok(root.present()?)
 }
 
-fn study_plot(path: &Path, rows: &[StudyRow]) -> Result<(), ValidationError> {
-    let err = plot_error(path);
+fn study_plot(path: &Path, rows: &[StudyRow]) -> PlotResult {
     let (n0, n1) =
         rows.iter().fold((f64::INFINITY, 0.0f64), |(a, b), r| (a.min(r.elements as f64), b.max(r.elements as f64)));
     let top = rows.iter().map(|r| 100.0 * r.max_relative_error).fold(0.0f64, f64::max) * 1.15;
     let root = SVGBackend::new(path, (720, 420)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+    root.fill(&WHITE)?;
     let mut chart = ChartBuilder::on(&root)
         .caption("Discretisation error of a non-adaptive mesh (analytic cube, direct)", ("sans-serif", 18))
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(56)
-        .build_cartesian_2d((n0 * 0.7..n1 * 1.4).log_scale(), 0.0..top.max(1e-6))
-        .map_err(|e| err(e.to_string()))?;
-    chart.configure_mesh().x_desc("elements").y_desc("relative error (%)").draw().map_err(|e| err(e.to_string()))?;
+        .build_cartesian_2d((n0 * 0.7..n1 * 1.4).log_scale(), 0.0..top.max(1e-6))?;
+    chart.configure_mesh().x_desc("elements").y_desc("relative error (%)").draw()?;
     for (name, colour, pick) in [
         ("mean", BLUE, (|r: &StudyRow| r.mean_relative_error) as fn(&StudyRow) -> f64),
         ("max", RED, |r| r.max_relative_error),
     ] {
         let points: Vec<(f64, f64)> = rows.iter().map(|r| (r.elements as f64, 100.0 * pick(r))).collect();
         chart
-            .draw_series(LineSeries::new(points.clone(), colour.stroke_width(2)))
-            .map_err(|e| err(e.to_string()))?
+            .draw_series(LineSeries::new(points.clone(), colour.stroke_width(2)))?
             .label(name)
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour));
-        chart
-            .draw_series(points.into_iter().map(|p| Circle::new(p, 4, colour.filled())))
-            .map_err(|e| err(e.to_string()))?;
+        chart.draw_series(points.into_iter().map(|p| Circle::new(p, 4, colour.filled())))?;
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE)
-        .border_style(BLACK)
-        .draw()
-        .map_err(|e| err(e.to_string()))?;
-    root.present().map_err(|e| err(e.to_string()))
+    chart.configure_series_labels().background_style(WHITE).border_style(BLACK).draw()?;
+    Ok(root.present()?)
 }
