@@ -2,6 +2,8 @@
 //!
 //! `cargo run --release -p jnd-hvs --example profile_vdp -- [RUNS] [WIDTH HEIGHT]`
 
+use std::time::Instant;
+
 use jnd_hvs::{Vdp, VdpConfig};
 use jnd_image::GrayImage;
 
@@ -13,8 +15,10 @@ fn main() -> Result<(), jnd_hvs::VdpError> {
     let test = reference.map(|l| l * 1.01);
     let vdp = Vdp::new(VdpConfig::default());
     for _ in 0..runs {
+        let start = Instant::now();
         let out = vdp.compare(&reference, &test)?;
-        println!("{:.1} ms, {:.2} % above threshold", 1e3 * out.summary.seconds, out.summary.percent_above_threshold);
+        let ms = 1e3 * start.elapsed().as_secs_f64();
+        println!("{ms:.1} ms, {:.2} % above threshold", out.summary.percent_above_threshold);
     }
     Ok(())
 }

@@ -62,20 +62,25 @@ impl Fft2 {
     /// Transposed spectrum → spatial (row-major), fused with the work before and after so
     /// each row is touched while it is in cache. `prepare(kx, row)` writes spectrum row kx
     /// (fixed kx, all ky) into `data` for the rows flagged in `rows`; the others are zero and
-    /// skipped. Then blocks of eight spatial rows are gathered straight from the column
-    /// transforms (eight consecutive values of each column are one cache line, so no full
-    /// transpose is written), transformed, and handed to `finish(y, row, out_row)` with the
-    /// matching `width`-long row of `out`.
+    /// skipped. Then blocks of eight spatial rows of `first_row..first_row + out.len() / out_width`
+    /// are gathered straight from the column transforms (eight consecutive values of each
+    /// column are one cache line, so no full transpose is written), transformed, and handed to
+    /// `finish(y, row, out_row)` with the matching `out_width`-long row of `out`. Rows outside
+    /// that range (a padding margin) are never transformed.
+    #[allow(clippy::too_many_arguments)]
     pub fn inverse_fused<T: Send>(
         &self,
         data: &mut [Complex32],
         rows: &[bool],
         prepare: impl Fn(usize, &mut [Complex32]) + Sync,
         out: &mut [T],
+        out_width: usize,
+        first_row: usize,
         finish: impl Fn(usize, &[Complex32], &mut [T]) + Sync,
     ) {
         const GATHER: usize = 8;
         let (w, h) = (self.width, self.height);
+        let data = &mut data[..w * h];
         let column = &*self.column_inverse;
         data.par_chunks_mut(h * ROWS_PER_TASK).enumerate().for_each_init(
             || vec![Complex32::default(); column.get_inplace_scratch_len()],
@@ -93,11 +98,11 @@ impl Fft2 {
         );
         let data = &*data;
         let row_fft = &*self.row_inverse;
-        out.par_chunks_mut(w * GATHER).enumerate().for_each_init(
+        out.par_chunks_mut(out_width * GATHER).enumerate().for_each_init(
             || (vec![Complex32::default(); w * GATHER], vec![Complex32::default(); row_fft.get_inplace_scratch_len()]),
             |(lines, scratch), (block, out_block)| {
-                let y0 = block * GATHER;
-                let ny = out_block.len() / w;
+                let y0 = first_row + block * GATHER;
+                let ny = out_block.len() / out_width;
                 for kx in 0..w {
                     let column = &data[kx * h + y0..][..ny];
                     for (k, &v) in column.iter().enumerate() {
@@ -105,7 +110,7 @@ impl Fft2 {
                     }
                 }
                 for (k, (line, out_row)) in
-                    lines[..ny * w].chunks_exact_mut(w).zip(out_block.chunks_exact_mut(w)).enumerate()
+                    lines[..ny * w].chunks_exact_mut(w).zip(out_block.chunks_exact_mut(out_width)).enumerate()
                 {
                     row_fft.process_with_scratch(line, scratch);
                     finish(y0 + k, line, out_row);
@@ -197,6 +202,8 @@ mod tests {
             &vec![true; w],
             |kx, row| row.copy_from_slice(&spectrum[kx * h..][..h]),
             &mut re,
+            w,
+            0,
             |_, row, out| out.iter_mut().zip(row).for_each(|(o, z)| *o = z.re),
         );
         for (a, b) in orig.iter().zip(&re) {
@@ -230,6 +237,8 @@ mod tests {
             &flags,
             |k, row| row.copy_from_slice(&spectrum[k * h..][..h]),
             &mut im,
+            w,
+            0,
             |_, row, out| out.iter_mut().zip(row).for_each(|(o, z)| *o = z.im),
         );
         for (a, b) in wave.iter().zip(&im) {

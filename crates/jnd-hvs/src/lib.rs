@@ -15,5 +15,5 @@ pub use crate::csf::CsfModel;
 pub use crate::decomposition::Decomposition;
 pub use crate::masking::{LearningSlope, Masking};
 pub use crate::nonlinearity::Adaptation;
-pub use crate::vdp::{Contrast, Vdp, VdpConfig, VdpError, VdpOutput, VdpSummary, Which};
+pub use crate::vdp::{Contrast, Pooling, Vdp, VdpConfig, VdpError, VdpOutput, VdpSummary, Which};
 pub use crate::viewing::{ImageSize, ViewingConditions};

@@ -29,11 +29,6 @@ pub fn probability_from_jnd(jnd: f64) -> f64 {
     1.0 - 0.25f64.powf(jnd)
 }
 
-/// `x^β` with β = 3.5 as `x³ √x`.
-#[inline(always)]
-pub(crate) fn beta_power(x: f32) -> f32 {
-    x * x * x * x.sqrt()
-}
 
 #[cfg(test)]
 mod tests {
@@ -52,6 +47,5 @@ mod tests {
         let direct = probability_summation(xs.iter().map(|&x| detection_probability(x)));
         let sum: f64 = xs.iter().map(|x: &f64| x.powf(BETA)).sum();
         assert!((direct - (1.0 - (-sum).exp())).abs() < 1e-12);
-        assert!((f64::from(beta_power(1.7)) - 1.7f64.powf(BETA)).abs() < 1e-5);
     }
 }

@@ -21,6 +21,9 @@ pub enum ValidationError {
         /// What is wrong.
         reason: String,
     },
+    /// The visual model refused a comparison.
+    #[error(transparent)]
+    Metric(#[from] jnd_hvs::VdpError),
     /// A MERL file could not be read.
     #[error("{}: {reason}", path.display())]
     Merl {

@@ -4,6 +4,7 @@
 pub mod analytic;
 pub mod cases;
 mod error;
+pub mod modelfest;
 pub mod report;
 pub mod summary;
 

@@ -1,0 +1,106 @@
+//! The VDP's second stage: the channel loop. Each channel of the decomposition is cut out of
+//! the pair's spectrum, transformed back on its level's grid, and handed row by row to a
+//! [`ChannelSink`], which turns band values into detection exponents and adds them up.
+//!
+//! The loop knows nothing of CSFs or masking: the VDP's sink applies a sensitivity that
+//! varies with the local adaptation luminance, the animation quality metric's a sensitivity
+//! that varies with the local retinal velocity, both per band and pixel. Channels run one
+//! after another, each one's transform and rows spread over the threads, so each pixel's
+//! exponent is summed in a fixed order (the same bits at any thread count) and peak memory
+//! is one channel buffer.
+
+use rayon::prelude::*;
+use rustfft::num_complex::Complex32;
+
+use super::plan::{BandPlan, Level, Plan, Workspace};
+
+/// What a metric does with each channel's band values.
+pub(crate) trait ChannelSink: Sync {
+    /// Adds the detection exponent of `line[x0..x0 + out.len()]` — row `y` of the level's
+    /// grid, the reference's band value in the real part and the test's in the imaginary
+    /// part — to `out`.
+    fn accumulate_row(
+        &self,
+        band: &BandPlan,
+        level: &Level,
+        y: usize,
+        line: &[Complex32],
+        x0: usize,
+        out: &mut [f32],
+    );
+
+    /// Whether the sink needs each band whole (for a spatial filter across rows) rather
+    /// than row by row.
+    fn needs_whole_band(&self) -> bool {
+        false
+    }
+
+    /// Adds the exponents of a whole band (`values`, the level's grid, row-major) to `out`,
+    /// whose rows `0..` are the level's rows `y0..` and columns the level's `x0..`.
+    fn accumulate_band(
+        &self,
+        _band: &BandPlan,
+        _level: &Level,
+        _values: &[Complex32],
+        _origin: (usize, usize),
+        _out: &mut [f32],
+        _out_width: usize,
+    ) {
+        unreachable!("a sink that asks for whole bands implements accumulate_band")
+    }
+}
+
+/// Runs every channel of `plan` through `sink`, leaving the summed exponent of the image
+/// region in `image_exponent` (`width × height`, zeroed here).
+pub(crate) fn run_channels(plan: &Plan, ws: &mut Workspace, image_exponent: &mut [f32], sink: &impl ChannelSink) {
+    image_exponent.fill(0.0);
+    ws.coarse_exponent.iter_mut().for_each(|e| e.fill(0.0));
+    let Workspace { spectrum, channel, coarse_exponent } = ws;
+    let whole = sink.needs_whole_band();
+    let mut band_values: Vec<Complex32> = if whole { vec![Complex32::default(); plan.pw * plan.ph] } else { Vec::new() };
+    for cp in &plan.channels {
+        let band = &plan.bands[cp.band];
+        let level = &plan.levels[band.level];
+        let (qw, qh) = (level.fft.width, level.fft.height);
+        let prepare = |kx: usize, row: &mut [Complex32]| plan.fill_row(cp, kx, row, spectrum);
+        // Level 0 writes only the image's rows and columns; a decimated level its whole grid,
+        // upsampled afterwards.
+        let (out, out_width, x0, y0): (&mut [f32], usize, usize, usize) = if band.level == 0 {
+            (&mut *image_exponent, plan.width, plan.mx, plan.my)
+        } else {
+            (&mut coarse_exponent[band.level - 1], qw, 0, 0)
+        };
+        if whole {
+            let values = &mut band_values[..qw * qh];
+            level.fft.inverse_fused(channel, &cp.rows, prepare, values, qw, 0, |_, row, o| o.copy_from_slice(row));
+            sink.accumulate_band(band, level, values, (x0, y0), out, out_width);
+        } else {
+            level.fft.inverse_fused(channel, &cp.rows, prepare, out, out_width, y0, |y, row, o| {
+                sink.accumulate_row(band, level, y, row, x0, o)
+            });
+        }
+    }
+    for (level, e) in plan.levels.iter().skip(1).zip(coarse_exponent.iter()) {
+        upsample_add(e, level, image_exponent, plan);
+    }
+}
+
+/// Adds the bilinear (periodic) upsampling of a level's exponents to the image region.
+fn upsample_add(coarse: &[f32], level: &Level, image: &mut [f32], plan: &Plan) {
+    let (qw, qh, d) = (level.fft.width, level.fft.height, level.d);
+    let inv = 1.0 / d as f32;
+    let xs: Vec<(usize, usize, f32)> = (plan.mx..plan.mx + plan.width)
+        .map(|x| (x / d, (x / d + 1) % qw, (x % d) as f32 * inv))
+        .collect();
+    image.par_chunks_mut(plan.width).enumerate().for_each(|(row, out_row)| {
+        let y = row + plan.my;
+        let (v0, fv) = (y / d, (y % d) as f32 * inv);
+        let v1 = (v0 + 1) % qh;
+        let (r0, r1) = (&coarse[v0 * qw..][..qw], &coarse[v1 * qw..][..qw]);
+        for (out, &(u0, u1, fu)) in out_row.iter_mut().zip(&xs) {
+            let top = r0[u0] + fu * (r0[u1] - r0[u0]);
+            let bottom = r1[u0] + fu * (r1[u1] - r1[u0]);
+            *out += top + fv * (bottom - top);
+        }
+    });
+}

@@ -1,0 +1,340 @@
+//! The VDP's sensitivity and detection: from the pair's luminance to normalised band
+//! contrasts, threshold elevation and detection exponents (Daly 1993, steps 1, 2, 4–6).
+//!
+//! For a pixel x of band k the contrast is
+//!
+//! `C_k(x) = G · B_k(x) · ratio_k(L_a(x)) / (g(L_a(x)) · M(x))`
+//!
+//! - `B_k` the band of the response `R = 100 L / (L + 12.6 L_a^0.63)`, whose spectrum was
+//!   weighted by the absolute CSF `S(ρ, θ; L̄)` at the pair's mean luminance L̄;
+//! - `M(x)` the mean response around x (local contrast) or over the image (global contrast);
+//! - `g(L_a) = d ln R / d ln L` at `L = L_a`, the contrast the nonlinearity passes, divided
+//!   out so that a small contrast at the adaptation level is judged by the CSF alone;
+//! - `ratio_k(L_a) = S(ρ_k; L_a) / S(ρ_k; L̄)` at the band's centre frequency ρ_k, so that
+//!   with local adaptation a dark region is seen with the sensitivity of its own luminance
+//!   and not with that of the image mean (without it, local contrast normalisation would
+//!   cancel every effect of luminance on sensitivity);
+//! - `G` the calibration gain ([`super::DETECTION_GAIN`]).
+//!
+//! `L_a` and `M` are Gaussian low-passes of a size fixed in visual degrees
+//! ([`super::VdpConfig::adaptation_sigma_deg`]), so a pattern never adapts to itself.
+//! Then `ΔC_k / T_e,k` with the threshold elevation `T_e` of [`crate::masking`], and the
+//! exponent `Σ_k |ΔC_k / T_e,k|^β` (β = 3.5) that probability summation over channels adds up.
+
+use rustfft::num_complex::Complex32;
+
+use super::channels::ChannelSink;
+use super::plan::{BandPlan, Coarse, Level, Plan, Workspace};
+use super::{Contrast, DETECTION_GAIN, VdpConfig};
+use crate::csf::{CsfConditions, CsfModel, CsfTable};
+use crate::masking::{self, Masking, elevation_fast};
+use crate::nonlinearity::{Adaptation, contrast_gain, response, semi_saturation};
+use jnd_image::GrayImage;
+use rayon::prelude::*;
+
+/// The field the CSF is evaluated for (Daly's `i²`, deg²): unbounded. Daly's field-size
+/// term lowers low-frequency sensitivity for small fields, which is spatial summation; the
+/// pooling stage models summation explicitly (and fits ModelFest 0.8 dB better without the
+/// term), so the CSF is taken at its large-field limit.
+const CSF_FIELD_DEG2: f64 = f64::INFINITY;
+
+/// The VDP's sink: per-band normalisers on the coarse grid and the masking rule.
+pub(crate) struct Detection {
+    /// `G · ratio_k / (g · M)` per band, on the coarse grid.
+    normalisers: Vec<Coarse>,
+    slopes: Vec<f32>,
+    channel_exponent: f32,
+    mutual: bool,
+    phase_uncertainty: bool,
+    k1b: f32,
+    k2: f32,
+}
+
+/// Prepares `ws.spectrum` (the CSF-weighted spectrum of both responses) and the sink that
+/// turns the channels into detection exponents.
+pub(crate) fn prepare(
+    config: &VdpConfig,
+    plan: &Plan,
+    ws: &mut Workspace,
+    reference: &GrayImage,
+    test: &GrayImage,
+    ppd: f64,
+    mean_luminance: f64,
+) -> Detection {
+    let spectrum = &mut ws.spectrum;
+    plan.pad_pair(reference, test, spectrum);
+    let level0 = &plan.levels[0];
+    let sigma_px = config.adaptation_sigma_deg * ppd;
+
+    // Step 1: the adaptation field and the amplitude nonlinearity.
+    let adaptation = match config.adaptation {
+        Adaptation::Local => {
+            let mut la = plan.coarse_mean(spectrum);
+            la.blur(sigma_px);
+            la
+        }
+        Adaptation::Global | Adaptation::Pixel => plan.coarse_constant(mean_luminance as f32),
+    };
+    match config.adaptation {
+        Adaptation::Pixel => spectrum.par_iter_mut().for_each(|z| {
+            *z = Complex32::new(response(z.re, semi_saturation(z.re)), response(z.im, semi_saturation(z.im)));
+        }),
+        Adaptation::Global => {
+            let s = semi_saturation(mean_luminance as f32);
+            spectrum.par_iter_mut().for_each(|z| *z = Complex32::new(response(z.re, s), response(z.im, s)));
+        }
+        Adaptation::Local => {
+            let semi = Coarse { values: adaptation.values.iter().map(|&l| semi_saturation(l)).collect(), ..adaptation };
+            spectrum.par_chunks_mut(plan.pw).enumerate().for_each_init(
+                || vec![0f32; plan.pw],
+                |s_row, (y, row)| {
+                    semi.sample_row(level0, y, 0, s_row);
+                    for (z, &s) in row.iter_mut().zip(s_row.iter()) {
+                        *z = Complex32::new(response(z.re, s), response(z.im, s));
+                    }
+                },
+            );
+        }
+    }
+
+    // Step 4, prepared here: the contrast normaliser of every band on the coarse grid.
+    let image_mean_response = plan.image_mean(spectrum);
+    let mean_response = match config.contrast {
+        Contrast::Local => {
+            let mut m = plan.coarse_mean(spectrum);
+            m.blur(sigma_px);
+            m
+        }
+        Contrast::Global => plan.coarse_constant(image_mean_response),
+    };
+    let floor = 1e-3 * image_mean_response.max(1e-6);
+    let conditions = |l: f64| CsfConditions {
+        adaptation_luminance: l,
+        image_area_deg2: CSF_FIELD_DEG2,
+        viewing_distance_m: config.viewing.viewing_distance_m,
+        eccentricity_deg: 0.0,
+    };
+    let normalisers = plan
+        .bands
+        .iter()
+        .map(|band| {
+            let rho_cpd = band.centre_cycles_per_pixel * ppd;
+            let ratio = LuminanceRatio::new(config.csf, rho_cpd, &conditions(mean_luminance), config.adaptation);
+            let values = adaptation
+                .values
+                .iter()
+                .zip(&mean_response.values)
+                .map(|(&la, &m)| {
+                    let gain = match config.adaptation {
+                        Adaptation::Pixel => contrast_gain(Adaptation::Pixel, mean_luminance),
+                        _ => contrast_gain(config.adaptation, f64::from(la)),
+                    };
+                    (f64::from(DETECTION_GAIN) * ratio.at(f64::from(la)) / (gain * f64::from(m.max(floor)))) as f32
+                })
+                .collect();
+            Coarse { values, ..adaptation.clone() }
+        })
+        .collect();
+
+    // Step 2: one forward FFT for both images, weighted by the CSF at the mean luminance.
+    plan.levels[0].fft.forward(spectrum, &mut ws.channel);
+    let table = CsfTable::new(config.csf, conditions(mean_luminance), 0.75 * ppd);
+    let (pw, ph) = (plan.pw, plan.ph);
+    let norm = 1.0 / (pw * ph) as f32;
+    let fy2: Vec<f32> = (0..ph).map(|ky| (super::plan::signed(ky, ph) as f32 / ph as f32).powi(2)).collect();
+    spectrum.par_chunks_mut(ph).enumerate().for_each(|(kx, col)| {
+        let fx2 = (super::plan::signed(kx, pw) as f32 / pw as f32).powi(2);
+        for (z, &fy2) in col.iter_mut().zip(&fy2) {
+            let rho2 = fx2 + fy2;
+            let cos4 = if rho2 > 0.0 { 1.0 - 8.0 * fx2 * fy2 / (rho2 * rho2) } else { 1.0 };
+            *z *= table.sensitivity_f32(rho2.sqrt() * ppd as f32, cos4) * norm;
+        }
+    });
+
+    Detection {
+        normalisers,
+        slopes: plan.bands.iter().map(|b| config.learning_slope.for_band(b.band) as f32).collect(),
+        channel_exponent: config.pooling.channel_exponent as f32,
+        mutual: config.masking == Masking::Mutual,
+        phase_uncertainty: config.phase_uncertainty,
+        k1b: masking::k1().powf(masking::B) as f32,
+        k2: masking::k2() as f32,
+    }
+}
+
+/// `S(ρ_k; L_a) / S(ρ_k; L̄)` for one band, tabulated over log₁₀ L_a.
+struct LuminanceRatio {
+    values: Vec<f64>,
+}
+
+const RATIO_LOG_MIN: f64 = -4.0;
+const RATIO_LOG_MAX: f64 = 6.0;
+const RATIO_STEPS: usize = 500;
+
+impl LuminanceRatio {
+    fn new(csf: CsfModel, rho_cpd: f64, at_mean: &CsfConditions, adaptation: Adaptation) -> Self {
+        if adaptation != Adaptation::Local {
+            return Self { values: vec![1.0; 2] };
+        }
+        let reference = csf.sensitivity(rho_cpd, 0.0, at_mean).max(1e-12);
+        let values = (0..=RATIO_STEPS)
+            .map(|i| {
+                let log_l = RATIO_LOG_MIN + (RATIO_LOG_MAX - RATIO_LOG_MIN) * i as f64 / RATIO_STEPS as f64;
+                let c = CsfConditions { adaptation_luminance: 10f64.powf(log_l), ..*at_mean };
+                csf.sensitivity(rho_cpd, 0.0, &c) / reference
+            })
+            .collect();
+        Self { values }
+    }
+
+    fn at(&self, l: f64) -> f64 {
+        if self.values.len() == 2 {
+            return 1.0;
+        }
+        let x = ((l.max(1e-12).log10() - RATIO_LOG_MIN) / (RATIO_LOG_MAX - RATIO_LOG_MIN) * RATIO_STEPS as f64)
+            .clamp(0.0, RATIO_STEPS as f64);
+        let i = (x as usize).min(RATIO_STEPS - 1);
+        let t = x - i as f64;
+        self.values[i] * (1.0 - t) + self.values[i + 1] * t
+    }
+}
+
+impl ChannelSink for Detection {
+    fn accumulate_row(
+        &self,
+        band: &BandPlan,
+        level: &Level,
+        y: usize,
+        line: &[Complex32],
+        x0: usize,
+        out: &mut [f32],
+    ) {
+        let norm = &self.normalisers[band.index];
+        let slope = self.slopes[band.index];
+        let (k1b, k2) = (self.k1b, self.k2);
+        let values = &line[x0..x0 + out.len()];
+        // Row by row, the normaliser is sampled into a stack buffer in pieces.
+        const PIECE: usize = 256;
+        let mut g = [0f32; PIECE];
+        let p = self.channel_exponent;
+        for (start, (vals, outs)) in values.chunks(PIECE).zip(out.chunks_mut(PIECE)).enumerate() {
+            let g = &mut g[..vals.len()];
+            norm.sample_row(level, y, x0 + start * PIECE, g);
+            // Monomorphised on the masking rule, a unit slope and the common exponents.
+            macro_rules! run {
+                ($mutual:literal, $power:literal) => {
+                    if slope == 1.0 {
+                        accumulate::<$mutual, $power>(vals, g, outs, 1.0, k1b, k2, p)
+                    } else {
+                        accumulate::<$mutual, $power>(vals, g, outs, slope, k1b, k2, p)
+                    }
+                };
+            }
+            match (self.mutual, Power::of(p)) {
+                (true, Power::One) => run!(true, 1),
+                (true, Power::Two) => run!(true, 2),
+                (true, Power::ThreeAndAHalf) => run!(true, 3),
+                (true, Power::Other) => run!(true, 0),
+                (false, Power::One) => run!(false, 1),
+                (false, Power::Two) => run!(false, 2),
+                (false, Power::ThreeAndAHalf) => run!(false, 3),
+                (false, Power::Other) => run!(false, 0),
+            }
+        }
+    }
+
+    fn needs_whole_band(&self) -> bool {
+        self.phase_uncertainty
+    }
+
+    fn accumulate_band(
+        &self,
+        band: &BandPlan,
+        level: &Level,
+        values: &[Complex32],
+        (x0, y0): (usize, usize),
+        out: &mut [f32],
+        out_width: usize,
+    ) {
+        let (qw, qh) = (level.fft.width, level.fft.height);
+        let norm = &self.normalisers[band.index];
+        let slope = self.slopes[band.index];
+        let (k1b, k2) = (self.k1b, self.k2);
+        let mut c_ref = vec![0f32; qw * qh];
+        let mut c_test = vec![0f32; qw * qh];
+        let mut g = vec![0f32; qw];
+        for y in 0..qh {
+            norm.sample_row(level, y, 0, &mut g);
+            for x in 0..qw {
+                let z = values[y * qw + x];
+                c_ref[y * qw + x] = z.re * g[x];
+                c_test[y * qw + x] = z.im * g[x];
+            }
+        }
+        // Phase uncertainty: the elevation maps are low-passed before the mutual minimum.
+        let elevation = |c: &[f32]| -> Vec<f32> {
+            let mut t: Vec<f32> = c.iter().map(|&m| elevation_fast(m, slope, k1b, k2)).collect();
+            crate::blur::gaussian_blur(&mut t, qw, qh, band.phase_uncertainty_sigma, crate::blur::Edges::Clamp);
+            t
+        };
+        let t_ref = elevation(&c_ref);
+        let t_test = if self.mutual { elevation(&c_test) } else { Vec::new() };
+        for (row, out_row) in out.chunks_exact_mut(out_width).enumerate() {
+            let y = row + y0;
+            if y >= qh {
+                break;
+            }
+            for (col, e) in out_row.iter_mut().enumerate() {
+                let i = y * qw + col + x0;
+                let t = if t_test.is_empty() { t_ref[i] } else { t_ref[i].min(t_test[i]) }.max(1.0);
+                *e += ((c_test[i] - c_ref[i]).abs() / t).powf(self.channel_exponent);
+            }
+        }
+    }
+}
+
+/// Channel exponents with a fast form.
+enum Power {
+    One,
+    Two,
+    ThreeAndAHalf,
+    Other,
+}
+
+impl Power {
+    fn of(p: f32) -> Self {
+        match p {
+            1.0 => Self::One,
+            2.0 => Self::Two,
+            3.5 => Self::ThreeAndAHalf,
+            _ => Self::Other,
+        }
+    }
+}
+
+/// The inner loop, monomorphised on the masking rule and the channel exponent (1, 2, 3 for
+/// 3.5, 0 for any other `p`) so it vectorises.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn accumulate<const MUTUAL: bool, const POWER: u8>(
+    band: &[Complex32],
+    g: &[f32],
+    exponent: &mut [f32],
+    slope: f32,
+    k1b: f32,
+    k2: f32,
+    p: f32,
+) {
+    for ((z, &g), e) in band.iter().zip(g).zip(exponent.iter_mut()) {
+        let (c_ref, c_test) = (z.re * g, z.im * g);
+        // T_e grows with |m|, so the smaller elevation is that of the smaller contrast.
+        let m = if MUTUAL { c_ref.abs().min(c_test.abs()) } else { c_ref };
+        let x = (c_test - c_ref).abs() / elevation_fast(m, slope, k1b, k2);
+        *e += match POWER {
+            1 => x,
+            2 => x * x,
+            3 => x * x * x * x.sqrt(),
+            _ => x.powf(p),
+        };
+    }
+}

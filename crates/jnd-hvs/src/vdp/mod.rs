@@ -1,0 +1,295 @@
+//! Daly's Visible Differences Predictor (S. Daly, "The Visible Differences Predictor: an
+//! algorithm for the assessment of image fidelity", in *Digital Images and Human Vision*,
+//! 1993), as K. Myszkowski's "Perception-based global illumination, rendering, and animation
+//! techniques" (2002, §1.3) uses it, with spatial pooling added (Watson and Ahumada 2005).
+//!
+//! Given a reference (mask) and a test (target) image in cd/m², the VDP predicts for every
+//! pixel the probability that an observer looking there sees a difference. Three stages,
+//! each a module:
+//!
+//! 1. [`plan`] — per image size: padding, decimated FFT grids, the decomposition's filters.
+//! 2. [`detection`] and [`channels`] — the amplitude nonlinearity with the chosen
+//!    [`Adaptation`]; the CSF on the spectrum; per channel ([`Decomposition`]) one inverse
+//!    FFT, normalised contrast, threshold elevation by masking ([`Masking`]) and the
+//!    psychometric exponent `Σ_k |ΔC_k / T_e,k|^3.5`, summed over channels.
+//! 3. [`pooling`] — Minkowski pooling over an aperture in visual degrees: the map and the
+//!    image's detection probability.
+//!
+//! Cost is bound by FFTs. Both images travel through one complex FFT (reference in the real
+//! part, test in the imaginary part: the filters are real and even, so each inverse FFT
+//! returns both images' band at once).
+
+mod channels;
+mod detection;
+mod plan;
+mod pooling;
+
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex};
+
+use jnd_image::{GrayImage, NonFinite, THRESHOLD_1JND, THRESHOLD_2JND};
+use rustfft::num_complex::Complex32;
+
+pub use self::pooling::Pooling;
+use self::plan::Plan;
+use crate::csf::CsfModel;
+use crate::decomposition::Decomposition;
+use crate::masking::{LearningSlope, Masking};
+use crate::nonlinearity::Adaptation;
+use crate::viewing::ViewingConditions;
+
+/// How band values become contrasts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Contrast {
+    /// Relative to the local mean response around each pixel (the seed's variant).
+    #[default]
+    Local,
+    /// Relative to the mean response over the image (Daly's original).
+    Global,
+}
+
+/// Every choice the VDP offers. `Default` is the configuration the seed settled on —
+/// Daly's CSF, the cortex transform, local adaptation and contrast, mutual masking — with
+/// the sizes of adaptation and pooling calibrated on the ModelFest thresholds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VdpConfig {
+    /// Display and observer.
+    pub viewing: ViewingConditions,
+    /// The contrast sensitivity function.
+    pub csf: CsfModel,
+    /// The channel decomposition.
+    pub decomposition: Decomposition,
+    /// What the nonlinearity adapts to.
+    pub adaptation: Adaptation,
+    /// Global or local contrast.
+    pub contrast: Contrast,
+    /// σ (degrees of visual angle) of the Gaussian low-pass that gives the local adaptation
+    /// luminance and the local mean response.
+    pub adaptation_sigma_deg: f64,
+    /// Mask-only or mutual masking.
+    pub masking: Masking,
+    /// The masking function's learning slope.
+    pub learning_slope: LearningSlope,
+    /// Low-pass the threshold elevation maps (phase uncertainty).
+    pub phase_uncertainty: bool,
+    /// Pooling over space.
+    pub pooling: Pooling,
+}
+
+impl Default for VdpConfig {
+    fn default() -> Self {
+        Self {
+            viewing: ViewingConditions::default(),
+            csf: CsfModel::default(),
+            decomposition: Decomposition::default(),
+            adaptation: Adaptation::default(),
+            contrast: Contrast::default(),
+            adaptation_sigma_deg: ADAPTATION_SIGMA_DEG,
+            masking: Masking::default(),
+            learning_slope: LearningSlope::default(),
+            phase_uncertainty: false,
+            pooling: Pooling { channel_exponent: CHANNEL_EXPONENT, exponent: POOLING_EXPONENT, aperture_sigma_deg: APERTURE_SIGMA_DEG },
+        }
+    }
+}
+
+/// Scales normalised contrasts so that the predicted thresholds of the ModelFest stimuli
+/// (Watson and Ahumada 2005) agree with the measured ones on average (P = 0.75 of the
+/// pooled detection probability taken as threshold).
+pub const DETECTION_GAIN: f32 = 1.98;
+
+/// Default σ of the adaptation low-pass, degrees.
+pub const ADAPTATION_SIGMA_DEG: f64 = 1.0;
+
+/// Default Minkowski exponent of pooling over channels.
+pub const CHANNEL_EXPONENT: f64 = 2.0;
+
+/// Default Minkowski exponent of pooling over space.
+pub const POOLING_EXPONENT: f64 = 3.0;
+
+/// Default σ of the pooling aperture, degrees.
+pub const APERTURE_SIGMA_DEG: f64 = 1.0;
+
+/// Which of the two inputs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Which {
+    /// The reference (mask).
+    Reference,
+    /// The test (target).
+    Test,
+}
+
+impl std::fmt::Display for Which {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Reference => "reference",
+            Self::Test => "test",
+        })
+    }
+}
+
+/// Why the VDP cannot compare two images.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum VdpError {
+    /// The images differ in size.
+    #[error("the images differ in size: reference {}×{}, test {}×{}", reference.0, reference.1, test.0, test.1)]
+    SizeMismatch {
+        /// Reference width and height.
+        reference: (usize, usize),
+        /// Test width and height.
+        test: (usize, usize),
+    },
+    /// An image has no pixels.
+    #[error("the {0} image has no pixels")]
+    Empty(Which),
+    /// An image holds NaN or infinite luminance.
+    #[error("the {image} image has {report}")]
+    NonFinite {
+        /// Which image.
+        image: Which,
+        /// Counts and the first position.
+        report: NonFinite,
+    },
+    /// The viewing conditions are impossible.
+    #[error("invalid viewing conditions: {0}")]
+    Viewing(String),
+}
+
+/// The summary a VDP run reports.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VdpSummary {
+    /// Image width.
+    pub width: usize,
+    /// Image height.
+    pub height: usize,
+    /// Pixels per degree of visual angle.
+    pub pixels_per_degree: f64,
+    /// The mean luminance of the pair, where the CSF is evaluated (cd/m²).
+    pub adaptation_luminance: f64,
+    /// Percent of pixels with P > 0.75 (one JND): the figure stopping rules use.
+    pub percent_above_threshold: f64,
+    /// Percent of pixels with P > 0.9375 (two JND).
+    pub percent_above_2jnd: f64,
+    /// Percent of pixels with P > 0.95, as the classic VDP reports.
+    pub percent_above_95: f64,
+    /// The largest probability of the map: an observer looking where the difference is
+    /// most visible.
+    pub max_probability: f64,
+    /// The probability that an observer free to look over the whole image sees a
+    /// difference (pooling over all of it).
+    pub detection_probability: f64,
+}
+
+/// A probability map and its summary.
+#[derive(Debug, Clone, PartialEq)]
+pub struct VdpOutput {
+    /// Probability of detection per pixel, 0…1.
+    pub probability: GrayImage,
+    /// The summary.
+    pub summary: VdpSummary,
+}
+
+/// The VDP: a configuration and the FFT plans it has made, reused across runs.
+///
+/// Plans and work buffers are kept per image size, so repeated comparisons of one size (a
+/// convergence study, a stopping test) allocate only their output after the first.
+#[derive(Debug)]
+pub struct Vdp {
+    config: VdpConfig,
+    plans: Mutex<HashMap<(usize, usize), Arc<Plan>>>,
+}
+
+impl Vdp {
+    /// A VDP with `config`.
+    pub fn new(config: VdpConfig) -> Self {
+        Self { config, plans: Mutex::new(HashMap::new()) }
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &VdpConfig {
+        &self.config
+    }
+
+    fn plan(&self, width: usize, height: usize) -> Arc<Plan> {
+        let mut plans = self.plans.lock().unwrap_or_else(|e| e.into_inner());
+        plans
+            .entry((width, height))
+            .or_insert_with(|| Arc::new(Plan::new(self.config.decomposition, width, height)))
+            .clone()
+    }
+
+    /// Runs only the Fourier transforms a comparison of `width × height` images performs
+    /// (the forward transform and every channel's inverse, on the same grids, skipping the
+    /// same empty rows), on scratch data: the floor against which the VDP's own work is
+    /// measured.
+    pub fn run_transforms_only(&self, width: usize, height: usize) {
+        let plan = self.plan(width, height);
+        let mut ws = plan.take_workspace();
+        ws.spectrum.iter_mut().for_each(|z| *z = Complex32::new(1.0, 0.5));
+        plan.levels[0].fft.forward(&mut ws.spectrum, &mut ws.channel);
+        let mut sink = vec![0f32; plan.pw * plan.ph];
+        for cp in &plan.channels {
+            let band = &plan.bands[cp.band];
+            let level = &plan.levels[band.level];
+            let (out, out_width, first) = if band.level == 0 {
+                (&mut sink[..width * height], width, plan.my)
+            } else {
+                (&mut sink[..level.fft.len()], level.fft.width, 0)
+            };
+            level.fft.inverse_fused(&mut ws.channel, &cp.rows, |_, _| {}, out, out_width, first, |_, _, _| {});
+        }
+        plan.return_workspace(ws);
+    }
+
+    /// Compares `reference` and `test`, both luminance in cd/m².
+    pub fn compare(&self, reference: &GrayImage, test: &GrayImage) -> Result<VdpOutput, VdpError> {
+        validate(reference, test)?;
+        self.config.viewing.validate().map_err(VdpError::Viewing)?;
+        let (w, h) = (reference.width(), reference.height());
+        let plan = self.plan(w, h);
+        let ppd = self.config.viewing.pixels_per_degree(w, h);
+        let mean = |img: &GrayImage| img.pixels().iter().map(|&l| f64::from(l.max(0.0))).sum::<f64>() / (w * h) as f64;
+        let mean_luminance = (0.5 * (mean(reference) + mean(test))).max(1e-3);
+
+        let mut ws = plan.take_workspace();
+        let sink = detection::prepare(&self.config, &plan, &mut ws, reference, test, ppd, mean_luminance);
+        let mut exponent = vec![0f32; w * h];
+        channels::run_channels(&plan, &mut ws, &mut exponent, &sink);
+        plan.return_workspace(ws);
+
+        let pooled = pooling::pool(exponent, reference, test, ppd, &self.config.pooling);
+        let probability = pooled.probability;
+        let n = (w * h) as f64;
+        let share = |t: f32| 100.0 * probability.pixels().iter().filter(|&&p| p > t).count() as f64 / n;
+        let summary = VdpSummary {
+            width: w,
+            height: h,
+            pixels_per_degree: ppd,
+            adaptation_luminance: mean_luminance,
+            percent_above_threshold: share(THRESHOLD_1JND),
+            percent_above_2jnd: share(THRESHOLD_2JND),
+            percent_above_95: share(0.95),
+            max_probability: f64::from(probability.pixels().iter().copied().fold(0.0, f32::max)),
+            detection_probability: pooled.detection_probability,
+        };
+        Ok(VdpOutput { probability, summary })
+    }
+}
+
+fn validate(reference: &GrayImage, test: &GrayImage) -> Result<(), VdpError> {
+    if !reference.same_size(test) {
+        return Err(VdpError::SizeMismatch {
+            reference: (reference.width(), reference.height()),
+            test: (test.width(), test.height()),
+        });
+    }
+    for (img, which) in [(reference, Which::Reference), (test, Which::Test)] {
+        if img.is_empty() {
+            return Err(VdpError::Empty(which));
+        }
+        if let Some(report) = img.non_finite() {
+            return Err(VdpError::NonFinite { image: which, report });
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,88 @@
+//! The VDP's last stage: pooling over space, from per-pixel detection exponents to the
+//! probability map and the image's detection probability.
+//!
+//! Observers detect a pattern of larger area at lower contrast: probability summation over
+//! space (Robson and Graham, "Probability summation and regional variation in contrast
+//! sensitivity across the visual field", Vision Research 21, 1981), which Watson and
+//! Ahumada ("A standard model for foveal detection of spatial contrast", Journal of Vision
+//! 5(9), 2005) fit to the ModelFest thresholds as Minkowski pooling over space. Per pixel the
+//! channels are first pooled by probability summation, `d(x) = (Σ_k |ΔC_k/T_e,k|^β)^(1/β)`;
+//! then, with exponent `β_s` ([`SpatialPooling::exponent`]) over an aperture `w` of
+//! σ_a degrees ([`SpatialPooling::aperture_sigma_deg`]) around the point of fixation x,
+//!
+//! `Q(x) = ( Σ_y w(x − y) d(y)^β_s ΔA / (2π σ_a²) )^(1/β_s)`,  `P(x) = 1 − exp(−Q(x)^β)`
+//!
+//! with ΔA a pixel's area in deg², so the result does not depend on resolution: a pattern
+//! much smaller than the aperture is detected at a contrast that falls as its area to the
+//! power `−1/β_s`, one much larger at the contrast of a uniform field. `P(x)` is the map:
+//! the probability that an observer looking at x sees a difference there. Its maximum is
+//! the probability for an observer who looks where the difference is most visible (as in a
+//! detection experiment), and [`VdpSummary::detection_probability`](super::VdpSummary)
+//! pools the whole image (an observer free to look everywhere). An aperture of 0 gives
+//! Daly's per-pixel map, `P = 1 − exp(−d^β)`.
+//!
+//! Pixels whose two input luminances agree to 10⁻⁴ (relative above 1 cd/m², absolute below)
+//! contribute nothing, so identical images give P = 0 everywhere, exactly.
+
+use jnd_image::GrayImage;
+use rayon::prelude::*;
+
+use crate::blur::{Edges, gaussian_blur};
+use crate::psychometric::BETA;
+
+/// Inputs that agree this closely are identical for the VDP.
+const IDENTICAL: f32 = 1e-4;
+
+/// How detection is pooled over channels and space.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pooling {
+    /// The Minkowski exponent `β_c` over channels at a pixel (Daly: β = 3.5, probability
+    /// summation).
+    pub channel_exponent: f64,
+    /// The Minkowski exponent `β_s` over space (Watson and Ahumada 2005 fit 2 … 4).
+    pub exponent: f64,
+    /// σ of the Gaussian aperture over which a fixating observer pools, in degrees of
+    /// visual angle; 0 for Daly's per-pixel probabilities.
+    pub aperture_sigma_deg: f64,
+}
+
+/// The pooled map and the image-level figures.
+pub(crate) struct Pooled {
+    pub probability: GrayImage,
+    pub detection_probability: f64,
+}
+
+/// Pools the per-pixel exponents `exponent` (`Σ_k |ΔC_k/T_e,k|^β`, image-sized) in place
+/// into the probability map.
+pub(crate) fn pool(
+    mut exponent: Vec<f32>,
+    reference: &GrayImage,
+    test: &GrayImage,
+    ppd: f64,
+    pooling: &Pooling,
+) -> Pooled {
+    let (w, h) = (reference.width(), reference.height());
+    let q = (pooling.exponent / pooling.channel_exponent) as f32;
+    // d^β_s = e^(β_s/β), zero where the inputs agree.
+    exponent.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+        let (r, t) = (reference.row(y), test.row(y));
+        for ((e, &a), &b) in row.iter_mut().zip(r).zip(t) {
+            let identical = (a - b).abs() <= IDENTICAL * a.abs().max(b.abs()).max(1.0);
+            *e = if identical || *e <= 0.0 { 0.0 } else { e.powf(q) };
+        }
+    });
+    let aperture_px = pooling.aperture_sigma_deg * ppd;
+    // Σ d^β_s ΔA / (2π σ_a²): the whole image through a flat aperture.
+    let pixel_share = if aperture_px > 0.0 { 1.0 / (2.0 * std::f64::consts::PI * aperture_px * aperture_px) } else { 1.0 };
+    let rows: Vec<f64> = exponent.par_chunks(w).map(|row| row.iter().map(|&v| f64::from(v)).sum()).collect();
+    let whole = rows.iter().sum::<f64>() * pixel_share;
+    let to_probability = |v: f64| 1.0 - (-v.powf(BETA / pooling.exponent)).exp();
+    let detection_probability = to_probability(whole);
+    if aperture_px > 0.0 {
+        gaussian_blur(&mut exponent, w, h, aperture_px, Edges::Zero);
+    }
+    let back = (BETA / pooling.exponent) as f32;
+    exponent.par_iter_mut().for_each(|v| *v = if *v > 0.0 { 1.0 - (-v.powf(back)).exp() } else { 0.0 });
+    let probability = GrayImage::from_pixels(w, h, exponent).expect("the exponent map is image-sized");
+    Pooled { probability, detection_probability }
+}
