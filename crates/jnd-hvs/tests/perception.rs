@@ -47,11 +47,38 @@ fn identical_images_give_zero_everywhere() {
     assert_eq!(out.summary.max_probability, 0.0);
 }
 
+/// ModelFest's conditions (120 pixels/degree, 256 × 256 pixels on 30 cd/m², seen from about
+/// 1.9 m) and its mean measured threshold for a 4 cpd Gabor of σ = 0.5° (Watson and
+/// Ahumada 2005): 0.00783.
+const MODELFEST_PPD: f64 = 120.0;
+const MODELFEST_4CPD: f64 = 0.00783;
+
+fn modelfest_config() -> VdpConfig {
+    let mut c = config(MODELFEST_PPD);
+    c.viewing.viewing_distance_m = 1.9;
+    c
+}
+
+/// The contrast at which the largest pooled probability reaches 0.75, by bisection.
+fn threshold(vdp: &Vdp, stimulus: impl Fn(f64) -> GrayImage) -> f64 {
+    let background = stimulus(0.0);
+    let (mut lo, mut hi) = (1e-4f64.ln(), 1f64.ln());
+    for _ in 0..14 {
+        let mid = 0.5 * (lo + hi);
+        if max_p(vdp, &background, &stimulus(mid.exp())) < 0.75 { lo = mid } else { hi = mid }
+    }
+    (0.5 * (lo + hi)).exp()
+}
+
+fn db(ratio: f64) -> f64 {
+    20.0 * ratio.log10()
+}
+
 #[test]
-fn a_gabor_at_half_the_csf_threshold_is_missed_and_at_twice_it_is_seen() {
-    let vdp = Vdp::new(config(PPD));
-    let t = csf_threshold(4.0, PPD);
-    let p = |c: f64| max_p(&vdp, &uniform(), &add_gabor(&uniform(), PPD, 4.0, 0.0, 0.5, c));
+fn a_gabor_at_half_the_measured_threshold_is_missed_and_at_twice_it_is_seen() {
+    let vdp = Vdp::new(modelfest_config());
+    let t = MODELFEST_4CPD;
+    let p = |c: f64| max_p(&vdp, &uniform(), &add_gabor(&uniform(), MODELFEST_PPD, 4.0, 0.0, 0.5, c));
     assert!(p(0.5 * t) < 0.5, "half threshold: P = {}", p(0.5 * t));
     assert!(p(2.0 * t) > 0.9, "twice threshold: P = {}", p(2.0 * t));
     let mut prev = 0.0;
@@ -65,26 +92,61 @@ fn a_gabor_at_half_the_csf_threshold_is_missed_and_at_twice_it_is_seen() {
 }
 
 #[test]
-fn the_model_threshold_follows_the_csf_within_a_factor_of_1_6() {
-    // Frequencies on band centres (5.3, 10.7 cpd) and between bands (4, 8 cpd).
+fn the_model_threshold_follows_the_csf_shape_within_a_factor_of_1_4() {
+    // Frequencies on band centres (5.3, 10.7 cpd) and between bands (4, 8 cpd): the
+    // model's threshold over the CSF's varies by less than a factor 1.4 (3 dB). Its level is
+    // ModelFest's (brief presentations), not the steady CSF's.
     let vdp = Vdp::new(config(PPD));
-    for cpd in [4.0, 5.3, 8.0, 10.7] {
-        let p = |c: f64| max_p(&vdp, &uniform(), &add_gabor(&uniform(), PPD, cpd, 0.0, 0.5, c));
-        let (mut lo, mut hi) = (1e-4f64, 0.2f64);
-        for _ in 0..14 {
-            let mid = (lo * hi).sqrt();
-            if p(mid) < 0.75 { lo = mid } else { hi = mid }
-        }
-        let ratio = hi / csf_threshold(cpd, PPD);
-        assert!((1.0 / 1.6..1.6).contains(&ratio), "{cpd} cpd: threshold {hi}, ratio to CSF {ratio}");
+    let ratios: Vec<f64> = [4.0, 5.3, 8.0, 10.7]
+        .iter()
+        .map(|&cpd| threshold(&vdp, |c| add_gabor(&uniform(), PPD, cpd, 0.0, 0.5, c)) / csf_threshold(cpd, PPD))
+        .collect();
+    let (lo, hi) = ratios.iter().fold((f64::MAX, 0.0f64), |(a, b), &r| (a.min(r), b.max(r)));
+    assert!(hi / lo < 1.4, "ratios to the CSF threshold: {ratios:?}");
+}
+
+#[test]
+fn a_low_frequency_pattern_on_a_uniform_field_is_judged_alike_with_local_and_global_adaptation() {
+    // The 1.12 cpd Gabor and the Gaussian blob of σ = 0.5° (ModelFest 1 and 26): local
+    // adaptation pools over an area fixed in degrees, so the pattern does not adapt to itself.
+    let local = Vdp::new(modelfest_config());
+    let global = Vdp::new(VdpConfig { adaptation: Adaptation::Global, contrast: Contrast::Global, ..modelfest_config() });
+    let blob = |c: f64| {
+        let sigma = 0.5 * MODELFEST_PPD;
+        GrayImage::from_fn(N, N, |x, y| {
+            let (dx, dy) = (x as f64 - 128.0, y as f64 - 128.0);
+            (FIELD * (1.0 + c * (-(dx * dx + dy * dy) / (2.0 * sigma * sigma)).exp())) as f32
+        })
+    };
+    let gabor = |c: f64| add_gabor(&uniform(), MODELFEST_PPD, 1.12, 0.0, 0.5, c);
+    for (name, stimulus) in [("gabor", &gabor as &dyn Fn(f64) -> GrayImage), ("blob", &blob)] {
+        let (l, g) = (threshold(&local, stimulus), threshold(&global, stimulus));
+        assert!(db(l / g).abs() < 2.0, "{name}: local {l}, global {g}");
     }
+}
+
+#[test]
+fn larger_patches_are_seen_at_lower_contrast_as_observers_sum_over_space() {
+    // 4 cpd Gabors of σ = 0.07° … 0.5°. ModelFest's observers (stimuli 4 and 12): threshold
+    // falls by 9.8 dB from σ = 0.14° to 0.5°, a slope of −0.44 in log threshold per log area;
+    // probability summation over space with exponents 2…4 (Watson and Ahumada 2005) gives
+    // −0.25…−0.5.
+    let vdp = Vdp::new(modelfest_config());
+    let sigmas = [0.07, 0.14, 0.28, 0.5];
+    let t: Vec<f64> = sigmas
+        .iter()
+        .map(|&s| threshold(&vdp, |c| add_gabor(&uniform(), MODELFEST_PPD, 4.0, 0.0, s, c)))
+        .collect();
+    assert!(t.windows(2).all(|w| w[1] < w[0]), "thresholds must fall with size: {t:?}");
+    let slope = (t[3] / t[1]).log10() / ((0.5f64 / 0.14).powi(2)).log10();
+    assert!((-0.55..=-0.25).contains(&slope), "slope {slope} per log area, thresholds {t:?}");
 }
 
 #[test]
 fn a_4_cpd_gabor_is_more_visible_than_a_24_cpd_one_at_equal_contrast() {
     let ppd = 64.0;
     let vdp = Vdp::new(config(ppd));
-    let c = 0.01;
+    let c = 0.02;
     let low = max_p(&vdp, &uniform(), &add_gabor(&uniform(), ppd, 4.0, 0.0, 0.5, c));
     let high = max_p(&vdp, &uniform(), &add_gabor(&uniform(), ppd, 24.0, 0.0, 0.5, c));
     assert!(low > 0.9 && high < 0.5, "4 cpd: {low}, 24 cpd: {high}");
@@ -122,15 +184,21 @@ fn scaling_both_images_by_four_at_photopic_levels_changes_little() {
 
 #[test]
 fn more_noise_more_visible_difference() {
+    // The share of pixels above threshold rises with the noise, from none at 0.4 % to the
+    // whole image at 3.2 %: strictly between those, it never stalls.
     let vdp = Vdp::new(config(PPD));
     let reference = interior(N, N);
     let mut prev = -1.0;
-    for (i, sigma) in [0.002, 0.01, 0.03, 0.1, 0.3].into_iter().enumerate() {
+    for (i, sigma) in [0.004, 0.006, 0.008, 0.012, 0.016, 0.024, 0.032, 0.064].into_iter().enumerate() {
         let s = vdp.compare(&reference, &with_noise(&reference, sigma, 3 + i as u64)).unwrap().summary;
-        assert!(s.percent_above_threshold > prev, "noise {sigma}: {} % after {prev} %", s.percent_above_threshold);
-        prev = s.percent_above_threshold;
+        let p = s.percent_above_threshold;
+        assert!(p > prev || p == 0.0 || p == 100.0, "noise {sigma}: {p} % after {prev} %");
+        if i == 0 {
+            assert!(p < 1.0, "0.4 % noise is below threshold: {p} %");
+        }
+        prev = p;
     }
-    assert!(prev > 50.0, "30 % noise must be visible almost everywhere: {prev} %");
+    assert!(prev > 90.0, "3 % noise must be visible almost everywhere: {prev} %");
 }
 
 #[test]
