@@ -7,7 +7,8 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use jnd_validation::report::{results_table, study_table, write_report};
+use jnd_validation::modelfest;
+use jnd_validation::report::{modelfest_table, results_table, study_table, write_report};
 use jnd_validation::{Effort, Outcome, all_cases, discretisation_study};
 
 pub fn run(root: &Path, args: &[String]) -> Result<()> {
@@ -51,23 +52,38 @@ pub fn run(root: &Path, args: &[String]) -> Result<()> {
             100.0 * r.max_relative_error
         );
     }
+    let stimuli = if quick { modelfest::quick_stimuli()? } else { modelfest::stimuli()? };
+    let fit_started = Instant::now();
+    let fit = modelfest::fit(jnd_hvs::VdpConfig::default(), &stimuli)?;
+    println!(
+        "{:<22} {:>4}  {:>2} stimuli  RMSE {:5.2} dB after an offset of {:+.2} dB  ({:.1} s)",
+        "modelfest",
+        if modelfest::passes(&fit, quick) { "pass" } else { "FAIL" },
+        fit.rows.len(),
+        fit.rmse_db,
+        fit.offset_db,
+        fit_started.elapsed().as_secs_f64()
+    );
     let mode = if quick { "quick" } else { "full" };
     let dir = root.join("target/validation");
-    let report = write_report(&dir, &outcomes, &study, &format!("jnd validation report ({mode} run)"))?;
+    let report = write_report(&dir, &outcomes, &study, Some(&fit), &format!("jnd validation report ({mode} run)"))?;
     println!("wrote {} in {:.0} s", report.display(), started.elapsed().as_secs_f64());
     if !quick {
         let docs = root.join("docs/validation.md");
-        std::fs::write(&docs, validation_doc(&outcomes, &study))
+        std::fs::write(&docs, validation_doc(&outcomes, &study, &fit))
             .with_context(|| format!("writing {}", docs.display()))?;
         println!("wrote {}", docs.display());
     }
-    let failed: Vec<&str> = outcomes
+    let mut failed: Vec<&str> = outcomes
         .iter()
         .filter_map(|o| match o {
             Outcome::Ran(r) if !r.summary.passed => Some(r.name.as_str()),
             _ => None,
         })
         .collect();
+    if !modelfest::passes(&fit, quick) {
+        failed.push("modelfest");
+    }
     if !failed.is_empty() {
         bail!("out of tolerance: {}", failed.join(", "));
     }
@@ -75,7 +91,7 @@ pub fn run(root: &Path, args: &[String]) -> Result<()> {
 }
 
 /// `docs/validation.md`: what each case checks and the latest full results.
-fn validation_doc(outcomes: &[Outcome], study: &[jnd_validation::StudyRow]) -> String {
+fn validation_doc(outcomes: &[Outcome], study: &[jnd_validation::StudyRow], fit: &modelfest::Fit) -> String {
     let mut md = String::from(
         "# Validation\n\n<!-- Written by `cargo xtask validate`; do not edit by hand. -->\n\n\
          Every case runs the lighting simulation as a user would (DEPT on the lighting mesh, then the sensor \
@@ -88,5 +104,15 @@ fn validation_doc(outcomes: &[Outcome], study: &[jnd_validation::StudyRow]) -> S
     }
     let _ = write!(md, "\n## Latest results (full run)\n\n{}\n", results_table(outcomes));
     let _ = write!(md, "## Discretisation study\n\n{}", study_table(study));
+    let _ = write!(
+        md,
+        "\n## The VDP against ModelFest\n\nPredicted detection thresholds of the ModelFest calibration subset \
+         (Watson and Ahumada 2005) against the mean of 16 observers, after one common offset of {:+.2} dB: \
+         RMS error **{:.2} dB** (target ≤ {} dB). See `docs/vdp.md` for the model.\n\n{}",
+        fit.offset_db,
+        fit.rmse_db,
+        modelfest::TARGET_RMSE_DB,
+        modelfest_table(fit)
+    );
     md
 }

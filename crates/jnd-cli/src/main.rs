@@ -42,15 +42,13 @@ fn main() -> ExitCode {
     failure::install_panic_hook();
     let cli = Cli::parse();
     let limits = jnd_image::ReadLimits { max_pixels: cli.max_pixels };
-    let outcome: Result<(), Failure> = match cli.command {
-        Command::Info(args) => cmd::info::run(&args, &limits),
-        Command::Tonemap(args) => cmd::tonemap::run(&args, &limits),
+    let done = |r: Result<(), Failure>| r.map(|()| ExitCode::SUCCESS);
+    let outcome: Result<ExitCode, Failure> = match cli.command {
+        Command::Info(args) => done(cmd::info::run(&args, &limits)),
+        Command::Tonemap(args) => done(cmd::tonemap::run(&args, &limits)),
         Command::Vdp(args) => cmd::vdp::run(&args, &limits),
-        Command::Render(args) => cmd::render::run(&args),
-        Command::Lux(args) => cmd::lux::run(&args),
+        Command::Render(args) => done(cmd::render::run(&args)),
+        Command::Lux(args) => done(cmd::lux::run(&args)),
     };
-    match outcome {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(failure) => failure.report(),
-    }
+    outcome.unwrap_or_else(|failure| failure.report())
 }

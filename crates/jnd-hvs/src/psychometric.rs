@@ -29,7 +29,6 @@ pub fn probability_from_jnd(jnd: f64) -> f64 {
     1.0 - 0.25f64.powf(jnd)
 }
 
-
 #[cfg(test)]
 mod tests {
     use super::*;

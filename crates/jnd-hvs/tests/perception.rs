@@ -110,7 +110,8 @@ fn a_low_frequency_pattern_on_a_uniform_field_is_judged_alike_with_local_and_glo
     // The 1.12 cpd Gabor and the Gaussian blob of σ = 0.5° (ModelFest 1 and 26): local
     // adaptation pools over an area fixed in degrees, so the pattern does not adapt to itself.
     let local = Vdp::new(modelfest_config());
-    let global = Vdp::new(VdpConfig { adaptation: Adaptation::Global, contrast: Contrast::Global, ..modelfest_config() });
+    let global =
+        Vdp::new(VdpConfig { adaptation: Adaptation::Global, contrast: Contrast::Global, ..modelfest_config() });
     let blob = |c: f64| {
         let sigma = 0.5 * MODELFEST_PPD;
         GrayImage::from_fn(N, N, |x, y| {
@@ -133,10 +134,8 @@ fn larger_patches_are_seen_at_lower_contrast_as_observers_sum_over_space() {
     // −0.25…−0.5.
     let vdp = Vdp::new(modelfest_config());
     let sigmas = [0.07, 0.14, 0.28, 0.5];
-    let t: Vec<f64> = sigmas
-        .iter()
-        .map(|&s| threshold(&vdp, |c| add_gabor(&uniform(), MODELFEST_PPD, 4.0, 0.0, s, c)))
-        .collect();
+    let t: Vec<f64> =
+        sigmas.iter().map(|&s| threshold(&vdp, |c| add_gabor(&uniform(), MODELFEST_PPD, 4.0, 0.0, s, c))).collect();
     assert!(t.windows(2).all(|w| w[1] < w[0]), "thresholds must fall with size: {t:?}");
     let slope = (t[3] / t[1]).log10() / ((0.5f64 / 0.14).powi(2)).log10();
     assert!((-0.55..=-0.25).contains(&slope), "slope {slope} per log area, thresholds {t:?}");

@@ -22,4 +22,6 @@ pub use crate::image::{
 pub use crate::read::{
     DecodedImage, Format, PixelEncoding, RADIANCE_EFFICACY, ReadLimits, read_image, read_image_layer, write_png,
 };
-pub use crate::tonemap::{Exposure, ToneMap, TumblinRushmeier, Ward, tumblin_rushmeier_display_luminance};
+pub use crate::tonemap::{
+    Exposure, ToneMap, TumblinRushmeier, Ward, displayed_luminance, tumblin_rushmeier_display_luminance,
+};

@@ -22,12 +22,47 @@
 //! - [`Exposure`] — a camera-like linear scale: the log-mean is placed at 18 % of the peak,
 //!   shifted by an exposure compensation in stops.
 
-use crate::{DisplayImage, DisplayModel, RgbImage, luminance};
+use crate::{DisplayImage, DisplayModel, GrayImage, RgbImage, luminance};
 
 /// A tone-mapping operator.
 pub trait ToneMap {
+    /// The display it maps to.
+    fn display(&self) -> &DisplayModel;
+
+    /// The scene adaptation luminance it was given (cd/m²); `None` for the image's log-mean.
+    fn fixed_scene_adaptation(&self) -> Option<f32>;
+
+    /// The display luminance (cd/m², before the display clips it) for the scene luminance
+    /// `scene` (cd/m²) of a scene adapted to `scene_adaptation` (cd/m²).
+    fn display_luminance(&self, scene: f64, scene_adaptation: f64) -> f64;
+
     /// Maps a scene-referred image (cd/m²) to an 8-bit display image.
-    fn tone_map(&self, scene: &RgbImage) -> DisplayImage;
+    fn tone_map(&self, scene: &RgbImage) -> DisplayImage {
+        let lwa = adaptation(scene, self.fixed_scene_adaptation());
+        map_luminance(self.display(), scene, |lw| self.display_luminance(lw, lwa))
+    }
+}
+
+/// Two scene-referred luminance images as the display shows them through `operator`: the
+/// display luminance (cd/m²), clipped to the display's black level and peak, without 8-bit
+/// quantisation. Both are mapped with the reference's adaptation (its log-mean unless the
+/// operator fixes one), as an observer comparing them on one display would see them, so a
+/// change of overall level in the test is not normalised away.
+pub fn displayed_luminance(operator: &dyn ToneMap, reference: &GrayImage, test: &GrayImage) -> (GrayImage, GrayImage) {
+    let lwa = operator
+        .fixed_scene_adaptation()
+        .map(f64::from)
+        .unwrap_or_else(|| reference.luminance_stats().map_or(1.0, |s| s.log_mean))
+        .max(1e-6);
+    let display = operator.display();
+    let (black, peak) = (display.black_level, display.peak_luminance);
+    let show = |img: &GrayImage| {
+        img.map(|l| {
+            let shown = if l > 0.0 { operator.display_luminance(f64::from(l), lwa) as f32 } else { 0.0 };
+            if shown.is_nan() { black } else { shown.clamp(black, peak) }
+        })
+    };
+    (show(reference), show(test))
 }
 
 /// cd/m² per lambert is 10⁴/π; this is its inverse.
@@ -85,10 +120,16 @@ pub struct TumblinRushmeier {
 }
 
 impl ToneMap for TumblinRushmeier {
-    fn tone_map(&self, scene: &RgbImage) -> DisplayImage {
-        let lwa = adaptation(scene, self.scene_adaptation);
-        let lda = f64::from(self.display.adaptation_luminance());
-        map_luminance(&self.display, scene, |lw| tumblin_rushmeier_display_luminance(lw, lwa, lda))
+    fn display(&self) -> &DisplayModel {
+        &self.display
+    }
+
+    fn fixed_scene_adaptation(&self) -> Option<f32> {
+        self.scene_adaptation
+    }
+
+    fn display_luminance(&self, scene: f64, scene_adaptation: f64) -> f64 {
+        tumblin_rushmeier_display_luminance(scene, scene_adaptation, f64::from(self.display.adaptation_luminance()))
     }
 }
 
@@ -110,9 +151,16 @@ impl Ward {
 }
 
 impl ToneMap for Ward {
-    fn tone_map(&self, scene: &RgbImage) -> DisplayImage {
-        let sf = self.scale_factor(adaptation(scene, self.scene_adaptation));
-        map_luminance(&self.display, scene, |lw| sf * lw)
+    fn display(&self) -> &DisplayModel {
+        &self.display
+    }
+
+    fn fixed_scene_adaptation(&self) -> Option<f32> {
+        self.scene_adaptation
+    }
+
+    fn display_luminance(&self, scene: f64, scene_adaptation: f64) -> f64 {
+        self.scale_factor(scene_adaptation) * scene
     }
 }
 
@@ -129,10 +177,17 @@ pub struct Exposure {
 }
 
 impl ToneMap for Exposure {
-    fn tone_map(&self, scene: &RgbImage) -> DisplayImage {
+    fn display(&self) -> &DisplayModel {
+        &self.display
+    }
+
+    fn fixed_scene_adaptation(&self) -> Option<f32> {
+        self.scene_adaptation
+    }
+
+    fn display_luminance(&self, scene: f64, scene_adaptation: f64) -> f64 {
         let key = 0.18 * f64::from(self.display.peak_luminance);
-        let scale = key / adaptation(scene, self.scene_adaptation) * 2f64.powf(f64::from(self.compensation_ev));
-        map_luminance(&self.display, scene, |lw| scale * lw)
+        key / scene_adaptation * 2f64.powf(f64::from(self.compensation_ev)) * scene
     }
 }
 
@@ -150,6 +205,22 @@ mod tests {
 
     fn gray(img: &DisplayImage) -> Vec<u8> {
         img.pixels().iter().map(|p| p[1]).collect()
+    }
+
+    #[test]
+    fn displayed_luminance_stays_on_the_display_and_keeps_order() {
+        // A 4600 cd/m² emitter beside 1…100 cd/m² walls, through Tumblin–Rushmeier.
+        let scene = GrayImage::from_fn(64, 1, |x, _| if x == 0 { 4600.0 } else { 1.0 + x as f32 * 1.5 });
+        let brighter = scene.map(|l| l * 1.1);
+        let op = TumblinRushmeier::default();
+        let (a, b) = displayed_luminance(&op, &scene, &brighter);
+        let d = DisplayModel::default();
+        assert!(a.pixels().iter().chain(b.pixels()).all(|&l| (d.black_level..=d.peak_luminance).contains(&l)));
+        assert!(a.pixels()[1..].windows(2).all(|w| w[0] < w[1]), "{:?}", a.pixels());
+        // The test is mapped with the reference's adaptation: 10 % brighter stays brighter.
+        let clipped = |l: f32| l == d.peak_luminance || l == d.black_level;
+        assert!(a.pixels()[1..].iter().zip(&b.pixels()[1..]).all(|(x, y)| y > x || clipped(*y)));
+        assert!(a.pixels().iter().filter(|&&l| !clipped(l)).count() > 32);
     }
 
     #[test]

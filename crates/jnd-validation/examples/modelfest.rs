@@ -6,7 +6,7 @@ use jnd_hvs::VdpConfig;
 use jnd_validation::modelfest;
 
 fn main() -> Result<(), jnd_validation::ValidationError> {
-    let stimuli = modelfest::stimuli()?;
+    let stimuli = if std::env::var("QUICK").is_ok() { modelfest::quick_stimuli()? } else { modelfest::stimuli()? };
     let env = |k: &str, d: f64| std::env::var(k).ok().and_then(|v| v.parse().ok()).unwrap_or(d);
     let mut config = VdpConfig::default();
     config.adaptation_sigma_deg = env("SIGMA_L", config.adaptation_sigma_deg);

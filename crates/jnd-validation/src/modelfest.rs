@@ -200,3 +200,26 @@ pub fn fit(config: VdpConfig, stimuli: &[Stimulus]) -> Result<Fit, ValidationErr
     let rmse_db = (rows.iter().map(|r| r.error_db * r.error_db).sum::<f64>() / n).sqrt();
     Ok(Fit { rows, offset_db, rmse_db })
 }
+
+/// The calibration target: RMS error after the common offset, dB.
+pub const TARGET_RMSE_DB: f64 = 2.5;
+
+/// The quick subset: a Gabor at low, peak and high frequency, a small fixed-bandwidth one,
+/// the large Gaussian and the edge.
+pub const QUICK_SUBSET: [u32; 6] = [1, 4, 8, 12, 26, 30];
+
+/// The quick subset's RMS error when the calibration was made (dB); a run more than 1 dB
+/// above it has regressed.
+pub const QUICK_BASELINE_RMSE_DB: f64 = 1.0;
+
+/// Whether a fit passes: within the target, and for the quick subset within 1 dB of its
+/// baseline.
+pub fn passes(fit: &Fit, quick: bool) -> bool {
+    let limit = if quick { QUICK_BASELINE_RMSE_DB + 1.0 } else { TARGET_RMSE_DB };
+    fit.rmse_db <= limit
+}
+
+/// The stimuli of the quick subset.
+pub fn quick_stimuli() -> Result<Vec<Stimulus>, ValidationError> {
+    Ok(stimuli()?.into_iter().filter(|s| QUICK_SUBSET.contains(&s.number)).collect())
+}

@@ -106,6 +106,7 @@ pub fn write_report(
     dir: &Path,
     outcomes: &[Outcome],
     study: &[StudyRow],
+    modelfest: Option<&crate::modelfest::Fit>,
     title: &str,
 ) -> Result<PathBuf, ValidationError> {
     std::fs::create_dir_all(dir).map_err(|source| ValidationError::Write { path: dir.into(), source })?;
@@ -154,12 +155,68 @@ pub fn write_report(
             study_table(study)
         );
     }
+    if let Some(fit) = modelfest {
+        plot(&dir.join("modelfest.svg"), |p| modelfest_plot(p, fit))?;
+        let _ = write!(
+            md,
+            "## The VDP against psychophysics: ModelFest\n\nPredicted detection thresholds (P = 0.75 of the largest \
+             pooled probability, 120 pixels/degree, 30 cd/m²) against the mean thresholds of 16 observers (Watson and \
+             Ahumada 2005), after one common offset of {:+.2} dB. RMS error {:.2} dB (target ≤ {} dB).\n\n{}\n\
+             ![Predicted vs measured ModelFest thresholds](modelfest.svg)\n",
+            fit.offset_db,
+            fit.rmse_db,
+            crate::modelfest::TARGET_RMSE_DB,
+            modelfest_table(fit)
+        );
+    }
     let path = dir.join("report.md");
     jnd_image::write_bytes_atomically(&path, md.as_bytes())?;
     Ok(path)
 }
 
+/// The ModelFest table: measured and predicted thresholds in dB.
+pub fn modelfest_table(fit: &crate::modelfest::Fit) -> String {
+    let mut md = String::from(
+        "| # | stimulus | measured (dB) | observers' SD (dB) | predicted (dB) | error after offset (dB) |\n\
+         |---:|---|---:|---:|---:|---:|\n",
+    );
+    for r in &fit.rows {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {:.2} | {:.1} | {:.2} | {:+.2} |",
+            r.stimulus.number,
+            r.stimulus.name,
+            r.stimulus.measured_db,
+            r.stimulus.observer_sd_db,
+            r.predicted_db,
+            r.error_db
+        );
+    }
+    md
+}
+
 type PlotResult = Result<(), Box<dyn std::error::Error>>;
+
+fn modelfest_plot(path: &Path, fit: &crate::modelfest::Fit) -> PlotResult {
+    let root = SVGBackend::new(path, (520, 520)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let (lo, hi) = (-45.0, -5.0);
+    let mut chart = ChartBuilder::on(&root)
+        .caption("ModelFest thresholds: predicted (after the offset) vs measured", ("sans-serif", 15))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(50)
+        .build_cartesian_2d(lo..hi, lo..hi)?;
+    chart.configure_mesh().x_desc("measured threshold (dB)").y_desc("predicted threshold (dB)").draw()?;
+    chart.draw_series(LineSeries::new([(lo, lo), (hi, hi)], BLACK.mix(0.4)))?;
+    for r in &fit.rows {
+        let (x, y) = (r.stimulus.measured_db, r.predicted_db - fit.offset_db);
+        chart.draw_series(LineSeries::new([(x - 0.6, y), (x + 0.6, y)], BLUE.stroke_width(2)))?;
+        chart.draw_series(LineSeries::new([(x, y - 0.6), (x, y + 0.6)], BLUE.stroke_width(2)))?;
+    }
+    root.present()?;
+    Ok(())
+}
 
 /// Draws one plot, reporting a failure with the file's name.
 fn plot(path: &Path, draw: impl FnOnce(&Path) -> PlotResult) -> Result<(), ValidationError> {

@@ -43,7 +43,7 @@ fn the_report_tables_read_back_as_written() {
             max_relative_error: 0.1,
         },
     ];
-    let path = write_report(dir.path(), &outcomes, &study, "test report").unwrap();
+    let path = write_report(dir.path(), &outcomes, &study, None, "test report").unwrap();
     let md = std::fs::read_to_string(&path).unwrap();
     let rows = parse_results_table(&md);
     assert_eq!(rows.len(), 3);
@@ -108,4 +108,21 @@ fn kdks_of_a_lambertian_measurement_agrees_with_the_measurement() {
     assert!(r.summary.passed && r.summary.mean_relative_error < 0.02, "{:?}", r.summary);
     // Both are the CUBE test's floor: a few thousand lux.
     assert!(r.points.iter().all(|p| p.reference > 2000.0 && p.reference < 5000.0));
+}
+
+#[test]
+fn the_vdp_predicts_the_quick_modelfest_subset_within_1_db_of_its_calibration() {
+    use jnd_validation::modelfest;
+    let stimuli = modelfest::quick_stimuli().unwrap();
+    assert_eq!(stimuli.len(), modelfest::QUICK_SUBSET.len());
+    let fit = modelfest::fit(jnd_hvs::VdpConfig::default(), &stimuli).unwrap();
+    assert!(
+        modelfest::passes(&fit, true),
+        "RMSE {:.2} dB, offset {:+.2} dB: {:#?}",
+        fit.rmse_db,
+        fit.offset_db,
+        fit.rows
+    );
+    // The absolute level too: the calibration gain was set on the full set's mean.
+    assert!(fit.offset_db.abs() < 2.0, "offset {:+.2} dB", fit.offset_db);
 }

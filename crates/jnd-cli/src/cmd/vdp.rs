@@ -1,13 +1,16 @@
 //! `jnd vdp REFERENCE TEST`: the probability that a person sees the difference, per pixel.
 
 use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
 
 use anyhow::anyhow;
+use clap::ValueEnum;
 use jnd_hvs::{
     Adaptation, Contrast, CsfModel, Decomposition, ImageSize, LearningSlope, Masking, Vdp, VdpConfig, VdpError,
     ViewingConditions,
 };
-use jnd_image::{GrayImage, ImageError, Layer, PixelEncoding, ReadLimits, THRESHOLD_1JND};
+use jnd_image::{Exposure, GrayImage, ImageError, Layer, PixelEncoding, ReadLimits, THRESHOLD_1JND, TumblinRushmeier};
 use serde_json::json;
 
 use crate::failure::{Failure, usage};
@@ -52,6 +55,27 @@ pub enum ContrastArg {
     Global,
 }
 
+/// How scene-referred (EXR, HDR) inputs reach the display before they are compared.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum TonemapArg {
+    /// Tumblin and Rushmeier's brightness-preserving operator (the renderer's PNG).
+    TumblinRushmeier,
+    /// The log-mean at 18 % of the display's peak.
+    Exposure,
+    /// None: the values are display luminance already (cd/m²), compared as they are.
+    None,
+}
+
+impl TonemapArg {
+    fn spelling(self) -> &'static str {
+        match self {
+            Self::TumblinRushmeier => "tumblin-rushmeier",
+            Self::Exposure => "exposure",
+            Self::None => "none",
+        }
+    }
+}
+
 /// Masking choices.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum MaskingArg {
@@ -89,6 +113,15 @@ pub struct Args {
     /// Pixels per degree of visual angle, instead of distance and diagonal.
     #[arg(long)]
     pub ppd: Option<f64>,
+    /// How EXR/HDR inputs (scene luminance) are shown on the display before they are
+    /// compared; both through the reference's adaptation. `none` takes them as display
+    /// luminance. PNG/JPEG are display images already.
+    #[arg(long, value_enum, default_value_t = TonemapArg::TumblinRushmeier)]
+    pub tonemap: TonemapArg,
+    /// Exit with code 3 when more than this percent of pixels is above one JND (for CI
+    /// image checks).
+    #[arg(long, value_name = "PERCENT")]
+    pub fail_above: Option<f64>,
     /// Multiply EXR/HDR values by this to get cd/m².
     #[arg(long, default_value_t = 1.0)]
     pub exr_scale: f32,
@@ -169,28 +202,53 @@ impl Args {
                 LearningSlope::Uniform(self.learning_slope)
             },
             phase_uncertainty: self.phase_uncertainty,
+            ..VdpConfig::default()
         })
     }
 }
 
 /// Reads an image as luminance in cd/m², refusing NaN and infinite values.
-fn luminance(path: &Path, args: &Args, config: &VdpConfig, limits: &ReadLimits) -> Result<GrayImage, Failure> {
+fn luminance(
+    path: &Path,
+    args: &Args,
+    config: &VdpConfig,
+    limits: &ReadLimits,
+) -> Result<(GrayImage, PixelEncoding), Failure> {
     let decoded = jnd_image::read_image_layer(path, args.layer.as_deref(), limits)?;
     if let Some(report) = decoded.rgb.non_finite() {
         return Err(ImageError::NonFinite { path: path.to_path_buf(), report }.into());
     }
     let l = decoded.luminance(&config.viewing.display());
     Ok(match decoded.encoding {
-        PixelEncoding::SceneLinear => l.map(|v| v * args.exr_scale),
-        PixelEncoding::DisplayLinear => l,
+        PixelEncoding::SceneLinear => (l.map(|v| v * args.exr_scale), decoded.encoding),
+        PixelEncoding::DisplayLinear => (l, decoded.encoding),
     })
 }
 
 /// Runs `jnd vdp`.
-pub fn run(args: &Args, limits: &ReadLimits) -> Result<(), Failure> {
+pub fn run(args: &Args, limits: &ReadLimits) -> Result<ExitCode, Failure> {
+    let started = Instant::now();
     let config = args.config()?;
-    let reference = luminance(&args.reference, args, &config, limits)?;
-    let test = luminance(&args.test, args, &config, limits)?;
+    if let Some(p) = args.fail_above
+        && !(0.0..=100.0).contains(&p)
+    {
+        return Err(usage(format!("--fail-above must be a percentage within 0…100 (got {p})")));
+    }
+    let (reference, ref_encoding) = luminance(&args.reference, args, &config, limits)?;
+    let (test, test_encoding) = luminance(&args.test, args, &config, limits)?;
+    let scene_referred = ref_encoding == PixelEncoding::SceneLinear && test_encoding == PixelEncoding::SceneLinear;
+    let display = config.viewing.display();
+    let (reference, test) = match (scene_referred, args.tonemap) {
+        (true, TonemapArg::TumblinRushmeier) => {
+            jnd_image::displayed_luminance(&TumblinRushmeier { display, scene_adaptation: None }, &reference, &test)
+        }
+        (true, TonemapArg::Exposure) => jnd_image::displayed_luminance(
+            &Exposure { display, scene_adaptation: None, compensation_ev: 0.0 },
+            &reference,
+            &test,
+        ),
+        _ => (reference, test),
+    };
     let out = Vdp::new(config).compare(&reference, &test).map_err(|e| match e {
         VdpError::SizeMismatch { reference: r, test: t } => Failure::input(anyhow!(
             "{} is {}×{} but {} is {}×{}: the VDP compares images of the same size",
@@ -224,6 +282,8 @@ pub fn run(args: &Args, limits: &ReadLimits) -> Result<(), Failure> {
         )?;
     }
     let s = &out.summary;
+    let seconds = started.elapsed().as_secs_f64();
+    let tonemap = if scene_referred { args.tonemap.spelling() } else { "display" };
     if args.json {
         let v = json!({
             "reference": args.reference.display().to_string(),
@@ -237,21 +297,27 @@ pub fn run(args: &Args, limits: &ReadLimits) -> Result<(), Failure> {
             "percent_above_2jnd": s.percent_above_2jnd,
             "percent_above_95": s.percent_above_95,
             "max_probability": s.max_probability,
-            "seconds": s.seconds,
+            "detection_probability": s.detection_probability,
+            "seconds": seconds,
             "config": {
-                "csf": format!("{:?}", config.csf),
-                "decomposition": format!("{:?}", config.decomposition),
-                "adaptation": format!("{:?}", config.adaptation),
-                "contrast": format!("{:?}", config.contrast),
-                "masking": format!("{:?}", config.masking),
-                "learning_slope": format!("{:?}", config.learning_slope),
+                "tonemap": tonemap,
+                "csf": args.csf.to_possible_value().map(|v| v.get_name().to_string()),
+                "decomposition": args.decomposition.to_possible_value().map(|v| v.get_name().to_string()),
+                "adaptation": args.adaptation.to_possible_value().map(|v| v.get_name().to_string()),
+                "contrast": args.contrast.to_possible_value().map(|v| v.get_name().to_string()),
+                "masking": args.masking.to_possible_value().map(|v| v.get_name().to_string()),
+                "learning_slope": if args.per_band_slope { json!("per-band") } else { json!(args.learning_slope) },
                 "phase_uncertainty": config.phase_uncertainty,
+                "adaptation_sigma_deg": config.adaptation_sigma_deg,
+                "channel_pooling_exponent": config.pooling.channel_exponent,
+                "spatial_pooling_exponent": config.pooling.exponent,
+                "aperture_sigma_deg": config.pooling.aperture_sigma_deg,
             },
         });
         println!("{v}");
     } else {
         println!(
-            "{} vs {}: {}×{} pixels at {:.1} pixels/degree, adapted to {:.3} cd/m²",
+            "{} vs {}: {}×{} pixels at {:.1} pixels/degree, mean {:.3} cd/m² as displayed ({tonemap})",
             args.reference.display(),
             args.test.display(),
             s.width,
@@ -261,7 +327,16 @@ pub fn run(args: &Args, limits: &ReadLimits) -> Result<(), Failure> {
         );
         println!("  P > 0.75   (1 JND): {:8.3} % of pixels", s.percent_above_threshold);
         println!("  P > 0.9375 (2 JND): {:8.3} % of pixels", s.percent_above_2jnd);
-        println!("  max P: {:.4}   ({:.3} s)", s.max_probability, s.seconds);
+        println!("  max P: {:.4}   whole image: {:.4}   ({seconds:.3} s)", s.max_probability, s.detection_probability);
     }
-    Ok(())
+    match args.fail_above {
+        Some(limit) if s.percent_above_threshold > limit => {
+            eprintln!(
+                "jnd vdp: {:.3} % of pixels above one JND exceeds --fail-above {limit}",
+                s.percent_above_threshold
+            );
+            Ok(ExitCode::from(3))
+        }
+        _ => Ok(ExitCode::SUCCESS),
+    }
 }

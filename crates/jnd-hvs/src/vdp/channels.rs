@@ -19,15 +19,7 @@ pub(crate) trait ChannelSink: Sync {
     /// Adds the detection exponent of `line[x0..x0 + out.len()]` — row `y` of the level's
     /// grid, the reference's band value in the real part and the test's in the imaginary
     /// part — to `out`.
-    fn accumulate_row(
-        &self,
-        band: &BandPlan,
-        level: &Level,
-        y: usize,
-        line: &[Complex32],
-        x0: usize,
-        out: &mut [f32],
-    );
+    fn accumulate_row(&self, band: &BandPlan, level: &Level, y: usize, line: &[Complex32], x0: usize, out: &mut [f32]);
 
     /// Whether the sink needs each band whole (for a spatial filter across rows) rather
     /// than row by row.
@@ -57,7 +49,8 @@ pub(crate) fn run_channels(plan: &Plan, ws: &mut Workspace, image_exponent: &mut
     ws.coarse_exponent.iter_mut().for_each(|e| e.fill(0.0));
     let Workspace { spectrum, channel, coarse_exponent } = ws;
     let whole = sink.needs_whole_band();
-    let mut band_values: Vec<Complex32> = if whole { vec![Complex32::default(); plan.pw * plan.ph] } else { Vec::new() };
+    let mut band_values: Vec<Complex32> =
+        if whole { vec![Complex32::default(); plan.pw * plan.ph] } else { Vec::new() };
     for cp in &plan.channels {
         let band = &plan.bands[cp.band];
         let level = &plan.levels[band.level];
@@ -89,9 +82,8 @@ pub(crate) fn run_channels(plan: &Plan, ws: &mut Workspace, image_exponent: &mut
 fn upsample_add(coarse: &[f32], level: &Level, image: &mut [f32], plan: &Plan) {
     let (qw, qh, d) = (level.fft.width, level.fft.height, level.d);
     let inv = 1.0 / d as f32;
-    let xs: Vec<(usize, usize, f32)> = (plan.mx..plan.mx + plan.width)
-        .map(|x| (x / d, (x / d + 1) % qw, (x % d) as f32 * inv))
-        .collect();
+    let xs: Vec<(usize, usize, f32)> =
+        (plan.mx..plan.mx + plan.width).map(|x| (x / d, (x / d + 1) % qw, (x % d) as f32 * inv)).collect();
     image.par_chunks_mut(plan.width).enumerate().for_each(|(row, out_row)| {
         let y = row + plan.my;
         let (v0, fv) = (y / d, (y % d) as f32 * inv);

@@ -200,15 +200,7 @@ impl LuminanceRatio {
 }
 
 impl ChannelSink for Detection {
-    fn accumulate_row(
-        &self,
-        band: &BandPlan,
-        level: &Level,
-        y: usize,
-        line: &[Complex32],
-        x0: usize,
-        out: &mut [f32],
-    ) {
+    fn accumulate_row(&self, band: &BandPlan, level: &Level, y: usize, line: &[Complex32], x0: usize, out: &mut [f32]) {
         let norm = &self.normalisers[band.index];
         let slope = self.slopes[band.index];
         let (k1b, k2) = (self.k1b, self.k2);

@@ -30,8 +30,8 @@ use std::sync::{Arc, Mutex};
 use jnd_image::{GrayImage, NonFinite, THRESHOLD_1JND, THRESHOLD_2JND};
 use rustfft::num_complex::Complex32;
 
-pub use self::pooling::Pooling;
 use self::plan::Plan;
+pub use self::pooling::Pooling;
 use crate::csf::CsfModel;
 use crate::decomposition::Decomposition;
 use crate::masking::{LearningSlope, Masking};
@@ -88,7 +88,11 @@ impl Default for VdpConfig {
             masking: Masking::default(),
             learning_slope: LearningSlope::default(),
             phase_uncertainty: false,
-            pooling: Pooling { channel_exponent: CHANNEL_EXPONENT, exponent: POOLING_EXPONENT, aperture_sigma_deg: APERTURE_SIGMA_DEG },
+            pooling: Pooling {
+                channel_exponent: CHANNEL_EXPONENT,
+                exponent: POOLING_EXPONENT,
+                aperture_sigma_deg: APERTURE_SIGMA_DEG,
+            },
         }
     }
 }

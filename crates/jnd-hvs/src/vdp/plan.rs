@@ -165,7 +165,14 @@ impl Plan {
                     Band::Base => 1.0 / 24.0,
                 };
                 let sigma = (std::f64::consts::LN_2 / 2.0).sqrt() / (std::f64::consts::PI * edge) / d as f64;
-                BandPlan { index, band, level, radial, centre_cycles_per_pixel: moment / mass, phase_uncertainty_sigma: sigma }
+                BandPlan {
+                    index,
+                    band,
+                    level,
+                    radial,
+                    centre_cycles_per_pixel: moment / mass,
+                    phase_uncertainty_sigma: sigma,
+                }
             })
             .collect();
         let mut plan = Self {

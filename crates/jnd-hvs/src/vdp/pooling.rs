@@ -73,7 +73,8 @@ pub(crate) fn pool(
     });
     let aperture_px = pooling.aperture_sigma_deg * ppd;
     // Σ d^β_s ΔA / (2π σ_a²): the whole image through a flat aperture.
-    let pixel_share = if aperture_px > 0.0 { 1.0 / (2.0 * std::f64::consts::PI * aperture_px * aperture_px) } else { 1.0 };
+    let pixel_share =
+        if aperture_px > 0.0 { 1.0 / (2.0 * std::f64::consts::PI * aperture_px * aperture_px) } else { 1.0 };
     let rows: Vec<f64> = exponent.par_chunks(w).map(|row| row.iter().map(|&v| f64::from(v)).sum()).collect();
     let whole = rows.iter().sum::<f64>() * pixel_share;
     let to_probability = |v: f64| 1.0 - (-v.powf(BETA / pooling.exponent)).exp();
