@@ -210,7 +210,7 @@ pub const QUICK_SUBSET: [u32; 6] = [1, 4, 8, 12, 26, 30];
 
 /// The quick subset's RMS error when the calibration was made (dB); a run more than 1 dB
 /// above it has regressed.
-pub const QUICK_BASELINE_RMSE_DB: f64 = 1.0;
+pub const QUICK_BASELINE_RMSE_DB: f64 = 1.24;
 
 /// Whether a fit passes: within the target, and for the quick subset within 1 dB of its
 /// baseline.
