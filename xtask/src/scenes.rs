@@ -73,7 +73,7 @@ fn room_shell(min: [f32; 3], max: [f32; 3], cell: f32) -> Vec<Vec<Tri>> {
     faces
 }
 
-/// A furnished room in the spirit of the seed's POINT scene: 5 m × 3 m × 4 m, walls in
+/// A furnished room in the spirit of the POINT scene of Myszkowski (2002): 5 m × 3 m × 4 m, walls in
 /// 0.25 m elements, a table with four chairs, a sofa and a bookshelf with 96 books, lit
 /// by a 600 cd ceiling lamp and a 150 cd reading lamp (direct and interreflected light
 /// both matter: the walls and ceiling are light).
@@ -135,7 +135,7 @@ pub fn point_room(dir: &Path) -> Result<()> {
     w.write(dir, "point-room", GENERATOR)
 }
 
-/// A theatre hall for scale, in the spirit of the seed's THEATER (581 lights): 30 m wide,
+/// A theatre hall for scale, in the spirit of the THEATER scene of Myszkowski (2002) (581 lights): 30 m wide,
 /// 12 m high, 40 m deep, a stage, 20 rows of 40 seats, 576 ceiling downlights (24 × 24
 /// isotropic 60 cd) and 5 spots of 20 000 cd on the stage.
 pub fn theater(dir: &Path) -> Result<()> {
@@ -197,7 +197,7 @@ fn dot(a: [f32; 3], b: [f32; 3]) -> f32 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
-/// The analytic cube of ALGORITHMS.md §6: the inside of a 2 m cube centred at the origin,
+/// The analytic cube (docs/validation.md): the inside of a 2 m cube centred at the origin,
 /// Lambertian walls of ρ = 0.5 facing in, an isotropic 100 cd point light at the centre.
 /// Each wall is an 8 × 8 grid of quads so lighting meshes start from reasonable elements.
 pub fn analytic_cube(dir: &Path) -> Result<()> {

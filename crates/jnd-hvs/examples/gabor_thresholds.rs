@@ -25,7 +25,7 @@ fn gabor(n: usize, ppd: f64, cpd: f64, contrast: f64, l0: f64) -> GrayImage {
 fn main() -> Result<(), jnd_hvs::VdpError> {
     let n = 256;
     let l0 = 30.0;
-    // 32 pixels per degree: the seed's 512 × 512 on a 0.2 m diagonal at 0.5 m.
+    // 32 pixels per degree: Myszkowski's (2002) 512 × 512 on a 0.2 m diagonal at 0.5 m.
     let viewing = ViewingConditions { size: ImageSize::PixelsPerDegree(32.0), ..ViewingConditions::default() };
     let config = VdpConfig { viewing, ..VdpConfig::default() };
     let vdp = Vdp::new(config);

@@ -2,7 +2,7 @@
 //! as a function of its spatial frequency, orientation and the adaptation luminance.
 //!
 //! - [`CsfModel::Daly`] — Daly (1993), the VDP's own CSF, with the constants of
-//!   ALGORITHMS.md §2 (from published implementations):
+//!   published implementations of Daly's model (docs/vdp.md):
 //!   `S(ρ,θ,l,i²,d,e) = P · min(S1(ρ/(r_a r_e r_θ), l, i²), S1(ρ, l, i²))`,
 //!   `S1 = [(3.23 (ρ² i²)^−0.3)^5 + 1]^(−1/5) · A_l ε ρ · exp(−B_l ε ρ) · √(1 + 0.06 exp(B_l ε ρ))`,
 //!   `A_l = 0.801 (1 + 0.7/l)^−0.2`, `B_l = 0.3 (1 + 100/l)^0.15`, `r_a = 0.856 d^0.14`,
@@ -43,7 +43,7 @@ pub struct CsfConditions {
 
 const DALY_PEAK: f64 = 250.0;
 const DALY_EPSILON: f64 = 0.9;
-/// Daly's CSF peak at 100 cd/m², d = 0.5 m, i² = 1 (ALGORITHMS.md table).
+/// Daly's CSF peak at 100 cd/m², d = 0.5 m, i² = 1 (the reference table in the tests below).
 const MANNOS_SAKRISON_PEAK: f64 = 171.8;
 /// Peak of `2.6 (0.0192 + 0.114 f) exp(−(0.114 f)^1.1)` (at f ≈ 7.89 cpd).
 const MANNOS_SAKRISON_MAX: f64 = 0.980_878;

@@ -4,7 +4,7 @@
 //! filters that are real, even in frequency and sum to one everywhere, so the channels add
 //! back to the image.
 //!
-//! **Cortex transform** (Watson 1987, as Daly 1993 uses it; ALGORITHMS.md §2, seed Fig. 1.2).
+//! **Cortex transform** (Watson, "The cortex transform", 1987, as Daly 1993 uses it; Myszkowski 2002, Fig. 1.2).
 //! Radial frequency ρ in cycles/pixel. Mesa filters with peaks `ρ_k = 2^−k` and transition
 //! widths `tw_k = (2/3) ρ_k` are 1 below `ρ_k − tw_k/2`, 0 above `ρ_k + tw_k/2`, and
 //! `½ (1 + cos(π (ρ − ρ_k + tw_k/2) / tw_k))` between. Dom bands `dom_j = mesa_(j−1) − mesa_j`
@@ -16,8 +16,8 @@
 //! whole plane, so that the top band also holds the corners of the spectrum beyond 2/3 c/p
 //! and the bank is an exact partition of unity.
 //!
-//! **Oriented Laplacian pyramid** (Burt and Adelson 1983, extended by 4 orientations as in the
-//! seed's §1.3.1): Gaussian low-passes `G_k(ρ) = 2^(−(ρ/ρ_k)²)` (half amplitude at
+//! **Oriented Laplacian pyramid** (Burt and Adelson 1983, extended by 4 orientations as in
+//! Myszkowski 2002, §1.3.1): Gaussian low-passes `G_k(ρ) = 2^(−(ρ/ρ_k)²)` (half amplitude at
 //! `ρ_k = 2^−(k+1)`, truncated below 10⁻³), bands `G_(k−1) − G_k` for k = 1…5 with `G_0 = 1`,
 //! baseband `G_5`, and raised-cosine fans 45° apart: 5 × 4 + 1 = 21 channels.
 

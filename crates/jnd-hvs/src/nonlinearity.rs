@@ -1,15 +1,15 @@
 //! The amplitude nonlinearity: the retina's Weber-like compression of luminance.
 //!
-//! Daly (1993), as in ALGORITHMS.md §2 step 1: `R = 100 · L / (L + 12.6 · L_a^0.63)`, with
+//! Daly (1993), step 1 of the VDP (docs/vdp.md): `R = 100 · L / (L + 12.6 · L_a^0.63)`, with
 //! `L_a` the luminance the eye is adapted to. Daly's original adapts to the global mean; the
-//! simplest form (the seed's description) lets each pixel adapt to itself, `L_a = L`; the
-//! local variant the seed preferred in dark regions (§1.3.1) adapts to a low-pass of the
+//! simplest form (Myszkowski's description, 2002 §1.3) lets each pixel adapt to itself, `L_a = L`; the
+//! local variant Myszkowski preferred in dark regions (2002, §1.3.1) adapts to a low-pass of the
 //! image around each pixel.
 
 /// What the eye is adapted to when it looks at a pixel.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Adaptation {
-    /// A low-pass of the two images around the pixel (the seed's local variant).
+    /// A low-pass of the two images around the pixel (Myszkowski's local variant).
     #[default]
     Local,
     /// The mean luminance of the two images (Daly's original).

@@ -1,9 +1,9 @@
 //! Viewing conditions: the display and how far from it the observer sits.
 //!
-//! Pixels per degree of visual angle, from ALGORITHMS.md §2:
+//! Pixels per degree of visual angle, from the viewing geometry:
 //! `ppd = 2 · tan(0.5°) · d · x_res / width_m`, with `d` the viewing distance and `width_m`
 //! the image's physical width, derived from the display diagonal and the image's aspect
-//! ratio (the image fills the display). The defaults follow the seed: a 512 × 512 image on a
+//! ratio (the image fills the display). The defaults follow Myszkowski (2002): a 512 × 512 image on a
 //! 0.2 m diagonal seen from 0.5 m (31.6 pixels per degree) on a 100 cd/m² display.
 
 use jnd_image::DisplayModel;

@@ -1,7 +1,7 @@
 //! The display model: how a pixel value becomes luminance on a screen, and back.
 //!
-//! ALGORITHMS.md §1: `L = L_black + (L_peak − L_black) · f(v)`, with `f` the sRGB decoding
-//! (IEC 61966-2-1) or a pure power `v^γ`. Defaults follow the seed: a 100 cd/m² display
+//! the display model: `L = L_black + (L_peak − L_black) · f(v)`, with `f` the sRGB decoding
+//! (IEC 61966-2-1) or a pure power `v^γ`. Defaults follow Myszkowski (2002): a 100 cd/m² display
 //! with a 0.5 cd/m² black level (contrast ratio 200:1) and the sRGB transfer function.
 
 use crate::{Rgb, Rgb8};

@@ -4,14 +4,14 @@
 //! a luminance the display can actually produce:
 //!
 //! - [`TumblinRushmeier`] — the brightness-preserving operator of Tumblin and Rushmeier,
-//!   "Tone Reproduction for Realistic Images", IEEE CG&A 13(6), 1993, which the seed uses
+//!   "Tone Reproduction for Realistic Images", IEEE CG&A 13(6), 1993, which Myszkowski (2002) uses
 //!   (§3.1.1). Stevens' power law gives brightness `B = 10^β(L_a) · L^α(L_a)` with
 //!   `α(L_a) = 0.4 log₁₀ L_a + 2.92` and `β(L_a) = −0.4 (log₁₀ L_a)² − 2.584 log₁₀ L_a + 2.0208`,
 //!   **luminance in lamberts** as in the paper (`L_lambert = π · 10⁻⁴ · L_cd/m²`). Equating the
 //!   brightness seen in the scene (adapted to `L_wa`, the log-mean) with that on the display
 //!   (adapted to `L_da = L_peak / √C_max`) gives
 //!   `L_d = L_w^(α_w/α_d) · 10^((β_w − β_d)/α_d)`. We evaluate it in lamberts and convert
-//!   back: the cd/m² constants of ALGORITHMS.md (`α = 0.4 log₁₀ L + 1.519`,
+//!   back: the cd/m² form of the constants (`α = 0.4 log₁₀ L + 1.519`,
 //!   `β = −0.4 (log₁₀ L)² + 0.218 log₁₀ L + 6.164`) are the same curves with the log argument
 //!   shifted, but plugging cd/m² luminances into the `L^α` factor as well would scale the
 //!   result by `(π·10⁻⁴)^(1 − α_w/α_d)`, so the paper's units are kept. `C_max` is the

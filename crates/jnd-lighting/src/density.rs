@@ -1,4 +1,4 @@
-//! Density estimation onto the vertices: the seed's filtered illumination map (§1.4.1,
+//! Density estimation onto the vertices: the filtered illumination map of Myszkowski (2002, §1.4.1,
 //! Fig. 1.8; Zareski, Walter et al.'s density-estimation photon tracing).
 //!
 //! Photons are bucketed per element; the illuminance at a vertex `v` is estimated from the

@@ -1,4 +1,4 @@
-//! DEPT: density-estimation photon tracing onto the lighting mesh (seed §1.4.1; Walter,
+//! DEPT: density-estimation photon tracing onto the lighting mesh (Myszkowski 2002, §1.4.1; Walter,
 //! Hubbard, Shirley and Greenberg 1997; Volevich, Myszkowski, Khodulev and Kopylov 2000).
 //!
 //! Photons leave every light in proportion to its luminous flux (light `j` is chosen with
@@ -16,7 +16,7 @@
 //! batches and the vertices the [filtered density estimate](crate::density), so the mesh is
 //! always a valid solution. The variance of every bucket comes from the spread between
 //! batches, and with it the RMS error of the indirect solution (the energy stopping test of
-//! seed §1.4.3).
+//! Myszkowski 2002, §1.4.3).
 //!
 //! Determinism: a batch is traced in chunks of [`CHUNK_PHOTONS`], each with its own
 //! rand_pcg stream `(seed, batch · 2²⁰ + chunk)`; deposits are merged in chunk order. The

@@ -1,4 +1,4 @@
-//! The final pass (seed §1.4.2): the image ray traced from the camera over the mesh
+//! The final pass (Myszkowski 2002, §1.4.2): the image ray traced from the camera over the mesh
 //! solution, and the illumination-map preview.
 //!
 //! Every pixel takes `spp` camera rays, stratified over a `⌈√spp⌉`-wide grid of its area

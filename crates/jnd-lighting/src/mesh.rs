@@ -3,8 +3,8 @@
 //! Built from the scene's triangles by uniform subdivision: a triangle whose longest edge
 //! is `ℓ` is cut into `n²` congruent elements with `n = ⌈ℓ / h⌉` for the target element size
 //! `h`. Each vertex stores the illuminance arriving at the surface, **direct and indirect
-//! apart** (RGB lux), each with its sample count and variance, so that the methods of the
-//! seed's §1.4 (DEPT, DDL, SHR) can hand over to one another.
+//! apart** (RGB lux), each with its sample count and variance, so that the methods of
+//! Myszkowski (2002, §1.4: DEPT, DDL, SHR) can hand over to one another.
 //!
 //! Vertices are shared only within one *surface*: corners at the same position are welded
 //! when they belong to the same material and their faces' normals differ by less than

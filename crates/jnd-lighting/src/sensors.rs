@@ -18,8 +18,8 @@
 //! hemisphere, so its error is the mesh's error averaged rather than one vertex's filter
 //! noise and blur.
 //!
-//! Input and output are CSV (DESIGN.md): `x,y,z,nx,ny,nz` per sensor in, the same columns
-//! plus `lux,direct_lux,indirect_lux` out (luminance `Y` of the RGB illuminance).
+//! Input and output are CSV (the `jnd lux` format in the README): `x,y,z,nx,ny,nz` per
+//! sensor in, the same columns plus `lux,direct_lux,indirect_lux` out (luminance `Y` of the RGB illuminance).
 
 use std::f32::consts::PI;
 use std::fmt::Write as _;

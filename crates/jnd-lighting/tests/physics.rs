@@ -1,4 +1,4 @@
-//! Physics of the lighting mesh and DEPT against analytic answers (ALGORITHMS.md §6).
+//! Physics of the lighting mesh and DEPT against analytic answers (docs/validation.md).
 
 use std::f32::consts::PI;
 use std::path::PathBuf;

@@ -8,7 +8,7 @@
 //! scaled by 1/1500, 1.15/1500 and 1.66/1500 to give the BRDF in 1/sr.
 //!
 //! [`MerlBrdf::averaged_coefficients`] reduces the measurement to the diffuse and specular
-//! coefficients of the seed's "KDKS" comparison (§3.1.2): `k_d = π ·` the mean BRDF over
+//! coefficients of the "KDKS" comparison in Myszkowski (2002, §3.1.2): `k_d = π ·` the mean BRDF over
 //! half-angles θ_h ≥ 45° (away from the specular peak, where a glossy BRDF is flat), and
 //! `k_s` the directional albedo at normal incidence minus `k_d`.
 

@@ -1,4 +1,4 @@
-//! Closed-form answers for the analytic cases (ALGORITHMS.md §6; seed §3.2).
+//! Closed-form answers for the analytic cases (Myszkowski 2002, §3.2; docs/validation.md).
 //!
 //! - Point source: `E = I cos θ / d²`.
 //! - An enclosure of area A and uniform reflectance ρ holding a source of flux Φ: every

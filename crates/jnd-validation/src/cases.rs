@@ -211,7 +211,7 @@ pub fn all_cases() -> Vec<Case> {
         },
         Case {
             name: "kdks",
-            checks: "Floor illuminance of the CUBE test with a measured BRDF on the floor, computed with the BRDF and with its averaged diffuse and specular coefficients (the seed's KDKS approximation, §3.2).",
+            checks: "Floor illuminance of the CUBE test with a measured BRDF on the floor, computed with the BRDF and with its averaged diffuse and specular coefficients (the KDKS approximation of Myszkowski 2002, §3.2).",
             reference: "The same simulation with the measured BRDF; CIE tolerances (10 % mean, 20 % per point).",
             tolerance: within(0.10, 0.20),
             line: Some("floor point"),
@@ -548,7 +548,7 @@ pub struct StudyRow {
     pub max_relative_error: f64,
 }
 
-/// The seed's discretisation study: the error of a non-adaptive mesh's direct illuminance
+/// Myszkowski's (2002, §3.2) discretisation study: the error of a non-adaptive mesh's direct illuminance
 /// (DDEPT, a filter one element ring wide) against `I cos θ / d²` in the analytic cube, at
 /// several element sizes with the same photon count.
 ///

@@ -1,6 +1,6 @@
 //! The report a person reads: `report.md` with the summary table, each case's points, the
 //! discretisation study, and SVG plots (computed vs reference along lines of points as in
-//! the seed's Fig. 3.2, the histogram of errors, error vs mesh size).
+//! Fig. 3.2 of Myszkowski (2002), the histogram of errors, error vs mesh size).
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};

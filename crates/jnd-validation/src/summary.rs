@@ -1,4 +1,4 @@
-//! The error summary of a case, as lighting engineers report it (seed §3.1.2): mean and
+//! The error summary of a case, as lighting engineers report it (Myszkowski 2002, §3.1.2): mean and
 //! maximum relative error, and the share of points within 5, 10 and 20 % (the CIE guideline
 //! tolerances are 10 % for averages and 20 % per point).
 

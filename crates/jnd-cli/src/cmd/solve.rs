@@ -11,7 +11,7 @@ use jnd_scene::Scene;
 
 use crate::failure::{Failure, usage};
 
-/// The global illumination methods of DESIGN.md.
+/// The global illumination methods of the `jnd render --method` flag.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Method {
     /// DEPT for direct, DDL then IDEPT, switched by the hybrid schedule.

@@ -41,14 +41,14 @@ use crate::viewing::ViewingConditions;
 /// How band values become contrasts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Contrast {
-    /// Relative to the local mean response around each pixel (the seed's variant).
+    /// Relative to the local mean response around each pixel (Myszkowski's variant, 2002 §1.3.1).
     #[default]
     Local,
     /// Relative to the mean response over the image (Daly's original).
     Global,
 }
 
-/// Every choice the VDP offers. `Default` is the configuration the seed settled on —
+/// Every choice the VDP offers. `Default` is the configuration Myszkowski (2002) settled on —
 /// Daly's CSF, the cortex transform, local adaptation and contrast, mutual masking — with
 /// the sizes of adaptation and pooling calibrated on the ModelFest thresholds.
 #[derive(Debug, Clone, Copy, PartialEq)]
