@@ -66,16 +66,6 @@ pub enum TonemapArg {
     None,
 }
 
-impl TonemapArg {
-    fn spelling(self) -> &'static str {
-        match self {
-            Self::TumblinRushmeier => "tumblin-rushmeier",
-            Self::Exposure => "exposure",
-            Self::None => "none",
-        }
-    }
-}
-
 /// Masking choices.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum MaskingArg {
@@ -219,10 +209,13 @@ fn luminance(
         return Err(ImageError::NonFinite { path: path.to_path_buf(), report }.into());
     }
     let l = decoded.luminance(&config.viewing.display());
-    Ok(match decoded.encoding {
-        PixelEncoding::SceneLinear => (l.map(|v| v * args.exr_scale), decoded.encoding),
-        PixelEncoding::DisplayLinear => (l, decoded.encoding),
-    })
+    let l = if decoded.encoding == PixelEncoding::SceneLinear { l.map(|v| v * args.exr_scale) } else { l };
+    Ok((l, decoded.encoding))
+}
+
+/// The command-line spelling of a choice.
+fn spelling(choice: impl ValueEnum) -> String {
+    choice.to_possible_value().map(|v| v.get_name().to_string()).unwrap_or_default()
 }
 
 /// Runs `jnd vdp`.
@@ -283,7 +276,7 @@ pub fn run(args: &Args, limits: &ReadLimits) -> Result<ExitCode, Failure> {
     }
     let s = &out.summary;
     let seconds = started.elapsed().as_secs_f64();
-    let tonemap = if scene_referred { args.tonemap.spelling() } else { "display" };
+    let tonemap = if scene_referred { spelling(args.tonemap) } else { "display".to_string() };
     if args.json {
         let v = json!({
             "reference": args.reference.display().to_string(),
@@ -301,11 +294,11 @@ pub fn run(args: &Args, limits: &ReadLimits) -> Result<ExitCode, Failure> {
             "seconds": seconds,
             "config": {
                 "tonemap": tonemap,
-                "csf": args.csf.to_possible_value().map(|v| v.get_name().to_string()),
-                "decomposition": args.decomposition.to_possible_value().map(|v| v.get_name().to_string()),
-                "adaptation": args.adaptation.to_possible_value().map(|v| v.get_name().to_string()),
-                "contrast": args.contrast.to_possible_value().map(|v| v.get_name().to_string()),
-                "masking": args.masking.to_possible_value().map(|v| v.get_name().to_string()),
+                "csf": spelling(args.csf),
+                "decomposition": spelling(args.decomposition),
+                "adaptation": spelling(args.adaptation),
+                "contrast": spelling(args.contrast),
+                "masking": spelling(args.masking),
                 "learning_slope": if args.per_band_slope { json!("per-band") } else { json!(args.learning_slope) },
                 "phase_uncertainty": config.phase_uncertainty,
                 "adaptation_sigma_deg": config.adaptation_sigma_deg,

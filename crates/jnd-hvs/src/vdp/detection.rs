@@ -114,37 +114,41 @@ pub(crate) fn prepare(
         viewing_distance_m: config.viewing.viewing_distance_m,
         eccentricity_deg: 0.0,
     };
+    // `G / (g · M)` once per coarse cell; with local adaptation each band adds its ratio.
+    let base: Vec<f64> = adaptation
+        .values
+        .iter()
+        .zip(&mean_response.values)
+        .map(|(&la, &m)| {
+            let gain = match config.adaptation {
+                Adaptation::Pixel => contrast_gain(Adaptation::Pixel, mean_luminance),
+                _ => contrast_gain(config.adaptation, f64::from(la)),
+            };
+            f64::from(DETECTION_GAIN) / (gain * f64::from(m.max(floor)))
+        })
+        .collect();
     let normalisers = plan
         .bands
         .iter()
         .map(|band| {
-            let rho_cpd = band.centre_cycles_per_pixel * ppd;
-            let ratio = LuminanceRatio::new(config.csf, rho_cpd, &conditions(mean_luminance), config.adaptation);
-            let values = adaptation
-                .values
-                .iter()
-                .zip(&mean_response.values)
-                .map(|(&la, &m)| {
-                    let gain = match config.adaptation {
-                        Adaptation::Pixel => contrast_gain(Adaptation::Pixel, mean_luminance),
-                        _ => contrast_gain(config.adaptation, f64::from(la)),
-                    };
-                    (f64::from(DETECTION_GAIN) * ratio.at(f64::from(la)) / (gain * f64::from(m.max(floor)))) as f32
-                })
-                .collect();
-            Coarse { values, ..adaptation.clone() }
+            let values = if config.adaptation == Adaptation::Local {
+                let rho_cpd = band.centre_cycles_per_pixel * ppd;
+                let ratio = LuminanceRatio::new(config.csf, rho_cpd, &conditions(mean_luminance));
+                base.iter().zip(&adaptation.values).map(|(&b, &la)| (b * ratio.at(f64::from(la))) as f32).collect()
+            } else {
+                base.iter().map(|&b| b as f32).collect()
+            };
+            Coarse { width: adaptation.width, height: adaptation.height, values }
         })
         .collect();
 
     // Step 2: one forward FFT for both images, weighted by the CSF at the mean luminance.
     plan.levels[0].fft.forward(spectrum, &mut ws.channel);
     let table = CsfTable::new(config.csf, conditions(mean_luminance), 0.75 * ppd);
-    let (pw, ph) = (plan.pw, plan.ph);
-    let norm = 1.0 / (pw * ph) as f32;
-    let fy2: Vec<f32> = (0..ph).map(|ky| (super::plan::signed(ky, ph) as f32 / ph as f32).powi(2)).collect();
-    spectrum.par_chunks_mut(ph).enumerate().for_each(|(kx, col)| {
-        let fx2 = (super::plan::signed(kx, pw) as f32 / pw as f32).powi(2);
-        for (z, &fy2) in col.iter_mut().zip(&fy2) {
+    let norm = 1.0 / (plan.pw * plan.ph) as f32;
+    spectrum.par_chunks_mut(plan.ph).enumerate().for_each(|(kx, col)| {
+        let fx2 = plan.fx2(level0, kx);
+        for (z, &fy2) in col.iter_mut().zip(&level0.fy2) {
             let rho2 = fx2 + fy2;
             let cos4 = if rho2 > 0.0 { 1.0 - 8.0 * fx2 * fy2 / (rho2 * rho2) } else { 1.0 };
             *z *= table.sensitivity_f32(rho2.sqrt() * ppd as f32, cos4) * norm;
@@ -172,10 +176,7 @@ const RATIO_LOG_MAX: f64 = 6.0;
 const RATIO_STEPS: usize = 500;
 
 impl LuminanceRatio {
-    fn new(csf: CsfModel, rho_cpd: f64, at_mean: &CsfConditions, adaptation: Adaptation) -> Self {
-        if adaptation != Adaptation::Local {
-            return Self { values: vec![1.0; 2] };
-        }
+    fn new(csf: CsfModel, rho_cpd: f64, at_mean: &CsfConditions) -> Self {
         let reference = csf.sensitivity(rho_cpd, 0.0, at_mean).max(1e-12);
         let values = (0..=RATIO_STEPS)
             .map(|i| {
@@ -188,9 +189,6 @@ impl LuminanceRatio {
     }
 
     fn at(&self, l: f64) -> f64 {
-        if self.values.len() == 2 {
-            return 1.0;
-        }
         let x = ((l.max(1e-12).log10() - RATIO_LOG_MIN) / (RATIO_LOG_MAX - RATIO_LOG_MIN) * RATIO_STEPS as f64)
             .clamp(0.0, RATIO_STEPS as f64);
         let i = (x as usize).min(RATIO_STEPS - 1);

@@ -68,7 +68,7 @@ pub(crate) struct Level {
     pub d: usize,
     pub fft: Fft2,
     /// `fy²` (cycles/pixel of the full grid, squared) for each column bin ky.
-    fy2: Vec<f32>,
+    pub fy2: Vec<f32>,
     /// Bilinear sampling of coarse maps on this level's grid.
     pub axis_x: Axis,
     pub axis_y: Axis,
@@ -240,7 +240,7 @@ impl Plan {
     }
 
     /// `fx²` (cycles/pixel of the full grid, squared) of spectrum row kx of `level`.
-    fn fx2(&self, level: &Level, kx: usize) -> f32 {
+    pub fn fx2(&self, level: &Level, kx: usize) -> f32 {
         (signed(kx, level.fft.width) as f32 / self.pw as f32).powi(2)
     }
 
@@ -275,22 +275,18 @@ impl Plan {
         let band = &self.bands[channel.band];
         let level = &self.levels[band.level];
         let fx2 = self.fx2(level, kx);
-        let (own, below) = match channel.channel.orientation {
-            Some(l) => (l, (l + self.orientations - 1) % self.orientations),
-            None => (usize::MAX, usize::MAX),
-        };
+        // Fan l is the lower fan of its own bins and the upper fan of fan l − 1's.
+        let fans = channel.channel.orientation.map(|l| (l, (l + self.orientations - 1) % self.orientations));
         for (ky, o) in out.iter_mut().enumerate() {
             let Some(src) = self.source(level, kx, ky) else {
                 *o = Complex32::default();
                 continue;
             };
-            let radial = band.radial_at((fx2 + level.fy2[ky]).sqrt());
-            let weight = if own == usize::MAX {
-                radial
-            } else {
+            let mut weight = band.radial_at((fx2 + level.fy2[ky]).sqrt());
+            if let Some((own, below)) = fans {
                 let (lo, w) = self.fan(src);
-                radial * (if lo == own { w.sqrt() } else { 0.0 } + if lo == below { (1.0 - w).sqrt() } else { 0.0 })
-            };
+                weight *= if lo == own { w.sqrt() } else { 0.0 } + if lo == below { (1.0 - w).sqrt() } else { 0.0 };
+            }
             *o = spectrum[src] * weight;
         }
     }
@@ -392,7 +388,7 @@ fn mirror(i: isize, n: usize) -> usize {
 }
 
 /// The signed frequency of DFT bin `k` of `n`.
-pub(crate) fn signed(k: usize, n: usize) -> isize {
+fn signed(k: usize, n: usize) -> isize {
     if k <= n / 2 { k as isize } else { k as isize - n as isize }
 }
 
