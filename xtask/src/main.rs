@@ -5,6 +5,7 @@
 //! - `validate [--quick] [--merl FILE]`: runs the validation cases and writes the report.
 
 mod gltf_writer;
+mod peers;
 mod scenes;
 mod validate;
 

@@ -8,7 +8,8 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use jnd_validation::modelfest;
-use jnd_validation::report::{modelfest_table, results_table, study_table, write_report};
+use jnd_validation::noise::{self, NoiseStudy};
+use jnd_validation::report::{Report, modelfest_table, noise_section, results_table, study_table, write_report};
 use jnd_validation::{Effort, Outcome, all_cases, discretisation_study};
 
 pub fn run(root: &Path, args: &[String]) -> Result<()> {
@@ -64,13 +65,26 @@ pub fn run(root: &Path, args: &[String]) -> Result<()> {
         fit.offset_db,
         fit_started.elapsed().as_secs_f64()
     );
+    // The noise study renders 4096 spp and runs both peers: full runs only (a small series is
+    // a unit test of jnd-validation).
+    let noise = if quick { None } else { Some(noise_study(&effort)?) };
     let mode = if quick { "quick" } else { "full" };
     let dir = root.join("target/validation");
-    let report = write_report(&dir, &outcomes, &study, Some(&fit), &format!("jnd validation report ({mode} run)"))?;
+    let title = format!("jnd validation report ({mode} run)");
+    let report = write_report(
+        &dir,
+        &Report {
+            title: &title,
+            outcomes: &outcomes,
+            discretisation: &study,
+            modelfest: Some(&fit),
+            noise: noise.as_ref(),
+        },
+    )?;
     println!("wrote {} in {:.0} s", report.display(), started.elapsed().as_secs_f64());
     if !quick {
         let docs = root.join("docs/validation.md");
-        std::fs::write(&docs, validation_doc(&outcomes, &study, &fit))
+        std::fs::write(&docs, validation_doc(&outcomes, &study, &fit, noise.as_ref()))
             .with_context(|| format!("writing {}", docs.display()))?;
         println!("wrote {}", docs.display());
     }
@@ -84,14 +98,48 @@ pub fn run(root: &Path, args: &[String]) -> Result<()> {
     if !modelfest::passes(&fit, quick) {
         failed.push("modelfest");
     }
+    if noise.as_ref().is_some_and(|n| !n.passes()) {
+        failed.push("noise");
+    }
     if !failed.is_empty() {
         bail!("out of tolerance: {}", failed.join(", "));
     }
     Ok(())
 }
 
+/// The VDP, FLIP and ColorVideoVDP on the Cornell box's final pass at 1 … 256 spp, under
+/// the image's default viewing and at twice and four times its pixels per degree.
+fn noise_study(effort: &Effort) -> Result<NoiseStudy> {
+    let started = Instant::now();
+    let series = noise::render_series(effort, noise::IMAGE_SIZE, &noise::SERIES_SPP, noise::REFERENCE_SPP)?;
+    let n = noise::IMAGE_SIZE;
+    let ppd = jnd_hvs::ViewingConditions::default().pixels_per_degree(n, n);
+    let study =
+        noise::study(&series, &[&crate::peers::Flip, &crate::peers::ColorVideoVdp], &[ppd, 2.0 * ppd, 4.0 * ppd])?;
+    for v in &study.viewings {
+        let spearman: Vec<String> = v.spearman.iter().map(|r| format!("{r:+.3}")).collect();
+        println!(
+            "{:<22} {:>4}  {:5.1} ppd  % > 1 JND from {:.1} to {:.1}  Spearman {}  span {}",
+            "noise",
+            if v.passes() { "pass" } else { "FAIL" },
+            v.pixels_per_degree,
+            v.rows.first().map_or(0.0, |r| r.percent_above_threshold),
+            v.rows.last().map_or(0.0, |r| r.percent_above_threshold),
+            spearman.join(" "),
+            v.span_percent.map_or("n/a".to_owned(), |s| format!("{s:.1} points"))
+        );
+    }
+    println!("{:<22} ({:.1} s)", "noise", started.elapsed().as_secs_f64());
+    Ok(study)
+}
+
 /// `docs/validation.md`: what each case checks and the latest full results.
-fn validation_doc(outcomes: &[Outcome], study: &[jnd_validation::StudyRow], fit: &modelfest::Fit) -> String {
+fn validation_doc(
+    outcomes: &[Outcome],
+    study: &[jnd_validation::StudyRow],
+    fit: &modelfest::Fit,
+    noise: Option<&NoiseStudy>,
+) -> String {
     let mut md = String::from(
         "# Validation\n\n<!-- Written by `cargo xtask validate`; do not edit by hand. -->\n\n\
          Every case runs the lighting simulation as a user would (DEPT on the lighting mesh, then the sensor \
@@ -114,5 +162,8 @@ fn validation_doc(outcomes: &[Outcome], study: &[jnd_validation::StudyRow], fit:
         modelfest::TARGET_RMSE_DB,
         modelfest_table(fit)
     );
+    if let Some(noise) = noise {
+        let _ = write!(md, "\n## The VDP on rendering noise\n\n{}", noise_section(noise));
+    }
     md
 }

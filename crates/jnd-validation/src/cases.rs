@@ -220,12 +220,12 @@ pub fn all_cases() -> Vec<Case> {
     ]
 }
 
-fn load(effort: &Effort, name: &str) -> Result<Scene, ValidationError> {
+pub(crate) fn load(effort: &Effort, name: &str) -> Result<Scene, ValidationError> {
     Ok(Scene::load(&effort.scenes.join(name))?)
 }
 
 /// Runs DEPT on `scene` and returns the mesh.
-fn solve(
+pub(crate) fn solve(
     scene: &Scene,
     h: f32,
     photons: u64,

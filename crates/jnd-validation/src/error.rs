@@ -24,6 +24,14 @@ pub enum ValidationError {
     /// The visual model refused a comparison.
     #[error(transparent)]
     Metric(#[from] jnd_hvs::VdpError),
+    /// A peer metric failed on a pair.
+    #[error("peer metric {peer}: {reason}")]
+    Peer {
+        /// The peer's name.
+        peer: String,
+        /// What it said.
+        reason: String,
+    },
     /// A MERL file could not be read.
     #[error("{}: {reason}", path.display())]
     Merl {

@@ -5,6 +5,7 @@ pub mod analytic;
 pub mod cases;
 mod error;
 pub mod modelfest;
+pub mod noise;
 pub mod report;
 pub mod summary;
 

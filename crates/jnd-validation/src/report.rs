@@ -9,6 +9,7 @@ use plotters::prelude::*;
 
 use crate::ValidationError;
 use crate::cases::{CaseResult, Outcome, StudyRow};
+use crate::noise::{self, NoiseStudy};
 
 /// One row of the summary table, as written and as parsed back.
 #[derive(Debug, Clone, PartialEq)]
@@ -98,17 +99,27 @@ pub fn study_table(rows: &[StudyRow]) -> String {
     out
 }
 
+/// What a report holds: the cases and whichever studies were run.
+#[derive(Debug, Clone, Copy)]
+pub struct Report<'a> {
+    /// The report's heading.
+    pub title: &'a str,
+    /// The validation cases.
+    pub outcomes: &'a [Outcome],
+    /// The discretisation study (empty when not run).
+    pub discretisation: &'a [StudyRow],
+    /// The ModelFest fit.
+    pub modelfest: Option<&'a crate::modelfest::Fit>,
+    /// The rendering-noise study.
+    pub noise: Option<&'a NoiseStudy>,
+}
+
 /// Writes `report.md` and its plots into `dir` (created if missing); returns the report's path.
 ///
 /// # Errors
 /// When a file cannot be written or a plot drawn.
-pub fn write_report(
-    dir: &Path,
-    outcomes: &[Outcome],
-    study: &[StudyRow],
-    modelfest: Option<&crate::modelfest::Fit>,
-    title: &str,
-) -> Result<PathBuf, ValidationError> {
+pub fn write_report(dir: &Path, report: &Report<'_>) -> Result<PathBuf, ValidationError> {
+    let Report { title, outcomes, discretisation: study, modelfest, noise } = *report;
     std::fs::create_dir_all(dir).map_err(|source| ValidationError::Write { path: dir.into(), source })?;
     let mut md = format!("# {title}\n\n## Summary\n\n{}\n", results_table(outcomes));
     let all_errors: Vec<f64> = outcomes
@@ -169,6 +180,14 @@ pub fn write_report(
             modelfest_table(fit)
         );
     }
+    if let Some(noise) = noise {
+        plot(&dir.join("noise.svg"), |p| noise_plot(p, noise))?;
+        let _ = write!(
+            md,
+            "## The VDP on rendering noise\n\n{}\n![The VDP against samples per pixel](noise.svg)\n",
+            noise_section(noise)
+        );
+    }
     let path = dir.join("report.md");
     jnd_image::write_bytes_atomically(&path, md.as_bytes())?;
     Ok(path)
@@ -193,6 +212,116 @@ pub fn modelfest_table(fit: &crate::modelfest::Fit) -> String {
         );
     }
     md
+}
+
+/// The noise study in Markdown: what it is, then one table per viewing condition with its
+/// verdict.
+pub fn noise_section(study: &NoiseStudy) -> String {
+    let mut md = format!(
+        "The Cornell box's final pass at 1 … 256 samples per pixel over one lighting mesh, against {} spp, \
+         {}² pixels, judged as displayed (Tumblin–Rushmeier, 100 cd/m² display) under three viewing conditions. \
+         Peers: {}, oriented so that larger is more visible; each peer's verdicts are anchored on its own scores for \
+         the ModelFest Gabors 1–10 at their measured thresholds (invisible below the median) and at four times them \
+         (clearly visible above the median). Passing needs the pooled JND to fall strictly, a \
+         Spearman correlation of at least {} in magnitude with every peer, and, where the series holds both, a fall \
+         of at least {} percentage points in the share of pixels above one JND between the last spp every peer \
+         calls clearly visible and the first every peer calls invisible.\n\n",
+        noise::REFERENCE_SPP,
+        noise::IMAGE_SIZE,
+        study
+            .peers
+            .iter()
+            .zip(&study.anchors)
+            .map(|(p, a)| format!(
+                "{p} (invisible below {:.4}, clearly visible above {:.4})",
+                a.invisible_below, a.clearly_visible_above
+            ))
+            .collect::<Vec<_>>()
+            .join(", "),
+        noise::MIN_SPEARMAN,
+        noise::MIN_SPAN_PERCENT
+    );
+    for v in &study.viewings {
+        let _ = write!(
+            md,
+            "### {:.1} pixels per degree\n\n| spp | % pixels > 1 JND | pooled JND | P (whole image) |",
+            v.pixels_per_degree
+        );
+        for p in &study.peers {
+            let _ = write!(md, " {p} |");
+        }
+        md.push_str("\n|---:|---:|---:|---:|");
+        md.push_str(&"---:|".repeat(study.peers.len()));
+        md.push('\n');
+        for r in &v.rows {
+            let _ = write!(
+                md,
+                "| {} | {:.2} | {:.3} | {:.3} |",
+                r.spp, r.percent_above_threshold, r.pooled_jnd, r.detection_probability
+            );
+            for s in &r.peers {
+                let _ = write!(md, " {s:.4} |");
+            }
+            md.push('\n');
+        }
+        let spearman: Vec<String> = study.peers.iter().zip(&v.spearman).map(|(p, r)| format!("{p} {r:+.3}")).collect();
+        let spp = |s: Option<u32>| s.map_or("none in the series".to_owned(), |s| s.to_string());
+        let _ = write!(
+            md,
+            "\nPooled JND strictly falling: {}. Spearman: {}. Clearly visible to every peer up to: {}; invisible to \
+             every peer from: {}; span {}. **{}**\n\n",
+            if v.strictly_falling { "yes" } else { "no" },
+            if spearman.is_empty() { "no peers".to_owned() } else { spearman.join(", ") },
+            spp(v.clearly_visible_spp),
+            spp(v.invisible_spp),
+            v.span_percent.map_or("not applicable".to_owned(), |s| format!("{s:.1} points")),
+            if v.passes() { "pass" } else { "FAIL" }
+        );
+    }
+    md
+}
+
+fn noise_plot(path: &Path, study: &NoiseStudy) -> PlotResult {
+    let root = SVGBackend::new(path, (960, 400)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let (left, right) = root.split_horizontally(480);
+    let spp_range = (0.7f64..400.0).log_scale();
+    let colours = [BLUE, RED, GREEN, MAGENTA];
+    let mut share = ChartBuilder::on(&left)
+        .caption("pixels above one JND", ("sans-serif", 16))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(48)
+        .build_cartesian_2d(spp_range.clone(), 0.0..100.0)?;
+    share.configure_mesh().x_desc("samples per pixel").y_desc("% of pixels").draw()?;
+    let jnds = study.viewings.iter().flat_map(|v| v.rows.iter().map(|r| r.pooled_jnd)).filter(|j| *j > 0.0);
+    let (lo, hi) = jnds.fold((f64::INFINITY, 0.0f64), |(a, b), j| (a.min(j), b.max(j)));
+    let mut pooled = ChartBuilder::on(&right)
+        .caption("pooled difference", ("sans-serif", 16))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(56)
+        .build_cartesian_2d(spp_range, ((0.5 * lo).min(0.5)..(2.0 * hi).max(2.0)).log_scale())?;
+    pooled.configure_mesh().x_desc("samples per pixel").y_desc("JND").draw()?;
+    for (v, colour) in study.viewings.iter().zip(colours.iter().cycle()) {
+        let label = format!("{:.1} ppd", v.pixels_per_degree);
+        let points: Vec<(f64, f64)> = v.rows.iter().map(|r| (f64::from(r.spp), r.percent_above_threshold)).collect();
+        share
+            .draw_series(LineSeries::new(points, colour.stroke_width(2)))?
+            .label(label.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], *colour));
+        let points: Vec<(f64, f64)> =
+            v.rows.iter().filter(|r| r.pooled_jnd > 0.0).map(|r| (f64::from(r.spp), r.pooled_jnd)).collect();
+        pooled
+            .draw_series(LineSeries::new(points, colour.stroke_width(2)))?
+            .label(label)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], *colour));
+    }
+    pooled.draw_series(LineSeries::new([(0.7, 1.0), (400.0, 1.0)], BLACK.mix(0.4)))?;
+    share.configure_series_labels().background_style(WHITE).border_style(BLACK).draw()?;
+    pooled.configure_series_labels().background_style(WHITE).border_style(BLACK).draw()?;
+    root.present()?;
+    Ok(())
 }
 
 type PlotResult = Result<(), Box<dyn std::error::Error>>;

@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use jnd_validation::report::{parse_results_table, write_report};
+use jnd_validation::report::{Report, parse_results_table, write_report};
 use jnd_validation::{CaseResult, Effort, Outcome, PointResult, StudyRow, Summary, Tolerance, all_cases};
 
 fn synthetic(name: &str, pairs: &[(f64, f64)], tolerance: Tolerance) -> Outcome {
@@ -43,7 +43,11 @@ fn the_report_tables_read_back_as_written() {
             max_relative_error: 0.1,
         },
     ];
-    let path = write_report(dir.path(), &outcomes, &study, None, "test report").unwrap();
+    let path = write_report(
+        dir.path(),
+        &Report { title: "test report", outcomes: &outcomes, discretisation: &study, modelfest: None, noise: None },
+    )
+    .unwrap();
     let md = std::fs::read_to_string(&path).unwrap();
     let rows = parse_results_table(&md);
     assert_eq!(rows.len(), 3);

@@ -291,6 +291,7 @@ pub fn run(args: &Args, limits: &ReadLimits) -> Result<ExitCode, Failure> {
             "percent_above_95": s.percent_above_95,
             "max_probability": s.max_probability,
             "detection_probability": s.detection_probability,
+            "pooled_jnd": s.pooled_jnd,
             "seconds": seconds,
             "config": {
                 "tonemap": tonemap,
@@ -320,7 +321,10 @@ pub fn run(args: &Args, limits: &ReadLimits) -> Result<ExitCode, Failure> {
         );
         println!("  P > 0.75   (1 JND): {:8.3} % of pixels", s.percent_above_threshold);
         println!("  P > 0.9375 (2 JND): {:8.3} % of pixels", s.percent_above_2jnd);
-        println!("  max P: {:.4}   whole image: {:.4}   ({seconds:.3} s)", s.max_probability, s.detection_probability);
+        println!(
+            "  max P: {:.4}   whole image: P {:.4}, {:.3} JND   ({seconds:.3} s)",
+            s.max_probability, s.detection_probability, s.pooled_jnd
+        );
     }
     match args.fail_above {
         Some(limit) if s.percent_above_threshold > limit => {

@@ -182,6 +182,11 @@ pub struct VdpSummary {
     /// The probability that an observer free to look over the whole image sees a
     /// difference (pooling over all of it).
     pub detection_probability: f64,
+    /// The whole image's difference in JNDs: the response pooled over every pixel, 1 at the
+    /// threshold of an observer free to look everywhere (`detection_probability` =
+    /// `1 − exp(−pooled_jnd^3.5)`). It keeps falling as a difference shrinks where the
+    /// probabilities have saturated at 1.
+    pub pooled_jnd: f64,
 }
 
 /// A probability map and its summary.
@@ -275,6 +280,7 @@ impl Vdp {
             percent_above_95: share(0.95),
             max_probability: f64::from(probability.pixels().iter().copied().fold(0.0, f32::max)),
             detection_probability: pooled.detection_probability,
+            pooled_jnd: pooled.pooled_jnd,
         };
         Ok(VdpOutput { probability, summary })
     }

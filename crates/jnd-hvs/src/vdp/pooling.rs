@@ -18,7 +18,10 @@
 //! the probability that an observer looking at x sees a difference there. Its maximum is
 //! the probability for an observer who looks where the difference is most visible (as in a
 //! detection experiment), and [`VdpSummary::detection_probability`](super::VdpSummary)
-//! pools the whole image (an observer free to look everywhere). An aperture of 0 gives
+//! pools the whole image (an observer free to look everywhere): `P = 1 − exp(−Q_image^β)`
+//! with `Q_image` the sum taken over every pixel, reported as
+//! [`VdpSummary::pooled_jnd`](super::VdpSummary), the difference in JNDs, which unlike the
+//! probabilities does not saturate above threshold. An aperture of 0 gives
 //! Daly's per-pixel map, `P = 1 − exp(−d^β)`.
 //!
 //! Pixels whose two input luminances agree to 10⁻⁴ (relative above 1 cd/m², absolute below)
@@ -50,6 +53,7 @@ pub struct Pooling {
 pub(crate) struct Pooled {
     pub probability: GrayImage,
     pub detection_probability: f64,
+    pub pooled_jnd: f64,
 }
 
 /// Pools the per-pixel exponents `exponent` (`Σ_k |ΔC_k/T_e,k|^β`, image-sized) in place
@@ -77,13 +81,13 @@ pub(crate) fn pool(
         if aperture_px > 0.0 { 1.0 / (2.0 * std::f64::consts::PI * aperture_px * aperture_px) } else { 1.0 };
     let rows: Vec<f64> = exponent.par_chunks(w).map(|row| row.iter().map(|&v| f64::from(v)).sum()).collect();
     let whole = rows.iter().sum::<f64>() * pixel_share;
-    let to_probability = |v: f64| 1.0 - (-v.powf(BETA / pooling.exponent)).exp();
-    let detection_probability = to_probability(whole);
+    let pooled_jnd = whole.powf(1.0 / pooling.exponent);
+    let detection_probability = 1.0 - (-pooled_jnd.powf(BETA)).exp();
     if aperture_px > 0.0 {
         gaussian_blur(&mut exponent, w, h, aperture_px, Edges::Zero);
     }
     let back = (BETA / pooling.exponent) as f32;
     exponent.par_iter_mut().for_each(|v| *v = if *v > 0.0 { 1.0 - (-v.powf(back)).exp() } else { 0.0 });
     let probability = GrayImage::from_pixels(w, h, exponent).expect("the exponent map is image-sized");
-    Pooled { probability, detection_probability }
+    Pooled { probability, detection_probability, pooled_jnd }
 }
