@@ -58,6 +58,8 @@ pub(crate) struct Plan {
     /// Orientation pair of every bin of the full spectrum (transposed layout): fan index in
     /// the top 3 bits, the weight of that fan in the low 13 (the next fan has `1 − w`).
     fans: Vec<u16>,
+    /// `√(w)` for every stored fan weight `w`, so the orientation weights cost a lookup.
+    sqrt_fan_weight: Vec<f32>,
     orientations: usize,
     workspace: Mutex<Option<Workspace>>,
 }
@@ -82,6 +84,8 @@ pub(crate) struct BandPlan {
     pub band: Band,
     pub level: usize,
     radial: Vec<f32>,
+    /// The squared radii (cycles/pixel of the full grid) outside which `radial` is 0.
+    support2: (f32, f32),
     /// Centre of mass of the radial filter below Nyquist, cycles/pixel.
     pub centre_cycles_per_pixel: f64,
     /// σ (level pixels) of the phase-uncertainty low-pass: half amplitude at the band's
@@ -141,18 +145,26 @@ impl Plan {
             .collect();
         let orientations = decomposition.orientations();
         let fans = fan_table(decomposition, pw, ph);
+        let sqrt_fan_weight = (0..=FAN_WEIGHT_SCALE as u32).map(|q| (q as f32 / FAN_WEIGHT_SCALE).sqrt()).collect();
         let bands: Vec<BandPlan> = bands_wanted
             .into_iter()
             .enumerate()
             .map(|(index, band)| {
                 let d = decimation(band);
                 let level = used.iter().position(|&u| u == d).expect("decimation is in the level list");
-                let radial = (0..RADIAL_TABLE)
+                let radial: Vec<f32> = (0..RADIAL_TABLE)
                     .map(|i| {
                         let rho = f64::from(RADIAL_MAX) * i as f64 / (RADIAL_TABLE - 1) as f64;
                         decomposition.radial(band, rho).sqrt() as f32
                     })
                     .collect();
+                let step = RADIAL_MAX / (RADIAL_TABLE - 1) as f32;
+                let first = radial.iter().position(|&r| r > 0.0).unwrap_or(RADIAL_TABLE);
+                let last = radial.iter().rposition(|&r| r > 0.0).unwrap_or(0);
+                // One table step of margin on each side: `radial_at` interpolates.
+                let lo = first.saturating_sub(1) as f32 * step;
+                let hi = if last + 1 >= RADIAL_TABLE { f32::INFINITY } else { (last + 1) as f32 * step };
+                let support2 = (lo * lo, hi * hi);
                 let (mut moment, mut mass) = (0.0, 0.0);
                 for i in 0..1000 {
                     let rho = 0.5 * (i as f64 + 0.5) / 1000.0;
@@ -170,6 +182,7 @@ impl Plan {
                     band,
                     level,
                     radial,
+                    support2,
                     centre_cycles_per_pixel: moment / mass,
                     phase_uncertainty_sigma: sigma,
                 }
@@ -186,6 +199,7 @@ impl Plan {
             bands,
             channels: Vec::new(),
             fans,
+            sqrt_fan_weight,
             orientations,
             workspace: Mutex::new(None),
         };
@@ -259,11 +273,26 @@ impl Plan {
         Some(sx.rem_euclid(self.pw as isize) as usize * self.ph + sy.rem_euclid(self.ph as isize) as usize)
     }
 
-    /// Orientation pair of full-spectrum bin `src`.
-    #[inline]
+    /// Orientation pair of full-spectrum bin `src`: the lower fan and its weight.
     fn fan(&self, src: usize) -> (usize, f32) {
         let packed = self.fans[src];
         (usize::from(packed >> FAN_WEIGHT_BITS), f32::from(packed & ((1 << FAN_WEIGHT_BITS) - 1)) / FAN_WEIGHT_SCALE)
+    }
+
+    /// The square root of the orientation weight of full-spectrum bin `src` for the
+    /// channel of fan `own` (whose upper neighbour in the bin's pair is fan `below`).
+    #[inline]
+    fn sqrt_orientation_weight(&self, src: usize, own: usize, below: usize) -> f32 {
+        let packed = self.fans[src];
+        let (lo, q) = (usize::from(packed >> FAN_WEIGHT_BITS), usize::from(packed & ((1 << FAN_WEIGHT_BITS) - 1)));
+        let top = FAN_WEIGHT_SCALE as usize;
+        if lo == own {
+            self.sqrt_fan_weight[q] + if lo == below { self.sqrt_fan_weight[top - q] } else { 0.0 }
+        } else if lo == below {
+            self.sqrt_fan_weight[top - q]
+        } else {
+            0.0
+        }
     }
 
     /// Writes row kx (all ky) of the channel's filtered spectrum on its level's grid: the
@@ -277,15 +306,27 @@ impl Plan {
         let fx2 = self.fx2(level, kx);
         // Fan l is the lower fan of its own bins and the upper fan of fan l − 1's.
         let fans = channel.channel.orientation.map(|l| (l, (l + self.orientations - 1) % self.orientations));
-        for (ky, o) in out.iter_mut().enumerate() {
-            let Some(src) = self.source(level, kx, ky) else {
+        let (lo2, hi2) = band.support2;
+        // The full spectrum's column of this row, and where the level's Nyquist bins lie
+        // (left empty).
+        let (qw, qh) = (level.fft.width, level.fft.height);
+        let sx = signed(kx, qw);
+        if level.d > 1 && 2 * sx.unsigned_abs() >= qw {
+            out.fill(Complex32::default());
+            return;
+        }
+        let column = sx.rem_euclid(self.pw as isize) as usize * self.ph;
+        for ((ky, o), &fy2) in out.iter_mut().enumerate().zip(&level.fy2) {
+            let rho2 = fx2 + fy2;
+            // Most bins of a level lie outside its band's annulus.
+            if rho2 < lo2 || rho2 > hi2 || (level.d > 1 && 2 * ky == qh) {
                 *o = Complex32::default();
                 continue;
-            };
-            let mut weight = band.radial_at((fx2 + level.fy2[ky]).sqrt());
+            }
+            let src = column + if 2 * ky < qh { ky } else { self.ph + ky - qh };
+            let mut weight = band.radial_at(rho2.sqrt());
             if let Some((own, below)) = fans {
-                let (lo, w) = self.fan(src);
-                weight *= if lo == own { w.sqrt() } else { 0.0 } + if lo == below { (1.0 - w).sqrt() } else { 0.0 };
+                weight *= self.sqrt_orientation_weight(src, own, below);
             }
             *o = spectrum[src] * weight;
         }
