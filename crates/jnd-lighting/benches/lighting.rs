@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use jnd_lighting::{Budget, Dept, DeptConfig, LightingMesh, RenderSettings, render};
+use jnd_lighting::{Dept, DeptConfig, LightingMesh, RenderSettings, render};
 use jnd_scene::Scene;
 
 fn scene(name: &str) -> Scene {
@@ -16,25 +16,27 @@ fn scene(name: &str) -> Scene {
 fn bench(c: &mut Criterion) {
     for name in ["cornell-box.gltf", "point-room.gltf"] {
         let scene = scene(name);
-        let mesh = LightingMesh::build(&scene, LightingMesh::default_element_size(&scene));
+        let mut mesh = LightingMesh::build(&scene, LightingMesh::default_element_size(&scene));
         let mut config = DeptConfig::for_mesh(&mesh, 1);
         config.photons_per_batch = 1 << 16;
 
         let mut group = c.benchmark_group(format!("dept/{name}"));
         group.throughput(Throughput::Elements(u64::from(config.photons_per_batch)));
         group.sample_size(10).measurement_time(Duration::from_secs(8));
-        let mut dept = Dept::new(&scene, mesh, config).unwrap();
-        group.bench_function("batch", |b| b.iter(|| dept.run_batch()));
+        let mut dept = Dept::new(&scene, &mesh, config).unwrap();
+        group.bench_function("batch", |b| b.iter(|| dept.run_batch(&mut mesh)));
         group.finish();
 
         // The final pass over a converged-enough mesh.
-        dept.run(Budget::Photons(1 << 20), |_, _| {});
+        while dept.batches() < 16 {
+            dept.run_batch(&mut mesh);
+        }
         let camera = scene.camera(None).unwrap();
         let settings = RenderSettings { width: 128, height: 128, samples_per_pixel: 4, seed: 1, max_depth: 8 };
         let mut group = c.benchmark_group(format!("final_pass/{name}"));
         group.throughput(Throughput::Elements((settings.width * settings.height) as u64 * 4));
         group.sample_size(10).measurement_time(Duration::from_secs(8));
-        group.bench_function("render", |b| b.iter(|| render(&scene, dept.mesh(), &camera, &settings)));
+        group.bench_function("render", |b| b.iter(|| render(&scene, &mesh, &camera, &settings)));
         group.finish();
     }
 }

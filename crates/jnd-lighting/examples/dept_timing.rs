@@ -12,7 +12,7 @@ fn main() {
     let path = PathBuf::from(std::env::args().nth(1).unwrap_or_else(|| "scenes/cornell-box.gltf".into()));
     let scene = Scene::load(&path).expect("a scene");
     let t = Instant::now();
-    let mesh = LightingMesh::build(&scene, LightingMesh::default_element_size(&scene));
+    let mut mesh = LightingMesh::build(&scene, LightingMesh::default_element_size(&scene));
     println!(
         "mesh: {} vertices, {} elements in {:.3} s",
         mesh.vertices().len(),
@@ -21,14 +21,15 @@ fn main() {
     );
     let config = DeptConfig::for_mesh(&mesh, 1);
     let t = Instant::now();
-    let mut dept = Dept::new(&scene, mesh, config).expect("lights");
+    let mut dept = Dept::new(&scene, &mesh, config).expect("lights");
     println!("neighbourhoods: {:.3} s", t.elapsed().as_secs_f64());
     for _ in 0..5 {
         let t = Instant::now();
-        let p = dept.run_batch();
+        dept.run_batch(&mut mesh);
         let total = t.elapsed().as_secs_f64();
         let t = Instant::now();
-        dept.update_vertices();
-        println!("batch {}: {:.3} s, of which the vertex update {:.3} s", p.batches, total, t.elapsed().as_secs_f64());
+        dept.update_vertices(&mut mesh);
+        let update = t.elapsed().as_secs_f64();
+        println!("batch {}: {total:.3} s, then a vertex update alone {update:.3} s", dept.batches());
     }
 }

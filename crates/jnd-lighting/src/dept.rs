@@ -23,8 +23,6 @@
 //! result does not depend on the number of threads; it depends on time only through how
 //! many batches a time budget allows.
 
-use std::time::{Duration, Instant};
-
 use glam::Vec3;
 use jnd_image::{Rgb, luminance};
 use jnd_scene::{Light, Material, Photon, Ray, Scene};
@@ -34,7 +32,8 @@ use rayon::prelude::*;
 
 use crate::LightingError;
 use crate::density::{Buckets, DensityFilter, Neighbourhoods};
-use crate::mesh::LightingMesh;
+use crate::mesh::{LightingMesh, Split};
+use crate::solver::{Components, LightingMethod, StepReport};
 
 /// Photons per random stream.
 pub const CHUNK_PHOTONS: u32 = 4096;
@@ -63,77 +62,6 @@ impl DeptConfig {
             filter: DensityFilter::for_element_size(mesh.element_size()),
         }
     }
-}
-
-/// When to stop photon tracing.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Budget {
-    /// After this many photons (rounded up to whole batches).
-    Photons(u64),
-    /// After the batch that crosses this much tracing time.
-    Time(Duration),
-    /// When the relative RMS error of the indirect solution falls below `relative_error`,
-    /// or after `time`, whichever comes first.
-    Energy {
-        /// Relative RMS error to reach.
-        relative_error: f32,
-        /// Time limit.
-        time: Duration,
-    },
-}
-
-impl Budget {
-    /// Why to stop now, if the budget is spent at `progress`.
-    pub fn spent(&self, progress: &Progress) -> Option<StopReason> {
-        match *self {
-            Self::Photons(n) => (progress.photons >= n).then_some(StopReason::Photons),
-            Self::Time(t) => (progress.elapsed >= t).then_some(StopReason::Time),
-            Self::Energy { relative_error, time } => {
-                if progress.indirect_relative_error <= relative_error {
-                    Some(StopReason::Energy)
-                } else {
-                    (progress.elapsed >= time).then_some(StopReason::Time)
-                }
-            }
-        }
-    }
-}
-
-/// Why tracing stopped.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum StopReason {
-    /// The photon budget was spent.
-    Photons,
-    /// The time limit was reached.
-    Time,
-    /// The indirect solution reached its target error.
-    Energy,
-}
-
-impl StopReason {
-    /// The name used in reports: `photons`, `time`, `energy`.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Self::Photons => "photons",
-            Self::Time => "time",
-            Self::Energy => "energy",
-        }
-    }
-}
-
-/// The state after a batch.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Progress {
-    /// Batches traced.
-    pub batches: u64,
-    /// Photons traced.
-    pub photons: u64,
-    /// Tracing and estimation time so far (not counting the caller's work between batches).
-    pub elapsed: Duration,
-    /// RMS error of the indirect illuminance over the mesh (lux); infinite before two batches.
-    pub indirect_rms_error: f32,
-    /// That error relative to the mean indirect illuminance.
-    pub indirect_relative_error: f32,
 }
 
 /// Per-element sums over batches of one kind of bucket.
@@ -175,6 +103,38 @@ impl Accumulator {
             let y = f64::from(luminance(b.map(|x| x as f32)));
             self.sum_sq[e] += y * y;
             self.photons[e] += std::mem::take(&mut self.batch_photons[e]);
+        }
+    }
+
+    /// Gives each new child a share of its parent's sums in proportion to its area (the
+    /// photons spread evenly over the parent), and empties the parent, which no longer
+    /// receives photons.
+    fn follow_splits(&mut self, mesh: &LightingMesh, splits: &[Split]) {
+        let n = mesh.elements().len();
+        self.sum.resize(n, [0.0; 3]);
+        self.sum_sq.resize(n, 0.0);
+        self.photons.resize(n, 0);
+        self.batch.resize(n, [0.0; 3]);
+        self.batch_photons.resize(n, 0);
+        for split in splits {
+            let p = split.parent as usize;
+            let parent_area = f64::from(mesh.elements()[p].area).max(f64::MIN_POSITIVE);
+            let (sum, sum_sq, photons) = (self.sum[p], self.sum_sq[p], self.photons[p]);
+            let mut given = 0;
+            for (k, &c) in split.children.iter().enumerate() {
+                let share = f64::from(mesh.elements()[c as usize].area) / parent_area;
+                let c = c as usize;
+                self.sum[c] = sum.map(|x| x * share);
+                self.sum_sq[c] = sum_sq * share * share;
+                // Whole photons, the remainder to the last child, so the count is kept.
+                let count = if k == 3 { photons - given } else { (photons as f64 * share).round() as u64 };
+                let count = count.min(photons - given);
+                self.photons[c] = count;
+                given += count;
+            }
+            self.sum[p] = [0.0; 3];
+            self.sum_sq[p] = 0.0;
+            self.photons[p] = 0;
         }
     }
 
@@ -267,52 +227,53 @@ struct Deposit {
     flux: Rgb,
 }
 
-/// The photon tracer and its solution on the mesh.
+/// The photon tracer: DDEPT and IDEPT, writing the direct and indirect components of the
+/// mesh it traces onto (both by default, the indirect one alone when another method owns
+/// the direct one).
 #[derive(Debug)]
 pub struct Dept<'s> {
     scene: &'s Scene,
-    mesh: LightingMesh,
     config: DeptConfig,
+    writes: Components,
     emitters: Emitters,
     neighbourhoods: Neighbourhoods,
     direct: Accumulator,
     indirect: Accumulator,
     batches: u64,
-    elapsed: Duration,
     errors: (f32, f32),
 }
 
 impl<'s> Dept<'s> {
-    /// A tracer for `scene` storing its solution on `mesh`.
+    /// A tracer for `scene` depositing onto `mesh`, writing both components.
     ///
     /// # Errors
     /// [`LightingError::NoLights`] when no light in the scene emits.
-    pub fn new(scene: &'s Scene, mesh: LightingMesh, config: DeptConfig) -> Result<Self, LightingError> {
+    pub fn new(scene: &'s Scene, mesh: &LightingMesh, config: DeptConfig) -> Result<Self, LightingError> {
         let emitters = Emitters::new(scene)?;
-        let neighbourhoods = Neighbourhoods::new(&mesh, config.filter.max_radius);
+        let neighbourhoods = Neighbourhoods::new(mesh, config.filter.max_radius);
         let elements = mesh.elements().len();
         Ok(Self {
             scene,
-            mesh,
             config,
+            writes: Components::BOTH,
             emitters,
             neighbourhoods,
             direct: Accumulator::new(elements),
             indirect: Accumulator::new(elements),
             batches: 0,
-            elapsed: Duration::ZERO,
             errors: (f32::INFINITY, f32::INFINITY),
         })
     }
 
-    /// The mesh with the current estimate at its vertices.
-    pub fn mesh(&self) -> &LightingMesh {
-        &self.mesh
+    /// The tracer writing only `writes` (IDEPT alone is `Components::INDIRECT`).
+    pub fn writing(mut self, writes: Components) -> Self {
+        self.writes = writes;
+        self
     }
 
-    /// The mesh, giving up the tracer.
-    pub fn into_mesh(self) -> LightingMesh {
-        self.mesh
+    /// Hands a component over to another method, or takes it back.
+    pub fn set_writes(&mut self, writes: Components) {
+        self.writes = writes;
     }
 
     /// The parameters.
@@ -320,15 +281,9 @@ impl<'s> Dept<'s> {
         &self.config
     }
 
-    /// The state after the last batch.
-    pub fn progress(&self) -> Progress {
-        Progress {
-            batches: self.batches,
-            photons: self.batches * u64::from(self.config.photons_per_batch),
-            elapsed: self.elapsed,
-            indirect_rms_error: self.errors.0,
-            indirect_relative_error: self.errors.1,
-        }
+    /// Batches traced.
+    pub fn batches(&self) -> u64 {
+        self.batches
     }
 
     /// Luminous flux (lm) in all DDEPT and all IDEPT buckets: what the surfaces received,
@@ -339,13 +294,14 @@ impl<'s> Dept<'s> {
         (total(&self.direct), total(&self.indirect))
     }
 
-    /// Traces one batch and updates the vertices.
-    pub fn run_batch(&mut self) -> Progress {
-        let start = Instant::now();
+    /// Traces one batch onto `mesh` and updates the components it writes; returns the
+    /// photons traced.
+    pub fn run_batch(&mut self, mesh: &mut LightingMesh) -> u64 {
         let batch = self.batches;
         let n = self.config.photons_per_batch;
         let chunks = n.div_ceil(CHUNK_PHOTONS);
         let scale = 1.0 / n as f32;
+        let target: &LightingMesh = mesh;
         let deposits: Vec<Vec<Deposit>> = (0..chunks)
             .into_par_iter()
             .map(|chunk| {
@@ -356,7 +312,7 @@ impl<'s> Dept<'s> {
                     let u = [rng.random(), rng.random(), rng.random(), rng.random(), rng.random()];
                     if let Some(photon) = self.emitters.emit(self.scene, u) {
                         let photon = Photon { flux: photon.flux.map(|f| f * scale), ..photon };
-                        trace(self.scene, &self.mesh, photon, self.config.max_bounces, &mut rng, &mut out);
+                        trace(self.scene, target, photon, self.config.max_bounces, &mut rng, &mut out);
                     }
                 }
                 out
@@ -368,73 +324,92 @@ impl<'s> Dept<'s> {
         self.direct.close_batch();
         self.indirect.close_batch();
         self.batches += 1;
-        self.update_vertices();
-        self.elapsed += start.elapsed();
-        self.progress()
+        self.update_vertices(mesh);
+        u64::from(n)
     }
 
-    /// Runs batches until the budget is spent, calling `after_batch` after each.
-    pub fn run(&mut self, budget: Budget, mut after_batch: impl FnMut(&Self, &Progress)) -> StopReason {
-        loop {
-            let progress = self.run_batch();
-            after_batch(self, &progress);
-            if let Some(reason) = budget.spent(&progress) {
-                return reason;
-            }
+    /// Recomputes the estimates of the components it writes from the buckets (each batch
+    /// ends with it).
+    pub fn update_vertices(&mut self, mesh: &mut LightingMesh) {
+        if !self.neighbourhoods.matches(mesh) {
+            self.neighbourhoods = Neighbourhoods::new(mesh, self.config.filter.max_radius);
         }
-    }
-
-    /// Recomputes the vertex estimates from the buckets (each batch ends with it).
-    pub fn update_vertices(&mut self) {
-        if !self.neighbourhoods.matches(&self.mesh) {
-            self.neighbourhoods = Neighbourhoods::new(&self.mesh, self.config.filter.max_radius);
-        }
-        let (dm, dv) = self.direct.mean_and_variance(self.batches);
-        let (im, iv) = self.indirect.mean_and_variance(self.batches);
         let filter = &self.config.filter;
-        let direct = self.neighbourhoods.estimate(
-            &self.mesh,
-            Buckets { flux: &dm, photons: &self.direct.photons, variance: &dv },
-            filter,
-        );
-        let indirect = self.neighbourhoods.estimate(
-            &self.mesh,
-            Buckets { flux: &im, photons: &self.indirect.photons, variance: &iv },
-            filter,
-        );
-        for ((s, d), i) in self.mesh.illuminance_mut().iter_mut().zip(direct).zip(indirect) {
-            s.direct = d;
-            s.indirect = i;
-        }
-        self.errors = self.indirect_error();
-    }
-
-    /// Area-weighted RMS error of the vertices' indirect estimates, absolute and relative.
-    fn indirect_error(&self) -> (f32, f32) {
-        if self.batches < 2 {
-            return (f32::INFINITY, f32::INFINITY);
-        }
-        let (mut var, mut mean, mut area) = (0.0f64, 0.0f64, 0.0f64);
-        let values = self.mesh.illuminance();
-        for (_, e) in self.mesh.leaves() {
-            let a = f64::from(e.area) / 3.0;
-            for &v in &e.vertices {
-                let s = &values[v as usize].indirect;
-                var += a * f64::from(s.variance);
-                mean += a * f64::from(luminance(s.lux));
-                area += a;
+        let estimate = |a: &Accumulator, batches: u64| {
+            let (mean, variance) = a.mean_and_variance(batches);
+            self.neighbourhoods.estimate(
+                mesh,
+                Buckets { flux: &mean, photons: &a.photons, variance: &variance },
+                filter,
+            )
+        };
+        let direct = self.writes.direct.then(|| estimate(&self.direct, self.batches));
+        let indirect = estimate(&self.indirect, self.batches);
+        self.errors = indirect_error(mesh, &indirect);
+        let values = mesh.illuminance_mut();
+        if let Some(direct) = direct {
+            for (s, d) in values.iter_mut().zip(direct) {
+                s.direct = d;
             }
         }
-        let rms = (var / area).sqrt();
-        let relative = if mean > 0.0 {
-            rms / (mean / area)
-        } else if rms == 0.0 {
-            0.0
-        } else {
-            f64::INFINITY
-        };
-        (rms as f32, relative as f32)
+        if self.writes.indirect {
+            for (s, i) in values.iter_mut().zip(indirect) {
+                s.indirect = i;
+            }
+        }
     }
+
+    /// The RMS error of the indirect estimate after the last batch, absolute (lux) and
+    /// relative; infinite before two batches.
+    pub fn indirect_rms_error(&self) -> (f32, f32) {
+        if self.batches < 2 { (f32::INFINITY, f32::INFINITY) } else { self.errors }
+    }
+}
+
+impl LightingMethod for Dept<'_> {
+    fn name(&self) -> &'static str {
+        if self.writes.direct { "dept" } else { "idept" }
+    }
+
+    fn writes(&self) -> Components {
+        self.writes
+    }
+
+    fn step(&mut self, mesh: &mut LightingMesh) -> StepReport {
+        StepReport { photons: self.run_batch(mesh), ..StepReport::default() }
+    }
+
+    fn follow_splits(&mut self, mesh: &LightingMesh, splits: &[Split]) {
+        self.direct.follow_splits(mesh, splits);
+        self.indirect.follow_splits(mesh, splits);
+    }
+
+    fn indirect_error(&self) -> Option<(f32, f32)> {
+        Some(self.indirect_rms_error())
+    }
+}
+
+/// Area-weighted RMS error of the vertices' indirect estimates, absolute and relative.
+fn indirect_error(mesh: &LightingMesh, indirect: &[crate::mesh::Estimate]) -> (f32, f32) {
+    let (mut var, mut mean, mut area) = (0.0f64, 0.0f64, 0.0f64);
+    for (_, e) in mesh.leaves() {
+        let a = f64::from(e.area) / 3.0;
+        for &v in &e.vertices {
+            let s = &indirect[v as usize];
+            var += a * f64::from(s.variance);
+            mean += a * f64::from(luminance(s.lux));
+            area += a;
+        }
+    }
+    let rms = (var / area).sqrt();
+    let relative = if mean > 0.0 {
+        rms / (mean / area)
+    } else if rms == 0.0 {
+        0.0
+    } else {
+        f64::INFINITY
+    };
+    (rms as f32, relative as f32)
 }
 
 /// The PCG state for a user's seed (SplitMix64 spreads small seeds over the state).

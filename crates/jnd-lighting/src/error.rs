@@ -6,6 +6,9 @@ pub enum LightingError {
     /// Nothing in the scene emits light.
     #[error("the scene has no light sources (no light with positive intensity and no emissive surface)")]
     NoLights,
+    /// A schedule in which two methods write the same component.
+    #[error("invalid method schedule: {0}")]
+    Schedule(String),
     /// A sensor file that cannot be read as sensors.
     #[error("line {line}: {reason}")]
     Points {

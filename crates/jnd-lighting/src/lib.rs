@@ -10,9 +10,15 @@ pub mod final_pass;
 pub mod mesh;
 pub mod sensors;
 mod shading;
+pub mod solver;
+pub mod stop;
 
-pub use crate::dept::{Budget, Dept, DeptConfig, Progress, StopReason};
+pub use crate::dept::{Dept, DeptConfig};
 pub use crate::error::LightingError;
 pub use crate::final_pass::{RenderSettings, Rendering, render, render_preview};
-pub use crate::mesh::{Estimate, Illuminance, LightingMesh, VertexIlluminance};
+pub use crate::mesh::{Estimate, Illuminance, LightingMesh, Split, VertexIlluminance};
 pub use crate::sensors::{Reading, Sensor, SensorSettings, parse_points, read_sensors, readings_csv};
+pub use crate::solver::{
+    Components, Halt, LightingMethod, Method, Observation, Progress, Solver, SolverConfig, StepReport,
+};
+pub use crate::stop::{AnyOf, EnergyTarget, PhotonBudget, StopReason, StopRule, TimeLimit};

@@ -12,10 +12,20 @@
 //! a floor therefore never share a vertex, and no interpolation or filter carries light from
 //! one to the other. Surfaces are the connected components of welded elements.
 //!
-//! Elements can be split at their edge midpoints into four ([`LightingMesh::split`]): the
-//! new vertices receive the values interpolated along their edges, so the stored field does
-//! not change until a method refines it. This is the hook for adaptive subdivision (DDL);
-//! point location descends the split tree, so interpolation always uses the finest element.
+//! Elements can be split at their edge midpoints into four ([`LightingMesh::split_many`]):
+//! the new vertices receive the values interpolated along their edges, so the stored field
+//! does not change until a method refines it. This is the hook for adaptive subdivision
+//! (DDL); point location descends the split tree, so interpolation always uses the finest
+//! element. Each element knows its parent and level, and each split is reported as a
+//! [`Split`], so tables a method keeps per element (DEPT's photon buckets) can follow it.
+//!
+//! The refined mesh stays **conforming**: where a split element meets an unsplit neighbour,
+//! the midpoint on their shared edge is a *hanging vertex* of the neighbour's edge. Its
+//! values are constrained to the linear interpolation along that edge
+//! ([`LightingMesh::constrain_hanging_vertices`], which the solver applies after every
+//! update), so the interpolated field is continuous across every edge, with no crack where
+//! a fine element meets a coarse one. A vertex is free once every element along its edge is
+//! split.
 //!
 //! A Lambertian point of reflectance ρ under illuminance E has luminance `ρ E / π`.
 
@@ -94,6 +104,19 @@ pub struct Element {
     pub surface: u32,
     /// Its four children once split.
     pub children: Option<[u32; 4]>,
+    /// The element it was split from (`None` for the elements of the uniform mesh).
+    pub parent: Option<u32>,
+    /// Splits between it and the uniform mesh (0 for the uniform mesh's elements).
+    pub level: u8,
+}
+
+/// One element split into four, as [`LightingMesh::split_many`] reports it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Split {
+    /// The element split.
+    pub parent: u32,
+    /// Its children: corner 0, corner 1, corner 2, middle; each a quarter of its area.
+    pub children: [u32; 4],
 }
 
 impl Element {
@@ -129,6 +152,9 @@ pub struct LightingMesh {
     surfaces: u32,
     element_size: f32,
     midpoints: HashMap<(u32, u32), u32>,
+    /// Hanging vertices and the edge ends they are constrained to, in creation order;
+    /// `None` after a split until recomputed.
+    hanging: Option<Vec<[u32; 3]>>,
 }
 
 impl LightingMesh {
@@ -184,7 +210,16 @@ impl LightingMesh {
             roots.push(Root { first: elements.len() as u32, n });
             let mut push = |ids: [u32; 3], corners: [Vec2; 3]| {
                 let area = area_of(ids.map(|v| vertices[v as usize].position));
-                elements.push(Element { vertices: ids, triangle: t as u32, corners, area, surface: 0, children: None });
+                elements.push(Element {
+                    vertices: ids,
+                    triangle: t as u32,
+                    corners,
+                    area,
+                    surface: 0,
+                    children: None,
+                    parent: None,
+                    level: 0,
+                });
             };
             for i in 0..n {
                 for j in 0..(n - i) {
@@ -206,6 +241,7 @@ impl LightingMesh {
             surfaces: 0,
             element_size,
             midpoints: HashMap::new(),
+            hanging: Some(Vec::new()),
         };
         mesh.label_surfaces();
         mesh
@@ -345,10 +381,19 @@ impl LightingMesh {
         Illuminance { direct: mean(sum[0]), indirect: mean(sum[1]) }
     }
 
-    /// Splits a leaf element at its edge midpoints into four and returns the children
-    /// (corner-0, corner-1, corner-2, middle). A midpoint is shared with the neighbour across
-    /// its edge when that one splits too, and starts with the average of the edge's two
-    /// vertices, so the interpolated field is unchanged.
+    /// Splits each of `elements` (leaves, each listed once) at its edge midpoints into four
+    /// and reports the splits in the order given. A midpoint is shared with the neighbour
+    /// across its edge when that one splits too, and starts with the average of the edge's
+    /// two vertices, so the interpolated field is unchanged.
+    ///
+    /// # Panics
+    /// When an element is already split.
+    pub fn split_many(&mut self, elements: &[u32]) -> Vec<Split> {
+        elements.iter().map(|&e| Split { parent: e, children: self.split(e) }).collect()
+    }
+
+    /// Splits one leaf element (see [`split_many`](Self::split_many)) and returns its children
+    /// (corner-0, corner-1, corner-2, middle).
     ///
     /// # Panics
     /// When `element` is already split.
@@ -376,11 +421,57 @@ impl LightingMesh {
                 area,
                 surface: e.surface,
                 children: None,
+                parent: Some(element),
+                level: e.level.saturating_add(1),
             });
         }
         let ids = [first, first + 1, first + 2, first + 3];
         self.elements[element as usize].children = Some(ids);
+        self.hanging = None;
         ids
+    }
+
+    /// The hanging vertices: `[v, a, b]` for every vertex `v` made at the midpoint of edge
+    /// `(a, b)` that lies inside an edge of a leaf element, in creation order (so `a` and
+    /// `b` come before `v`).
+    pub fn hanging_vertices(&mut self) -> &[[u32; 3]] {
+        if self.hanging.is_none() {
+            let mut found = Vec::new();
+            let mut seen = std::collections::HashSet::new();
+            for (_, e) in self.leaves() {
+                let [a, b, c] = e.vertices;
+                for (p, q) in [(a, b), (b, c), (c, a)] {
+                    self.collect_inside(p, q, &mut found, &mut seen);
+                }
+            }
+            found.sort_unstable_by_key(|h: &[u32; 3]| h[0]);
+            self.hanging = Some(found);
+        }
+        self.hanging.as_deref().unwrap_or_default()
+    }
+
+    /// Every midpoint vertex strictly inside the segment `(p, q)`, recursively.
+    fn collect_inside(&self, p: u32, q: u32, found: &mut Vec<[u32; 3]>, seen: &mut std::collections::HashSet<u32>) {
+        if let Some(&m) = self.midpoints.get(&(p.min(q), p.max(q))) {
+            if seen.insert(m) {
+                found.push([m, p, q]);
+            }
+            self.collect_inside(p, m, found, seen);
+            self.collect_inside(m, q, found, seen);
+        }
+    }
+
+    /// Sets every hanging vertex's values (direct and indirect) to the average of its
+    /// edge's ends, so the field is continuous where fine elements meet coarse ones.
+    pub fn constrain_hanging_vertices(&mut self) {
+        self.hanging_vertices();
+        let hanging = self.hanging.take().unwrap_or_default();
+        for &[m, a, b] in &hanging {
+            let (ia, ib) = (self.illuminance[a as usize], self.illuminance[b as usize]);
+            self.illuminance[m as usize] =
+                VertexIlluminance { direct: mix(ia.direct, ib.direct), indirect: mix(ia.indirect, ib.indirect) };
+        }
+        self.hanging = Some(hanging);
     }
 
     fn midpoint(&mut self, a: u32, b: u32) -> u32 {
@@ -392,15 +483,19 @@ impl LightingMesh {
         let m = self.vertices.len() as u32;
         self.vertices.push(MeshVertex { position: (va.position + vb.position) / 2.0, ..va });
         let (ia, ib) = (self.illuminance[a as usize], self.illuminance[b as usize]);
-        let mix = |x: Estimate, y: Estimate| Estimate {
-            lux: std::array::from_fn(|k| 0.5 * (x.lux[k] + y.lux[k])),
-            samples: x.samples.min(y.samples),
-            variance: 0.5 * (x.variance + y.variance),
-        };
         self.illuminance
             .push(VertexIlluminance { direct: mix(ia.direct, ib.direct), indirect: mix(ia.indirect, ib.indirect) });
         self.midpoints.insert(key, m);
         m
+    }
+}
+
+/// The estimate at an edge's midpoint from its ends'.
+fn mix(x: Estimate, y: Estimate) -> Estimate {
+    Estimate {
+        lux: std::array::from_fn(|k| 0.5 * (x.lux[k] + y.lux[k])),
+        samples: x.samples.min(y.samples),
+        variance: 0.5 * (x.variance + y.variance),
     }
 }
 
@@ -484,5 +579,65 @@ mod tests {
         }
         let leaf_area: f32 = mesh.leaves().map(|(_, e)| e.area).sum();
         assert!((leaf_area - 24.0).abs() < 1e-3);
+    }
+
+    /// A deterministic pseudo-random number in [0, 1) for `i`.
+    fn hash01(i: u64) -> f32 {
+        let mut z = i.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        ((z ^ (z >> 31)) >> 40) as f32 / (1u64 << 24) as f32
+    }
+
+    /// Refines a cube wall irregularly (three levels, neighbours left coarse), puts an
+    /// arbitrary value on every vertex, and compares the interpolated field on both sides of
+    /// every leaf edge inside a scene triangle.
+    #[test]
+    fn the_refined_field_is_continuous_across_every_edge() {
+        let scene = cube();
+        let mut mesh = LightingMesh::build(&scene, 0.5);
+        for round in 0..3u64 {
+            let picks: Vec<u32> = mesh
+                .leaves()
+                .filter(|(_, e)| e.triangle < 2)
+                .map(|(id, _)| id)
+                .filter(|&id| hash01(round * 7919 + u64::from(id)) < 0.35)
+                .collect();
+            let splits = mesh.split_many(&picks);
+            assert_eq!(splits.len(), picks.len());
+            for s in &splits {
+                for &c in &s.children {
+                    let child = &mesh.elements()[c as usize];
+                    assert_eq!(child.parent, Some(s.parent));
+                    assert_eq!(child.level, mesh.elements()[s.parent as usize].level + 1);
+                }
+            }
+        }
+        assert!(!mesh.hanging_vertices().is_empty(), "the refinement leaves hanging vertices");
+        for (v, s) in mesh.illuminance_mut().iter_mut().enumerate() {
+            s.direct.lux = [hash01(v as u64); 3];
+            s.indirect.lux = [hash01(1_000_003 + v as u64); 3];
+        }
+        mesh.constrain_hanging_vertices();
+        let delta = 1e-5f32;
+        let mut compared = 0;
+        for (_, e) in mesh.leaves().filter(|(_, e)| e.triangle < 2) {
+            for k in 0..3 {
+                let (p, q) = (e.corners[k], e.corners[(k + 1) % 3]);
+                let on_edge = p + 0.3 * (q - p);
+                let normal = (q - p).perp().normalize() * delta;
+                let (a, b) = (on_edge + normal, on_edge - normal);
+                let inside = |x: Vec2| x.x >= 0.0 && x.y >= 0.0 && x.x + x.y <= 1.0;
+                if !(inside(a) && inside(b)) {
+                    continue;
+                }
+                let fa = mesh.illuminance_at(e.triangle, (a.x, a.y));
+                let fb = mesh.illuminance_at(e.triangle, (b.x, b.y));
+                assert!((fa.direct[0] - fb.direct[0]).abs() < 2e-3, "direct crack at {on_edge}: {fa:?} vs {fb:?}");
+                assert!((fa.indirect[0] - fb.indirect[0]).abs() < 2e-3, "indirect crack at {on_edge}");
+                compared += 1;
+            }
+        }
+        assert!(compared > 100, "{compared} edges compared");
     }
 }

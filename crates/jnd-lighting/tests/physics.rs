@@ -7,7 +7,7 @@ use glam::Vec3;
 use jnd_image::luminance;
 use jnd_lighting::density::DensityFilter;
 use jnd_lighting::sensors::direct_illuminance;
-use jnd_lighting::{Budget, Dept, DeptConfig, LightingMesh, Sensor, SensorSettings, read_sensors};
+use jnd_lighting::{Dept, DeptConfig, LightingMesh, Sensor, SensorSettings, read_sensors};
 use jnd_scene::{Light, Scene, SurfaceMaterial, axis_aligned_box};
 
 fn bundled(name: &str) -> Scene {
@@ -31,15 +31,19 @@ fn smooth_filter(target: f32, max_radius: f32, h: f32) -> DensityFilter {
     DensityFilter { target_relative_error: target, min_radius: 1.5 * h, max_radius }
 }
 
-fn solve<'s>(scene: &'s Scene, h: f32, photons: u64, filter: Option<DensityFilter>) -> Dept<'s> {
-    let mesh = LightingMesh::build(scene, h);
+/// DEPT on a uniform mesh of element size `h` until `photons` are traced.
+fn solve<'s>(scene: &'s Scene, h: f32, photons: u64, filter: Option<DensityFilter>) -> (Dept<'s>, LightingMesh) {
+    let mut mesh = LightingMesh::build(scene, h);
     let mut config = DeptConfig::for_mesh(&mesh, 11);
     if let Some(f) = filter {
         config.filter = f;
     }
-    let mut dept = Dept::new(scene, mesh, config).unwrap();
-    dept.run(Budget::Photons(photons), |_, _| {});
-    dept
+    let mut dept = Dept::new(scene, &mesh, config).unwrap();
+    let mut traced = 0;
+    while traced < photons {
+        traced += dept.run_batch(&mut mesh);
+    }
+    (dept, mesh)
 }
 
 /// Points on the cube's walls away from the edges, with inward normals.
@@ -66,8 +70,8 @@ fn furnace_every_surface_reads_exitance_over_one_minus_rho() {
     // L = 10 cd/m² emitted everywhere: M = πL; E = M / (1 − ρ) with ρ = 0.5.
     let scene = cube(0.5, 10.0, Vec::new());
     let expected = PI * 10.0 / 0.5;
-    let dept = solve(&scene, 0.2, 2_000_000, Some(smooth_filter(0.01, 1.0, 0.2)));
-    let mesh = dept.mesh();
+    let (_, mesh) = solve(&scene, 0.2, 2_000_000, Some(smooth_filter(0.01, 1.0, 0.2)));
+    let mesh = &mesh;
     let worst = mesh
         .illuminance()
         .iter()
@@ -94,8 +98,8 @@ fn analytic_cube_direct_is_inverse_square_and_the_mean_balances_energy() {
         assert!((e / expected - 1.0).abs() < 0.01, "{e} lx vs {expected} at {:?}", s.position);
     }
     // Area mean of direct + indirect: Φ / (A (1 − ρ)) with Φ = 400π lm, A = 24 m², ρ = 0.5.
-    let dept = solve(&scene, 0.125, 500_000, None);
-    let mean = dept.mesh().mean_illuminance();
+    let (_, mesh) = solve(&scene, 0.125, 500_000, None);
+    let mean = mesh.mean_illuminance();
     let total = luminance(mean.total());
     let expected = 400.0 * PI / (24.0 * 0.5);
     assert!((total / expected - 1.0).abs() < 0.02, "mean {total} lx, expected {expected}");
@@ -106,8 +110,8 @@ fn sphere_indirect_is_uniform() {
     // ρΦ / (4πR² (1 − ρ)) = 0.5 · 400π / (4π · 0.5) = 100 lux.
     let scene = bundled("sphere.gltf");
     let expected = 100.0f32;
-    let dept = solve(&scene, 0.1, 2_000_000, Some(smooth_filter(0.01, 0.6, 0.1)));
-    let mesh = dept.mesh();
+    let (_, mesh) = solve(&scene, 0.1, 2_000_000, Some(smooth_filter(0.01, 0.6, 0.1)));
+    let mesh = &mesh;
     let triangles = scene.triangles().len() as u32;
     let mut sensors = Vec::new();
     for i in 0..10u32 {
@@ -128,12 +132,12 @@ fn sphere_indirect_is_uniform() {
 fn black_walls_absorb_all_the_flux_and_reflect_none() {
     let light = Light::Point { position: Vec3::new(0.2, -0.3, 0.1), intensity: [100.0; 3] };
     let scene = cube(0.0, 0.0, vec![light]);
-    let dept = solve(&scene, 0.25, 200_000, None);
+    let (dept, mesh) = solve(&scene, 0.25, 200_000, None);
     let (direct, indirect) = dept.received_flux();
     let emitted = scene.total_flux();
     assert!((direct / emitted - 1.0).abs() < 0.01, "received {direct} of {emitted} lm");
     assert_eq!(indirect, 0.0);
-    assert!(dept.mesh().illuminance().iter().all(|s| s.indirect.lux == [0.0; 3]));
+    assert!(mesh.illuminance().iter().all(|s| s.indirect.lux == [0.0; 3]));
 }
 
 #[test]
@@ -141,14 +145,14 @@ fn grey_walls_absorb_what_the_light_emits() {
     // Each lumen is received 1/(1 − ρ) times in all; the walls absorb (1 − ρ) of it.
     let light = Light::Point { position: Vec3::new(0.2, -0.3, 0.1), intensity: [100.0; 3] };
     let scene = cube(0.5, 0.0, vec![light]);
-    let dept = solve(&scene, 0.25, 400_000, None);
+    let (dept, _) = solve(&scene, 0.25, 400_000, None);
     let (direct, indirect) = dept.received_flux();
     let absorbed = 0.5 * (direct + indirect);
     let emitted = scene.total_flux();
     assert!((absorbed / emitted - 1.0).abs() < 0.01, "absorbed {absorbed} of {emitted} lm");
     // The batches' spread gives an error estimate that is small and finite.
-    let p = dept.progress();
-    assert!(p.indirect_relative_error.is_finite() && p.indirect_relative_error < 0.2, "{p:?}");
+    let (_, relative) = dept.indirect_rms_error();
+    assert!(relative.is_finite() && relative < 0.2, "relative error {relative}");
 }
 
 #[test]
@@ -157,8 +161,8 @@ fn the_solution_does_not_depend_on_the_number_of_threads() {
     let run = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         pool.install(|| {
-            let dept = solve(&scene, 0.05, 3 * 4096 + 100, None);
-            dept.mesh().illuminance().to_vec()
+            let (_, mesh) = solve(&scene, 0.05, 3 * 4096 + 100, None);
+            mesh.illuminance().to_vec()
         })
     };
     assert_eq!(run(1), run(2));

@@ -9,7 +9,10 @@ use glam::{DVec3, Vec3};
 use jnd_image::luminance;
 use jnd_lighting::density::DensityFilter;
 use jnd_lighting::sensors::direct_illuminance;
-use jnd_lighting::{Budget, Dept, DeptConfig, Illuminance, LightingMesh, Sensor, SensorSettings, read_sensors};
+use jnd_lighting::{
+    DeptConfig, Illuminance, LightingMesh, Method, PhotonBudget, Sensor, SensorSettings, Solver, SolverConfig,
+    read_sensors,
+};
 use jnd_scene::{Light, Material, MerlBrdf, Ray, Scene, SurfaceMaterial, axis_aligned_box};
 
 use crate::ValidationError;
@@ -237,9 +240,10 @@ pub(crate) fn solve(
     if let Some(f) = filter {
         config.filter = f;
     }
-    let mut dept = Dept::new(scene, mesh, config)?;
-    dept.run(Budget::Photons(photons), |_, _| {});
-    Ok(dept.into_mesh())
+    let mut solver = Solver::new(scene, mesh, SolverConfig { method: Method::Dept, dept: config })?;
+    let Ok(_) =
+        solver.run::<std::convert::Infallible>(&mut PhotonBudget(photons), |_, _| std::ops::ControlFlow::Continue(()));
+    Ok(solver.into_mesh())
 }
 
 /// A wide filter for fields known to be smooth.

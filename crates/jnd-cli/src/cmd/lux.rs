@@ -33,7 +33,7 @@ pub struct Args {
 
 /// Runs `jnd lux`.
 pub fn run(args: &Args) -> Result<(), Failure> {
-    let budget = args.solve.validate()?;
+    let mut budget = args.solve.validate()?;
     if args.gather_rays == 0 || args.area_light_rays == 0 {
         return Err(usage("--gather-rays and --area-light-rays must be at least 1"));
     }
@@ -45,11 +45,11 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         other => Failure::input(other),
     })?;
     let scene = Scene::load(&args.scene)?;
-    let mut dept = args.solve.tracer(&scene, &args.scene)?;
-    solve::run(&mut dept, budget, |_, _| Ok(()))?;
+    let mut solver = args.solve.solver(&scene, &args.scene)?;
+    solve::run(&mut solver, &mut budget, |_, _| Ok(()))?;
     let settings =
         SensorSettings { area_light_rays: args.area_light_rays, gather_rays: args.gather_rays, seed: args.solve.seed };
-    let readings = read_sensors(&scene, dept.mesh(), &sensors, &settings);
+    let readings = read_sensors(&scene, solver.mesh(), &sensors, &settings);
     jnd_image::write_bytes_atomically(&args.output, readings_csv(&sensors, &readings).as_bytes())?;
     Ok(())
 }

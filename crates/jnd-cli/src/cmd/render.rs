@@ -52,7 +52,7 @@ pub struct Args {
 
 /// Runs `jnd render`.
 pub fn run(args: &Args) -> Result<(), Failure> {
-    let budget = args.solve.validate()?;
+    let mut budget = args.solve.validate()?;
     let display = args.display.model()?;
     if args.spp == 0 {
         return Err(usage("--spp must be at least 1"));
@@ -86,25 +86,25 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         (None, Some(h)) => (((h as f32 * aspect).round() as usize).max(1), h),
         (None, None) => (512, ((512.0 / aspect).round() as usize).max(1)),
     };
-    let mut dept = args.solve.tracer(&scene, &args.scene)?;
-    let stop_reason = solve::run(&mut dept, budget, |d, p| {
+    let mut solver = args.solve.solver(&scene, &args.scene)?;
+    let stop_reason = solve::run(&mut solver, &mut budget, |s, p| {
         if let Some(dir) = &args.progress_dir {
-            let preview = render_preview(&scene, d.mesh(), &camera, width, height);
+            let preview = render_preview(&scene, s.mesh(), &camera, width, height);
             let path = dir.join(format!("preview-{:08}ms.exr", p.elapsed.as_millis()));
             jnd_image::write_exr(&path, &preview.into_layers())?;
         }
         Ok(())
     })?;
-    let progress = dept.progress();
+    let progress = solver.progress();
     let settings = RenderSettings { width, height, samples_per_pixel: args.spp, seed: args.solve.seed, max_depth: 8 };
-    let image = render(&scene, dept.mesh(), &camera, &settings);
+    let image = render(&scene, solver.mesh(), &camera, &settings);
     if let Some(png) = &args.png {
         let shown = TumblinRushmeier { display, scene_adaptation: None }.tone_map(&image.beauty);
         jnd_image::write_png(png, &shown)?;
     }
     jnd_image::write_exr(&args.output, &image.into_layers())?;
     let seconds = started.elapsed().as_secs_f64();
-    let mesh = dept.mesh();
+    let mesh = solver.mesh();
     if args.json {
         let v = json!({
             "scene": args.scene.display().to_string(),

@@ -1,12 +1,16 @@
-//! The lighting solution both `render` and `lux` start from: method, budget, mesh, and the
-//! photon tracer run with a progress bar.
+//! The lighting solution both `render` and `lux` start from: method, stopping rules, mesh,
+//! and the solver run with a progress bar.
 
+use std::ops::ControlFlow;
 use std::path::Path;
 use std::time::Duration;
 
 use anyhow::anyhow;
 use indicatif::{ProgressBar, ProgressStyle};
-use jnd_lighting::{Budget, Dept, DeptConfig, LightingError, LightingMesh, Progress, StopReason};
+use jnd_lighting::{
+    AnyOf, DeptConfig, EnergyTarget, Halt, LightingError, LightingMesh, PhotonBudget, Progress, Solver, SolverConfig,
+    StopReason, TimeLimit,
+};
 use jnd_scene::Scene;
 
 use crate::failure::{Failure, usage};
@@ -80,8 +84,17 @@ pub struct SolveArgs {
 /// Time budget when none is given (s).
 const DEFAULT_TIME_LIMIT: f64 = 15.0;
 
+/// When a run ends and how its progress bar counts.
+pub struct Budget {
+    /// The stopping rules.
+    pub stop: AnyOf,
+    /// The bar's length and unit: photons, or milliseconds of tracing.
+    pub bar: (u64, &'static str),
+}
+
 impl SolveArgs {
-    /// Refuses methods and stopping conditions that are not available and impossible budgets.
+    /// Refuses methods and stopping conditions that are not available and impossible
+    /// budgets; returns the stopping rules the flags ask for.
     pub fn validate(&self) -> Result<Budget, Failure> {
         if self.method != Method::Dept {
             return Err(usage(format!("--method {} is not available yet (available: dept)", self.method.name())));
@@ -102,60 +115,55 @@ impl SolveArgs {
             return Err(usage(format!("--target-error must lie in (0, 1) (got {})", self.target_error)));
         }
         let time = Duration::from_secs_f64(self.time_limit.unwrap_or(DEFAULT_TIME_LIMIT));
+        let time_bar = (time.as_millis() as u64, "ms");
         Ok(match (self.stop, self.photons) {
-            (Stop::Energy, _) => Budget::Energy { relative_error: self.target_error, time },
-            (_, Some(n)) => Budget::Photons(n),
-            _ => Budget::Time(time),
+            (Stop::Energy, _) => Budget {
+                stop: AnyOf(vec![Box::new(EnergyTarget(self.target_error)), Box::new(TimeLimit(time))]),
+                bar: time_bar,
+            },
+            (_, Some(n)) => Budget { stop: AnyOf(vec![Box::new(PhotonBudget(n))]), bar: (n, "photons") },
+            _ => Budget { stop: AnyOf(vec![Box::new(TimeLimit(time))]), bar: time_bar },
         })
     }
 
-    /// The lighting mesh and the photon tracer for `scene` (read from `path`).
-    pub fn tracer<'s>(&self, scene: &'s Scene, path: &Path) -> Result<Dept<'s>, Failure> {
+    /// The lighting mesh and the solver for `scene` (read from `path`).
+    pub fn solver<'s>(&self, scene: &'s Scene, path: &Path) -> Result<Solver<'s>, Failure> {
         let h = self.element_size.unwrap_or_else(|| LightingMesh::default_element_size(scene));
         let mesh = LightingMesh::build(scene, h);
-        let mut config = DeptConfig::for_mesh(&mesh, self.seed);
+        let mut dept = DeptConfig::for_mesh(&mesh, self.seed);
         if let Some(n) = self.photons {
-            config.photons_per_batch = config.photons_per_batch.min(n.min(u64::from(u32::MAX)) as u32);
+            dept.photons_per_batch = dept.photons_per_batch.min(n.min(u64::from(u32::MAX)) as u32);
         }
-        Dept::new(scene, mesh, config).map_err(|e| match e {
+        let config = SolverConfig { method: jnd_lighting::Method::Dept, dept };
+        Solver::new(scene, mesh, config).map_err(|e| match e {
             LightingError::NoLights => Failure::input(anyhow!("{}: {e}", path.display())),
             other => Failure::input(other),
         })
     }
 }
 
-/// Runs the tracer to its budget with a progress bar on a terminal, calling `after_batch`
-/// after every batch.
+/// Runs the solver until its budget is spent, with a progress bar on a terminal, calling
+/// `after_step` after every step.
 pub fn run(
-    dept: &mut Dept<'_>,
-    budget: Budget,
-    mut after_batch: impl FnMut(&Dept<'_>, &Progress) -> Result<(), Failure>,
+    solver: &mut Solver<'_>,
+    budget: &mut Budget,
+    mut after_step: impl FnMut(&Solver<'_>, &Progress) -> Result<(), Failure>,
 ) -> Result<StopReason, Failure> {
-    let (length, unit) = match budget {
-        Budget::Photons(n) => (n, "photons"),
-        Budget::Time(t) | Budget::Energy { time: t, .. } => (t.as_millis() as u64, "ms"),
-    };
+    let (length, unit) = budget.bar;
     let bar = ProgressBar::new(length).with_style(
         ProgressStyle::with_template(&format!(
             "{{spinner}} photon tracing [{{bar:30}}] {{pos}}/{{len}} {unit} {{msg}}"
         ))
         .map_err(|e| anyhow!(e))?,
     );
-    let reason = loop {
-        let p = dept.run_batch();
-        bar.set_position(match budget {
-            Budget::Photons(_) => p.photons,
-            _ => p.elapsed.as_millis() as u64,
-        });
+    let result = solver.run(&mut budget.stop, |s, p| {
+        bar.set_position(if unit == "photons" { p.photons } else { p.elapsed.as_millis() as u64 });
         bar.set_message(format!("indirect ±{:.1} %", 100.0 * p.indirect_relative_error));
-        if let Err(e) = after_batch(dept, &p) {
-            bar.finish_and_clear();
-            return Err(e);
+        match after_step(s, p) {
+            Ok(()) => ControlFlow::Continue(()),
+            Err(e) => ControlFlow::Break(Halt::Fail(e)),
         }
-        if let Some(reason) = budget.spent(&p) {
-            break reason;
-        }
-    };
+    });
     bar.finish_and_clear();
-    Ok(reason)
+    result
 }
