@@ -2,6 +2,7 @@
 #![deny(missing_docs)]
 
 mod blur;
+pub mod brightness;
 pub mod csf;
 pub mod decomposition;
 mod fft2;
@@ -11,6 +12,7 @@ pub mod psychometric;
 pub mod vdp;
 pub mod viewing;
 
+pub use crate::brightness::BrightnessJnd;
 pub use crate::csf::CsfModel;
 pub use crate::decomposition::Decomposition;
 pub use crate::masking::{LearningSlope, Masking};

@@ -23,5 +23,6 @@ pub use crate::read::{
     DecodedImage, Format, PixelEncoding, RADIANCE_EFFICACY, ReadLimits, read_image, read_image_layer, write_png,
 };
 pub use crate::tonemap::{
-    Exposure, ToneMap, TumblinRushmeier, Ward, displayed_luminance, tumblin_rushmeier_display_luminance,
+    Exposure, ToneMap, TumblinRushmeier, Ward, displayed_luminance, stevens_brightness,
+    tumblin_rushmeier_display_luminance,
 };

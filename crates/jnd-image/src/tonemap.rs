@@ -79,6 +79,17 @@ fn stevens_beta(adaptation_lamberts: f64) -> f64 {
     -0.4 * l * l - 2.584 * l + 2.0208
 }
 
+/// Perceived brightness (brils) of luminance `luminance` (cd/m²) for an eye adapted to
+/// `adaptation` (cd/m²): Stevens' power law as Tumblin and Rushmeier use it,
+/// `B = 10^β(L_a) · L^α(L_a)`, luminances in lamberts.
+pub fn stevens_brightness(luminance: f64, adaptation: f64) -> f64 {
+    if luminance <= 0.0 {
+        return 0.0;
+    }
+    let la = adaptation.max(1e-9) * LAMBERTS_PER_CD_M2;
+    10f64.powf(stevens_beta(la)) * (luminance * LAMBERTS_PER_CD_M2).powf(stevens_alpha(la))
+}
+
 /// Display luminance (cd/m²) that Tumblin–Rushmeier assigns to the scene luminance
 /// `scene` (cd/m²) for a scene adapted to `scene_adaptation` and a display adapted to
 /// `display_adaptation` (both cd/m²).

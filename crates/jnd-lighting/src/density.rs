@@ -61,30 +61,43 @@ pub struct Buckets<'a> {
     pub variance: &'a [f64],
 }
 
-/// For every vertex, the leaf elements of its surface within the largest radius, nearest
-/// first. Built once per mesh (rebuild after splitting elements).
+/// For every vertex, the elements of the uniform mesh (level 0) of its surface within the
+/// largest radius, nearest first. Photons are bucketed in the leaves, but the filter reaches
+/// at least 1.5 elements of the uniform mesh, so finer elements would only add cost: the
+/// estimate sums each uniform element's leaves ([`Buckets`] are per element, summed up the
+/// split tree by [`Neighbourhoods::estimate`]). Vertices that splits add are taken in by
+/// [`Neighbourhoods::extend`].
 #[derive(Debug, Clone)]
 pub struct Neighbourhoods {
     near: Vec<Vec<(u32, f32)>>,
-    elements: usize,
+    radius: f32,
+    grid: HashMap<[i32; 3], Vec<(u32, Vec3)>>,
 }
 
 impl Neighbourhoods {
     /// Finds the neighbours within `radius` of every vertex of `mesh`.
     pub fn new(mesh: &LightingMesh, radius: f32) -> Self {
         let cell = radius.max(1e-6);
-        let key = |p: Vec3| (p / cell).floor().as_ivec3().to_array();
         let mut grid: HashMap<[i32; 3], Vec<(u32, Vec3)>> = HashMap::new();
-        for (id, _) in mesh.leaves() {
-            let c = mesh.centroid(id);
-            grid.entry(key(c)).or_default().push((id, c));
+        for (id, e) in mesh.elements().iter().enumerate() {
+            if e.parent.is_none() {
+                let c = mesh.centroid(id as u32);
+                grid.entry(cell_of(c, cell)).or_default().push((id as u32, c));
+            }
         }
+        let mut n = Self { near: Vec::new(), radius: cell, grid };
+        n.extend(mesh);
+        n
+    }
+
+    /// Finds the neighbours of the vertices `mesh` has beyond those already known.
+    pub fn extend(&mut self, mesh: &LightingMesh) {
+        let (radius, grid) = (self.radius, &self.grid);
         let elements = mesh.elements();
-        let near = mesh
-            .vertices()
+        let added: Vec<Vec<(u32, f32)>> = mesh.vertices()[self.near.len()..]
             .par_iter()
             .map(|v| {
-                let [x, y, z] = key(v.position);
+                let [x, y, z] = cell_of(v.position, radius);
                 let mut found = Vec::new();
                 for dx in -1..=1 {
                     for dy in -1..=1 {
@@ -103,16 +116,29 @@ impl Neighbourhoods {
                 found
             })
             .collect();
-        Self { near, elements: elements.len() }
+        self.near.extend(added);
     }
 
-    /// `true` when built for a mesh with this many elements (splitting adds elements).
-    pub fn matches(&self, mesh: &LightingMesh) -> bool {
-        self.elements == mesh.elements().len() && self.near.len() == mesh.vertices().len()
-    }
-
-    /// The filtered estimate at every vertex.
+    /// The filtered estimate at every vertex, from `buckets` per element (leaves and the
+    /// elements split above them alike; their sums go to the uniform element they descend
+    /// from).
     pub fn estimate(&self, mesh: &LightingMesh, buckets: Buckets<'_>, filter: &DensityFilter) -> Vec<Estimate> {
+        let elements = mesh.elements();
+        let (mut flux, mut photons, mut variance) =
+            (buckets.flux.to_vec(), buckets.photons.to_vec(), buckets.variance.to_vec());
+        // Children come after their parents: adding from the last element back carries every
+        // leaf's sums up to its uniform element.
+        for e in (0..elements.len()).rev() {
+            if let Some(p) = elements[e].parent {
+                let p = p as usize;
+                for k in 0..3 {
+                    flux[p][k] += flux[e][k];
+                }
+                photons[p] += photons[e];
+                variance[p] += variance[e];
+            }
+        }
+        let buckets = Buckets { flux: &flux, photons: &photons, variance: &variance };
         let wanted = filter.photons_wanted();
         self.near
             .par_iter()
@@ -146,4 +172,9 @@ impl Neighbourhoods {
             })
             .collect()
     }
+}
+
+/// The grid cell of side `cell` holding `p`.
+fn cell_of(p: Vec3, cell: f32) -> [i32; 3] {
+    (p / cell).floor().as_ivec3().to_array()
 }

@@ -331,9 +331,7 @@ impl<'s> Dept<'s> {
     /// Recomputes the estimates of the components it writes from the buckets (each batch
     /// ends with it).
     pub fn update_vertices(&mut self, mesh: &mut LightingMesh) {
-        if !self.neighbourhoods.matches(mesh) {
-            self.neighbourhoods = Neighbourhoods::new(mesh, self.config.filter.max_radius);
-        }
+        self.neighbourhoods.extend(mesh);
         let filter = &self.config.filter;
         let estimate = |a: &Accumulator, batches: u64| {
             let (mean, variance) = a.mean_and_variance(batches);

@@ -3,6 +3,7 @@
 // Colour channels are combined from several arrays at once; `for k in 0..3` says so best.
 #![allow(clippy::needless_range_loop)]
 
+pub mod ddl;
 pub mod density;
 pub mod dept;
 mod error;
@@ -13,6 +14,7 @@ mod shading;
 pub mod solver;
 pub mod stop;
 
+pub use crate::ddl::{Criterion, Ddl, DdlConfig};
 pub use crate::dept::{Dept, DeptConfig};
 pub use crate::error::LightingError;
 pub use crate::final_pass::{RenderSettings, Rendering, render, render_preview};

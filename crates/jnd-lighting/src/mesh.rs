@@ -402,9 +402,9 @@ impl LightingMesh {
         assert!(e.is_leaf(), "element {element} is already split");
         let [v0, v1, v2] = e.vertices;
         let [c0, c1, c2] = e.corners;
-        let m01 = self.midpoint(v0, v1);
-        let m12 = self.midpoint(v1, v2);
-        let m20 = self.midpoint(v2, v0);
+        let m01 = self.midpoint_or_new(v0, v1);
+        let m12 = self.midpoint_or_new(v1, v2);
+        let m20 = self.midpoint_or_new(v2, v0);
         let children = [
             ([v0, m01, m20], [c0, (c0 + c1) / 2.0, (c2 + c0) / 2.0]),
             ([m01, v1, m12], [(c0 + c1) / 2.0, c1, (c1 + c2) / 2.0]),
@@ -450,6 +450,23 @@ impl LightingMesh {
         self.hanging.as_deref().unwrap_or_default()
     }
 
+    /// The vertices along the segment from `p` to `q`, both included, in order: the
+    /// midpoints made inside it by splits on either side.
+    pub fn edge_vertices(&self, p: u32, q: u32) -> Vec<u32> {
+        let mut out = vec![p];
+        self.push_inside(p, q, &mut out);
+        out.push(q);
+        out
+    }
+
+    fn push_inside(&self, p: u32, q: u32, out: &mut Vec<u32>) {
+        if let Some(&m) = self.midpoints.get(&(p.min(q), p.max(q))) {
+            self.push_inside(p, m, out);
+            out.push(m);
+            self.push_inside(m, q, out);
+        }
+    }
+
     /// Every midpoint vertex strictly inside the segment `(p, q)`, recursively.
     fn collect_inside(&self, p: u32, q: u32, found: &mut Vec<[u32; 3]>, seen: &mut std::collections::HashSet<u32>) {
         if let Some(&m) = self.midpoints.get(&(p.min(q), p.max(q))) {
@@ -474,7 +491,12 @@ impl LightingMesh {
         self.hanging = Some(hanging);
     }
 
-    fn midpoint(&mut self, a: u32, b: u32) -> u32 {
+    /// The vertex made at the midpoint of edge `(a, b)`, if a split made one.
+    pub fn midpoint(&self, a: u32, b: u32) -> Option<u32> {
+        self.midpoints.get(&(a.min(b), a.max(b))).copied()
+    }
+
+    fn midpoint_or_new(&mut self, a: u32, b: u32) -> u32 {
         let key = (a.min(b), a.max(b));
         if let Some(&m) = self.midpoints.get(&key) {
             return m;

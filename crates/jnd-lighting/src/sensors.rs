@@ -155,15 +155,33 @@ pub fn read_sensors(scene: &Scene, mesh: &LightingMesh, sensors: &[Sensor], sett
 
 /// Direct illuminance at a sensor from every light (lux, RGB).
 pub fn direct_illuminance(scene: &Scene, sensor: &Sensor, area_light_rays: u32) -> Rgb {
-    let (p, n) = (sensor.position, sensor.normal);
+    direct_illuminance_refined(scene, sensor.position, sensor.normal, area_light_rays, area_light_rays).0
+}
+
+/// Direct illuminance at the point `p` with unit normal `n` from every light (lux, RGB),
+/// each area light sampled with `rays` stratified shadow feelers and, where it is partly
+/// hidden (a penumbra), again with `partial_rays`; with the number of shadow rays cast.
+pub(crate) fn direct_illuminance_refined(scene: &Scene, p: Vec3, n: Vec3, rays: u32, partial_rays: u32) -> (Rgb, u64) {
     let bvh = scene.bvh();
     let mut e = [0.0f32; 3];
+    let mut cast = 0u64;
     for light in scene.lights() {
         let add = match light {
-            Light::Area { vertices, luminance: l, .. } => area_illuminance(scene, p, n, vertices, *l, area_light_rays),
+            Light::Area { vertices, luminance: l, .. } => {
+                let (mut lit, visible, mut used) = area_illuminance(scene, p, n, vertices, *l, rays);
+                if visible > 0.0 && visible < 1.0 && partial_rays > rays {
+                    let (finer, _, more) = area_illuminance(scene, p, n, vertices, *l, partial_rays);
+                    (lit, used) = (finer, used + more);
+                }
+                cast += used;
+                lit
+            }
             _ => {
                 let s = light.sample_towards(p, [0.5, 0.5]);
                 let cos = n.dot(s.direction);
+                if cos > 0.0 {
+                    cast += 1;
+                }
                 let blocked = cos <= 0.0
                     || match light {
                         Light::Directional { .. } => bvh.occluded_towards(p, n, s.direction, far(scene, p)),
@@ -176,27 +194,28 @@ pub fn direct_illuminance(scene: &Scene, sensor: &Sensor, area_light_rays: u32) 
             e[k] += add[k];
         }
     }
-    e
+    (e, cast)
 }
 
 /// Illuminance from a Lambertian triangle of luminance `l`: Lambert's formula for the part
-/// in front of the sensor, times the visible share of it.
-fn area_illuminance(scene: &Scene, p: Vec3, n: Vec3, vertices: &[Vec3; 3], l: Rgb, rays: u32) -> Rgb {
+/// in front of the sensor, times the visible share of it; with that share (1 when nothing
+/// is in front) and the shadow rays cast.
+fn area_illuminance(scene: &Scene, p: Vec3, n: Vec3, vertices: &[Vec3; 3], l: Rgb, rays: u32) -> (Rgb, f32, u64) {
     let light_normal = (vertices[1] - vertices[0]).cross(vertices[2] - vertices[0]).normalize_or_zero();
     if light_normal.dot(p - vertices[0]) <= 0.0 {
-        return [0.0; 3];
+        return ([0.0; 3], 1.0, 0);
     }
     let clipped = clip_above(vertices, p, n);
     if clipped.len() < 3 {
-        return [0.0; 3];
+        return ([0.0; 3], 1.0, 0);
     }
     let f = configuration_factor(p, n, &clipped);
     if f <= 0.0 {
-        return [0.0; 3];
+        return ([0.0; 3], 1.0, 0);
     }
     let tri = jnd_scene::Triangle::flat(*vertices, 0);
     let side = (rays.max(1) as f32).sqrt().ceil() as u32;
-    let (mut seen, mut all) = (0.0f64, 0.0f64);
+    let (mut seen, mut all, mut cast) = (0.0f64, 0.0f64, 0u64);
     for i in 0..side {
         for j in 0..side {
             let q = tri.sample_uniform((i as f32 + 0.5) / side as f32, (j as f32 + 0.5) / side as f32);
@@ -207,13 +226,14 @@ fn area_illuminance(scene: &Scene, p: Vec3, n: Vec3, vertices: &[Vec3; 3], l: Rg
                 continue;
             }
             all += w;
+            cast += 1;
             if !scene.bvh().occluded(p, n, q) {
                 seen += w;
             }
         }
     }
     let visible = if all > 0.0 { (seen / all) as f32 } else { 1.0 };
-    l.map(|x| PI * x * f * visible)
+    (l.map(|x| PI * x * f * visible), visible, cast)
 }
 
 /// The part of a convex polygon in front of the plane through `p` with normal `n`

@@ -21,6 +21,7 @@ use std::time::{Duration, Instant};
 use jnd_scene::Scene;
 
 use crate::LightingError;
+use crate::ddl::{Ddl, DdlConfig};
 use crate::dept::{Dept, DeptConfig};
 use crate::mesh::{LightingMesh, Split};
 use crate::stop::{StopReason, StopRule};
@@ -91,6 +92,9 @@ pub trait LightingMethod {
 pub enum Method {
     /// Density-estimation photon tracing for direct and indirect light.
     Dept,
+    /// Deterministic direct lighting with perceptual adaptive meshing; photon tracing for
+    /// the indirect light, the two taking turns.
+    DdlIdept,
 }
 
 impl Method {
@@ -98,6 +102,7 @@ impl Method {
     pub fn name(self) -> &'static str {
         match self {
             Self::Dept => "dept",
+            Self::DdlIdept => "ddl+idept",
         }
     }
 }
@@ -109,6 +114,15 @@ pub struct SolverConfig {
     pub method: Method,
     /// The photon tracer's parameters.
     pub dept: DeptConfig,
+    /// Deterministic direct lighting's parameters.
+    pub ddl: DdlConfig,
+}
+
+impl SolverConfig {
+    /// The defaults of every method for `mesh`, with `seed` for the random streams.
+    pub fn for_mesh(method: Method, mesh: &LightingMesh, seed: u64) -> Self {
+        Self { method, dept: DeptConfig::for_mesh(mesh, seed), ddl: DdlConfig::for_element_size(mesh.element_size()) }
+    }
 }
 
 /// The state after a step.
@@ -172,6 +186,10 @@ impl<'s> Solver<'s> {
     pub fn new(scene: &'s Scene, mesh: LightingMesh, config: SolverConfig) -> Result<Self, LightingError> {
         let methods: Vec<Box<dyn LightingMethod + 's>> = match config.method {
             Method::Dept => vec![Box::new(Dept::new(scene, &mesh, config.dept)?)],
+            Method::DdlIdept => vec![
+                Box::new(Ddl::new(scene, &mesh, config.ddl)),
+                Box::new(Dept::new(scene, &mesh, config.dept)?.writing(Components::INDIRECT)),
+            ],
         };
         Self::with_methods(scene, mesh, methods)
     }
@@ -376,7 +394,7 @@ mod tests {
     fn the_observer_can_stop_and_fail_a_run() {
         let scene = grey_cube();
         let mesh = LightingMesh::build(&scene, 0.5);
-        let mut config = SolverConfig { method: Method::Dept, dept: DeptConfig::for_mesh(&mesh, 1) };
+        let mut config = SolverConfig::for_mesh(Method::Dept, &mesh, 1);
         config.dept.photons_per_batch = 4096;
         let mut solver = Solver::new(&scene, mesh.clone(), config).unwrap();
         let stopped = solver.run::<()>(&mut PhotonBudget(u64::MAX), |_, p| {

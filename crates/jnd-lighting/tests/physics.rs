@@ -167,3 +167,25 @@ fn the_solution_does_not_depend_on_the_number_of_threads() {
     };
     assert_eq!(run(1), run(2));
 }
+
+#[test]
+fn the_ddl_idept_solution_does_not_depend_on_the_number_of_threads() {
+    use jnd_lighting::{Method, PhotonBudget, Solver, SolverConfig};
+    let scene = bundled("cornell-box.gltf");
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let mesh = LightingMesh::build(&scene, 0.1);
+            let mut config = SolverConfig::for_mesh(Method::DdlIdept, &mesh, 5);
+            config.dept.photons_per_batch = 4096;
+            config.ddl.max_level = 2;
+            let mut solver = Solver::new(&scene, mesh, config).unwrap();
+            solver.run::<()>(&mut PhotonBudget(6 * 4096), |_, _| std::ops::ControlFlow::Continue(())).unwrap();
+            let mesh = solver.into_mesh();
+            (mesh.leaves().count(), mesh.illuminance().to_vec())
+        })
+    };
+    let (one, two) = (run(1), run(2));
+    assert!(one.0 > 500, "{} elements", one.0);
+    assert_eq!(one, two);
+}

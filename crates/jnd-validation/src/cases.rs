@@ -240,7 +240,8 @@ pub(crate) fn solve(
     if let Some(f) = filter {
         config.filter = f;
     }
-    let mut solver = Solver::new(scene, mesh, SolverConfig { method: Method::Dept, dept: config })?;
+    let config = SolverConfig { dept: config, ..SolverConfig::for_mesh(Method::Dept, &mesh, seed) };
+    let mut solver = Solver::new(scene, mesh, config)?;
     let Ok(_) =
         solver.run::<std::convert::Infallible>(&mut PhotonBudget(photons), |_, _| std::ops::ControlFlow::Continue(()));
     Ok(solver.into_mesh())

@@ -114,6 +114,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
             "stop_reason": stop_reason.as_str(),
             "photons": progress.photons,
             "batches": progress.batches,
+            "shadow_rays": progress.shadow_rays,
             "indirect_rms_error_lux": finite(progress.indirect_rms_error),
             "indirect_relative_error": finite(progress.indirect_relative_error),
             "mesh_vertices": mesh.vertices().len(),
@@ -130,8 +131,9 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         println!("{v}");
     } else {
         println!(
-            "{}: {} photons in {:.1} s ({}), indirect RMS error {:.2} %, {} vertices",
+            "{}: {}, {} photons in {:.1} s ({}), indirect RMS error {:.2} %, {} vertices",
             args.scene.display(),
+            args.solve.method.name(),
             progress.photons,
             progress.elapsed.as_secs_f64(),
             stop_reason.as_str(),

@@ -8,8 +8,8 @@ use std::time::Duration;
 use anyhow::anyhow;
 use indicatif::{ProgressBar, ProgressStyle};
 use jnd_lighting::{
-    AnyOf, DeptConfig, EnergyTarget, Halt, LightingError, LightingMesh, PhotonBudget, Progress, Solver, SolverConfig,
-    StopReason, TimeLimit,
+    AnyOf, EnergyTarget, Halt, LightingError, LightingMesh, PhotonBudget, Progress, Solver, SolverConfig, StopReason,
+    TimeLimit,
 };
 use jnd_scene::Scene;
 
@@ -31,6 +31,15 @@ pub enum Method {
 }
 
 impl Method {
+    /// The library's schedule, where there is one.
+    fn schedule(self) -> Option<jnd_lighting::Method> {
+        match self {
+            Self::Dept => Some(jnd_lighting::Method::Dept),
+            Self::DdlIdept => Some(jnd_lighting::Method::DdlIdept),
+            Self::Hybrid | Self::DdlShr => None,
+        }
+    }
+
     /// The name on the command line and in reports.
     pub fn name(self) -> &'static str {
         match self {
@@ -96,8 +105,11 @@ impl SolveArgs {
     /// Refuses methods and stopping conditions that are not available and impossible
     /// budgets; returns the stopping rules the flags ask for.
     pub fn validate(&self) -> Result<Budget, Failure> {
-        if self.method != Method::Dept {
-            return Err(usage(format!("--method {} is not available yet (available: dept)", self.method.name())));
+        if self.method.schedule().is_none() {
+            return Err(usage(format!(
+                "--method {} is not available yet (available: dept, ddl+idept)",
+                self.method.name()
+            )));
         }
         if self.stop == Stop::Perceptual {
             return Err(usage("--stop perceptual is not available yet (available: time, energy)"));
@@ -130,11 +142,12 @@ impl SolveArgs {
     pub fn solver<'s>(&self, scene: &'s Scene, path: &Path) -> Result<Solver<'s>, Failure> {
         let h = self.element_size.unwrap_or_else(|| LightingMesh::default_element_size(scene));
         let mesh = LightingMesh::build(scene, h);
-        let mut dept = DeptConfig::for_mesh(&mesh, self.seed);
+        let method =
+            self.method.schedule().ok_or_else(|| usage(format!("--method {} is not available", self.method.name())))?;
+        let mut config = SolverConfig::for_mesh(method, &mesh, self.seed);
         if let Some(n) = self.photons {
-            dept.photons_per_batch = dept.photons_per_batch.min(n.min(u64::from(u32::MAX)) as u32);
+            config.dept.photons_per_batch = config.dept.photons_per_batch.min(n.min(u64::from(u32::MAX)) as u32);
         }
-        let config = SolverConfig { method: jnd_lighting::Method::Dept, dept };
         Solver::new(scene, mesh, config).map_err(|e| match e {
             LightingError::NoLights => Failure::input(anyhow!("{}: {e}", path.display())),
             other => Failure::input(other),

@@ -1,0 +1,405 @@
+//! DDL: deterministic direct lighting with perceptually based adaptive mesh subdivision
+//! (Myszkowski 2002, §1.2 and §1.4.1; Myszkowski, Khodulev and Kopylov's perceptual
+//! subdivision; Volevich, Myszkowski, Khodulev and Kopylov 2000 for the use of the indirect
+//! estimate).
+//!
+//! At every vertex of the mesh, the direct illuminance from every light is computed exactly:
+//! one shadow ray for point, spot, goniometric and directional lights (`E = I(ω) cos θ / d²`,
+//! `E = E⊥ cos θ`); for area lights Lambert's polygon formula times the visible share from
+//! stratified shadow feelers, with more feelers where the share is partial (a penumbra).
+//!
+//! Then the mesh is refined. Each leaf edge is judged from the luminance its points will
+//! have on the display: `L = ρ E / π`, through the Tumblin–Rushmeier operator (scene
+//! adaptation: the mesh's area-weighted log-mean luminance) and clipped to the display. The
+//! direct light is computed exactly at the edge's midpoint (or read at the vertices a split
+//! of the neighbour already made inside it) and compared with what linear interpolation
+//! between the edge's ends shows there; the elements along the edge are split when the two
+//! differ by more than a number of brightness JNDs ([`jnd_hvs::BrightnessJnd`]). Comparing
+//! the exact value with the interpolated one, rather than the two ends with each other,
+//! leaves smooth gradients (which interpolation reproduces) coarse and refines shadow
+//! boundaries and highlights, where it fails; the trial values become the new vertices'
+//! values when the split happens. With [`Criterion::Brightness`]`{ with_indirect: true }` the
+//! luminance includes the indirect illuminance another method has put on the mesh, which
+//! washes out discontinuities that direct light alone would call visible, and so spares
+//! elements. A radiometric criterion (relative illuminance difference) is there to compare.
+//!
+//! DDL writes the direct component only. It is complete when a refinement pass splits
+//! nothing. Every vertex's value is exact and deterministic: no random numbers are drawn.
+
+use std::collections::{HashMap, HashSet};
+
+use jnd_hvs::BrightnessJnd;
+use jnd_image::{DisplayModel, Rgb, luminance, tumblin_rushmeier_display_luminance};
+use jnd_scene::Scene;
+use rayon::prelude::*;
+
+use crate::mesh::{Estimate, LightingMesh, Split};
+use crate::sensors::direct_illuminance_refined;
+use crate::solver::{Components, LightingMethod, StepReport};
+
+/// When an edge's ends differ too much.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Criterion {
+    /// Predicted brightness on the display differs by more than `jnd` JNDs.
+    Brightness {
+        /// JNDs an edge may span.
+        jnd: f64,
+        /// Add the indirect illuminance on the mesh to the direct.
+        with_indirect: bool,
+    },
+    /// The direct illuminance differs from its interpolation by more than this fraction of
+    /// the larger of the two.
+    Radiometric {
+        /// Relative difference an edge may span.
+        relative: f64,
+    },
+}
+
+/// DDL's parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DdlConfig {
+    /// The subdivision criterion.
+    pub criterion: Criterion,
+    /// Shadow feelers per area-light triangle.
+    pub area_light_rays: u32,
+    /// Shadow feelers where an area light is partly hidden.
+    pub penumbra_rays: u32,
+    /// Splits below the uniform mesh at most.
+    pub max_level: u8,
+    /// Edges shorter than this (m) are not split.
+    pub min_edge_m: f32,
+    /// Vertices computed per step.
+    pub vertices_per_step: usize,
+    /// The display the criterion judges for.
+    pub display: DisplayModel,
+}
+
+impl DdlConfig {
+    /// Defaults for a mesh of element size `h`: one brightness JND with the indirect
+    /// estimate, 16 feelers (256 in penumbrae), four levels of refinement (h/16) and edges
+    /// no shorter than 1 mm.
+    pub fn for_element_size(h: f32) -> Self {
+        Self {
+            criterion: Criterion::Brightness { jnd: 1.0, with_indirect: true },
+            area_light_rays: 16,
+            penumbra_rays: 256,
+            max_level: 4,
+            min_edge_m: (h / 64.0).max(1e-3),
+            vertices_per_step: 8192,
+            display: DisplayModel::default(),
+        }
+    }
+}
+
+/// Deterministic direct lighting on the mesh, refining it where the eye would notice.
+#[derive(Debug)]
+pub struct Ddl<'s> {
+    scene: &'s Scene,
+    config: DdlConfig,
+    jnd: BrightnessJnd,
+    /// Exact direct illuminance per vertex, once computed.
+    direct: Vec<Option<Rgb>>,
+    /// Luminance of the diffuse reflectance per vertex.
+    reflectance: Vec<f32>,
+    /// Vertices still to compute, in id order.
+    pending: Vec<u32>,
+    /// Direct illuminance at the midpoints of edges tried in the last pass.
+    trials: HashMap<(u32, u32), Rgb>,
+    passes: u32,
+    complete: bool,
+}
+
+impl<'s> Ddl<'s> {
+    /// DDL for `scene` on `mesh`, every vertex still to compute.
+    pub fn new(scene: &'s Scene, mesh: &LightingMesh, config: DdlConfig) -> Self {
+        let mut ddl = Self {
+            scene,
+            config,
+            jnd: BrightnessJnd::new(f64::from(config.display.adaptation_luminance())),
+            direct: Vec::new(),
+            reflectance: Vec::new(),
+            pending: Vec::new(),
+            trials: HashMap::new(),
+            passes: 0,
+            complete: false,
+        };
+        ddl.grow(mesh);
+        ddl
+    }
+
+    /// Refinement passes made.
+    pub fn passes(&self) -> u32 {
+        self.passes
+    }
+
+    /// Vertices computed so far.
+    pub fn computed(&self) -> usize {
+        self.direct.iter().filter(|d| d.is_some()).count()
+    }
+
+    /// Takes in the vertices `mesh` has beyond those known: to compute, with the
+    /// reflectance of an element using them.
+    fn grow(&mut self, mesh: &LightingMesh) {
+        let (known, n) = (self.direct.len(), mesh.vertices().len());
+        if n == known {
+            return;
+        }
+        self.direct.resize(n, None);
+        self.reflectance.resize(n, 0.0);
+        for (_, e) in mesh.leaves() {
+            let rho = luminance(self.scene.material_of(e.triangle).material.diffuse_reflectance());
+            for &v in &e.vertices {
+                if v as usize >= known {
+                    self.reflectance[v as usize] = rho;
+                }
+            }
+        }
+        // Midpoints tried in the refinement pass are known already.
+        for ((p, q), e) in std::mem::take(&mut self.trials) {
+            if let Some(m) = mesh.midpoint(p, q).filter(|&m| m as usize >= known) {
+                self.direct[m as usize] = Some(e);
+            }
+        }
+        self.pending.extend((known as u32..n as u32).filter(|&v| self.direct[v as usize].is_none()));
+    }
+
+    /// Computes up to `vertices_per_step` pending vertices; returns the shadow rays cast.
+    fn compute_pending(&mut self, mesh: &LightingMesh) -> u64 {
+        let take = self.pending.len().min(self.config.vertices_per_step.max(1));
+        let batch: Vec<u32> = self.pending.drain(..take).collect();
+        let (rays, partial) = (self.config.area_light_rays, self.config.penumbra_rays);
+        let values: Vec<(Rgb, u64)> = batch
+            .par_iter()
+            .map(|&v| {
+                let vertex = &mesh.vertices()[v as usize];
+                direct_illuminance_refined(self.scene, vertex.position, vertex.normal, rays, partial)
+            })
+            .collect();
+        let mut cast = 0;
+        for (&v, (e, n)) in batch.iter().zip(values) {
+            self.direct[v as usize] = Some(e);
+            cast += n;
+        }
+        cast
+    }
+
+    /// The leaf elements the criterion splits, with the shadow rays its trials cast.
+    fn refinement(&mut self, mesh: &LightingMesh) -> (Vec<u32>, u64) {
+        let min_edge = self.config.min_edge_m;
+        let position = |v: u32| mesh.vertices()[v as usize].position;
+        // The edges of refinable leaves, each once.
+        let mut edges: Vec<(u32, u32)> = Vec::new();
+        let mut seen = HashSet::new();
+        for (_, e) in mesh.leaves().filter(|(_, e)| e.level < self.config.max_level) {
+            let [a, b, c] = e.vertices;
+            for (p, q) in [(a, b), (b, c), (c, a)] {
+                let key = (p.min(q), p.max(q));
+                if position(p).distance(position(q)) >= 2.0 * min_edge && seen.insert(key) {
+                    edges.push(key);
+                }
+            }
+        }
+        // Exact direct light at the midpoints of edges nothing has split yet.
+        let (rays, partial) = (self.config.area_light_rays, self.config.penumbra_rays);
+        let fresh: Vec<(u32, u32)> = edges.iter().copied().filter(|&(p, q)| mesh.midpoint(p, q).is_none()).collect();
+        let tried: Vec<(Rgb, u64)> = fresh
+            .par_iter()
+            .map(|&(p, q)| {
+                let at = 0.5 * (position(p) + position(q));
+                direct_illuminance_refined(self.scene, at, mesh.vertices()[p as usize].normal, rays, partial)
+            })
+            .collect();
+        let cast = tried.iter().map(|t| t.1).sum();
+        self.trials = fresh.into_iter().zip(tried.into_iter().map(|t| t.0)).collect();
+
+        let values = mesh.illuminance();
+        let with_indirect = matches!(self.config.criterion, Criterion::Brightness { with_indirect: true, .. });
+        let indirect = |v: u32| if with_indirect { luminance(values[v as usize].indirect.lux) } else { 0.0 };
+        let direct = |v: u32| self.direct[v as usize].map_or(0.0, luminance);
+        let adaptation = log_mean_luminance(mesh, &|v: u32| {
+            f64::from(self.reflectance[v as usize] * (direct(v) + indirect(v))) / std::f64::consts::PI
+        });
+        let display = self.config.display;
+        let lda = f64::from(display.adaptation_luminance());
+        let shown = |rho: f32, illuminance: f32| {
+            let scene = f64::from(rho * illuminance) / std::f64::consts::PI;
+            tumblin_rushmeier_display_luminance(scene, adaptation, lda)
+                .clamp(f64::from(display.black_level), f64::from(display.peak_luminance))
+        };
+        // Does the exact direct light `exact` at parameter `t` of edge (p, q) differ visibly
+        // from the interpolation of its ends?
+        let visible = |p: u32, q: u32, t: f32, exact: f32| {
+            let lerp = |f: &dyn Fn(u32) -> f32| (1.0 - t) * f(p) + t * f(q);
+            let (interpolated, between) = (lerp(&direct), lerp(&indirect));
+            match self.config.criterion {
+                Criterion::Brightness { jnd, .. } => {
+                    let rho = self.reflectance[p as usize];
+                    self.jnd.difference(shown(rho, exact + between), shown(rho, interpolated + between)) > jnd
+                }
+                Criterion::Radiometric { relative } => {
+                    f64::from((exact - interpolated).abs()) > relative * f64::from(exact.max(interpolated)).max(1e-6)
+                }
+            }
+        };
+        let flagged: HashSet<(u32, u32)> = edges
+            .par_iter()
+            .copied()
+            .filter(|&(p, q)| {
+                if let Some(e) = self.trials.get(&(p, q)) {
+                    return visible(p, q, 0.5, luminance(*e));
+                }
+                let along = mesh.edge_vertices(p, q);
+                let n = along.len() - 1;
+                // Vertices a neighbour's splits put inside the edge: exact values already.
+                along[1..n].iter().any(|&m| {
+                    let t = position(p).distance(position(m)) / position(p).distance(position(q));
+                    visible(p, q, t, direct(m))
+                })
+            })
+            .collect();
+        let split = mesh
+            .leaves()
+            .filter(|(_, e)| e.level < self.config.max_level)
+            .filter(|(_, e)| {
+                let [a, b, c] = e.vertices;
+                [(a, b), (b, c), (c, a)].iter().any(|&(p, q)| flagged.contains(&(p.min(q), p.max(q))))
+            })
+            .map(|(id, _)| id)
+            .collect();
+        (split, cast)
+    }
+}
+
+/// The area-weighted log-mean of `luminance` (cd/m²) over the leaves, at least 10⁻⁴.
+fn log_mean_luminance(mesh: &LightingMesh, luminance: &dyn Fn(u32) -> f64) -> f64 {
+    let (mut sum, mut area) = (0.0f64, 0.0f64);
+    for (_, e) in mesh.leaves() {
+        let mean = e.vertices.iter().map(|&v| luminance(v)).sum::<f64>() / 3.0;
+        sum += f64::from(e.area) * (mean.max(1e-4)).ln();
+        area += f64::from(e.area);
+    }
+    if area > 0.0 { (sum / area).exp() } else { 1.0 }
+}
+
+impl LightingMethod for Ddl<'_> {
+    fn name(&self) -> &'static str {
+        "ddl"
+    }
+
+    fn writes(&self) -> Components {
+        Components::DIRECT
+    }
+
+    fn step(&mut self, mesh: &mut LightingMesh) -> StepReport {
+        let mut report = StepReport::default();
+        if !self.pending.is_empty() {
+            report.shadow_rays = self.compute_pending(mesh);
+        } else {
+            let (split, cast) = self.refinement(mesh);
+            report.shadow_rays = cast;
+            self.passes += 1;
+            if split.is_empty() {
+                self.complete = true;
+            }
+            report.refine = split;
+        }
+        // Every known value, hanging vertices included: the solver constrains those after.
+        let rays = u64::from(self.config.area_light_rays);
+        for (s, d) in mesh.illuminance_mut().iter_mut().zip(&self.direct) {
+            if let Some(lux) = *d {
+                s.direct = Estimate { lux, samples: rays, variance: 0.0 };
+            }
+        }
+        report
+    }
+
+    fn is_complete(&self) -> bool {
+        self.complete
+    }
+
+    fn follow_splits(&mut self, mesh: &LightingMesh, _: &[Split]) {
+        self.grow(mesh);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use glam::Vec3;
+    use jnd_scene::{Light, SurfaceMaterial, Triangle, axis_aligned_box};
+
+    use super::*;
+    use crate::solver::Solver;
+
+    fn position(mesh: &LightingMesh, v: u32) -> Vec3 {
+        mesh.vertices()[v as usize].position
+    }
+
+    fn grey() -> SurfaceMaterial {
+        SurfaceMaterial::lambertian("grey", [0.5; 3], [0.0; 3])
+    }
+
+    /// Direct light at every vertex equals `I cos θ / d²` for a point light inside a cube.
+    #[test]
+    fn direct_light_at_vertices_is_exact_for_a_point_light() {
+        let light_at = Vec3::new(0.2, 0.5, -0.1);
+        let light = Light::Point { position: light_at, intensity: [100.0; 3] };
+        let scene = Scene::new(
+            axis_aligned_box(Vec3::splat(-1.0), Vec3::splat(1.0), true, 0),
+            vec![grey()],
+            vec![light],
+            vec![],
+        );
+        let mesh = LightingMesh::build(&scene, 0.5);
+        let mut config = DdlConfig::for_element_size(0.5);
+        config.max_level = 0;
+        let ddl = Ddl::new(&scene, &mesh, config);
+        let mut solver = Solver::with_methods(&scene, mesh, vec![Box::new(ddl)]).unwrap();
+        while !solver.step().complete {}
+        let mesh = solver.mesh();
+        for (v, s) in mesh.illuminance().iter().enumerate() {
+            let vertex = &mesh.vertices()[v];
+            let d = light_at - position(mesh, v as u32);
+            let expected = 100.0 * vertex.normal.dot(d.normalize()).max(0.0) / d.length_squared();
+            let got = s.direct.lux[0];
+            assert!((got - expected).abs() <= 1e-4 * expected.max(1.0), "vertex {v}: {got} lx, expected {expected}");
+            assert_eq!(s.direct.variance, 0.0);
+        }
+    }
+
+    /// A box on a floor under a small area light: refinement concentrates on the shadow's
+    /// edge, not on the uniformly lit floor far away, and the field stays conforming.
+    #[test]
+    fn the_brightness_criterion_refines_shadow_boundaries() {
+        let floor = [
+            Triangle::flat([Vec3::new(-2.0, 0.0, -2.0), Vec3::new(-2.0, 0.0, 2.0), Vec3::new(2.0, 0.0, 2.0)], 0),
+            Triangle::flat([Vec3::new(-2.0, 0.0, -2.0), Vec3::new(2.0, 0.0, 2.0), Vec3::new(2.0, 0.0, -2.0)], 0),
+        ];
+        let mut triangles = floor.to_vec();
+        triangles.extend(axis_aligned_box(Vec3::new(-0.3, 0.0, -0.3), Vec3::new(0.3, 0.6, 0.3), false, 0));
+        let light = Light::Point { position: Vec3::new(0.0, 2.0, 0.0), intensity: [50.0; 3] };
+        let scene = Scene::new(triangles, vec![grey()], vec![light], vec![]);
+        let mesh = LightingMesh::build(&scene, 0.25);
+        let config = DdlConfig {
+            criterion: Criterion::Brightness { jnd: 1.0, with_indirect: false },
+            ..DdlConfig::for_element_size(0.25)
+        };
+        let ddl = Ddl::new(&scene, &mesh, config);
+        let mut solver = Solver::with_methods(&scene, mesh, vec![Box::new(ddl)]).unwrap();
+        while !solver.step().complete {}
+        let mesh = solver.mesh();
+        // The shadow of the 0.6 m box from a light 2 m up: the floor is dark within
+        // |x|, |z| < 0.3 · 2 / 1.4 ≈ 0.43 m; its edge band is 0.3 – 0.6 m from the centre.
+        let (mut near_edge, mut far_away) = (0usize, 0usize);
+        for (_, e) in mesh.leaves().filter(|(_, e)| e.triangle < 2 && e.level > 0) {
+            let c = e.vertices.iter().map(|&v| position(mesh, v)).sum::<Vec3>() / 3.0;
+            let r = c.x.abs().max(c.z.abs());
+            if (0.3..0.6).contains(&r) {
+                near_edge += 1;
+            } else if r > 1.2 {
+                far_away += 1;
+            }
+        }
+        assert!(near_edge > 50, "{near_edge} refined elements along the edge of the shadow");
+        assert!(far_away * 10 < near_edge, "{far_away} refined far from it vs {near_edge} near");
+    }
+}
