@@ -356,7 +356,7 @@ fn render_refuses_what_it_cannot_do() {
     let out = dir.path().join("out.exr");
     std::fs::write(&out, b"keep me").unwrap();
     let scene = bundled("cornell-box.gltf");
-    for method in ["hybrid", "ddl+idept", "ddl+shr"] {
+    for method in ["hybrid", "ddl+shr"] {
         assert_refused(&["render", arg(&scene), "-o", arg(&out), "--method", method], "not available yet", &out);
     }
     assert_refused(&["render", arg(&scene), "-o", arg(&out), "--stop", "perceptual"], "not available yet", &out);
@@ -372,6 +372,39 @@ fn render_refuses_what_it_cannot_do() {
     let o = jnd(&["render", arg(&scene), "-o", arg(&missing), "--photons", "1000"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("no/such/dir") && !dir.path().join("no").exists());
+}
+
+/// `--method ddl+idept` refines the mesh where the light changes, and its JSON says so.
+#[test]
+fn render_with_ddl_idept_refines_the_mesh() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("c.exr");
+    let scene = bundled("cornell-box.gltf");
+    let run = |method: &str| {
+        let o = jnd(&[
+            "render",
+            arg(&scene),
+            "-o",
+            arg(&out),
+            "--method",
+            method,
+            "--photons",
+            "200000",
+            "--width",
+            "32",
+            "--spp",
+            "1",
+            "--element-size",
+            "0.1",
+            "--json",
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()
+    };
+    let (dept, ddl) = (run("dept"), run("ddl+idept"));
+    assert_eq!(ddl["method"], "ddl+idept");
+    assert!(ddl["mesh_elements"].as_u64() > dept["mesh_elements"].as_u64(), "{ddl} vs {dept}");
+    assert!(ddl["shadow_rays"].as_u64().unwrap() > 0 && dept["shadow_rays"] == 0);
 }
 
 #[test]
