@@ -359,7 +359,11 @@ fn render_refuses_what_it_cannot_do() {
     for method in ["hybrid", "ddl+shr"] {
         assert_refused(&["render", arg(&scene), "-o", arg(&out), "--method", method], "not available yet", &out);
     }
-    assert_refused(&["render", arg(&scene), "-o", arg(&out), "--stop", "perceptual"], "not available yet", &out);
+    assert_refused(
+        &["render", arg(&scene), "-o", arg(&out), "--stop", "perceptual", "--stop-threshold", "0"],
+        "--stop-threshold",
+        &out,
+    );
     assert_refused(&["render", arg(&scene), "-o", arg(&out), "--camera", "nobody"], "nobody", &out);
     // A scene whose only light has zero intensity.
     let dark = dir.path().join("dark.gltf");
@@ -372,6 +376,48 @@ fn render_refuses_what_it_cannot_do() {
     let o = jnd(&["render", arg(&scene), "-o", arg(&missing), "--photons", "1000"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("no/such/dir") && !dir.path().join("no").exists());
+}
+
+/// `--stop perceptual` ends when the view stops changing visibly, and records each
+/// comparison; `jnd lux` has no view to judge and refuses it.
+#[test]
+fn render_stops_perceptually_and_records_the_curve() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("c.exr");
+    let scene = bundled("cornell-box.gltf");
+    let o = jnd(&[
+        "render",
+        arg(&scene),
+        "-o",
+        arg(&out),
+        "--stop",
+        "perceptual",
+        "--width",
+        "48",
+        "--spp",
+        "1",
+        "--element-size",
+        "0.08",
+        "--time-limit",
+        "60",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["stop_reason"], "perceptual", "{v}");
+    let checks = v["perceptual_checks"].as_array().unwrap();
+    let last = checks.last().unwrap()["percent_above_threshold"].as_f64().unwrap();
+    assert!(last < 1.0, "{v}");
+    let t: Vec<f64> = checks.iter().map(|c| c["seconds"].as_f64().unwrap()).collect();
+    assert!(t.windows(2).all(|w| w[1] >= 1.9 * w[0]), "images compared at t and t/2: {t:?}");
+    let points = dir.path().join("p.csv");
+    std::fs::write(&points, "x,y,z,nx,ny,nz\n0,0.1,0,0,1,0\n").unwrap();
+    let csv = dir.path().join("lux.csv");
+    assert_refused(
+        &["lux", arg(&scene), "--points", arg(&points), "-o", arg(&csv), "--stop", "perceptual"],
+        "judges an image",
+        &csv,
+    );
 }
 
 /// `--method ddl+idept` refines the mesh where the light changes, and its JSON says so.

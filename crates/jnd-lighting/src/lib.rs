@@ -23,4 +23,6 @@ pub use crate::sensors::{Reading, Sensor, SensorSettings, parse_points, read_sen
 pub use crate::solver::{
     Components, Halt, LightingMethod, Method, Observation, Progress, Solver, SolverConfig, StepReport,
 };
-pub use crate::stop::{AnyOf, EnergyTarget, PhotonBudget, StopReason, StopRule, TimeLimit};
+pub use crate::stop::{
+    AnyOf, EnergyTarget, Perceptual, PerceptualCheck, PhotonBudget, StopReason, StopRule, TimeLimit,
+};

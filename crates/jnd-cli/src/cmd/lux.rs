@@ -33,7 +33,7 @@ pub struct Args {
 
 /// Runs `jnd lux`.
 pub fn run(args: &Args) -> Result<(), Failure> {
-    let mut budget = args.solve.validate()?;
+    let mut budget = args.solve.validate()?.with_view(None)?;
     if args.gather_rays == 0 || args.area_light_rays == 0 {
         return Err(usage("--gather-rays and --area-light-rays must be at least 1"));
     }

@@ -52,7 +52,7 @@ pub struct Args {
 
 /// Runs `jnd render`.
 pub fn run(args: &Args) -> Result<(), Failure> {
-    let mut budget = args.solve.validate()?;
+    let budget = args.solve.validate()?;
     let display = args.display.model()?;
     if args.spp == 0 {
         return Err(usage("--spp must be at least 1"));
@@ -86,6 +86,8 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         (None, Some(h)) => (((h as f32 * aspect).round() as usize).max(1), h),
         (None, None) => (512, ((512.0 / aspect).round() as usize).max(1)),
     };
+    let view = solve::View { camera: camera.clone(), size: (width, height), keep_images: args.progress_dir.is_some() };
+    let mut budget = budget.with_view(Some(view))?;
     let mut solver = args.solve.solver(&scene, &args.scene)?;
     let stop_reason = solve::run(&mut solver, &mut budget, |s, p| {
         if let Some(dir) = &args.progress_dir {
@@ -96,6 +98,25 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         Ok(())
     })?;
     let progress = solver.progress();
+    if let (Some(dir), Some(rule)) = (&args.progress_dir, &budget.perceptual) {
+        for (t, image) in rule.images() {
+            let path = dir.join(format!("perceptual-{:08}ms.exr", t.as_millis()));
+            jnd_image::write_exr(&path, &[jnd_image::Layer::rgb("beauty", image.clone())])?;
+        }
+    }
+    let checks: Vec<serde_json::Value> = budget
+        .perceptual
+        .iter()
+        .flat_map(|r| r.checks())
+        .map(|c| {
+            json!({
+                "seconds": c.seconds,
+                "photons": c.photons,
+                "percent_above_threshold": c.percent_above_threshold,
+                "indirect_relative_error": finite(c.indirect_relative_error),
+            })
+        })
+        .collect();
     let settings = RenderSettings { width, height, samples_per_pixel: args.spp, seed: args.solve.seed, max_depth: 8 };
     let image = render(&scene, solver.mesh(), &camera, &settings);
     if let Some(png) = &args.png {
@@ -115,6 +136,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
             "photons": progress.photons,
             "batches": progress.batches,
             "shadow_rays": progress.shadow_rays,
+            "perceptual_checks": checks,
             "indirect_rms_error_lux": finite(progress.indirect_rms_error),
             "indirect_relative_error": finite(progress.indirect_relative_error),
             "mesh_vertices": mesh.vertices().len(),

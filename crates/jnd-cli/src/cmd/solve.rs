@@ -8,10 +8,10 @@ use std::time::Duration;
 use anyhow::anyhow;
 use indicatif::{ProgressBar, ProgressStyle};
 use jnd_lighting::{
-    AnyOf, EnergyTarget, Halt, LightingError, LightingMesh, PhotonBudget, Progress, Solver, SolverConfig, StopReason,
-    TimeLimit,
+    AnyOf, EnergyTarget, Halt, LightingError, LightingMesh, Perceptual, PhotonBudget, Progress, Solver, SolverConfig,
+    StopReason, StopRule, TimeLimit,
 };
-use jnd_scene::Scene;
+use jnd_scene::{Camera, Scene};
 
 use crate::failure::{Failure, usage};
 
@@ -59,7 +59,8 @@ pub enum Stop {
     /// When the RMS error of the indirect solution falls below --target-error (or at the
     /// time limit).
     Energy,
-    /// When further work makes no visible difference (VDP).
+    /// When the view's image no longer changes visibly between t/2 and t (VDP below
+    /// --stop-threshold), or at the time limit.
     Perceptual,
 }
 
@@ -72,7 +73,11 @@ pub struct SolveArgs {
     /// Stopping condition.
     #[arg(long, value_enum, default_value_t = Stop::Time)]
     pub stop: Stop,
-    /// Photon tracing time (s); the default budget is 15 s.
+    /// Percent of pixels above one JND below which --stop perceptual ends the run.
+    #[arg(long, value_name = "PERCENT", default_value_t = 1.0)]
+    pub stop_threshold: f64,
+    /// Photon tracing time (s); the default budget is 15 s (600 s, as a cap, with --stop
+    /// perceptual).
     #[arg(long, value_name = "SECONDS", conflicts_with = "photons")]
     pub time_limit: Option<f64>,
     /// Photons to trace (rounded up to whole batches of 65 536, or one smaller batch).
@@ -93,17 +98,59 @@ pub struct SolveArgs {
 /// Time budget when none is given (s).
 const DEFAULT_TIME_LIMIT: f64 = 15.0;
 
+/// The time cap of a perceptual stop when none is given (s).
+const PERCEPTUAL_TIME_CAP: f64 = 600.0;
+
+/// When the perceptual rule looks at the view first (s of steps).
+const PERCEPTUAL_FIRST_IMAGE: f64 = 0.5;
+
 /// When a run ends and how its progress bar counts.
 pub struct Budget {
     /// The stopping rules.
     pub stop: AnyOf,
+    /// The perceptual rule, checked first, kept apart for its record.
+    pub perceptual: Option<Perceptual>,
+    /// The threshold of a perceptual rule still waiting for its view.
+    awaiting_view: Option<f64>,
     /// The bar's length and unit: photons, or milliseconds of tracing.
     pub bar: (u64, &'static str),
 }
 
+impl Budget {
+    /// Gives a perceptual stop the view it judges; refuses one where there is no view.
+    pub fn with_view(mut self, view: Option<View>) -> Result<Self, Failure> {
+        let Some(threshold) = self.awaiting_view.take() else { return Ok(self) };
+        let view = view.ok_or_else(|| usage("--stop perceptual judges an image: use it with `jnd render`"))?;
+        let (w, h) = view.size;
+        let rule = Perceptual::new(view.camera, w, h, threshold, Duration::from_secs_f64(PERCEPTUAL_FIRST_IMAGE));
+        self.perceptual = Some(if view.keep_images { rule.keeping_images() } else { rule });
+        Ok(self)
+    }
+}
+
+impl StopRule for Budget {
+    fn check(&mut self, solver: &Solver<'_>, progress: &Progress) -> Option<StopReason> {
+        if let Some(reason) = self.perceptual.as_mut().and_then(|p| p.check(solver, progress)) {
+            return Some(reason);
+        }
+        self.stop.check(solver, progress)
+    }
+}
+
+/// The view the perceptual rule judges.
+pub struct View {
+    /// The camera.
+    pub camera: Camera,
+    /// Width and height in pixels.
+    pub size: (usize, usize),
+    /// Keep the images it compares.
+    pub keep_images: bool,
+}
+
 impl SolveArgs {
     /// Refuses methods and stopping conditions that are not available and impossible
-    /// budgets; returns the stopping rules the flags ask for.
+    /// budgets; returns the stopping rules the flags ask for (a perceptual one waits for
+    /// [`Budget::with_view`]).
     pub fn validate(&self) -> Result<Budget, Failure> {
         if self.method.schedule().is_none() {
             return Err(usage(format!(
@@ -111,8 +158,11 @@ impl SolveArgs {
                 self.method.name()
             )));
         }
-        if self.stop == Stop::Perceptual {
-            return Err(usage("--stop perceptual is not available yet (available: time, energy)"));
+        if !(self.stop_threshold.is_finite() && self.stop_threshold > 0.0 && self.stop_threshold < 100.0) {
+            return Err(usage(format!(
+                "--stop-threshold must be a percentage in (0, 100) (got {})",
+                self.stop_threshold
+            )));
         }
         if let Some(t) = self.time_limit.filter(|t| !(t.is_finite() && *t > 0.0)) {
             return Err(usage(format!("--time-limit must be a positive number of seconds (got {t})")));
@@ -126,15 +176,28 @@ impl SolveArgs {
         if !(self.target_error > 0.0 && self.target_error < 1.0) {
             return Err(usage(format!("--target-error must lie in (0, 1) (got {})", self.target_error)));
         }
-        let time = Duration::from_secs_f64(self.time_limit.unwrap_or(DEFAULT_TIME_LIMIT));
+        let default_time = if self.stop == Stop::Perceptual { PERCEPTUAL_TIME_CAP } else { DEFAULT_TIME_LIMIT };
+        let time = Duration::from_secs_f64(self.time_limit.unwrap_or(default_time));
         let time_bar = (time.as_millis() as u64, "ms");
         Ok(match (self.stop, self.photons) {
             (Stop::Energy, _) => Budget {
                 stop: AnyOf(vec![Box::new(EnergyTarget(self.target_error)), Box::new(TimeLimit(time))]),
+                perceptual: None,
+                awaiting_view: None,
                 bar: time_bar,
             },
-            (_, Some(n)) => Budget { stop: AnyOf(vec![Box::new(PhotonBudget(n))]), bar: (n, "photons") },
-            _ => Budget { stop: AnyOf(vec![Box::new(TimeLimit(time))]), bar: time_bar },
+            (stop, Some(n)) => Budget {
+                stop: AnyOf(vec![Box::new(PhotonBudget(n))]),
+                perceptual: None,
+                awaiting_view: (stop == Stop::Perceptual).then_some(self.stop_threshold),
+                bar: (n, "photons"),
+            },
+            (stop, None) => Budget {
+                stop: AnyOf(vec![Box::new(TimeLimit(time))]),
+                perceptual: None,
+                awaiting_view: (stop == Stop::Perceptual).then_some(self.stop_threshold),
+                bar: time_bar,
+            },
         })
     }
 
@@ -169,7 +232,7 @@ pub fn run(
         ))
         .map_err(|e| anyhow!(e))?,
     );
-    let result = solver.run(&mut budget.stop, |s, p| {
+    let result = solver.run(budget, |s, p| {
         bar.set_position(if unit == "photons" { p.photons } else { p.elapsed.as_millis() as u64 });
         bar.set_message(format!("indirect ±{:.1} %", 100.0 * p.indirect_relative_error));
         match after_step(s, p) {
