@@ -162,7 +162,7 @@ impl Perceptual {
         if self.keep_images {
             self.images.push((progress.elapsed, image.clone()));
         }
-        let Some(previous) = self.previous.replace(image) else { return None };
+        let previous = self.previous.replace(image)?;
         let later = self.previous.as_ref()?;
         let (reference, test) =
             displayed_luminance(&TumblinRushmeier::default(), &later.luminance(), &previous.luminance());
