@@ -308,7 +308,7 @@ fn render_writes_the_layers_and_reports_its_summary() {
     for key in ["method", "seconds", "stop_reason", "photons", "mesh_vertices", "output"] {
         assert!(v.get(key).is_some(), "no `{key}` in {v}");
     }
-    assert_eq!(v["method"], "dept");
+    assert_eq!(v["method"], "hybrid", "the default method");
     assert_eq!(v["stop_reason"], "photons");
     // Two batches: 65 536 photons, then the rest rounded up to a second batch.
     assert!(v["photons"].as_u64().unwrap() >= 70_000);
@@ -334,10 +334,12 @@ fn render_writes_the_layers_and_reports_its_summary() {
             .zip(ids.pixels())
             .all(|(&d, &id)| (d > 0.7 && d < 2.0 && id >= 1.0) || (d.is_infinite() && id == 0.0))
     );
-    // One preview per batch, named by its time.
+    // One preview per step of the solver (the hybrid's pilot, then two batches), named by
+    // its time.
     let previews: Vec<String> =
         std::fs::read_dir(&progress).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
-    assert_eq!(previews.len(), 2, "{previews:?}");
+    assert_eq!(previews.len() as u64, v["steps"].as_u64().unwrap(), "{previews:?}");
+    assert!(previews.len() >= 2, "{previews:?}");
     assert!(previews.iter().all(|n| n.starts_with("preview-") && n.ends_with("ms.exr")), "{previews:?}");
 }
 
@@ -356,7 +358,7 @@ fn render_refuses_what_it_cannot_do() {
     let out = dir.path().join("out.exr");
     std::fs::write(&out, b"keep me").unwrap();
     let scene = bundled("cornell-box.gltf");
-    for method in ["hybrid", "ddl+shr"] {
+    for method in ["ddl+shr"] {
         assert_refused(&["render", arg(&scene), "-o", arg(&out), "--method", method], "not available yet", &out);
     }
     assert_refused(
@@ -390,6 +392,8 @@ fn render_stops_perceptually_and_records_the_curve() {
         arg(&scene),
         "-o",
         arg(&out),
+        "--method",
+        "dept",
         "--stop",
         "perceptual",
         "--width",

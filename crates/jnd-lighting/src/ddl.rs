@@ -103,7 +103,7 @@ pub struct Ddl<'s> {
     reflectance: Vec<f32>,
     /// Vertices still to compute, in id order.
     pending: Vec<u32>,
-    /// Direct illuminance at the midpoints of edges tried in the last pass.
+    /// Direct illuminance at the midpoints of edges tried and not split yet.
     trials: HashMap<(u32, u32), Rgb>,
     passes: u32,
     complete: bool,
@@ -154,18 +154,26 @@ impl<'s> Ddl<'s> {
                 }
             }
         }
-        // Midpoints tried in the refinement pass are known already.
-        for ((p, q), e) in std::mem::take(&mut self.trials) {
-            if let Some(m) = mesh.midpoint(p, q).filter(|&m| m as usize >= known) {
+        // Midpoints tried by a refinement pass are known already.
+        let split: Vec<((u32, u32), u32)> =
+            self.trials.keys().filter_map(|&(p, q)| mesh.midpoint(p, q).map(|m| ((p, q), m))).collect();
+        for (edge, m) in split {
+            if let Some(e) = self.trials.remove(&edge) {
                 self.direct[m as usize] = Some(e);
             }
         }
         self.pending.extend((known as u32..n as u32).filter(|&v| self.direct[v as usize].is_none()));
     }
 
-    /// Computes up to `vertices_per_step` pending vertices; returns the shadow rays cast.
-    fn compute_pending(&mut self, mesh: &LightingMesh) -> u64 {
-        let take = self.pending.len().min(self.config.vertices_per_step.max(1));
+    /// Whether every vertex of the mesh has its exact value (the pass over the vertices is
+    /// done; a refinement pass may follow).
+    pub fn vertices_done(&self) -> bool {
+        self.pending.is_empty()
+    }
+
+    /// Computes up to `count` pending vertices; returns the shadow rays cast.
+    pub fn compute_pending(&mut self, mesh: &LightingMesh, count: usize) -> u64 {
+        let take = self.pending.len().min(count.max(1));
         let batch: Vec<u32> = self.pending.drain(..take).collect();
         let (rays, partial) = (self.config.area_light_rays, self.config.penumbra_rays);
         let values: Vec<(Rgb, u64)> = batch
@@ -199,9 +207,13 @@ impl<'s> Ddl<'s> {
                 }
             }
         }
-        // Exact direct light at the midpoints of edges nothing has split yet.
+        // Exact direct light at the midpoints of edges nothing has split or tried yet.
         let (rays, partial) = (self.config.area_light_rays, self.config.penumbra_rays);
-        let fresh: Vec<(u32, u32)> = edges.iter().copied().filter(|&(p, q)| mesh.midpoint(p, q).is_none()).collect();
+        let fresh: Vec<(u32, u32)> = edges
+            .iter()
+            .copied()
+            .filter(|&(p, q)| mesh.midpoint(p, q).is_none() && !self.trials.contains_key(&(p, q)))
+            .collect();
         let tried: Vec<(Rgb, u64)> = fresh
             .par_iter()
             .map(|&(p, q)| {
@@ -210,7 +222,7 @@ impl<'s> Ddl<'s> {
             })
             .collect();
         let cast = tried.iter().map(|t| t.1).sum();
-        self.trials = fresh.into_iter().zip(tried.into_iter().map(|t| t.0)).collect();
+        self.trials.extend(fresh.into_iter().zip(tried.into_iter().map(|t| t.0)));
 
         let values = mesh.illuminance();
         let with_indirect = matches!(self.config.criterion, Criterion::Brightness { with_indirect: true, .. });
@@ -293,7 +305,7 @@ impl LightingMethod for Ddl<'_> {
     fn step(&mut self, mesh: &mut LightingMesh) -> StepReport {
         let mut report = StepReport::default();
         if !self.pending.is_empty() {
-            report.shadow_rays = self.compute_pending(mesh);
+            report.shadow_rays = self.compute_pending(mesh, self.config.vertices_per_step);
         } else {
             let (split, cast) = self.refinement(mesh);
             report.shadow_rays = cast;

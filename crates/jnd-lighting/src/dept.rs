@@ -240,6 +240,7 @@ pub struct Dept<'s> {
     direct: Accumulator,
     indirect: Accumulator,
     batches: u64,
+    rays: u64,
     errors: (f32, f32),
 }
 
@@ -261,6 +262,7 @@ impl<'s> Dept<'s> {
             direct: Accumulator::new(elements),
             indirect: Accumulator::new(elements),
             batches: 0,
+            rays: 0,
             errors: (f32::INFINITY, f32::INFINITY),
         })
     }
@@ -286,6 +288,11 @@ impl<'s> Dept<'s> {
         self.batches
     }
 
+    /// Rays traced (photon path segments), all batches.
+    pub fn rays(&self) -> u64 {
+        self.rays
+    }
+
     /// Luminous flux (lm) in all DDEPT and all IDEPT buckets: what the surfaces received,
     /// straight from the lights and after reflection.
     pub fn received_flux(&self) -> (f64, f64) {
@@ -302,23 +309,25 @@ impl<'s> Dept<'s> {
         let chunks = n.div_ceil(CHUNK_PHOTONS);
         let scale = 1.0 / n as f32;
         let target: &LightingMesh = mesh;
-        let deposits: Vec<Vec<Deposit>> = (0..chunks)
+        let deposits: Vec<(Vec<Deposit>, u64)> = (0..chunks)
             .into_par_iter()
             .map(|chunk| {
                 let mut rng = Pcg64::new(state_of(self.config.seed), u128::from(batch << 20 | u64::from(chunk)));
                 let count = CHUNK_PHOTONS.min(n - chunk * CHUNK_PHOTONS);
                 let mut out = Vec::with_capacity(count as usize * 3);
+                let mut rays = 0;
                 for _ in 0..count {
                     let u = [rng.random(), rng.random(), rng.random(), rng.random(), rng.random()];
                     if let Some(photon) = self.emitters.emit(self.scene, u) {
                         let photon = Photon { flux: photon.flux.map(|f| f * scale), ..photon };
-                        trace(self.scene, target, photon, self.config.max_bounces, &mut rng, &mut out);
+                        rays += trace(self.scene, target, photon, self.config.max_bounces, &mut rng, &mut out);
                     }
                 }
-                out
+                (out, rays)
             })
             .collect();
-        for d in deposits.iter().flatten() {
+        self.rays += deposits.iter().map(|d| d.1).sum::<u64>();
+        for d in deposits.iter().flat_map(|d| &d.0) {
             if d.indirect { self.indirect.add(d.element, d.flux) } else { self.direct.add(d.element, d.flux) }
         }
         self.direct.close_batch();
@@ -421,7 +430,7 @@ pub(crate) fn state_of(seed: u64) -> u128 {
     u128::from(a) << 64 | u128::from(mix(a))
 }
 
-/// Follows one photon, recording where its flux lands.
+/// Follows one photon, recording where its flux lands; returns the rays it took.
 fn trace(
     scene: &Scene,
     mesh: &LightingMesh,
@@ -429,14 +438,15 @@ fn trace(
     max_bounces: u32,
     rng: &mut Pcg64,
     out: &mut Vec<Deposit>,
-) {
+) -> u64 {
     let bvh = scene.bvh();
     let eps = bvh.epsilon();
     let Photon { mut origin, mut direction, mut flux } = photon;
     let mut t_min = eps;
     for bounce in 0..max_bounces {
         let ray = Ray { origin, direction, t_min, t_max: f32::INFINITY };
-        let Some(hit) = bvh.closest_hit(&ray) else { return };
+        let rays = u64::from(bounce) + 1;
+        let Some(hit) = bvh.closest_hit(&ray) else { return rays };
         let ng = hit.geometric_normal;
         let surface = scene.material_of(hit.triangle);
         let front = direction.dot(ng) < 0.0;
@@ -444,25 +454,26 @@ fn trace(
         if front {
             out.push(Deposit { element: mesh.locate(hit.triangle, hit.barycentrics), indirect: bounce > 0, flux });
         } else if !transmissive {
-            return;
+            return rays;
         }
         let (u, v) = hit.barycentrics;
         let material = surface.at(scene.triangles()[hit.triangle as usize].uv(u, v));
         let n = if hit.shading_normal.dot(ng) < 0.0 { -hit.shading_normal } else { hit.shading_normal };
         let wo = -direction;
-        let Some(s) = material.sample(wo, n, [rng.random(), rng.random(), rng.random()]) else { return };
+        let Some(s) = material.sample(wo, n, [rng.random(), rng.random(), rng.random()]) else { return rays };
         let q = s.weight.iter().fold(0.0f32, |m, &w| m.max(w)).min(1.0);
         if q <= 0.0 || rng.random::<f32>() >= q {
-            return;
+            return rays;
         }
         let side = s.direction.dot(ng);
         // A reflection that shading normals bend below the geometric surface is absorbed.
         if side == 0.0 || (!transmissive && side * wo.dot(ng) < 0.0) {
-            return;
+            return rays;
         }
         flux = std::array::from_fn(|k| flux[k] * s.weight[k] / q);
         origin = hit.point + eps * side.signum() * ng;
         direction = s.direction;
         t_min = 0.0;
     }
+    u64::from(max_bounces)
 }

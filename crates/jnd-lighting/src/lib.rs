@@ -8,6 +8,7 @@ pub mod density;
 pub mod dept;
 mod error;
 pub mod final_pass;
+pub mod hybrid;
 pub mod mesh;
 pub mod sensors;
 mod shading;
@@ -18,6 +19,7 @@ pub use crate::ddl::{Criterion, Ddl, DdlConfig};
 pub use crate::dept::{Dept, DeptConfig};
 pub use crate::error::LightingError;
 pub use crate::final_pass::{RenderSettings, Rendering, render, render_preview};
+pub use crate::hybrid::{Hybrid, HybridConfig};
 pub use crate::mesh::{Estimate, Illuminance, LightingMesh, Split, VertexIlluminance};
 pub use crate::sensors::{Reading, Sensor, SensorSettings, parse_points, read_sensors, readings_csv};
 pub use crate::solver::{

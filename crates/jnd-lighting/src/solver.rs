@@ -23,6 +23,7 @@ use jnd_scene::Scene;
 use crate::LightingError;
 use crate::ddl::{Ddl, DdlConfig};
 use crate::dept::{Dept, DeptConfig};
+use crate::hybrid::{Hybrid, HybridConfig};
 use crate::mesh::{LightingMesh, Split};
 use crate::stop::{StopReason, StopRule};
 
@@ -95,6 +96,9 @@ pub enum Method {
     /// Deterministic direct lighting with perceptual adaptive meshing; photon tracing for
     /// the indirect light, the two taking turns.
     DdlIdept,
+    /// DEPT first; DDL gradually replacing its direct component from the switch-over the
+    /// heuristic sets; IDEPT to the end.
+    Hybrid,
 }
 
 impl Method {
@@ -103,6 +107,7 @@ impl Method {
         match self {
             Self::Dept => "dept",
             Self::DdlIdept => "ddl+idept",
+            Self::Hybrid => "hybrid",
         }
     }
 }
@@ -116,12 +121,19 @@ pub struct SolverConfig {
     pub dept: DeptConfig,
     /// Deterministic direct lighting's parameters.
     pub ddl: DdlConfig,
+    /// The hybrid schedule's parameters.
+    pub hybrid: HybridConfig,
 }
 
 impl SolverConfig {
     /// The defaults of every method for `mesh`, with `seed` for the random streams.
     pub fn for_mesh(method: Method, mesh: &LightingMesh, seed: u64) -> Self {
-        Self { method, dept: DeptConfig::for_mesh(mesh, seed), ddl: DdlConfig::for_element_size(mesh.element_size()) }
+        Self {
+            method,
+            dept: DeptConfig::for_mesh(mesh, seed),
+            ddl: DdlConfig::for_element_size(mesh.element_size()),
+            hybrid: HybridConfig::default(),
+        }
     }
 }
 
@@ -190,6 +202,7 @@ impl<'s> Solver<'s> {
                 Box::new(Ddl::new(scene, &mesh, config.ddl)),
                 Box::new(Dept::new(scene, &mesh, config.dept)?.writing(Components::INDIRECT)),
             ],
+            Method::Hybrid => vec![Box::new(Hybrid::new(scene, &mesh, config.dept, config.ddl, config.hybrid)?)],
         };
         Self::with_methods(scene, mesh, methods)
     }

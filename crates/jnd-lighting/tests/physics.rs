@@ -189,3 +189,27 @@ fn the_ddl_idept_solution_does_not_depend_on_the_number_of_threads() {
     assert!(one.0 > 500, "{} elements", one.0);
     assert_eq!(one, two);
 }
+
+/// The hybrid schedule is driven by work, not the clock: the same bits at any thread count;
+/// and by the end DDL owns the direct component (exact: no variance at any vertex).
+#[test]
+fn the_hybrid_solution_does_not_depend_on_the_number_of_threads() {
+    use jnd_lighting::{Method, PhotonBudget, Solver, SolverConfig};
+    let scene = bundled("cornell-box.gltf");
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let mesh = LightingMesh::build(&scene, 0.1);
+            let mut config = SolverConfig::for_mesh(Method::Hybrid, &mesh, 5);
+            config.dept.photons_per_batch = 4096;
+            config.ddl.max_level = 2;
+            let mut solver = Solver::new(&scene, mesh, config).unwrap();
+            solver.run::<()>(&mut PhotonBudget(40 * 4096), |_, _| std::ops::ControlFlow::Continue(())).unwrap();
+            let mesh = solver.into_mesh();
+            (mesh.leaves().count(), mesh.illuminance().to_vec())
+        })
+    };
+    let (one, two) = (run(1), run(2));
+    assert!(one.1.iter().all(|s| s.direct.variance == 0.0), "DDL owns the direct light by the end");
+    assert_eq!(one, two);
+}

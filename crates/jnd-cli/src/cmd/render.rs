@@ -134,6 +134,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
             "photon_seconds": progress.elapsed.as_secs_f64(),
             "stop_reason": stop_reason.as_str(),
             "photons": progress.photons,
+            "steps": progress.steps,
             "batches": progress.batches,
             "shadow_rays": progress.shadow_rays,
             "perceptual_checks": checks,

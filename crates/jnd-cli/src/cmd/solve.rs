@@ -36,7 +36,8 @@ impl Method {
         match self {
             Self::Dept => Some(jnd_lighting::Method::Dept),
             Self::DdlIdept => Some(jnd_lighting::Method::DdlIdept),
-            Self::Hybrid | Self::DdlShr => None,
+            Self::Hybrid => Some(jnd_lighting::Method::Hybrid),
+            Self::DdlShr => None,
         }
     }
 
@@ -68,7 +69,7 @@ pub enum Stop {
 #[derive(Debug, clap::Args)]
 pub struct SolveArgs {
     /// Global illumination method.
-    #[arg(long, value_enum, default_value_t = Method::Dept)]
+    #[arg(long, value_enum, default_value_t = Method::Hybrid)]
     pub method: Method,
     /// Stopping condition.
     #[arg(long, value_enum, default_value_t = Stop::Time)]
@@ -154,7 +155,7 @@ impl SolveArgs {
     pub fn validate(&self) -> Result<Budget, Failure> {
         if self.method.schedule().is_none() {
             return Err(usage(format!(
-                "--method {} is not available yet (available: dept, ddl+idept)",
+                "--method {} is not available yet (available: hybrid, dept, ddl+idept)",
                 self.method.name()
             )));
         }
