@@ -358,9 +358,7 @@ fn render_refuses_what_it_cannot_do() {
     let out = dir.path().join("out.exr");
     std::fs::write(&out, b"keep me").unwrap();
     let scene = bundled("cornell-box.gltf");
-    for method in ["ddl+shr"] {
-        assert_refused(&["render", arg(&scene), "-o", arg(&out), "--method", method], "not available yet", &out);
-    }
+    assert_refused(&["render", arg(&scene), "-o", arg(&out), "--method", "ddl+shr"], "not available yet", &out);
     assert_refused(
         &["render", arg(&scene), "-o", arg(&out), "--stop", "perceptual", "--stop-threshold", "0"],
         "--stop-threshold",
