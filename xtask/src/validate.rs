@@ -7,10 +7,13 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use jnd_validation::modelfest;
+use jnd_lighting::Method;
 use jnd_validation::noise::{self, NoiseStudy};
-use jnd_validation::report::{Report, modelfest_table, noise_section, results_table, study_table, write_report};
+use jnd_validation::report::{
+    Report, convergence_section, modelfest_table, noise_section, results_table, study_table, write_report,
+};
 use jnd_validation::{Effort, Outcome, all_cases, discretisation_study};
+use jnd_validation::{convergence, modelfest};
 
 pub fn run(root: &Path, args: &[String]) -> Result<()> {
     let mut quick = false;
@@ -68,6 +71,7 @@ pub fn run(root: &Path, args: &[String]) -> Result<()> {
     // The noise study renders 4096 spp and runs both peers: full runs only (a small series is
     // a unit test of jnd-validation).
     let noise = if quick { None } else { Some(noise_study(&effort)?) };
+    let convergence = if quick { Vec::new() } else { convergence_study(&effort)? };
     let mode = if quick { "quick" } else { "full" };
     let dir = root.join("target/validation");
     let title = format!("jnd validation report ({mode} run)");
@@ -79,12 +83,13 @@ pub fn run(root: &Path, args: &[String]) -> Result<()> {
             discretisation: &study,
             modelfest: Some(&fit),
             noise: noise.as_ref(),
+            convergence: &convergence,
         },
     )?;
     println!("wrote {} in {:.0} s", report.display(), started.elapsed().as_secs_f64());
     if !quick {
         let docs = root.join("docs/validation.md");
-        std::fs::write(&docs, validation_doc(&outcomes, &study, &fit, noise.as_ref()))
+        std::fs::write(&docs, validation_doc(&outcomes, &study, &fit, noise.as_ref(), &convergence))
             .with_context(|| format!("writing {}", docs.display()))?;
         println!("wrote {}", docs.display());
     }
@@ -133,12 +138,38 @@ fn noise_study(effort: &Effort) -> Result<NoiseStudy> {
     Ok(study)
 }
 
+/// Each lighting method's view against the converged one over time, on the Cornell box and
+/// the point room: 32 s per method, the converged image from 96 s of `ddl+idept`.
+fn convergence_study(effort: &Effort) -> Result<Vec<convergence::Curve>> {
+    let methods = [Method::Dept, Method::DdlIdept, Method::Hybrid];
+    let mut curves = Vec::new();
+    for scene in ["cornell-box.gltf", "point-room.gltf"] {
+        let started = Instant::now();
+        let found = convergence::study(effort, scene, &methods, 32.0, 96.0)?;
+        for c in &found {
+            let time = |t: Option<f64>| t.map_or("never".to_owned(), |t| format!("{t:.1} s"));
+            println!(
+                "{:<22}       {:<18} {:<10} 5 % at {:>8}, 1 % at {:>8}",
+                "convergence",
+                scene,
+                c.method.name(),
+                time(c.time_to(5.0)),
+                time(c.time_to(1.0))
+            );
+        }
+        println!("{:<22}       {scene} ({:.0} s)", "convergence", started.elapsed().as_secs_f64());
+        curves.extend(found);
+    }
+    Ok(curves)
+}
+
 /// `docs/validation.md`: what each case checks and the latest full results.
 fn validation_doc(
     outcomes: &[Outcome],
     study: &[jnd_validation::StudyRow],
     fit: &modelfest::Fit,
     noise: Option<&NoiseStudy>,
+    convergence: &[convergence::Curve],
 ) -> String {
     let mut md = String::from(
         "# Validation\n\n<!-- Written by `cargo xtask validate`; do not edit by hand. -->\n\n\
@@ -164,6 +195,9 @@ fn validation_doc(
     );
     if let Some(noise) = noise {
         let _ = write!(md, "\n## The VDP on rendering noise\n\n{}", noise_section(noise));
+    }
+    if !convergence.is_empty() {
+        let _ = write!(md, "\n## Convergence of the lighting methods\n\n{}", convergence_section(convergence));
     }
     md
 }

@@ -3,6 +3,7 @@
 
 pub mod analytic;
 pub mod cases;
+pub mod convergence;
 mod error;
 pub mod modelfest;
 pub mod noise;

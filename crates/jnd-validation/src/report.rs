@@ -112,6 +112,8 @@ pub struct Report<'a> {
     pub modelfest: Option<&'a crate::modelfest::Fit>,
     /// The rendering-noise study.
     pub noise: Option<&'a NoiseStudy>,
+    /// The convergence study's curves.
+    pub convergence: &'a [crate::convergence::Curve],
 }
 
 /// Writes `report.md` and its plots into `dir` (created if missing); returns the report's path.
@@ -119,7 +121,7 @@ pub struct Report<'a> {
 /// # Errors
 /// When a file cannot be written or a plot drawn.
 pub fn write_report(dir: &Path, report: &Report<'_>) -> Result<PathBuf, ValidationError> {
-    let Report { title, outcomes, discretisation: study, modelfest, noise } = *report;
+    let Report { title, outcomes, discretisation: study, modelfest, noise, convergence } = *report;
     std::fs::create_dir_all(dir).map_err(|source| ValidationError::Write { path: dir.into(), source })?;
     let mut md = format!("# {title}\n\n## Summary\n\n{}\n", results_table(outcomes));
     let all_errors: Vec<f64> = outcomes
@@ -188,9 +190,72 @@ pub fn write_report(dir: &Path, report: &Report<'_>) -> Result<PathBuf, Validati
             noise_section(noise)
         );
     }
+    if !convergence.is_empty() {
+        let mut scenes: Vec<&str> = convergence.iter().map(|c| c.scene.as_str()).collect();
+        scenes.dedup();
+        md.push_str("## Convergence of the lighting methods\n\n");
+        md.push_str(&convergence_section(convergence));
+        for (i, scene) in scenes.iter().enumerate() {
+            let file = format!("convergence-{i}.svg");
+            let curves: Vec<&crate::convergence::Curve> = convergence.iter().filter(|c| c.scene == *scene).collect();
+            plot(&dir.join(&file), |p| convergence_plot(p, scene, &curves))?;
+            let _ = write!(md, "![Convergence on {scene}]({file})\n\n");
+        }
+        let csv = dir.join("convergence.csv");
+        jnd_image::write_bytes_atomically(&csv, crate::convergence::csv(convergence).as_bytes())?;
+        md.push_str("The curves' data: `convergence.csv`.\n\n");
+    }
     let path = dir.join("report.md");
     jnd_image::write_bytes_atomically(&path, md.as_bytes())?;
     Ok(path)
+}
+
+/// The convergence study in Markdown: what it measures and each method's times to 5 % and
+/// 1 % of pixels visibly different from the converged image.
+pub fn convergence_section(curves: &[crate::convergence::Curve]) -> String {
+    let mut md = format!(
+        "The view rendered from each method's mesh at 0.25 s · 2^k of solver time, against the converged image (a \
+         long `ddl+idept` run), {0}² pixels, by the VDP as displayed (Myszkowski 2002, Figs. 1.5 and 1.7).\n\n\
+         | scene | method | time to 5 % | time to 1 % | at the end |\n|---|---|---:|---:|---:|\n",
+        crate::convergence::IMAGE_SIZE
+    );
+    let time = |t: Option<f64>| t.map_or("not reached".to_owned(), |t| format!("{t:.1} s"));
+    for c in curves {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {:.2} % |",
+            c.scene,
+            c.method.name(),
+            time(c.time_to(5.0)),
+            time(c.time_to(1.0)),
+            c.points.last().map_or(f64::NAN, |p| p.percent_above_threshold)
+        );
+    }
+    md.push('\n');
+    md
+}
+
+fn convergence_plot(path: &Path, scene: &str, curves: &[&crate::convergence::Curve]) -> PlotResult {
+    let root = SVGBackend::new(path, (720, 420)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let t1 = curves.iter().flat_map(|c| c.points.iter().map(|p| p.seconds)).fold(1.0f64, f64::max) * 1.3;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(format!("{scene}: pixels visibly different from the converged image"), ("sans-serif", 16))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(48)
+        .build_cartesian_2d((0.2f64..t1).log_scale(), 0.0..100.0)?;
+    chart.configure_mesh().x_desc("solver time (s)").y_desc("% of pixels > 1 JND").draw()?;
+    for (c, colour) in curves.iter().zip([BLUE, RED, GREEN, MAGENTA].iter().cycle()) {
+        let points: Vec<(f64, f64)> = c.points.iter().map(|p| (p.seconds, p.percent_above_threshold)).collect();
+        chart
+            .draw_series(LineSeries::new(points.clone(), colour.stroke_width(2)))?
+            .label(c.method.name())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], *colour));
+        chart.draw_series(points.into_iter().map(|p| Circle::new(p, 3, colour.filled())))?;
+    }
+    chart.configure_series_labels().background_style(WHITE).border_style(BLACK).draw()?;
+    Ok(root.present()?)
 }
 
 /// The ModelFest table: measured and predicted thresholds in dB.

@@ -45,7 +45,14 @@ fn the_report_tables_read_back_as_written() {
     ];
     let path = write_report(
         dir.path(),
-        &Report { title: "test report", outcomes: &outcomes, discretisation: &study, modelfest: None, noise: None },
+        &Report {
+            title: "test report",
+            outcomes: &outcomes,
+            discretisation: &study,
+            modelfest: None,
+            noise: None,
+            convergence: &[],
+        },
     )
     .unwrap();
     let md = std::fs::read_to_string(&path).unwrap();
