@@ -10,10 +10,11 @@ use anyhow::{Context, Result, bail};
 use jnd_lighting::Method;
 use jnd_validation::noise::{self, NoiseStudy};
 use jnd_validation::report::{
-    Report, convergence_section, modelfest_table, noise_section, results_table, study_table, write_report,
+    Report, convergence_section, meshing_section, modelfest_table, noise_section, results_table, study_table,
+    write_report,
 };
 use jnd_validation::{Effort, Outcome, all_cases, discretisation_study};
-use jnd_validation::{convergence, modelfest};
+use jnd_validation::{convergence, meshing, modelfest};
 
 pub fn run(root: &Path, args: &[String]) -> Result<()> {
     let mut quick = false;
@@ -72,6 +73,7 @@ pub fn run(root: &Path, args: &[String]) -> Result<()> {
     // a unit test of jnd-validation).
     let noise = if quick { None } else { Some(noise_study(&effort)?) };
     let convergence = if quick { Vec::new() } else { convergence_study(&effort)? };
+    let meshing = if quick { Vec::new() } else { meshing_study(&effort)? };
     let mode = if quick { "quick" } else { "full" };
     let dir = root.join("target/validation");
     let title = format!("jnd validation report ({mode} run)");
@@ -84,12 +86,13 @@ pub fn run(root: &Path, args: &[String]) -> Result<()> {
             modelfest: Some(&fit),
             noise: noise.as_ref(),
             convergence: &convergence,
+            meshing: &meshing,
         },
     )?;
     println!("wrote {} in {:.0} s", report.display(), started.elapsed().as_secs_f64());
     if !quick {
         let docs = root.join("docs/validation.md");
-        std::fs::write(&docs, validation_doc(&outcomes, &study, &fit, noise.as_ref(), &convergence))
+        std::fs::write(&docs, validation_doc(&outcomes, &study, &fit, noise.as_ref(), &convergence, &meshing))
             .with_context(|| format!("writing {}", docs.display()))?;
         println!("wrote {}", docs.display());
     }
@@ -163,6 +166,18 @@ fn convergence_study(effort: &Effort) -> Result<Vec<convergence::Curve>> {
     Ok(curves)
 }
 
+/// The elements each subdivision criterion needs on the Cornell box.
+fn meshing_study(effort: &Effort) -> Result<Vec<meshing::Study>> {
+    let started = Instant::now();
+    let study = meshing::study(effort, "cornell-box.gltf", 8_000_000)?;
+    for c in meshing::CRITERIA {
+        let needed = study.needed(c).map_or("not within the sweep".to_owned(), |r| format!("{} elements", r.elements));
+        println!("{:<22}       {c:<40} {needed}", "meshing");
+    }
+    println!("{:<22}       cornell-box.gltf ({:.0} s)", "meshing", started.elapsed().as_secs_f64());
+    Ok(vec![study])
+}
+
 /// `docs/validation.md`: what each case checks and the latest full results.
 fn validation_doc(
     outcomes: &[Outcome],
@@ -170,6 +185,7 @@ fn validation_doc(
     fit: &modelfest::Fit,
     noise: Option<&NoiseStudy>,
     convergence: &[convergence::Curve],
+    meshing: &[meshing::Study],
 ) -> String {
     let mut md = String::from(
         "# Validation\n\n<!-- Written by `cargo xtask validate`; do not edit by hand. -->\n\n\
@@ -198,6 +214,9 @@ fn validation_doc(
     }
     if !convergence.is_empty() {
         let _ = write!(md, "\n## Convergence of the lighting methods\n\n{}", convergence_section(convergence));
+    }
+    if !meshing.is_empty() {
+        let _ = write!(md, "\n## Meshing: elements each criterion needs\n\n{}", meshing_section(meshing));
     }
     md
 }

@@ -5,6 +5,7 @@ pub mod analytic;
 pub mod cases;
 pub mod convergence;
 mod error;
+pub mod meshing;
 pub mod modelfest;
 pub mod noise;
 pub mod report;

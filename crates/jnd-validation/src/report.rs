@@ -114,6 +114,8 @@ pub struct Report<'a> {
     pub noise: Option<&'a NoiseStudy>,
     /// The convergence study's curves.
     pub convergence: &'a [crate::convergence::Curve],
+    /// The meshing study, per scene.
+    pub meshing: &'a [crate::meshing::Study],
 }
 
 /// Writes `report.md` and its plots into `dir` (created if missing); returns the report's path.
@@ -121,7 +123,7 @@ pub struct Report<'a> {
 /// # Errors
 /// When a file cannot be written or a plot drawn.
 pub fn write_report(dir: &Path, report: &Report<'_>) -> Result<PathBuf, ValidationError> {
-    let Report { title, outcomes, discretisation: study, modelfest, noise, convergence } = *report;
+    let Report { title, outcomes, discretisation: study, modelfest, noise, convergence, meshing } = *report;
     std::fs::create_dir_all(dir).map_err(|source| ValidationError::Write { path: dir.into(), source })?;
     let mut md = format!("# {title}\n\n## Summary\n\n{}\n", results_table(outcomes));
     let all_errors: Vec<f64> = outcomes
@@ -205,6 +207,10 @@ pub fn write_report(dir: &Path, report: &Report<'_>) -> Result<PathBuf, Validati
         jnd_image::write_bytes_atomically(&csv, crate::convergence::csv(convergence).as_bytes())?;
         md.push_str("The curves' data: `convergence.csv`.\n\n");
     }
+    if !meshing.is_empty() {
+        md.push_str("## Meshing: elements each criterion needs\n\n");
+        md.push_str(&meshing_section(meshing));
+    }
     let path = dir.join("report.md");
     jnd_image::write_bytes_atomically(&path, md.as_bytes())?;
     Ok(path)
@@ -256,6 +262,40 @@ fn convergence_plot(path: &Path, scene: &str, curves: &[&crate::convergence::Cur
     }
     chart.configure_series_labels().background_style(WHITE).border_style(BLACK).draw()?;
     Ok(root.present()?)
+}
+
+/// The meshing study in Markdown: every variant, then the elements each criterion needs.
+pub fn meshing_section(studies: &[crate::meshing::Study]) -> String {
+    let mut md = format!(
+        "DDL's direct light on meshes refined by each criterion, over one converged indirect solution, the view \
+         ({0}² pixels) against a reference meshed at a quarter JND two levels deeper, by the VDP as displayed. A \
+         criterion *needs* the elements of its coarsest setting below {1} % of pixels visibly different.\n\n",
+        crate::meshing::IMAGE_SIZE,
+        crate::meshing::TARGET_PERCENT
+    );
+    for s in studies {
+        let _ = write!(
+            md,
+            "### {}\n\nUniform mesh {} elements; reference {} elements.\n\n| criterion | setting | elements | % pixels > 1 JND |\n\
+             |---|---|---:|---:|\n",
+            s.scene, s.base_elements, s.reference_elements
+        );
+        for r in &s.rows {
+            let _ = writeln!(
+                md,
+                "| {} | {} | {} | {:.2} |",
+                r.criterion, r.parameter, r.elements, r.percent_above_threshold
+            );
+        }
+        md.push_str("\n| criterion | elements needed |\n|---|---:|\n");
+        for c in crate::meshing::CRITERIA {
+            let needed =
+                s.needed(c).map_or("not within the sweep".to_owned(), |r| format!("{} ({})", r.elements, r.parameter));
+            let _ = writeln!(md, "| {c} | {needed} |");
+        }
+        md.push('\n');
+    }
+    md
 }
 
 /// The ModelFest table: measured and predicted thresholds in dB.

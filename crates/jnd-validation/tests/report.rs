@@ -52,6 +52,7 @@ fn the_report_tables_read_back_as_written() {
             modelfest: None,
             noise: None,
             convergence: &[],
+            meshing: &[],
         },
     )
     .unwrap();

@@ -1,0 +1,130 @@
+//! The meshing study: how many elements each subdivision criterion needs for the same image
+//! (Myszkowski 2002, §1.2: Myszkowski, Khodulev and Kopylov's brightness criterion, and the
+//! improvement the indirect estimate brings, Volevich et al. 2000).
+//!
+//! One converged DEPT solution on the uniform mesh provides the indirect light, the same for
+//! every variant (splits keep the interpolated field). Each variant then computes the direct
+//! light with DDL under one criterion, refining as that criterion says:
+//!
+//! - **uniform**: every element split `k` times, no adaptive refinement;
+//! - **radiometric**: the exact direct illuminance at an edge's midpoint differs from its
+//!   interpolation by more than a fraction of it;
+//! - **brightness, direct only**: by more than a number of brightness JNDs, judged on the
+//!   direct light alone;
+//! - **brightness with the indirect estimate**: the same, with the indirect light added, which
+//!   washes out discontinuities no one would see.
+//!
+//! The view is rendered from each mesh and compared by the VDP, as displayed, with a
+//! reference meshed far finer (brightness with the indirect estimate at a quarter JND, two
+//! more levels). For each criterion the study sweeps its parameter from coarse to fine and
+//! reports the elements of the first setting whose image differs visibly in fewer than 1 % of
+//! the pixels.
+
+use std::ops::ControlFlow;
+
+use jnd_hvs::{Vdp, VdpConfig};
+use jnd_image::{GrayImage, TumblinRushmeier, displayed_luminance};
+use jnd_lighting::{Criterion, Ddl, DdlConfig, LightingMesh, Solver, TimeLimit, render_preview};
+
+use crate::cases::{Effort, load, solve};
+use crate::error::ValidationError;
+
+/// Side of the square images compared (pixels).
+pub const IMAGE_SIZE: usize = 256;
+
+/// The share of pixels visibly different from the reference a mesh may leave (%).
+pub const TARGET_PERCENT: f64 = 1.0;
+
+/// One variant of the study.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Row {
+    /// The criterion's name.
+    pub criterion: &'static str,
+    /// Its parameter, as written in the report.
+    pub parameter: String,
+    /// Leaf elements of the final mesh.
+    pub elements: usize,
+    /// Percent of pixels above one JND against the reference.
+    pub percent_above_threshold: f64,
+}
+
+/// The study on one scene.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Study {
+    /// The scene's file name.
+    pub scene: String,
+    /// Elements of the uniform mesh the variants start from.
+    pub base_elements: usize,
+    /// Elements of the reference mesh.
+    pub reference_elements: usize,
+    /// Every variant, each criterion's coarse to fine.
+    pub rows: Vec<Row>,
+}
+
+impl Study {
+    /// The first row of `criterion` within [`TARGET_PERCENT`], if any.
+    pub fn needed(&self, criterion: &str) -> Option<&Row> {
+        self.rows.iter().find(|r| r.criterion == criterion && r.percent_above_threshold < TARGET_PERCENT)
+    }
+}
+
+/// The criteria's names in report order.
+pub const CRITERIA: [&str; 4] =
+    ["uniform", "radiometric", "brightness (direct only)", "brightness with the indirect estimate"];
+
+/// Runs the study on `scene` with `photons` for the shared indirect solution.
+pub fn study(effort: &Effort, scene: &str, photons: u64) -> Result<Study, ValidationError> {
+    let loaded = load(effort, scene)?;
+    let h = LightingMesh::default_element_size(&loaded);
+    let base = solve(&loaded, h, photons, effort.seed, None)?;
+    let camera = loaded.camera(None).expect("a scene always has a camera");
+    let base_config = DdlConfig::for_element_size(h);
+    // DDL to completion on a copy of the base mesh split `uniform` times.
+    let mesh_with = |criterion: Criterion, uniform: u8, max_level: u8| -> Result<LightingMesh, ValidationError> {
+        let mut mesh = base.clone();
+        for _ in 0..uniform {
+            let leaves: Vec<u32> = mesh.leaves().map(|(id, _)| id).collect();
+            mesh.split_many(&leaves);
+        }
+        let config = DdlConfig { criterion, max_level, ..base_config };
+        let ddl = Ddl::new(&loaded, &mesh, config);
+        let mut solver = Solver::with_methods(&loaded, mesh, vec![Box::new(ddl)])?;
+        let mut unlimited = TimeLimit(std::time::Duration::MAX);
+        let Ok(_) = solver.run::<std::convert::Infallible>(&mut unlimited, |_, _| ControlFlow::Continue(()));
+        Ok(solver.into_mesh())
+    };
+    let view = |mesh: &LightingMesh| render_preview(&loaded, mesh, &camera, IMAGE_SIZE, IMAGE_SIZE).beauty.luminance();
+    let max = base_config.max_level;
+    let reference_mesh = mesh_with(Criterion::Brightness { jnd: 0.25, with_indirect: true }, 0, max + 2)?;
+    let reference = view(&reference_mesh);
+    let vdp = Vdp::new(VdpConfig::default());
+    let judge = |image: &GrayImage| -> Result<f64, ValidationError> {
+        let (r, t) = displayed_luminance(&TumblinRushmeier::default(), &reference, image);
+        Ok(vdp.compare(&r, &t)?.summary.percent_above_threshold)
+    };
+    let never = Criterion::Radiometric { relative: f64::INFINITY };
+    let mut variants: Vec<(&'static str, String, Criterion, u8, u8)> = Vec::new();
+    for k in 0..=2u8 {
+        variants.push((CRITERIA[0], format!("{} splits (h/{})", k, 1u32 << k), never, k, k));
+    }
+    for relative in [0.2, 0.1, 0.05, 0.02] {
+        variants.push((CRITERIA[1], format!("{:.0} %", 100.0 * relative), Criterion::Radiometric { relative }, 0, max));
+    }
+    for (name, with_indirect) in [(CRITERIA[2], false), (CRITERIA[3], true)] {
+        for jnd in [8.0, 4.0, 2.0, 1.0, 0.5] {
+            variants.push((name, format!("{jnd} JND"), Criterion::Brightness { jnd, with_indirect }, 0, max));
+        }
+    }
+    let mut rows = Vec::new();
+    for (criterion, parameter, rule, uniform, max_level) in variants {
+        let mesh = mesh_with(rule, uniform, max_level)?;
+        let percent_above_threshold = judge(&view(&mesh))?;
+        rows.push(Row { criterion, parameter, elements: mesh.leaves().count(), percent_above_threshold });
+    }
+    Ok(Study {
+        scene: scene.to_owned(),
+        base_elements: base.leaves().count(),
+        reference_elements: reference_mesh.leaves().count(),
+        rows,
+    })
+}
