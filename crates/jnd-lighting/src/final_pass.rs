@@ -117,6 +117,22 @@ pub fn render_preview(scene: &Scene, mesh: &LightingMesh, camera: &Camera, width
     })
 }
 
+/// The refinement level of the mesh element seen through each pixel centre (0 for the
+/// uniform mesh, one more per split; −1 where the ray leaves the scene): a picture of where
+/// the mesh was refined.
+pub fn element_levels(scene: &Scene, mesh: &LightingMesh, camera: &Camera, width: usize, height: usize) -> GrayImage {
+    let levels: Vec<f32> = (0..width * height)
+        .into_par_iter()
+        .map(|i| {
+            let ray = camera.ray((i % width) as f32 + 0.5, (i / width) as f32 + 0.5, width, height);
+            scene.bvh().closest_hit(&ray).map_or(-1.0, |hit| {
+                f32::from(mesh.elements()[mesh.locate(hit.triangle, hit.barycentrics) as usize].level)
+            })
+        })
+        .collect();
+    GrayImage::from_pixels(width, height, levels).expect("one level per pixel")
+}
+
 fn centre(scene: &Scene, camera: &Camera, x: usize, y: usize, w: usize, h: usize, light: Luminance) -> Pixel {
     let hit = scene.bvh().closest_hit(&camera.ray(x as f32 + 0.5, y as f32 + 0.5, w, h));
     Pixel { light, depth: hit.map_or(f32::INFINITY, |h| h.distance), id: hit.map_or(0.0, |h| (h.triangle + 1) as f32) }

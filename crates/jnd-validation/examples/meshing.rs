@@ -1,21 +1,31 @@
-//! Prints the meshing study on a bundled scene: elements and visible difference per
-//! criterion.
+//! Prints the meshing study on a bundled scene (elements and visible difference per
+//! criterion) and writes its report, with pictures of the meshes, into a directory.
 //!
-//! `cargo run --release -p jnd-validation --example meshing -- [SCENE.gltf]`
+//! `cargo run --release -p jnd-validation --example meshing -- [SCENE.gltf] [REPORT_DIR]`
 
+use jnd_validation::report::{Report, write_report};
 use jnd_validation::{Effort, meshing};
 
 fn main() -> Result<(), jnd_validation::ValidationError> {
-    let scene = std::env::args().nth(1).unwrap_or_else(|| "cornell-box.gltf".into());
+    let mut args = std::env::args().skip(1);
+    let scene = args.next().unwrap_or_else(|| "cornell-box.gltf".into());
+    let dir = args.next().unwrap_or_else(|| "target/meshing".into());
     let scenes = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes");
     let effort = Effort { quick: false, scenes, seed: 1, merl: None };
     let study = meshing::study(&effort, &scene, 8_000_000)?;
     println!("{}: uniform mesh {} elements, reference {}", study.scene, study.base_elements, study.reference_elements);
     for r in &study.rows {
-        println!(
-            "{:<40} {:<16} {:>9} elements {:>7.2} %",
-            r.criterion, r.parameter, r.elements, r.percent_above_threshold
-        );
+        println!("{:<40} {:<16} {:>9} elements {:>7.2} %", r.criterion, r.parameter, r.elements, r.percent_above_threshold);
     }
+    let report = Report {
+        title: "jnd meshing study",
+        outcomes: &[],
+        discretisation: &[],
+        modelfest: None,
+        noise: None,
+        convergence: &[],
+        meshing: std::slice::from_ref(&study),
+    };
+    println!("wrote {}", write_report(std::path::Path::new(&dir), &report)?.display());
     Ok(())
 }

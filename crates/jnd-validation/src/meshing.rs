@@ -24,7 +24,7 @@ use std::ops::ControlFlow;
 
 use jnd_hvs::{Vdp, VdpConfig};
 use jnd_image::{GrayImage, TumblinRushmeier, displayed_luminance};
-use jnd_lighting::{Criterion, Ddl, DdlConfig, LightingMesh, Solver, TimeLimit, render_preview};
+use jnd_lighting::{Criterion, Ddl, DdlConfig, LightingMesh, Solver, TimeLimit, element_levels, render_preview};
 
 use crate::cases::{Effort, load, solve};
 use crate::error::ValidationError;
@@ -34,6 +34,15 @@ pub const IMAGE_SIZE: usize = 256;
 
 /// The share of pixels visibly different from the reference a mesh may leave (%).
 pub const TARGET_PERCENT: f64 = 1.0;
+
+/// A picture of a variant's mesh: the view, and the level of the element each pixel sees.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MeshPicture {
+    /// The view as rendered from the mesh (cd/m²).
+    pub view: GrayImage,
+    /// The element levels ([`jnd_lighting::element_levels`]).
+    pub levels: GrayImage,
+}
 
 /// One variant of the study.
 #[derive(Debug, Clone, PartialEq)]
@@ -46,6 +55,8 @@ pub struct Row {
     pub elements: usize,
     /// Percent of pixels above one JND against the reference.
     pub percent_above_threshold: f64,
+    /// The mesh, seen from the camera.
+    pub picture: MeshPicture,
 }
 
 /// The study on one scene.
@@ -118,8 +129,11 @@ pub fn study(effort: &Effort, scene: &str, photons: u64) -> Result<Study, Valida
     let mut rows = Vec::new();
     for (criterion, parameter, rule, uniform, max_level) in variants {
         let mesh = mesh_with(rule, uniform, max_level)?;
-        let percent_above_threshold = judge(&view(&mesh))?;
-        rows.push(Row { criterion, parameter, elements: mesh.leaves().count(), percent_above_threshold });
+        let image = view(&mesh);
+        let percent_above_threshold = judge(&image)?;
+        let levels = element_levels(&loaded, &mesh, &camera, IMAGE_SIZE, IMAGE_SIZE);
+        let picture = MeshPicture { view: image, levels };
+        rows.push(Row { criterion, parameter, elements: mesh.leaves().count(), percent_above_threshold, picture });
     }
     Ok(Study {
         scene: scene.to_owned(),

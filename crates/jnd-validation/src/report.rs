@@ -210,6 +210,18 @@ pub fn write_report(dir: &Path, report: &Report<'_>) -> Result<PathBuf, Validati
     if !meshing.is_empty() {
         md.push_str("## Meshing: elements each criterion needs\n\n");
         md.push_str(&meshing_section(meshing));
+        for (i, s) in meshing.iter().enumerate() {
+            for (k, c) in crate::meshing::CRITERIA.iter().enumerate() {
+                let Some(row) = s.needed(c).or_else(|| s.rows.iter().rfind(|r| r.criterion == *c)) else { continue };
+                let file = format!("mesh-{i}-{k}.png");
+                jnd_image::write_png(&dir.join(&file), &mesh_picture(&row.picture))?;
+                let _ = write!(md, "![{c}, {}: {} elements]({file}) ", row.parameter, row.elements);
+            }
+            md.push_str(
+                "\n\nThe meshes each criterion needs (or its finest setting), seen from the camera: the view in grey, \
+                 tinted by the level of the element each pixel sees, from blue (the uniform mesh) to red (six splits).\n\n",
+            );
+        }
     }
     let path = dir.join("report.md");
     jnd_image::write_bytes_atomically(&path, md.as_bytes())?;
@@ -262,6 +274,24 @@ fn convergence_plot(path: &Path, scene: &str, curves: &[&crate::convergence::Cur
     }
     chart.configure_series_labels().background_style(WHITE).border_style(BLACK).draw()?;
     Ok(root.present()?)
+}
+
+/// A mesh's picture: the displayed view in grey, tinted by element level (blue: uniform, red:
+/// six splits).
+fn mesh_picture(picture: &crate::meshing::MeshPicture) -> jnd_image::DisplayImage {
+    let display = jnd_image::DisplayModel::default();
+    let (view, levels) = (&picture.view, &picture.levels);
+    let (shown, _) = jnd_image::displayed_luminance(&jnd_image::TumblinRushmeier::default(), view, view);
+    jnd_image::Image::from_fn(view.width(), view.height(), |x, y| {
+        let i = y * view.width() + x;
+        let grey = 255.0 * display.code_value(shown.pixels()[i]);
+        let level = levels.pixels()[i];
+        if level < 0.0 {
+            return [grey as u8; 3];
+        }
+        let tint = jnd_image::probability_colour((level / 6.0).min(1.0));
+        std::array::from_fn(|k| (0.5 * grey + 0.5 * f32::from(tint[k])) as u8)
+    })
 }
 
 /// The meshing study in Markdown: every variant, then the elements each criterion needs.
