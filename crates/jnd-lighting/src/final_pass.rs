@@ -88,11 +88,23 @@ struct Pixel {
 
 /// Ray traces the image of `scene` seen by `camera` over the solution on `mesh`.
 pub fn render(scene: &Scene, mesh: &LightingMesh, camera: &Camera, settings: &RenderSettings) -> Rendering {
+    render_with_progress(scene, mesh, camera, settings, &|_, _| {})
+}
+
+/// [`render`], calling `progress(done, total)` (in pixel tiles, from any thread) as tiles
+/// finish.
+pub fn render_with_progress(
+    scene: &Scene,
+    mesh: &LightingMesh,
+    camera: &Camera,
+    settings: &RenderSettings,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Rendering {
     let spp = settings.samples_per_pixel.max(1);
     let columns = (spp as f32).sqrt().ceil() as u32;
     let rows = spp.div_ceil(columns);
     let (w, h) = (settings.width, settings.height);
-    tiles(w, h, settings.seed, |x, y, rng| {
+    tiles(w, h, settings.seed, progress, |x, y, rng| {
         let mut sum = Luminance::default();
         for s in 0..spp {
             let (cx, cy) = (s % columns, s / columns);
@@ -110,7 +122,7 @@ pub fn render(scene: &Scene, mesh: &LightingMesh, camera: &Camera, settings: &Re
 
 /// The illumination-map preview: one ray per pixel shaded from the mesh alone.
 pub fn render_preview(scene: &Scene, mesh: &LightingMesh, camera: &Camera, width: usize, height: usize) -> Rendering {
-    tiles(width, height, 0, |x, y, rng| {
+    tiles(width, height, 0, &|_, _| {}, |x, y, rng| {
         let ray = camera.ray(x as f32 + 0.5, y as f32 + 0.5, width, height);
         let light = luminance_along(scene, mesh, &ray, 4, true, DirectLight::FromMesh, rng);
         centre(scene, camera, x, y, width, height, light)
@@ -139,8 +151,15 @@ fn centre(scene: &Scene, camera: &Camera, x: usize, y: usize, w: usize, h: usize
 }
 
 /// Renders `w × h` pixels in tiles, each tile with its own random stream.
-fn tiles(w: usize, h: usize, seed: u64, pixel: impl Fn(usize, usize, &mut Pcg64) -> Pixel + Sync) -> Rendering {
+fn tiles(
+    w: usize,
+    h: usize,
+    seed: u64,
+    progress: &(dyn Fn(usize, usize) + Sync),
+    pixel: impl Fn(usize, usize, &mut Pcg64) -> Pixel + Sync,
+) -> Rendering {
     let (tx, ty) = (w.div_ceil(TILE), h.div_ceil(TILE));
+    let finished = std::sync::atomic::AtomicUsize::new(0);
     let state = crate::dept::state_of(seed ^ 0x6a09_e667_f3bc_c908);
     let done: Vec<Vec<Pixel>> = (0..tx * ty)
         .into_par_iter()
@@ -153,6 +172,7 @@ fn tiles(w: usize, h: usize, seed: u64, pixel: impl Fn(usize, usize, &mut Pcg64)
                     out.push(pixel(x, y, &mut rng));
                 }
             }
+            progress(finished.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1, tx * ty);
             out
         })
         .collect();

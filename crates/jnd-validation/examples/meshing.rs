@@ -15,7 +15,10 @@ fn main() -> Result<(), jnd_validation::ValidationError> {
     let study = meshing::study(&effort, &scene, 8_000_000)?;
     println!("{}: uniform mesh {} elements, reference {}", study.scene, study.base_elements, study.reference_elements);
     for r in &study.rows {
-        println!("{:<40} {:<16} {:>9} elements {:>7.2} %", r.criterion, r.parameter, r.elements, r.percent_above_threshold);
+        println!(
+            "{:<40} {:<16} {:>9} elements {:>7.2} %",
+            r.criterion, r.parameter, r.elements, r.percent_above_threshold
+        );
     }
     let report = Report {
         title: "jnd meshing study",

@@ -4,8 +4,9 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::anyhow;
+use indicatif::{ProgressBar, ProgressStyle};
 use jnd_image::{ToneMap, TumblinRushmeier};
-use jnd_lighting::{RenderSettings, render, render_preview};
+use jnd_lighting::{RenderSettings, render_preview, render_with_progress};
 use jnd_scene::Scene;
 use serde_json::json;
 
@@ -118,7 +119,14 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         })
         .collect();
     let settings = RenderSettings { width, height, samples_per_pixel: args.spp, seed: args.solve.seed, max_depth: 8 };
-    let image = render(&scene, solver.mesh(), &camera, &settings);
+    let bar = ProgressBar::new(0).with_style(
+        ProgressStyle::with_template("{spinner} final pass [{bar:30}] {pos}/{len} tiles").map_err(|e| anyhow!(e))?,
+    );
+    let image = render_with_progress(&scene, solver.mesh(), &camera, &settings, &|done, total| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+    });
+    bar.finish_and_clear();
     if let Some(png) = &args.png {
         let shown = TumblinRushmeier { display, scene_adaptation: None }.tone_map(&image.beauty);
         jnd_image::write_png(png, &shown)?;
