@@ -168,48 +168,40 @@ fn the_solution_does_not_depend_on_the_number_of_threads() {
     assert_eq!(run(1), run(2));
 }
 
+/// A solver schedule on the Cornell box (coarse mesh, small batches) run on `threads`
+/// threads until `batches` photon batches: its element count and vertex values.
+fn scheduled(
+    method: jnd_lighting::Method,
+    batches: u64,
+    threads: usize,
+) -> (usize, Vec<jnd_lighting::VertexIlluminance>) {
+    use jnd_lighting::{PhotonBudget, Solver, SolverConfig};
+    let scene = bundled("cornell-box.gltf");
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    pool.install(|| {
+        let mesh = LightingMesh::build(&scene, 0.1);
+        let mut config = SolverConfig::for_mesh(method, &mesh, 5);
+        config.dept.photons_per_batch = 4096;
+        config.ddl.max_level = 2;
+        let mut solver = Solver::new(&scene, mesh, config).unwrap();
+        solver.run::<()>(&mut PhotonBudget(batches * 4096), |_, _| std::ops::ControlFlow::Continue(())).unwrap();
+        let mesh = solver.into_mesh();
+        (mesh.leaves().count(), mesh.illuminance().to_vec())
+    })
+}
+
 #[test]
 fn the_ddl_idept_solution_does_not_depend_on_the_number_of_threads() {
-    use jnd_lighting::{Method, PhotonBudget, Solver, SolverConfig};
-    let scene = bundled("cornell-box.gltf");
-    let run = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        pool.install(|| {
-            let mesh = LightingMesh::build(&scene, 0.1);
-            let mut config = SolverConfig::for_mesh(Method::DdlIdept, &mesh, 5);
-            config.dept.photons_per_batch = 4096;
-            config.ddl.max_level = 2;
-            let mut solver = Solver::new(&scene, mesh, config).unwrap();
-            solver.run::<()>(&mut PhotonBudget(6 * 4096), |_, _| std::ops::ControlFlow::Continue(())).unwrap();
-            let mesh = solver.into_mesh();
-            (mesh.leaves().count(), mesh.illuminance().to_vec())
-        })
-    };
-    let (one, two) = (run(1), run(2));
+    let one = scheduled(jnd_lighting::Method::DdlIdept, 6, 1);
     assert!(one.0 > 500, "{} elements", one.0);
-    assert_eq!(one, two);
+    assert_eq!(one, scheduled(jnd_lighting::Method::DdlIdept, 6, 2));
 }
 
 /// The hybrid schedule is driven by work, not the clock: the same bits at any thread count;
 /// and by the end DDL owns the direct component (exact: no variance at any vertex).
 #[test]
 fn the_hybrid_solution_does_not_depend_on_the_number_of_threads() {
-    use jnd_lighting::{Method, PhotonBudget, Solver, SolverConfig};
-    let scene = bundled("cornell-box.gltf");
-    let run = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        pool.install(|| {
-            let mesh = LightingMesh::build(&scene, 0.1);
-            let mut config = SolverConfig::for_mesh(Method::Hybrid, &mesh, 5);
-            config.dept.photons_per_batch = 4096;
-            config.ddl.max_level = 2;
-            let mut solver = Solver::new(&scene, mesh, config).unwrap();
-            solver.run::<()>(&mut PhotonBudget(40 * 4096), |_, _| std::ops::ControlFlow::Continue(())).unwrap();
-            let mesh = solver.into_mesh();
-            (mesh.leaves().count(), mesh.illuminance().to_vec())
-        })
-    };
-    let (one, two) = (run(1), run(2));
+    let one = scheduled(jnd_lighting::Method::Hybrid, 40, 1);
     assert!(one.1.iter().all(|s| s.direct.variance == 0.0), "DDL owns the direct light by the end");
-    assert_eq!(one, two);
+    assert_eq!(one, scheduled(jnd_lighting::Method::Hybrid, 40, 2));
 }
