@@ -10,8 +10,8 @@ use anyhow::{Context, Result, bail};
 use jnd_lighting::Method;
 use jnd_validation::noise::{self, NoiseStudy};
 use jnd_validation::report::{
-    Report, convergence_section, meshing_section, modelfest_table, noise_section, results_table, study_table,
-    write_report,
+    Report, convergence_section, meshing_section, modelfest_table, noise_section, results_table, stopping_section,
+    study_table, write_report,
 };
 use jnd_validation::{Effort, Outcome, all_cases, discretisation_study};
 use jnd_validation::{convergence, meshing, modelfest};
@@ -213,7 +213,12 @@ fn validation_doc(
         let _ = write!(md, "\n## The VDP on rendering noise\n\n{}", noise_section(noise));
     }
     if !convergence.is_empty() {
-        let _ = write!(md, "\n## Convergence of the lighting methods\n\n{}", convergence_section(convergence));
+        let _ = write!(
+            md,
+            "\n## Convergence of the lighting methods\n\n{}{}",
+            convergence_section(convergence),
+            stopping_section(convergence)
+        );
     }
     if !meshing.is_empty() {
         let _ = write!(md, "\n## Meshing: elements each criterion needs\n\n{}", meshing_section(meshing));

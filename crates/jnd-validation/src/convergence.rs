@@ -7,6 +7,13 @@
 //! Tumblin–Rushmeier operator, gives the share of pixels that differ visibly from the
 //! converged image. The curves are the paper's plots; the times at which each falls below
 //! 5 % and 1 % are its figures of merit.
+//!
+//! The same runs compare the stopping rules (§1.4.3). The perceptual rule stops at the first
+//! image that differs visibly from the one of half its time in fewer than 1 % of pixels
+//! ([`Curve::perceptual_stop`]). An energy rule stops when the indirect solution's relative
+//! RMS error reaches a threshold; to promise a visible quality (fewer than 1 % of pixels
+//! visibly different from the converged image) on every scene it must use the smallest of
+//! the errors at which each scene first reaches that quality ([`energy_comparison`]).
 
 use std::ops::ControlFlow;
 use std::time::Duration;
@@ -30,6 +37,11 @@ pub struct Point {
     pub photons: u64,
     /// Percent of pixels above one JND against the converged image.
     pub percent_above_threshold: f64,
+    /// Percent of pixels above one JND against the previous image (of about half the time),
+    /// as the perceptual rule judges.
+    pub percent_against_previous: Option<f64>,
+    /// Relative RMS error of the indirect solution then.
+    pub indirect_relative_error: f32,
 }
 
 /// One method's curve on one scene.
@@ -41,9 +53,21 @@ pub struct Curve {
     pub method: Method,
     /// The points, in time order.
     pub points: Vec<Point>,
+    /// Solver time (s) and the indirect solution's relative RMS error after every step.
+    pub errors: Vec<(f64, f32)>,
 }
 
 impl Curve {
+    /// Where the perceptual rule with `threshold_percent` stops.
+    pub fn perceptual_stop(&self, threshold_percent: f64) -> Option<&Point> {
+        self.points.iter().find(|p| p.percent_against_previous.is_some_and(|v| v < threshold_percent))
+    }
+
+    /// The first time the indirect error is at or below `error`.
+    pub fn time_to_error(&self, error: f32) -> Option<f64> {
+        self.errors.iter().find(|e| e.1 <= error).map(|e| e.0)
+    }
+
     /// The first time the curve is at or below `percent` and stays there.
     pub fn time_to(&self, percent: f64) -> Option<f64> {
         let last_above = self.points.iter().rposition(|p| p.percent_above_threshold > percent);
@@ -66,57 +90,111 @@ pub fn study(
     let loaded = load(effort, scene)?;
     let camera = loaded.camera(None).expect("a scene always has a camera");
     let view = |mesh: &LightingMesh| render_preview(&loaded, mesh, &camera, IMAGE_SIZE, IMAGE_SIZE).beauty.luminance();
-    let run = |method: Method, seconds: f64, observe: &mut dyn FnMut(&Solver<'_>, f64, u64)| {
+    let run = |method: Method, seconds: f64, observe: &mut dyn FnMut(&Solver<'_>, &jnd_lighting::Progress)| {
         let mesh = LightingMesh::build(&loaded, LightingMesh::default_element_size(&loaded));
         let config = SolverConfig::for_mesh(method, &mesh, effort.seed);
         let mut solver = Solver::new(&loaded, mesh, config)?;
         let mut stop = TimeLimit(Duration::from_secs_f64(seconds));
         let Ok(_) = solver.run::<std::convert::Infallible>(&mut stop, |s, p| {
-            observe(s, p.elapsed.as_secs_f64(), p.photons);
+            observe(s, p);
             ControlFlow::Continue(())
         });
         Ok::<_, ValidationError>(solver.into_mesh())
     };
-    let converged = view(&run(Method::DdlIdept, reference_seconds, &mut |_, _, _| {})?);
+    let converged = view(&run(Method::DdlIdept, reference_seconds, &mut |_, _| {})?);
     let vdp = Vdp::new(VdpConfig::default());
     let operator = TumblinRushmeier::default();
-    let judge = |image: &GrayImage| -> Result<f64, ValidationError> {
-        let (reference, test) = displayed_luminance(&operator, &converged, image);
+    let judge = |reference: &GrayImage, image: &GrayImage| -> Result<f64, ValidationError> {
+        let (reference, test) = displayed_luminance(&operator, reference, image);
         Ok(vdp.compare(&reference, &test)?.summary.percent_above_threshold)
     };
     let mut curves = Vec::new();
     for &method in methods {
-        let mut images: Vec<(f64, u64, GrayImage)> = Vec::new();
+        let mut images: Vec<(f64, u64, f32, GrayImage)> = Vec::new();
+        let mut errors = Vec::new();
         let mut next = 0.25;
-        run(method, seconds, &mut |s, t, photons| {
+        run(method, seconds, &mut |s, p| {
+            let t = p.elapsed.as_secs_f64();
+            errors.push((t, p.indirect_relative_error));
             if t >= next {
-                images.push((t, photons, view(s.mesh())));
+                images.push((t, p.photons, p.indirect_relative_error, view(s.mesh())));
                 next = 2.0 * t;
             }
         })?;
-        let points = images
-            .iter()
-            .map(|(t, photons, image)| {
-                Ok(Point { seconds: *t, photons: *photons, percent_above_threshold: judge(image)? })
-            })
-            .collect::<Result<Vec<_>, ValidationError>>()?;
-        curves.push(Curve { scene: scene.to_owned(), method, points });
+        let mut points = Vec::new();
+        for (k, (t, photons, error, image)) in images.iter().enumerate() {
+            let percent_against_previous = match k {
+                0 => None,
+                _ => Some(judge(image, &images[k - 1].3)?),
+            };
+            points.push(Point {
+                seconds: *t,
+                photons: *photons,
+                percent_above_threshold: judge(&converged, image)?,
+                percent_against_previous,
+                indirect_relative_error: *error,
+            });
+        }
+        curves.push(Curve { scene: scene.to_owned(), method, points, errors });
     }
     Ok(curves)
 }
 
-/// The curves as CSV: `scene,method,seconds,photons,percent_above_threshold`.
+/// The stopping rules compared on one scene, for one method.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EnergyRow {
+    /// The scene's file name.
+    pub scene: String,
+    /// When the perceptual rule (1 %) stops, and how far from the converged image it is then.
+    pub perceptual: Option<(f64, f64)>,
+    /// When the view first stays within 1 % of the converged image, and the indirect error then.
+    pub quality: Option<(f64, f32)>,
+    /// The energy threshold that promises that quality on every scene of the comparison.
+    pub safe_error: f32,
+    /// When an energy rule with `safe_error` stops on this scene.
+    pub energy: Option<f64>,
+}
+
+/// The perceptual rule against an energy rule that promises the same visible quality on all
+/// the scenes, for `method`'s curves.
+pub fn energy_comparison(curves: &[Curve], method: Method) -> Vec<EnergyRow> {
+    let chosen: Vec<&Curve> = curves.iter().filter(|c| c.method == method).collect();
+    let quality = |c: &Curve| {
+        let t = c.time_to(1.0)?;
+        let p = c.points.iter().find(|p| p.seconds == t)?;
+        Some((t, p.indirect_relative_error))
+    };
+    let safe_error = chosen.iter().filter_map(|c| quality(c)).map(|q| q.1).fold(f32::INFINITY, f32::min);
+    chosen
+        .iter()
+        .map(|c| EnergyRow {
+            scene: c.scene.clone(),
+            perceptual: c.perceptual_stop(1.0).map(|p| (p.seconds, p.percent_above_threshold)),
+            quality: quality(c),
+            safe_error,
+            energy: c.time_to_error(safe_error),
+        })
+        .collect()
+}
+
+/// The curves as CSV: `scene,method,seconds,photons,percent_above_threshold,
+/// percent_against_previous,indirect_relative_error` (the second percentage empty for the
+/// first image).
 pub fn csv(curves: &[Curve]) -> String {
-    let mut out = String::from("scene,method,seconds,photons,percent_above_threshold\n");
+    let mut out = String::from(
+        "scene,method,seconds,photons,percent_above_threshold,percent_against_previous,indirect_relative_error\n",
+    );
     for c in curves {
         for p in &c.points {
             out.push_str(&format!(
-                "{},{},{:.3},{},{:.3}\n",
+                "{},{},{:.3},{},{:.3},{},{:.5}\n",
                 c.scene,
                 c.method.name(),
                 p.seconds,
                 p.photons,
-                p.percent_above_threshold
+                p.percent_above_threshold,
+                p.percent_against_previous.map_or(String::new(), |v| format!("{v:.3}")),
+                p.indirect_relative_error
             ));
         }
     }
@@ -131,8 +209,42 @@ mod tests {
         Curve {
             scene: "s".into(),
             method: Method::Dept,
-            points: points.iter().map(|&(t, p)| Point { seconds: t, photons: 0, percent_above_threshold: p }).collect(),
+            points: points
+                .iter()
+                .map(|&(t, p)| Point {
+                    seconds: t,
+                    photons: 0,
+                    percent_above_threshold: p,
+                    percent_against_previous: None,
+                    indirect_relative_error: 0.0,
+                })
+                .collect(),
+            errors: Vec::new(),
         }
+    }
+
+    /// Two scenes reach the visible quality at indirect errors of 2 % and 1 %: only 1 %
+    /// promises it on both, and on the first scene the energy rule then runs on past it.
+    #[test]
+    fn the_energy_threshold_that_promises_the_quality_everywhere_is_the_smallest() {
+        let scene = |name: &str, quality_at: f64, error_at_quality: f32| {
+            let mut c = curve(&[(1.0, 30.0), (quality_at, 0.5), (2.0 * quality_at, 0.1)]);
+            c.scene = name.into();
+            c.points[1].indirect_relative_error = error_at_quality;
+            c.points[2].percent_against_previous = Some(0.4);
+            // The error falls as 1/√t from 4 % at 1 s.
+            c.errors = (1..=64).map(|t| (f64::from(t), 0.04 / (t as f32).sqrt())).collect();
+            c
+        };
+        let curves = [scene("a", 4.0, 0.02), scene("b", 16.0, 0.01)];
+        let rows = energy_comparison(&curves, Method::Dept);
+        assert_eq!(rows.len(), 2);
+        assert_eq!(rows[0].safe_error, 0.01);
+        assert_eq!(rows[0].quality, Some((4.0, 0.02)));
+        assert_eq!(rows[0].perceptual, Some((8.0, 0.1)));
+        // 0.04 / √t ≤ 0.01 from t = 16 s.
+        assert_eq!(rows[0].energy, Some(16.0));
+        assert_eq!(rows[1].energy, Some(16.0));
     }
 
     #[test]

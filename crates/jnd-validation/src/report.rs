@@ -203,6 +203,7 @@ pub fn write_report(dir: &Path, report: &Report<'_>) -> Result<PathBuf, Validati
             plot(&dir.join(&file), |p| convergence_plot(p, scene, &curves))?;
             let _ = write!(md, "![Convergence on {scene}]({file})\n\n");
         }
+        md.push_str(&stopping_section(convergence));
         let csv = dir.join("convergence.csv");
         jnd_image::write_bytes_atomically(&csv, crate::convergence::csv(convergence).as_bytes())?;
         md.push_str("The curves' data: `convergence.csv`.\n\n");
@@ -247,6 +248,39 @@ pub fn convergence_section(curves: &[crate::convergence::Curve]) -> String {
             time(c.time_to(5.0)),
             time(c.time_to(1.0)),
             c.points.last().map_or(f64::NAN, |p| p.percent_above_threshold)
+        );
+    }
+    md.push('\n');
+    md
+}
+
+/// The perceptual stopping rule against an energy rule that promises the same visible
+/// quality on every scene of the study, for the hybrid.
+pub fn stopping_section(curves: &[crate::convergence::Curve]) -> String {
+    let rows = crate::convergence::energy_comparison(curves, jnd_lighting::Method::Hybrid);
+    let Some(first) = rows.first() else { return String::new() };
+    let mut md = format!(
+        "### Perceptual against energy stopping (hybrid)\n\nThe perceptual rule stops at the first image within 1 % of \
+         the one of half its time. An energy rule must promise a view within 1 % of the converged one on every scene, so \
+         it needs the smallest indirect error at which any scene first reaches that: here {:.2} %.\n\n\
+         | scene | perceptual stop (% from converged) | view within 1 % at (indirect error) | energy stop at {:.2} % | energy / perceptual |\n\
+         |---|---:|---:|---:|---:|\n",
+        100.0 * first.safe_error,
+        100.0 * first.safe_error
+    );
+    let time = |t: Option<f64>| t.map_or("not within the run".to_owned(), |t| format!("{t:.1} s"));
+    for r in &rows {
+        let ratio = match (r.energy, r.perceptual) {
+            (Some(e), Some((p, _))) => format!("{:.2}", e / p),
+            _ => "–".to_owned(),
+        };
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {ratio} |",
+            r.scene,
+            r.perceptual.map_or("not within the run".to_owned(), |(t, q)| format!("{t:.1} s ({q:.2} %)")),
+            r.quality.map_or("not within the run".to_owned(), |(t, e)| format!("{t:.1} s ({:.2} %)", 100.0 * e)),
+            time(r.energy)
         );
     }
     md.push('\n');
