@@ -153,6 +153,20 @@ pub struct EnergyRow {
     pub safe_error: f32,
     /// When an energy rule with `safe_error` stops on this scene.
     pub energy: Option<f64>,
+    /// How long the run lasted (s): a rule that did not stop takes longer.
+    pub run_seconds: f64,
+}
+
+impl EnergyRow {
+    /// The energy rule's time over the perceptual rule's, or a lower bound for it (`true`)
+    /// when the energy rule had not stopped by the end of the run.
+    pub fn ratio(&self) -> Option<(f64, bool)> {
+        let (perceptual, _) = self.perceptual?;
+        Some(match self.energy {
+            Some(e) => (e / perceptual, false),
+            None => (self.run_seconds / perceptual, true),
+        })
+    }
 }
 
 /// The perceptual rule against an energy rule that promises the same visible quality on all
@@ -173,6 +187,7 @@ pub fn energy_comparison(curves: &[Curve], method: Method) -> Vec<EnergyRow> {
             quality: quality(c),
             safe_error,
             energy: c.time_to_error(safe_error),
+            run_seconds: c.errors.last().map_or(0.0, |e| e.0),
         })
         .collect()
 }
@@ -244,6 +259,7 @@ mod tests {
         assert_eq!(rows[0].perceptual, Some((8.0, 0.1)));
         // 0.04 / √t ≤ 0.01 from t = 16 s.
         assert_eq!(rows[0].energy, Some(16.0));
+        assert_eq!(rows[0].ratio(), Some((2.0, false)));
         assert_eq!(rows[1].energy, Some(16.0));
     }
 

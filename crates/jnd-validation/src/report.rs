@@ -268,11 +268,12 @@ pub fn stopping_section(curves: &[crate::convergence::Curve]) -> String {
         100.0 * first.safe_error,
         100.0 * first.safe_error
     );
-    let time = |t: Option<f64>| t.map_or("not within the run".to_owned(), |t| format!("{t:.1} s"));
+    let time = |t: Option<f64>, run: f64| t.map_or(format!("not within the {run:.0} s run"), |t| format!("{t:.1} s"));
     for r in &rows {
-        let ratio = match (r.energy, r.perceptual) {
-            (Some(e), Some((p, _))) => format!("{:.2}", e / p),
-            _ => "–".to_owned(),
+        let ratio = match r.ratio() {
+            Some((x, false)) => format!("{x:.2}"),
+            Some((x, true)) => format!("more than {x:.1}"),
+            None => "–".to_owned(),
         };
         let _ = writeln!(
             md,
@@ -280,7 +281,7 @@ pub fn stopping_section(curves: &[crate::convergence::Curve]) -> String {
             r.scene,
             r.perceptual.map_or("not within the run".to_owned(), |(t, q)| format!("{t:.1} s ({q:.2} %)")),
             r.quality.map_or("not within the run".to_owned(), |(t, e)| format!("{t:.1} s ({:.2} %)", 100.0 * e)),
-            time(r.energy)
+            time(r.energy, r.run_seconds)
         );
     }
     md.push('\n');
