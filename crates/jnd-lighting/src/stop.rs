@@ -15,7 +15,7 @@
 use std::time::Duration;
 
 use jnd_hvs::{Vdp, VdpConfig};
-use jnd_image::{RgbImage, TumblinRushmeier, displayed_luminance};
+use jnd_image::{RgbImage, TumblinRushmeier};
 use jnd_scene::Camera;
 
 use crate::final_pass::render_preview;
@@ -164,9 +164,9 @@ impl Perceptual {
         }
         let previous = self.previous.replace(image)?;
         let later = self.previous.as_ref()?;
-        let (reference, test) =
-            displayed_luminance(&TumblinRushmeier::default(), &later.luminance(), &previous.luminance());
-        let percent = self.vdp.compare(&reference, &test).ok()?.summary.percent_above_threshold;
+        let compared =
+            self.vdp.compare_displayed(&TumblinRushmeier::default(), &later.luminance(), &previous.luminance());
+        let percent = compared.ok()?.summary.percent_above_threshold;
         self.checks.push(PerceptualCheck {
             seconds: progress.elapsed.as_secs_f64(),
             photons: progress.photons,

@@ -19,7 +19,7 @@ use std::ops::ControlFlow;
 use std::time::Duration;
 
 use jnd_hvs::{Vdp, VdpConfig};
-use jnd_image::{GrayImage, TumblinRushmeier, displayed_luminance};
+use jnd_image::{GrayImage, TumblinRushmeier};
 use jnd_lighting::{LightingMesh, Method, Solver, SolverConfig, TimeLimit, render_preview};
 
 use crate::cases::{Effort, load};
@@ -105,8 +105,7 @@ pub fn study(
     let vdp = Vdp::new(VdpConfig::default());
     let operator = TumblinRushmeier::default();
     let judge = |reference: &GrayImage, image: &GrayImage| -> Result<f64, ValidationError> {
-        let (reference, test) = displayed_luminance(&operator, reference, image);
-        Ok(vdp.compare(&reference, &test)?.summary.percent_above_threshold)
+        Ok(vdp.compare_displayed(&operator, reference, image)?.summary.percent_above_threshold)
     };
     let mut curves = Vec::new();
     for &method in methods {

@@ -23,7 +23,7 @@
 use std::ops::ControlFlow;
 
 use jnd_hvs::{Vdp, VdpConfig};
-use jnd_image::{GrayImage, TumblinRushmeier, displayed_luminance};
+use jnd_image::{GrayImage, TumblinRushmeier};
 use jnd_lighting::{Criterion, Ddl, DdlConfig, LightingMesh, Solver, TimeLimit, element_levels, render_preview};
 
 use crate::cases::{Effort, load, solve};
@@ -110,8 +110,7 @@ pub fn study(effort: &Effort, scene: &str, photons: u64) -> Result<Study, Valida
     let reference = view(&reference_mesh);
     let vdp = Vdp::new(VdpConfig::default());
     let judge = |image: &GrayImage| -> Result<f64, ValidationError> {
-        let (r, t) = displayed_luminance(&TumblinRushmeier::default(), &reference, image);
-        Ok(vdp.compare(&r, &t)?.summary.percent_above_threshold)
+        Ok(vdp.compare_displayed(&TumblinRushmeier::default(), &reference, image)?.summary.percent_above_threshold)
     };
     let never = Criterion::Radiometric { relative: f64::INFINITY };
     let mut variants: Vec<(&'static str, String, Criterion, u8, u8)> = Vec::new();

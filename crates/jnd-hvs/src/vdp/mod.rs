@@ -250,6 +250,19 @@ impl Vdp {
         plan.return_workspace(ws);
     }
 
+    /// Compares scene-referred `reference` and `test` (cd/m²) as the display shows them
+    /// through `operator`, both with the reference's adaptation
+    /// ([`jnd_image::displayed_luminance`]).
+    pub fn compare_displayed(
+        &self,
+        operator: &dyn jnd_image::ToneMap,
+        reference: &GrayImage,
+        test: &GrayImage,
+    ) -> Result<VdpOutput, VdpError> {
+        let (reference, test) = jnd_image::displayed_luminance(operator, reference, test);
+        self.compare(&reference, &test)
+    }
+
     /// Compares `reference` and `test`, both luminance in cd/m².
     pub fn compare(&self, reference: &GrayImage, test: &GrayImage) -> Result<VdpOutput, VdpError> {
         validate(reference, test)?;
