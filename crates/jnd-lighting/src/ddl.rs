@@ -105,7 +105,6 @@ pub struct Ddl<'s> {
     pending: Vec<u32>,
     /// Direct illuminance at the midpoints of edges tried and not split yet.
     trials: HashMap<(u32, u32), Rgb>,
-    passes: u32,
     complete: bool,
 }
 
@@ -120,21 +119,10 @@ impl<'s> Ddl<'s> {
             reflectance: Vec::new(),
             pending: Vec::new(),
             trials: HashMap::new(),
-            passes: 0,
             complete: false,
         };
         ddl.grow(mesh);
         ddl
-    }
-
-    /// Refinement passes made.
-    pub fn passes(&self) -> u32 {
-        self.passes
-    }
-
-    /// Vertices computed so far.
-    pub fn computed(&self) -> usize {
-        self.direct.iter().filter(|d| d.is_some()).count()
     }
 
     /// Takes in the vertices `mesh` has beyond those known: to compute, with the
@@ -309,7 +297,6 @@ impl LightingMethod for Ddl<'_> {
         } else {
             let (split, cast) = self.refinement(mesh);
             report.shadow_rays = cast;
-            self.passes += 1;
             if split.is_empty() {
                 self.complete = true;
             }

@@ -278,6 +278,8 @@ impl<'s> Solver<'s> {
                 for m in &mut self.methods {
                     m.follow_splits(&self.mesh, &splits);
                 }
+                // Each split turns one leaf into four.
+                self.progress.elements += 3 * splits.len();
             }
             self.mesh.constrain_hanging_vertices();
             if let Some((rms, relative)) = self.methods.iter().find_map(|m| m.indirect_error()) {
@@ -286,7 +288,6 @@ impl<'s> Solver<'s> {
             }
         }
         self.progress.steps += 1;
-        self.progress.elements = self.mesh.leaves().count();
         self.progress.complete = self.methods.iter().all(|m| m.is_complete());
         self.progress.elapsed += start.elapsed();
         self.progress
