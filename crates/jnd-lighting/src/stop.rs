@@ -15,7 +15,7 @@
 use std::time::Duration;
 
 use jnd_hvs::{Vdp, VdpConfig};
-use jnd_image::{RgbImage, TumblinRushmeier};
+use jnd_image::{GrayImage, RgbImage, TumblinRushmeier};
 use jnd_scene::Camera;
 
 use crate::final_pass::render_preview;
@@ -110,7 +110,8 @@ pub struct Perceptual {
     threshold_percent: f64,
     next: Duration,
     vdp: Vdp,
-    previous: Option<RgbImage>,
+    /// The luminance of the last image.
+    previous: Option<GrayImage>,
     checks: Vec<PerceptualCheck>,
     keep_images: bool,
     images: Vec<(Duration, RgbImage)>,
@@ -159,13 +160,13 @@ impl Perceptual {
     /// the next is due at twice this time.
     pub fn observe(&mut self, progress: &Progress, image: RgbImage) -> Option<StopReason> {
         self.next = 2 * progress.elapsed.max(Duration::from_millis(1));
+        let luminance = image.luminance();
         if self.keep_images {
-            self.images.push((progress.elapsed, image.clone()));
+            self.images.push((progress.elapsed, image));
         }
-        let previous = self.previous.replace(image)?;
+        let previous = self.previous.replace(luminance)?;
         let later = self.previous.as_ref()?;
-        let compared =
-            self.vdp.compare_displayed(&TumblinRushmeier::default(), &later.luminance(), &previous.luminance());
+        let compared = self.vdp.compare_displayed(&TumblinRushmeier::default(), later, &previous);
         let percent = compared.ok()?.summary.percent_above_threshold;
         self.checks.push(PerceptualCheck {
             seconds: progress.elapsed.as_secs_f64(),
