@@ -17,7 +17,7 @@
 //! model's): the RMS error that remains measures the model's shape across frequency, size
 //! and form, which is what calibration can get wrong.
 
-use jnd_hvs::{ImageSize, Vdp, VdpConfig, VdpError, ViewingConditions};
+use jnd_hvs::{Aqm, AqmConfig, ImageSize, ImageVelocity, Vdp, VdpConfig, VdpError, ViewingConditions};
 use jnd_image::GrayImage;
 
 use crate::ValidationError;
@@ -149,14 +149,20 @@ pub fn viewing(base: VdpConfig) -> VdpConfig {
 
 /// The peak contrast at which `vdp`'s largest pooled probability reaches 0.75.
 pub fn predicted_threshold(vdp: &Vdp, stimulus: &Stimulus) -> Result<f64, VdpError> {
+    threshold_of(stimulus, |background, test| Ok(vdp.compare(background, test)?.summary.max_probability))
+}
+
+/// The peak contrast at which `largest_probability(background, stimulus)` — a metric's
+/// largest pooled probability — reaches 0.75, by bisection on log contrast.
+pub fn threshold_of(
+    stimulus: &Stimulus,
+    largest_probability: impl Fn(&GrayImage, &GrayImage) -> Result<f64, VdpError>,
+) -> Result<f64, VdpError> {
     let background = stimulus.image(0.0);
-    let seen = |c: f64| -> Result<bool, VdpError> {
-        Ok(vdp.compare(&background, &stimulus.image(c))?.summary.max_probability >= 0.75)
-    };
     let (mut lo, mut hi) = (1e-4f64.ln(), 1f64.ln());
     for _ in 0..16 {
         let mid = 0.5 * (lo + hi);
-        if seen(mid.exp())? { hi = mid } else { lo = mid }
+        if largest_probability(&background, &stimulus.image(mid.exp()))? >= 0.75 { hi = mid } else { lo = mid }
     }
     Ok((0.5 * (lo + hi)).exp())
 }
@@ -186,10 +192,20 @@ pub struct Fit {
 /// Predicts the thresholds of `stimuli` with `config` (at ModelFest's viewing conditions).
 pub fn fit(config: VdpConfig, stimuli: &[Stimulus]) -> Result<Fit, ValidationError> {
     let vdp = Vdp::new(viewing(config));
-    let predicted = stimuli
-        .iter()
-        .map(|s| Ok(20.0 * predicted_threshold(&vdp, s)?.log10()))
-        .collect::<Result<Vec<f64>, VdpError>>()?;
+    fit_with(stimuli, |s| predicted_threshold(&vdp, s))
+}
+
+/// Predicts the thresholds of `stimuli` with the animation quality metric `config` at zero
+/// image velocity (at ModelFest's viewing conditions): the static limit of the
+/// spatiovelocity model against the observers.
+pub fn fit_aqm(config: AqmConfig, stimuli: &[Stimulus]) -> Result<Fit, ValidationError> {
+    let aqm = Aqm::new(AqmConfig { viewing: viewing(VdpConfig { viewing: config.viewing, ..VdpConfig::default() }).viewing, ..config });
+    let still = ImageVelocity::uniform(IMAGE_SIZE, IMAGE_SIZE, (0.0, 0.0));
+    fit_with(stimuli, |s| threshold_of(s, |b, t| Ok(aqm.compare(b, t, &still)?.summary.max_probability)))
+}
+
+fn fit_with(stimuli: &[Stimulus], threshold: impl Fn(&Stimulus) -> Result<f64, VdpError>) -> Result<Fit, ValidationError> {
+    let predicted = stimuli.iter().map(|s| Ok(20.0 * threshold(s)?.log10())).collect::<Result<Vec<f64>, VdpError>>()?;
     let n = stimuli.len() as f64;
     let offset_db = stimuli.iter().zip(&predicted).map(|(s, p)| p - s.measured_db).sum::<f64>() / n;
     let rows: Vec<Row> = stimuli

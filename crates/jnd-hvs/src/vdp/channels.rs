@@ -17,9 +17,19 @@ use super::plan::{BandPlan, Level, Plan, Workspace};
 /// What a metric does with each channel's band values.
 pub(crate) trait ChannelSink: Sync {
     /// Adds the detection exponent of `line[x0..x0 + out.len()]` — row `y` of the level's
-    /// grid, the reference's band value in the real part and the test's in the imaginary
-    /// part — to `out`.
-    fn accumulate_row(&self, band: &BandPlan, level: &Level, y: usize, line: &[Complex32], x0: usize, out: &mut [f32]);
+    /// grid of channel `channel` (an index into the plan's channels), the reference's band
+    /// value in the real part and the test's in the imaginary part — to `out`.
+    #[allow(clippy::too_many_arguments)]
+    fn accumulate_row(
+        &self,
+        channel: usize,
+        band: &BandPlan,
+        level: &Level,
+        y: usize,
+        line: &[Complex32],
+        x0: usize,
+        out: &mut [f32],
+    );
 
     /// Whether the sink needs each band whole (for a spatial filter across rows) rather
     /// than row by row.
@@ -29,8 +39,10 @@ pub(crate) trait ChannelSink: Sync {
 
     /// Adds the exponents of a whole band (`values`, the level's grid, row-major) to `out`,
     /// whose rows `0..` are the level's rows `y0..` and columns the level's `x0..`.
+    #[allow(clippy::too_many_arguments)]
     fn accumulate_band(
         &self,
+        _channel: usize,
         _band: &BandPlan,
         _level: &Level,
         _values: &[Complex32],
@@ -51,7 +63,7 @@ pub(crate) fn run_channels(plan: &Plan, ws: &mut Workspace, image_exponent: &mut
     let whole = sink.needs_whole_band();
     let mut band_values: Vec<Complex32> =
         if whole { vec![Complex32::default(); plan.pw * plan.ph] } else { Vec::new() };
-    for cp in &plan.channels {
+    for (c, cp) in plan.channels.iter().enumerate() {
         let band = &plan.bands[cp.band];
         let level = &plan.levels[band.level];
         let (qw, qh) = (level.fft.width, level.fft.height);
@@ -66,10 +78,10 @@ pub(crate) fn run_channels(plan: &Plan, ws: &mut Workspace, image_exponent: &mut
         if whole {
             let values = &mut band_values[..qw * qh];
             level.fft.inverse_fused(channel, &cp.rows, prepare, values, qw, 0, |_, row, o| o.copy_from_slice(row));
-            sink.accumulate_band(band, level, values, (x0, y0), out, out_width);
+            sink.accumulate_band(c, band, level, values, (x0, y0), out, out_width);
         } else {
             level.fft.inverse_fused(channel, &cp.rows, prepare, out, out_width, y0, |y, row, o| {
-                sink.accumulate_row(band, level, y, row, x0, o)
+                sink.accumulate_row(c, band, level, y, row, x0, o)
             });
         }
     }

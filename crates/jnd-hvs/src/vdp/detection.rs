@@ -36,18 +36,39 @@ use rayon::prelude::*;
 /// term lowers low-frequency sensitivity for small fields, which is spatial summation; the
 /// pooling stage models summation explicitly (and fits ModelFest 0.8 dB better without the
 /// term), so the CSF is taken at its large-field limit.
-const CSF_FIELD_DEG2: f64 = f64::INFINITY;
+pub(crate) const CSF_FIELD_DEG2: f64 = f64::INFINITY;
 
 /// The VDP's sink: per-band normalisers on the coarse grid and the masking rule.
 pub(crate) struct Detection {
-    /// `G · ratio_k / (g · M)` per band, on the coarse grid.
-    normalisers: Vec<Coarse>,
-    slopes: Vec<f32>,
-    channel_exponent: f32,
-    mutual: bool,
-    phase_uncertainty: bool,
-    k1b: f32,
-    k2: f32,
+    /// The factor from band value to normalised contrast (`G · ratio_k / (g · M)` for the
+    /// VDP), on the coarse grid.
+    pub normalisers: Vec<Coarse>,
+    /// Which of `normalisers` each channel uses.
+    pub normaliser_of_channel: Vec<usize>,
+    /// The masking function's learning slope per band.
+    pub slopes: Vec<f32>,
+    pub channel_exponent: f32,
+    pub mutual: bool,
+    pub phase_uncertainty: bool,
+    pub k1b: f32,
+    pub k2: f32,
+}
+
+impl Detection {
+    /// A sink with `normalisers` (one per `normaliser_of_channel` entry's target), the
+    /// masking of `config` and no phase uncertainty unless `config` asks for it.
+    pub fn new(config: &VdpConfig, plan: &Plan, normalisers: Vec<Coarse>, normaliser_of_channel: Vec<usize>) -> Self {
+        Self {
+            normalisers,
+            normaliser_of_channel,
+            slopes: plan.bands.iter().map(|b| config.learning_slope.for_band(b.band) as f32).collect(),
+            channel_exponent: config.pooling.channel_exponent as f32,
+            mutual: config.masking == Masking::Mutual,
+            phase_uncertainty: config.phase_uncertainty,
+            k1b: masking::k1().powf(masking::B) as f32,
+            k2: masking::k2() as f32,
+        }
+    }
 }
 
 /// Prepares `ws.spectrum` (the CSF-weighted spectrum of both responses) and the sink that
@@ -155,15 +176,7 @@ pub(crate) fn prepare(
         }
     });
 
-    Detection {
-        normalisers,
-        slopes: plan.bands.iter().map(|b| config.learning_slope.for_band(b.band) as f32).collect(),
-        channel_exponent: config.pooling.channel_exponent as f32,
-        mutual: config.masking == Masking::Mutual,
-        phase_uncertainty: config.phase_uncertainty,
-        k1b: masking::k1().powf(masking::B) as f32,
-        k2: masking::k2() as f32,
-    }
+    Detection::new(config, plan, normalisers, plan.channels.iter().map(|c| c.band).collect())
 }
 
 /// `S(ρ_k; L_a) / S(ρ_k; L̄)` for one band, tabulated over log₁₀ L_a.
@@ -198,8 +211,17 @@ impl LuminanceRatio {
 }
 
 impl ChannelSink for Detection {
-    fn accumulate_row(&self, band: &BandPlan, level: &Level, y: usize, line: &[Complex32], x0: usize, out: &mut [f32]) {
-        let norm = &self.normalisers[band.index];
+    fn accumulate_row(
+        &self,
+        channel: usize,
+        band: &BandPlan,
+        level: &Level,
+        y: usize,
+        line: &[Complex32],
+        x0: usize,
+        out: &mut [f32],
+    ) {
+        let norm = &self.normalisers[self.normaliser_of_channel[channel]];
         let slope = self.slopes[band.index];
         let (k1b, k2) = (self.k1b, self.k2);
         let values = &line[x0..x0 + out.len()];
@@ -239,6 +261,7 @@ impl ChannelSink for Detection {
 
     fn accumulate_band(
         &self,
+        channel: usize,
         band: &BandPlan,
         level: &Level,
         values: &[Complex32],
@@ -247,7 +270,7 @@ impl ChannelSink for Detection {
         out_width: usize,
     ) {
         let (qw, qh) = (level.fft.width, level.fft.height);
-        let norm = &self.normalisers[band.index];
+        let norm = &self.normalisers[self.normaliser_of_channel[channel]];
         let slope = self.slopes[band.index];
         let (k1b, k2) = (self.k1b, self.k2);
         let mut c_ref = vec![0f32; qw * qh];

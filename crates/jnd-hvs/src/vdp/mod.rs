@@ -19,10 +19,10 @@
 //! part, test in the imaginary part: the filters are real and even, so each inverse FFT
 //! returns both images' band at once).
 
-mod channels;
-mod detection;
-mod plan;
-mod pooling;
+pub(crate) mod channels;
+pub(crate) mod detection;
+pub(crate) mod plan;
+pub(crate) mod pooling;
 
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
@@ -154,6 +154,9 @@ pub enum VdpError {
         /// Counts and the first position.
         report: NonFinite,
     },
+    /// The animation quality metric's velocity does not fit the frames.
+    #[error("invalid image velocity: {0}")]
+    Velocity(String),
     /// The viewing conditions are impossible.
     #[error("invalid viewing conditions: {0}")]
     Viewing(String),
@@ -219,7 +222,7 @@ impl Vdp {
         &self.config
     }
 
-    fn plan(&self, width: usize, height: usize) -> Arc<Plan> {
+    pub(crate) fn plan(&self, width: usize, height: usize) -> Arc<Plan> {
         let mut plans = self.plans.lock().unwrap_or_else(|e| e.into_inner());
         plans
             .entry((width, height))
@@ -280,7 +283,14 @@ impl Vdp {
         plan.return_workspace(ws);
 
         let pooled = pooling::pool(exponent, reference, test, ppd, &self.config.pooling);
+        Ok(output(pooled, ppd, mean_luminance))
+    }
+}
+
+/// The map and its summary from the pooled result.
+pub(crate) fn output(pooled: pooling::Pooled, ppd: f64, mean_luminance: f64) -> VdpOutput {
         let probability = pooled.probability;
+        let (w, h) = (probability.width(), probability.height());
         let n = (w * h) as f64;
         let share = |t: f32| 100.0 * probability.pixels().iter().filter(|&&p| p > t).count() as f64 / n;
         let summary = VdpSummary {
@@ -295,11 +305,10 @@ impl Vdp {
             detection_probability: pooled.detection_probability,
             pooled_jnd: pooled.pooled_jnd,
         };
-        Ok(VdpOutput { probability, summary })
-    }
+        VdpOutput { probability, summary }
 }
 
-fn validate(reference: &GrayImage, test: &GrayImage) -> Result<(), VdpError> {
+pub(crate) fn validate(reference: &GrayImage, test: &GrayImage) -> Result<(), VdpError> {
     if !reference.same_size(test) {
         return Err(VdpError::SizeMismatch {
             reference: (reference.width(), reference.height()),

@@ -390,6 +390,25 @@ impl Plan {
         Coarse { width: cw, height: ch, values }
     }
 
+    /// `image` (any sign) box-averaged onto the coarse grid, mirrored into the margins.
+    pub fn coarse_of(&self, image: &GrayImage) -> Coarse {
+        let (cw, ch) = (self.pw / COARSE, self.ph / COARSE);
+        let mut values = vec![0f32; cw * ch];
+        values.par_chunks_mut(cw).enumerate().for_each(|(v, row)| {
+            for (u, out) in row.iter_mut().enumerate() {
+                let mut sum = 0.0;
+                for dy in 0..COARSE {
+                    let line = image.row(mirror((v * COARSE + dy) as isize - self.my as isize, self.height));
+                    for dx in 0..COARSE {
+                        sum += line[mirror((u * COARSE + dx) as isize - self.mx as isize, self.width)];
+                    }
+                }
+                *out = sum / (COARSE * COARSE) as f32;
+            }
+        });
+        Coarse { width: cw, height: ch, values }
+    }
+
     /// A coarse map of the constant `value`.
     pub fn coarse_constant(&self, value: f32) -> Coarse {
         let (cw, ch) = (self.pw / COARSE, self.ph / COARSE);

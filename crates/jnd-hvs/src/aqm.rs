@@ -1,0 +1,260 @@
+//! The Animation Quality Metric (K. Myszkowski, "Perception-based global illumination,
+//! rendering, and animation techniques", 2002, §2.2.2; K. Myszkowski, P. Rokita and
+//! T. Tawara, "Perception-based fast rendering and antialiasing of walkthrough sequences",
+//! IEEE TVCG 6(4), 2000): the visible difference between two frames of an animation, whose
+//! patterns move across the retina.
+//!
+//! Its framework is the static predictor of R. Eriksson, B. Andrén and K. Brunnström
+//! ("Modelling the perception of digital images: a performance study", Proc. SPIE 3299,
+//! 1998), whose stages it shares with the [`Vdp`](crate::Vdp):
+//!
+//! 1. the amplitude nonlinearity adapted to the frame's mean luminance L̄ (the display's
+//!    levels);
+//! 2. the cortex transform of both frames;
+//! 3. **global contrast** per channel k: the band value over the mean response of the frame;
+//! 4. normalisation into JNDs by the **spatiovelocity CSF** ([`KellyDaly`]) at the channel's
+//!    centre frequency ρ_k and, per pixel, the retinal velocity of the pixel's image motion
+//!    projected onto the channel's orientation ([`EyeMovements::band_velocity`]).
+//!
+//! Kelly's surface was measured on a stabilised retina and at one luminance; its static
+//! limit (the drift velocity) falls off faster above 10 cpd than observers' thresholds do
+//! (4 dB RMS on the ModelFest Gabors, 10 dB at 22 cpd, where the static CSF gives 1.2 dB).
+//! So the AQM keeps the static CSF `S₀(ρ; L̄)` of the VDP for the spectrum and lets motion
+//! change sensitivity by Kelly's ratio to his own static limit, per channel and pixel, as
+//! the VDP's local adaptation changes it by a luminance ratio:
+//!
+//! `C_k(x) = G · B_k(x) · S_KD(ρ_k, v_k(x)) / S_KD(ρ_k, v_drift) / (g(L̄) · M̄)`
+//!
+//! with `B_k` the band of the response whose spectrum was weighted by `S₀`, g the
+//! nonlinearity's contrast gain and G the VDP's calibration gain. A still or pursued
+//! pattern is thus judged exactly as the static model judges it; a moving one with the
+//! sensitivity Kelly measured at its retinal velocity.
+//! 5. threshold-elevation masking and probability summation over channels, then pooling over
+//!    space, exactly as the VDP does.
+//!
+//! The image velocity comes from the pixel flow of the walkthrough (the average of the flow
+//! to the previous and to the next frame), in degrees of visual angle per second. At zero
+//! velocity the eye's drift (0.15 °/s) makes Kelly's CSF a static one, which the AQM then
+//! follows; a pattern the eye pursues is seen nearly as if it were still; a fast one
+//! blurs. Output: the VDP's probability map and summary (percent of pixels above 1 JND).
+
+use jnd_image::GrayImage;
+use rayon::prelude::*;
+use rustfft::num_complex::Complex32;
+
+use crate::csf::{CsfConditions, CsfModel, CsfTable};
+use crate::decomposition::Decomposition;
+use crate::masking::{LearningSlope, Masking};
+use crate::nonlinearity::{Adaptation, contrast_gain, response, semi_saturation};
+use crate::spatiovelocity::{EyeMovements, KellyDaly};
+use crate::vdp::detection::{CSF_FIELD_DEG2, Detection};
+use crate::vdp::plan::Coarse;
+use crate::vdp::{self, DETECTION_GAIN, Pooling, Vdp, VdpConfig, VdpError, VdpOutput};
+use crate::viewing::ViewingConditions;
+
+/// The image velocity of every pixel, degrees of visual angle per second (x right, y down).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ImageVelocity {
+    /// Horizontal component, °/s.
+    pub x: GrayImage,
+    /// Vertical component (down), °/s.
+    pub y: GrayImage,
+}
+
+impl ImageVelocity {
+    /// Every pixel moving at `(vx, vy)` °/s.
+    pub fn uniform(width: usize, height: usize, (vx, vy): (f32, f32)) -> Self {
+        Self { x: GrayImage::new(width, height, vx), y: GrayImage::new(width, height, vy) }
+    }
+
+    /// Speed of each pixel, °/s.
+    pub fn speed(&self) -> GrayImage {
+        GrayImage::from_fn(self.x.width(), self.x.height(), |i, j| self.x[(i, j)].hypot(self.y[(i, j)]))
+    }
+}
+
+/// Every choice the AQM offers.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AqmConfig {
+    /// Display and observer.
+    pub viewing: ViewingConditions,
+    /// The static CSF, for the spectrum.
+    pub static_csf: CsfModel,
+    /// The spatiovelocity CSF, for the change with retinal velocity.
+    pub csf: KellyDaly,
+    /// The eye-movement model.
+    pub eye: EyeMovements,
+    /// The channel decomposition.
+    pub decomposition: Decomposition,
+    /// Mask-only or mutual masking.
+    pub masking: Masking,
+    /// The masking function's learning slope.
+    pub learning_slope: LearningSlope,
+    /// Pooling over channels and space.
+    pub pooling: Pooling,
+}
+
+impl Default for AqmConfig {
+    fn default() -> Self {
+        let vdp = VdpConfig::default();
+        Self {
+            viewing: vdp.viewing,
+            static_csf: vdp.csf,
+            csf: KellyDaly::default(),
+            eye: EyeMovements::default(),
+            decomposition: vdp.decomposition,
+            masking: vdp.masking,
+            learning_slope: vdp.learning_slope,
+            pooling: vdp.pooling,
+        }
+    }
+}
+
+impl AqmConfig {
+    /// The VDP configuration whose shared stages (decomposition, masking, pooling) the AQM runs.
+    fn shared(&self) -> VdpConfig {
+        VdpConfig {
+            viewing: self.viewing,
+            csf: self.static_csf,
+            decomposition: self.decomposition,
+            masking: self.masking,
+            learning_slope: self.learning_slope,
+            pooling: self.pooling,
+            phase_uncertainty: false,
+            ..VdpConfig::default()
+        }
+    }
+}
+
+/// The AQM: a configuration and the plans of the VDP stages it shares, kept per image size.
+#[derive(Debug)]
+pub struct Aqm {
+    config: AqmConfig,
+    stages: Vdp,
+}
+
+impl Aqm {
+    /// An AQM with `config`.
+    pub fn new(config: AqmConfig) -> Self {
+        Self { stages: Vdp::new(config.shared()), config }
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &AqmConfig {
+        &self.config
+    }
+
+    /// Compares frames `reference` and `test` (cd/m²) whose patterns move at `velocity`.
+    pub fn compare(
+        &self,
+        reference: &GrayImage,
+        test: &GrayImage,
+        velocity: &ImageVelocity,
+    ) -> Result<VdpOutput, VdpError> {
+        vdp::validate(reference, test)?;
+        for (c, name) in [(&velocity.x, "x"), (&velocity.y, "y")] {
+            if !c.same_size(reference) {
+                return Err(VdpError::Velocity(format!(
+                    "the {name} velocity is {}×{}, the frames {}×{}",
+                    c.width(),
+                    c.height(),
+                    reference.width(),
+                    reference.height()
+                )));
+            }
+            if let Some(report) = c.non_finite() {
+                return Err(VdpError::Velocity(format!("the {name} velocity has {report}")));
+            }
+        }
+        self.config.viewing.validate().map_err(VdpError::Viewing)?;
+        let (w, h) = (reference.width(), reference.height());
+        let plan = self.stages.plan(w, h);
+        let ppd = self.config.viewing.pixels_per_degree(w, h);
+        let mean = |img: &GrayImage| img.pixels().iter().map(|&l| f64::from(l.max(0.0))).sum::<f64>() / (w * h) as f64;
+        let mean_luminance = (0.5 * (mean(reference) + mean(test))).max(1e-3);
+
+        let mut ws = plan.take_workspace();
+        let spectrum = &mut ws.spectrum;
+        plan.pad_pair(reference, test, spectrum);
+        let s = semi_saturation(mean_luminance as f32);
+        spectrum.par_iter_mut().for_each(|z| *z = Complex32::new(response(z.re, s), response(z.im, s)));
+        let mean_response = f64::from(plan.image_mean(spectrum)).max(1e-6);
+        let base = f64::from(DETECTION_GAIN) / (contrast_gain(Adaptation::Global, mean_luminance) * mean_response);
+
+        let (vx, vy) = (plan.coarse_of(&velocity.x), plan.coarse_of(&velocity.y));
+        let normalisers: Vec<Coarse> = plan
+            .channels
+            .par_iter()
+            .map(|cp| {
+                let band = &plan.bands[cp.band];
+                let table = VelocityTable::new(&self.config.csf, band.centre_cycles_per_pixel * ppd, self.config.eye.drift_deg_per_s);
+                let theta = cp.channel.orientation.map(|l| self.config.decomposition.orientation_centre(l));
+                let values = vx
+                    .values
+                    .iter()
+                    .zip(&vy.values)
+                    .map(|(&x, &y)| {
+                        let v = self.config.eye.band_velocity((f64::from(x), f64::from(y)), theta);
+                        (base * table.at(v)) as f32
+                    })
+                    .collect();
+                Coarse { values, ..vx.clone() }
+            })
+            .collect();
+        let sink = Detection::new(&self.config.shared(), &plan, normalisers, (0..plan.channels.len()).collect());
+
+        plan.levels[0].fft.forward(spectrum, &mut ws.channel);
+        let conditions = CsfConditions {
+            adaptation_luminance: mean_luminance,
+            image_area_deg2: CSF_FIELD_DEG2,
+            viewing_distance_m: self.config.viewing.viewing_distance_m,
+            eccentricity_deg: 0.0,
+        };
+        let table = CsfTable::new(self.config.static_csf, conditions, 0.75 * ppd);
+        let norm = 1.0 / (plan.pw * plan.ph) as f32;
+        let level0 = &plan.levels[0];
+        spectrum.par_chunks_mut(plan.ph).enumerate().for_each(|(kx, col)| {
+            let fx2 = plan.fx2(level0, kx);
+            for (z, &fy2) in col.iter_mut().zip(&level0.fy2) {
+                let rho2 = fx2 + fy2;
+                let cos4 = if rho2 > 0.0 { 1.0 - 8.0 * fx2 * fy2 / (rho2 * rho2) } else { 1.0 };
+                *z *= table.sensitivity_f32(rho2.sqrt() * ppd as f32, cos4) * norm;
+            }
+        });
+        let mut exponent = vec![0f32; w * h];
+        vdp::channels::run_channels(&plan, &mut ws, &mut exponent, &sink);
+        plan.return_workspace(ws);
+
+        let pooled = vdp::pooling::pool(exponent, reference, test, ppd, &self.config.pooling);
+        Ok(vdp::output(pooled, ppd, mean_luminance))
+    }
+}
+
+/// `S_KD(ρ_k, v) / S_KD(ρ_k, v_drift)` of one channel, tabulated over log₁₀ v.
+struct VelocityTable {
+    values: Vec<f64>,
+}
+
+const LOG_V_MIN: f64 = -2.0;
+const LOG_V_MAX: f64 = 3.0;
+const V_STEPS: usize = 1000;
+
+impl VelocityTable {
+    fn new(csf: &KellyDaly, rho_cpd: f64, drift: f64) -> Self {
+        let still = csf.sensitivity(rho_cpd, drift).max(1e-30);
+        let values = (0..=V_STEPS)
+            .map(|i| {
+                let v = 10f64.powf(LOG_V_MIN + (LOG_V_MAX - LOG_V_MIN) * i as f64 / V_STEPS as f64);
+                csf.sensitivity(rho_cpd, v) / still
+            })
+            .collect();
+        Self { values }
+    }
+
+    fn at(&self, v: f64) -> f64 {
+        let x = ((v.max(1e-12).log10() - LOG_V_MIN) / (LOG_V_MAX - LOG_V_MIN) * V_STEPS as f64).clamp(0.0, V_STEPS as f64);
+        let i = (x as usize).min(V_STEPS - 1);
+        let t = x - i as f64;
+        self.values[i] * (1.0 - t) + self.values[i + 1] * t
+    }
+}
