@@ -16,14 +16,17 @@
 //!
 //! Layers: `beauty = direct + indirect`, `direct`, `indirect` (cd/m², RGB), and, from one
 //! ray through each pixel centre, `depth` (metres along the ray, +∞ where it leaves the
-//! scene) and `object_id` (the scene triangle's index plus one, 0 for the background; exact
-//! in f32 below 2²⁴ triangles).
+//! scene), `object_id` (the scene triangle's index plus one, 0 for the background; exact
+//! in f32 below 2²⁴ triangles) and `material_id` (the material's index plus one): the item
+//! buffer of image-based rendering.
 //!
 //! The **preview** shades one ray per pixel from the mesh alone, `ρ (E_d + E_i) / π`, with
 //! no light sampling: the illumination map, for feedback within a batch of photons.
 //!
-//! Pixels are rendered in 16 × 16 tiles, each with its own rand_pcg stream `(seed, tile)`,
-//! so the image does not depend on the number of threads.
+//! Pixels are rendered in 16 × 16 tiles spread over the threads, each pixel with its own
+//! rand_pcg stream `(seed, y · width + x)`, so the image does not depend on the number of
+//! threads, and a pixel traced alone ([`render_pixels`]) has the same bits as in the whole
+//! image: a walkthrough traces only the pixels image-based rendering cannot derive.
 
 use jnd_image::{GrayImage, Layer, Rgb, RgbImage};
 use jnd_scene::{Camera, Scene};
@@ -64,10 +67,12 @@ pub struct Rendering {
     pub depth: GrayImage,
     /// Scene triangle + 1 at each pixel centre, 0 for none.
     pub object_id: GrayImage,
+    /// Material + 1 at each pixel centre, 0 for none.
+    pub material_id: GrayImage,
 }
 
 impl Rendering {
-    /// The EXR layers `beauty`, `direct`, `indirect`, `depth`, `object_id`.
+    /// The EXR layers `beauty`, `direct`, `indirect`, `depth`, `object_id`, `material_id`.
     pub fn into_layers(self) -> Vec<Layer> {
         vec![
             Layer::rgb("beauty", self.beauty),
@@ -75,15 +80,28 @@ impl Rendering {
             Layer::rgb("indirect", self.indirect),
             Layer::gray("depth", self.depth),
             Layer::gray("object_id", self.object_id),
+            Layer::gray("material_id", self.material_id),
         ]
     }
 }
 
-#[derive(Debug, Clone, Copy, Default)]
-struct Pixel {
+/// One pixel of a rendering.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Pixel {
     light: Luminance,
-    depth: f32,
-    id: f32,
+    /// Distance to the first hit through the pixel centre (m), +∞ for none.
+    pub depth: f32,
+    /// Scene triangle + 1 at the centre, 0 for none.
+    pub object_id: f32,
+    /// Material + 1 at the centre, 0 for none.
+    pub material_id: f32,
+}
+
+impl Pixel {
+    /// Luminance reaching the camera (cd/m², RGB).
+    pub fn beauty(&self) -> Rgb {
+        self.light.total()
+    }
 }
 
 /// Ray traces the image of `scene` seen by `camera` over the solution on `mesh`.
@@ -100,24 +118,56 @@ pub fn render_with_progress(
     settings: &RenderSettings,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Rendering {
+    tiles(settings.width, settings.height, settings.seed, progress, |x, y, rng| {
+        traced_pixel(scene, mesh, camera, settings, x, y, rng)
+    })
+}
+
+/// The pixels at `indices` (`y · width + x`) of the image [`render`] makes, each with the
+/// same bits as there, in the order given.
+pub fn render_pixels(
+    scene: &Scene,
+    mesh: &LightingMesh,
+    camera: &Camera,
+    settings: &RenderSettings,
+    indices: &[usize],
+) -> Vec<Pixel> {
+    let state = pixel_state(settings.seed);
+    indices
+        .par_iter()
+        .map(|&i| {
+            let (x, y) = (i % settings.width, i / settings.width);
+            let mut rng = Pcg64::new(state, i as u128);
+            traced_pixel(scene, mesh, camera, settings, x, y, &mut rng)
+        })
+        .collect()
+}
+
+fn traced_pixel(
+    scene: &Scene,
+    mesh: &LightingMesh,
+    camera: &Camera,
+    settings: &RenderSettings,
+    x: usize,
+    y: usize,
+    rng: &mut Pcg64,
+) -> Pixel {
     let spp = settings.samples_per_pixel.max(1);
     let columns = (spp as f32).sqrt().ceil() as u32;
     let rows = spp.div_ceil(columns);
     let (w, h) = (settings.width, settings.height);
-    tiles(w, h, settings.seed, progress, |x, y, rng| {
-        let mut sum = Luminance::default();
-        for s in 0..spp {
-            let (cx, cy) = (s % columns, s / columns);
-            let px = x as f32 + (cx as f32 + rng.random::<f32>()) / columns as f32;
-            let py = y as f32 + (cy as f32 + rng.random::<f32>()) / rows as f32;
-            let ray = camera.ray(px, py, w, h);
-            let seen = luminance_along(scene, mesh, &ray, settings.max_depth, true, DirectLight::Sampled, rng);
-            sum.add_weighted(seen, [1.0; 3]);
-        }
-        let mut light = Luminance::default();
-        light.add_weighted(sum, [1.0 / spp as f32; 3]);
-        centre(scene, camera, x, y, w, h, light)
-    })
+    let mut sum = Luminance::default();
+    for s in 0..spp {
+        let (cx, cy) = (s % columns, s / columns);
+        let px = x as f32 + (cx as f32 + rng.random::<f32>()) / columns as f32;
+        let py = y as f32 + (cy as f32 + rng.random::<f32>()) / rows as f32;
+        let ray = camera.ray(px, py, w, h);
+        let seen = luminance_along(scene, mesh, &ray, settings.max_depth, true, DirectLight::Sampled, rng);
+        sum.add_weighted(seen, [1.0; 3]);
+    }
+    let mut light = Luminance::default();
+    light.add_weighted(sum, [1.0 / spp as f32; 3]);
+    centre(scene, camera, x, y, w, h, light)
 }
 
 /// The illumination-map preview: one ray per pixel shaded from the mesh alone.
@@ -147,10 +197,20 @@ pub fn element_levels(scene: &Scene, mesh: &LightingMesh, camera: &Camera, width
 
 fn centre(scene: &Scene, camera: &Camera, x: usize, y: usize, w: usize, h: usize, light: Luminance) -> Pixel {
     let hit = scene.bvh().closest_hit(&camera.ray(x as f32 + 0.5, y as f32 + 0.5, w, h));
-    Pixel { light, depth: hit.map_or(f32::INFINITY, |h| h.distance), id: hit.map_or(0.0, |h| (h.triangle + 1) as f32) }
+    Pixel {
+        light,
+        depth: hit.map_or(f32::INFINITY, |h| h.distance),
+        object_id: hit.map_or(0.0, |h| (h.triangle + 1) as f32),
+        material_id: hit.map_or(0.0, |h| (scene.triangles()[h.triangle as usize].material + 1) as f32),
+    }
 }
 
-/// Renders `w × h` pixels in tiles, each tile with its own random stream.
+/// The stream state of the pixel streams of `seed`.
+fn pixel_state(seed: u64) -> u128 {
+    crate::dept::state_of(seed ^ 0x6a09_e667_f3bc_c908)
+}
+
+/// Renders `w × h` pixels in tiles, each pixel with its own random stream.
 fn tiles(
     w: usize,
     h: usize,
@@ -160,15 +220,15 @@ fn tiles(
 ) -> Rendering {
     let (tx, ty) = (w.div_ceil(TILE), h.div_ceil(TILE));
     let finished = std::sync::atomic::AtomicUsize::new(0);
-    let state = crate::dept::state_of(seed ^ 0x6a09_e667_f3bc_c908);
+    let state = pixel_state(seed);
     let done: Vec<Vec<Pixel>> = (0..tx * ty)
         .into_par_iter()
         .map(|t| {
-            let mut rng = Pcg64::new(state, t as u128);
             let (x0, y0) = ((t % tx) * TILE, (t / tx) * TILE);
             let mut out = Vec::with_capacity(TILE * TILE);
             for y in y0..(y0 + TILE).min(h) {
                 for x in x0..(x0 + TILE).min(w) {
+                    let mut rng = Pcg64::new(state, (y * w + x) as u128);
                     out.push(pixel(x, y, &mut rng));
                 }
             }
@@ -190,6 +250,7 @@ fn tiles(
         direct: layer(&|p| p.light.direct),
         indirect: layer(&|p| p.light.indirect),
         depth: GrayImage::from_fn(w, h, |x, y| grid[y * w + x].depth),
-        object_id: GrayImage::from_fn(w, h, |x, y| grid[y * w + x].id),
+        object_id: GrayImage::from_fn(w, h, |x, y| grid[y * w + x].object_id),
+        material_id: GrayImage::from_fn(w, h, |x, y| grid[y * w + x].material_id),
     }
 }

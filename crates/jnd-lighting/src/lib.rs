@@ -18,7 +18,9 @@ pub mod stop;
 pub use crate::ddl::{Criterion, Ddl, DdlConfig};
 pub use crate::dept::{Dept, DeptConfig};
 pub use crate::error::LightingError;
-pub use crate::final_pass::{RenderSettings, Rendering, element_levels, render, render_preview, render_with_progress};
+pub use crate::final_pass::{
+    Pixel, RenderSettings, Rendering, element_levels, render, render_pixels, render_preview, render_with_progress,
+};
 pub use crate::hybrid::{Hybrid, HybridConfig};
 pub use crate::mesh::{Estimate, Illuminance, LightingMesh, Split, VertexIlluminance};
 pub use crate::sensors::{Reading, Sensor, SensorSettings, parse_points, read_sensors, readings_csv};

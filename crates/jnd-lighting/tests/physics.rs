@@ -205,3 +205,20 @@ fn the_hybrid_solution_does_not_depend_on_the_number_of_threads() {
     assert!(one.1.iter().all(|s| s.direct.variance == 0.0), "DDL owns the direct light by the end");
     assert_eq!(one, scheduled(jnd_lighting::Method::Hybrid, 40, 2));
 }
+
+#[test]
+fn a_pixel_traced_alone_has_the_bits_it_has_in_the_whole_image() {
+    let scene = bundled("cornell-box.gltf");
+    let (_, mesh) = solve(&scene, 0.1, 20_000, None);
+    let camera = scene.camera(None).unwrap();
+    let settings = jnd_lighting::RenderSettings { width: 40, height: 30, samples_per_pixel: 4, seed: 5, max_depth: 4 };
+    let whole = jnd_lighting::render(&scene, &mesh, &camera, &settings);
+    let picked = [0, 17, 40 * 15 + 20, 40 * 30 - 1];
+    let alone = jnd_lighting::render_pixels(&scene, &mesh, &camera, &settings, &picked);
+    for (&i, p) in picked.iter().zip(&alone) {
+        let (x, y) = (i % 40, i / 40);
+        assert_eq!(p.beauty(), whole.beauty[(x, y)], "pixel {x},{y}");
+        assert_eq!(p.depth.to_bits(), whole.depth[(x, y)].to_bits());
+        assert_eq!(p.material_id, whole.material_id[(x, y)]);
+    }
+}

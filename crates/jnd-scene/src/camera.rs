@@ -1,6 +1,6 @@
 //! Perspective cameras: from the glTF file by node name, or framing the scene.
 
-use glam::Vec3;
+use glam::{Mat4, Vec2, Vec3};
 
 use crate::{Bounds, Ray};
 
@@ -34,6 +34,32 @@ impl Camera {
         Self { name: "default".into(), position, forward, up, vertical_fov: fov, aspect_ratio: None }
     }
 
+    /// The camera of a node with world transform `world`: at its origin, looking down its
+    /// −Z with +Y up, as glTF places cameras.
+    pub fn from_world(name: String, world: Mat4, vertical_fov: f32, aspect_ratio: Option<f32>) -> Self {
+        let forward = world.transform_vector3(Vec3::NEG_Z).normalize();
+        let up = world.transform_vector3(Vec3::Y);
+        let up = (up - up.dot(forward) * forward).normalize();
+        Self { name, position: world.transform_point3(Vec3::ZERO), forward, up, vertical_fov, aspect_ratio }
+    }
+
+    /// Where world point `p` lands in a `width × height` image: continuous pixel
+    /// coordinates (y down) and its depth along the viewing direction (m); `None` behind
+    /// the camera.
+    pub fn project(&self, p: Vec3, width: usize, height: usize) -> Option<(Vec2, f32)> {
+        let d = p - self.position;
+        let z = d.dot(self.forward);
+        if z <= 1e-6 {
+            return None;
+        }
+        let right = self.forward.cross(self.up).normalize();
+        let tan = (0.5 * self.vertical_fov).tan();
+        let aspect = width as f32 / height as f32;
+        let sx = d.dot(right) / (z * tan * aspect);
+        let sy = d.dot(self.up) / (z * tan);
+        Some((Vec2::new(0.5 * (sx + 1.0) * width as f32, 0.5 * (1.0 - sy) * height as f32), z))
+    }
+
     /// The ray through image position (x, y) in pixels (continuous, y down) of a
     /// `width × height` image.
     pub fn ray(&self, x: f32, y: f32, width: usize, height: usize) -> Ray {
@@ -63,5 +89,18 @@ mod tests {
         }
         let top = c.ray(50.0, 0.0, 100, 100).direction;
         assert!((top.dot(c.forward).acos() - 0.5 * c.vertical_fov).abs() < 1e-5);
+    }
+
+    #[test]
+    fn projection_inverts_the_pixel_ray() {
+        let b = Bounds { min: Vec3::splat(-1.0), max: Vec3::splat(1.0) };
+        let c = Camera::framing(&b);
+        for (x, y) in [(10.3f32, 20.7f32), (150.0, 3.0), (199.9, 99.9)] {
+            let r = c.ray(x, y, 200, 100);
+            let (px, z) = c.project(r.origin + 3.0 * r.direction, 200, 100).unwrap();
+            assert!((px - Vec2::new(x, y)).length() < 1e-3, "{px} vs {x} {y}");
+            assert!((z - 3.0 * r.direction.dot(c.forward)).abs() < 1e-5);
+        }
+        assert!(c.project(c.position - c.forward, 200, 100).is_none());
     }
 }

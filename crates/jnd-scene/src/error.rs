@@ -14,6 +14,16 @@ pub enum SceneError {
         #[source]
         source: std::io::Error,
     },
+    /// An animation channel cannot be used.
+    #[error("{path}: animation {animation}: {reason}")]
+    Animation {
+        /// The file.
+        path: PathBuf,
+        /// The animation's name or index.
+        animation: String,
+        /// What is wrong.
+        reason: String,
+    },
     /// The glTF parser refused the file (syntax, validation, or a missing buffer).
     #[error("{}: {what}", path.display())]
     Gltf {

@@ -16,8 +16,9 @@
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use glam::{Mat3, Mat4, Vec2, Vec3};
+use glam::{Mat3, Mat4, Quat, Vec2, Vec3};
 
+use crate::camera_path::{CameraPath, Interpolation, Keyframes, NodeMotion};
 use crate::scene::SurfaceMaterial;
 use crate::{Camera, IesProfile, Light, Material, Scene, SceneError, Texture, Triangle, scale, unit_luminance};
 
@@ -115,24 +116,91 @@ impl Importer<'_> {
             if let Some(cam) = node.camera()
                 && let gltf::camera::Projection::Perspective(p) = cam.projection()
             {
-                let forward = world.transform_vector3(Vec3::NEG_Z).normalize();
-                let up = world.transform_vector3(Vec3::Y);
-                let up = (up - up.dot(forward) * forward).normalize();
-                cameras.push(Camera {
-                    name: node.name().or(cam.name()).map_or_else(|| format!("camera {}", node.index()), String::from),
-                    position: world.transform_point3(Vec3::ZERO),
-                    forward,
-                    up,
-                    vertical_fov: p.yfov(),
-                    aspect_ratio: p.aspect_ratio(),
-                });
+                let name = node.name().or(cam.name()).map_or_else(|| format!("camera {}", node.index()), String::from);
+                cameras.push((node.index(), Camera::from_world(name, world, p.yfov(), p.aspect_ratio())));
             }
             stack.extend(node.children().map(|c| (c, world)));
         }
         if triangles.is_empty() {
             return Err(SceneError::NoGeometry { path: self.path.to_path_buf() });
         }
-        Ok(Scene::new(triangles, materials, lights, cameras))
+        let paths = self.camera_paths(doc, &cameras)?;
+        Ok(Scene::new(triangles, materials, lights, cameras.into_iter().map(|(_, c)| c).collect()).with_camera_paths(paths))
+    }
+
+    /// The cameras whose node chain is animated, with the channels of the file's animations
+    /// that move the chain's nodes.
+    fn camera_paths(&self, doc: &gltf::Document, cameras: &[(usize, Camera)]) -> Result<Vec<CameraPath>, SceneError> {
+        let mut parent = vec![None; doc.nodes().len()];
+        for node in doc.nodes() {
+            for child in node.children() {
+                parent[child.index()] = Some(node.index());
+            }
+        }
+        let nodes: Vec<gltf::Node<'_>> = doc.nodes().collect();
+        let mut motions: Vec<NodeMotion> = nodes
+            .iter()
+            .map(|n| {
+                let (t, r, s) = n.transform().decomposed();
+                NodeMotion { rest: (Vec3::from(t), Quat::from_array(r), Vec3::from(s)), translation: None, rotation: None, scale: None }
+            })
+            .collect();
+        for animation in doc.animations() {
+            for channel in animation.channels() {
+                let target = channel.target().node().index();
+                let sampler = channel.sampler();
+                let interpolation = match sampler.interpolation() {
+                    gltf::animation::Interpolation::Step => Interpolation::Step,
+                    gltf::animation::Interpolation::Linear => Interpolation::Linear,
+                    gltf::animation::Interpolation::CubicSpline => Interpolation::CubicSpline,
+                };
+                let reader = channel.reader(|b| self.buffers.get(b.index()).map(|d| &d.0[..]));
+                let bad = |reason: &str| SceneError::Animation {
+                    path: self.path.to_path_buf(),
+                    animation: animation.name().map_or_else(|| animation.index().to_string(), String::from),
+                    reason: reason.to_string(),
+                };
+                let times: Vec<f32> = reader.read_inputs().ok_or_else(|| bad("its key times cannot be read"))?.collect();
+                use gltf::animation::util::ReadOutputs;
+                let outputs = reader.read_outputs().ok_or_else(|| bad("its values cannot be read"))?;
+                let motion = &mut motions[target];
+                match outputs {
+                    ReadOutputs::Translations(v) => {
+                        motion.translation = Some(Keyframes { times, values: v.map(Vec3::from).collect(), interpolation });
+                    }
+                    ReadOutputs::Scales(v) => {
+                        motion.scale = Some(Keyframes { times, values: v.map(Vec3::from).collect(), interpolation });
+                    }
+                    ReadOutputs::Rotations(v) => {
+                        let values = v.into_f32().map(Quat::from_array).collect();
+                        motion.rotation = Some(Keyframes { times, values, interpolation });
+                    }
+                    ReadOutputs::MorphTargetWeights(_) => continue,
+                }
+                let consistent = motion.translation.as_ref().is_none_or(Keyframes::is_consistent)
+                    && motion.rotation.as_ref().is_none_or(Keyframes::is_consistent)
+                    && motion.scale.as_ref().is_none_or(Keyframes::is_consistent);
+                if !consistent {
+                    return Err(bad("its key times do not increase or its values do not match them"));
+                }
+            }
+        }
+        let mut paths = Vec::new();
+        for (index, camera) in cameras {
+            let mut chain = vec![*index];
+            while let Some(p) = parent[*chain.last().expect("the chain holds the camera")] {
+                if chain.len() > nodes.len() {
+                    break;
+                }
+                chain.push(p);
+            }
+            let chain: Vec<NodeMotion> = chain.iter().rev().map(|&i| motions[i].clone()).collect();
+            let path = CameraPath { camera: camera.clone(), chain };
+            if path.is_animated() {
+                paths.push(path);
+            }
+        }
+        Ok(paths)
     }
 
     /// A material; `{"jnd": {"merl": "file.binary"}}` in its extras replaces the

@@ -3,6 +3,7 @@
 
 mod bvh;
 mod camera;
+pub mod camera_path;
 mod error;
 mod geometry;
 mod gltf_import;
@@ -16,6 +17,7 @@ mod texture;
 
 pub use crate::bvh::{Bvh, Hit, Ray};
 pub use crate::camera::Camera;
+pub use crate::camera_path::{CameraPath, Interpolation, Keyframes};
 pub use crate::error::SceneError;
 pub use crate::geometry::{Bounds, Triangle, axis_aligned_box, quad};
 pub use crate::gltf_import::SUPPORTED_EXTENSIONS;

@@ -5,7 +5,7 @@ use std::sync::Arc;
 use glam::Vec2;
 use jnd_image::{Rgb, luminance};
 
-use crate::{Bounds, Bvh, Camera, Light, Material, Texture, Triangle};
+use crate::{Bounds, Bvh, Camera, CameraPath, Light, Material, Texture, Triangle};
 
 /// A material as the scene uses it: its name, how it scatters, and what it emits.
 #[derive(Debug, Clone, PartialEq)]
@@ -51,6 +51,7 @@ pub struct Scene {
     materials: Vec<SurfaceMaterial>,
     lights: Vec<Light>,
     cameras: Vec<Camera>,
+    camera_paths: Vec<CameraPath>,
     bvh: Bvh,
     bounds: Bounds,
 }
@@ -76,7 +77,7 @@ impl Scene {
         let bvh = Bvh::build(&triangles);
         let bounds = Bounds::around(triangles.iter().flat_map(|t| t.vertices))
             .unwrap_or(Bounds { min: glam::Vec3::ZERO, max: glam::Vec3::ZERO });
-        Self { triangles, materials, lights, cameras, bvh, bounds }
+        Self { triangles, materials, lights, cameras, camera_paths: Vec::new(), bvh, bounds }
     }
 
     /// The triangles.
@@ -97,6 +98,25 @@ impl Scene {
     /// The lights, area lights last.
     pub fn lights(&self) -> &[Light] {
         &self.lights
+    }
+
+    /// The scene with `paths` as its animated cameras.
+    pub fn with_camera_paths(mut self, paths: Vec<CameraPath>) -> Self {
+        self.camera_paths = paths;
+        self
+    }
+
+    /// The animated cameras of the file.
+    pub fn camera_paths(&self) -> &[CameraPath] {
+        &self.camera_paths
+    }
+
+    /// The animated camera named `name`, or the first one.
+    pub fn camera_path(&self, name: Option<&str>) -> Option<&CameraPath> {
+        match name {
+            Some(n) => self.camera_paths.iter().find(|p| p.camera.name == n),
+            None => self.camera_paths.first(),
+        }
     }
 
     /// The cameras of the file.
