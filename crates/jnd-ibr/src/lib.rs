@@ -1,4 +1,16 @@
-//! Image-based rendering for walkthroughs: 3D warping of ray-traced keyframes by depth, pixel flow in degrees per second, depth-tested compositing, and keyframe refinement guided by the animation quality metric.
-//!
-//! It asks for ray-traced pixels through a small trait the lighting crate implements; until its issue lands it holds only this documentation.
+#![doc = include_str!("../README.md")]
 #![deny(missing_docs)]
+
+pub mod composite;
+mod frame;
+pub mod flow;
+pub mod walkthrough;
+pub mod warp;
+
+pub use crate::composite::composite;
+pub use crate::flow::{PixelFlow, image_velocity, pixel_flow};
+pub use crate::frame::{Frame, PixelTracer, TracedPixel};
+pub use crate::walkthrough::{
+    CheckedFrame, OutputFrame, Report, SegmentDecision, Statistics, Timing, Walkthrough, WalkthroughConfig,
+};
+pub use crate::warp::{Warped, warp};
