@@ -15,6 +15,7 @@ pub struct GltfWriter {
     meshes: Vec<Value>,
     materials: Vec<Value>,
     nodes: Vec<Value>,
+    animations: Vec<Value>,
     lights: Vec<Value>,
     cameras: Vec<Value>,
     extensions_used: Vec<&'static str>,
@@ -55,6 +56,15 @@ impl GltfWriter {
         self.materials.len() - 1
     }
 
+    /// A glossy dielectric (metallic 0) of base colour `rho` and glTF `roughness`.
+    pub fn glossy(&mut self, name: &str, rho: [f32; 3], roughness: f32) -> usize {
+        self.materials.push(json!({
+            "name": name,
+            "pbrMetallicRoughness": {"baseColorFactor": [rho[0], rho[1], rho[2], 1.0], "metallicFactor": 0.0, "roughnessFactor": roughness}
+        }));
+        self.materials.len() - 1
+    }
+
     /// An emitter of luminance `luminance` (cd/m²) and colour `colour` (unit luminance), with
     /// Lambertian reflectance `rho`.
     pub fn emitter(&mut self, name: &str, rho: [f32; 3], colour: [f32; 3], luminance: f32) -> usize {
@@ -81,6 +91,44 @@ impl GltfWriter {
         self.nodes.push(
             json!({"name": name, "translation": position, "rotation": rotation, "camera": self.cameras.len() - 1}),
         );
+    }
+
+    /// A camera moved by an animation: translation keys as a CUBICSPLINE with Catmull–Rom
+    /// tangents through `positions`, rotation keys (unit quaternions) LINEAR, at `times` s.
+    pub fn animated_camera(&mut self, name: &str, times: &[f32], positions: &[[f32; 3]], rotations: &[[f32; 4]], yfov: f32) {
+        self.camera(name, positions[0], rotations[0], yfov);
+        let node = self.nodes.len() - 1;
+        let n = times.len();
+        let tangent = |k: usize| -> [f32; 3] {
+            let (a, b) = (k.saturating_sub(1), (k + 1).min(n - 1));
+            std::array::from_fn(|c| (positions[b][c] - positions[a][c]) / (times[b] - times[a]))
+        };
+        let mut spline = Vec::new();
+        for k in 0..n {
+            let t = tangent(k);
+            spline.extend([t, positions[k], t]);
+        }
+        let floats = |v: &[f32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+        let input = self.view(&floats(times));
+        self.accessors.push(json!({"bufferView": input, "componentType": 5126, "count": n, "type": "SCALAR", "min": [times[0]], "max": [times[n - 1]]}));
+        let input = self.accessors.len() - 1;
+        let translation = self.view(&floats(&spline.concat()));
+        self.accessors.push(json!({"bufferView": translation, "componentType": 5126, "count": 3 * n, "type": "VEC3"}));
+        let translation = self.accessors.len() - 1;
+        let rotation = self.view(&floats(&rotations.concat()));
+        self.accessors.push(json!({"bufferView": rotation, "componentType": 5126, "count": n, "type": "VEC4"}));
+        let rotation = self.accessors.len() - 1;
+        self.animations.push(json!({
+            "name": format!("{name} path"),
+            "samplers": [
+                {"input": input, "output": translation, "interpolation": "CUBICSPLINE"},
+                {"input": input, "output": rotation, "interpolation": "LINEAR"}
+            ],
+            "channels": [
+                {"sampler": 0, "target": {"node": node, "path": "translation"}},
+                {"sampler": 1, "target": {"node": node, "path": "rotation"}}
+            ]
+        }));
     }
 
     fn use_extension(&mut self, e: &'static str) {
@@ -145,6 +193,9 @@ impl GltfWriter {
         });
         if !self.cameras.is_empty() {
             doc["cameras"] = json!(self.cameras);
+        }
+        if !self.animations.is_empty() {
+            doc["animations"] = json!(self.animations);
         }
         if !self.extensions_used.is_empty() {
             doc["extensionsUsed"] = json!(self.extensions_used);

@@ -19,6 +19,7 @@ pub fn write_all(dir: &Path) -> Result<()> {
     mirror_quarter_sphere(dir)?;
     cornell_box(dir)?;
     point_room(dir)?;
+    walkthrough(dir)?;
     theater(dir)?;
     Ok(())
 }
@@ -79,6 +80,49 @@ fn room_shell(min: [f32; 3], max: [f32; 3], cell: f32) -> Vec<Vec<Tri>> {
 /// both matter: the walls and ceiling are light).
 pub fn point_room(dir: &Path) -> Result<()> {
     let mut w = GltfWriter::default();
+    furnished_room(&mut w);
+    w.camera("camera", [2.5, 1.6, 3.9], [0.0, 0.0, 0.0, 1.0], 1.0);
+    w.write(dir, "point-room", GENERATOR)
+}
+
+/// The furnished room of [`point_room`] with a wall mirror (1.2 m × 1.4 m, ρ = 0.9) on the
+/// back wall and a lacquered glossy box on the table, walked through by an animated camera:
+/// 8 s (201 frames at 25 fps, about 0.7 m/s) from the door along the back of the table,
+/// turning towards the mirror, then between the sofa and the table while turning to the
+/// bookshelf, with the chairs and table disoccluding the floor and walls behind them.
+/// The translation is a CUBICSPLINE through four keys with Catmull–Rom tangents, the
+/// rotation a LINEAR yaw and pitch.
+pub fn walkthrough(dir: &Path) -> Result<()> {
+    let mut w = GltfWriter::default();
+    furnished_room(&mut w);
+    let mirror = w.mirror("wall mirror", 0.9);
+    w.mesh("wall mirror", &block([1.0, 0.8, 0.0], [2.2, 2.2, 0.02]), mirror);
+    let lacquer = w.glossy("red lacquer", [0.5, 0.06, 0.04], 0.3);
+    w.mesh("lacquered box", &block([2.3, 0.76, 1.8], [2.7, 1.0, 2.1]), lacquer);
+    let times = [0.0f32, 2.5, 5.0, 8.0];
+    let positions = [[4.4f32, 1.6, 3.7], [2.6, 1.55, 3.6], [1.3, 1.5, 2.9], [1.3, 1.5, 1.0]];
+    let yaw_pitch = [(25.0f32, -8.0f32), (10.0, -10.0), (40.0, -8.0), (-60.0, -12.0)];
+    let rotations: Vec<[f32; 4]> = yaw_pitch.iter().map(|&(yaw, pitch)| yaw_then_pitch(yaw, pitch)).collect();
+    w.animated_camera("walkthrough", &times, &positions, &rotations, 1.0);
+    w.write(dir, "walkthrough", GENERATOR)
+}
+
+/// The unit quaternion (x, y, z, w) of a turn of `yaw` degrees about +Y after a tilt of
+/// `pitch` degrees about +X.
+fn yaw_then_pitch(yaw: f32, pitch: f32) -> [f32; 4] {
+    let (y, p) = (0.5 * yaw.to_radians(), 0.5 * pitch.to_radians());
+    let (qy, qp) = ([0.0, y.sin(), 0.0, y.cos()], [p.sin(), 0.0, 0.0, p.cos()]);
+    // qy · qp
+    [
+        qy[3] * qp[0] + qy[0] * qp[3] + qy[1] * qp[2] - qy[2] * qp[1],
+        qy[3] * qp[1] - qy[0] * qp[2] + qy[1] * qp[3] + qy[2] * qp[0],
+        qy[3] * qp[2] + qy[0] * qp[1] - qy[1] * qp[0] + qy[2] * qp[3],
+        qy[3] * qp[3] - qy[0] * qp[0] - qy[1] * qp[1] - qy[2] * qp[2],
+    ]
+}
+
+/// The furnished room's geometry and lights.
+fn furnished_room(w: &mut GltfWriter) {
     let wall = w.lambertian("wall paint", [0.72, 0.70, 0.66], None);
     let ceiling = w.lambertian("ceiling paint", [0.82, 0.82, 0.82], None);
     let floor = w.lambertian("oak floor", [0.45, 0.30, 0.18], None);
@@ -131,8 +175,6 @@ pub fn point_room(dir: &Path) -> Result<()> {
     w.mesh("books", &books.concat(), fabric);
     w.point_light("ceiling lamp 600 cd", [2.5, 2.7, 2.0], 600.0);
     w.point_light("reading lamp 150 cd", [0.6, 1.4, 0.35], 150.0);
-    w.camera("camera", [2.5, 1.6, 3.9], [0.0, 0.0, 0.0, 1.0], 1.0);
-    w.write(dir, "point-room", GENERATOR)
 }
 
 /// A theatre hall for scale, in the spirit of the THEATER scene of Myszkowski (2002) (581 lights): 30 m wide,

@@ -32,6 +32,12 @@ enum Command {
     Tonemap(cmd::tonemap::Args),
     /// Predict where a person sees differences between two images (Daly's VDP).
     Vdp(cmd::vdp::Args),
+    /// The animation quality metric: the VDP for two frames whose patterns move at the
+    /// image velocity of their pixel flow (an EXR `velocity` layer).
+    Aqm(cmd::aqm::Args),
+    /// Render an animated camera's walkthrough: the lighting solved once, keyframes ray
+    /// traced, the frames between them warped where the AQM says it cannot be seen.
+    Walkthrough(cmd::walkthrough::Args),
     /// Simulate the light in a glTF scene and ray trace an image (EXR layers, PNG).
     Render(cmd::render::Args),
     /// Illuminance (lux) at sensor points, direct and indirect.
@@ -47,6 +53,8 @@ fn main() -> ExitCode {
         Command::Info(args) => done(cmd::info::run(&args, &limits)),
         Command::Tonemap(args) => done(cmd::tonemap::run(&args, &limits)),
         Command::Vdp(args) => cmd::vdp::run(&args, &limits),
+        Command::Aqm(args) => cmd::aqm::run(&args, &limits),
+        Command::Walkthrough(args) => done(cmd::walkthrough::run(&args)),
         Command::Render(args) => done(cmd::render::run(&args)),
         Command::Lux(args) => done(cmd::lux::run(&args)),
     };

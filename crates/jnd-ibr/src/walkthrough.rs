@@ -17,8 +17,9 @@
 //! 5. if more than [`WalkthroughConfig::split_share`] of the remaining pixels differ by
 //!    more than 1 JND, split the segment at m and process both halves; else derive every
 //!    inbetween frame by compositing the two keyframes warped to it and ray tracing its
-//!    masked pixels: its slow-motion pixels, the selected specular objects, and the pixels
-//!    neither keyframe saw.
+//!    masked pixels: its slow-motion pixels, the selected specular objects, the pixels
+//!    neither keyframe saw, and its silhouettes (pixels whose colour mixes two surfaces,
+//!    which no warp carries correctly; the seed's keyframes are not antialiased, ours are).
 //!
 //! Inbetween frames are always warped from the fully traced keyframes, never from derived
 //! frames, so resampling errors do not accumulate. Each pixel is counted once, in the order
@@ -27,13 +28,13 @@
 use std::ops::Range;
 use std::time::{Duration, Instant};
 
-use jnd_hvs::{Aqm, AqmConfig, ImageVelocity, Vdp, VdpConfig};
+use jnd_hvs::{Aqm, AqmConfig, ImageVelocity, Pooling, Vdp, VdpConfig, ViewingConditions};
 use jnd_image::{GrayImage, RgbImage, THRESHOLD_1JND, THRESHOLD_2JND, ToneMap};
 use jnd_scene::Camera;
 
 use crate::composite::composite;
 use crate::flow::image_velocity;
-use crate::warp::{Warped, warp};
+use crate::warp::{Warped, silhouette, warp};
 use crate::{Frame, PixelTracer};
 
 /// The thresholds of the refinement.
@@ -51,7 +52,10 @@ pub struct WalkthroughConfig {
     pub specular_share: f64,
     /// A segment is split when more than this share of its unmasked pixels differ (0.10).
     pub split_share: f64,
-    /// The metric and its viewing conditions.
+    /// The metric and its viewing conditions. By default with Daly's per-pixel
+    /// probabilities (no pooling aperture): the split rule measures the *area* that differs
+    /// visibly, and an aperture would count one local artifact for every pixel of the
+    /// 2° disc around it.
     pub aqm: AqmConfig,
 }
 
@@ -64,8 +68,21 @@ impl Default for WalkthroughConfig {
             specular_probability: THRESHOLD_2JND,
             specular_share: 0.25,
             split_share: 0.10,
-            aqm: AqmConfig::default(),
+            aqm: per_pixel(AqmConfig::default()),
         }
+    }
+}
+
+/// `config` with Daly's per-pixel probabilities.
+fn per_pixel(config: AqmConfig) -> AqmConfig {
+    AqmConfig { pooling: Pooling { aperture_sigma_deg: 0.0, ..config.pooling }, ..config }
+}
+
+impl WalkthroughConfig {
+    /// The default thresholds for a display seen under `viewing`.
+    pub fn for_viewing(viewing: ViewingConditions) -> Self {
+        let default = Self::default();
+        Self { aqm: AqmConfig { viewing, ..default.aqm }, ..default }
     }
 }
 
@@ -78,7 +95,9 @@ pub struct Statistics {
     pub slow_motion: usize,
     /// Traced because they show a selected specular object.
     pub specular: usize,
-    /// Traced because neither keyframe saw them.
+    /// Traced because neither keyframe saw them, or because they lie on a silhouette of
+    /// the derived frame (where warping cannot give the mixed colour of an edge): IBR's
+    /// occlusion errors.
     pub holes: usize,
     /// Traced because the frame is a keyframe.
     pub keyframe: usize,
@@ -144,7 +163,8 @@ pub struct CheckedFrame {
     /// Percent of pixels where the AQM (with the frame's pixel flow) sees a difference
     /// above 1 JND.
     pub aqm_percent: f64,
-    /// Percent of pixels above 1 JND for the static VDP (as if the frame were a still).
+    /// Percent of pixels above 1 JND for the static VDP (as if the frame were a still),
+    /// pooled as the AQM is.
     pub vdp_percent: f64,
     /// The AQM's probability map.
     pub probability: GrayImage,
@@ -217,7 +237,7 @@ impl<'a, T: PixelTracer> Walkthrough<'a, T> {
         operator: &'a (dyn ToneMap + Sync),
         scene_adaptation: f64,
     ) -> Self {
-        let vdp = Vdp::new(VdpConfig { viewing: config.aqm.viewing, ..VdpConfig::default() });
+        let vdp = Vdp::new(VdpConfig { viewing: config.aqm.viewing, pooling: config.aqm.pooling, ..VdpConfig::default() });
         Self { tracer, cameras, aqm: Aqm::new(config.aqm), vdp, config, operator, scene_adaptation }
     }
 
@@ -392,7 +412,7 @@ impl<'a, T: PixelTracer> Walkthrough<'a, T> {
         for i in 0..p.pixels().len() {
             let slow = speed.pixels()[i] < self.config.slow_motion_deg_per_s;
             let specular = both.filled[i] && decision.specular_items.contains(&(both.item.pixels()[i] as u32));
-            let hole = !wa.filled[i] || !wb.filled[i];
+            let hole = !wa.filled[i] || !wb.filled[i] || silhouette(&both.depth, &both.item, i % both.width(), i / both.width());
             if slow || specular || hole {
                 continue;
             }
@@ -422,7 +442,7 @@ impl<'a, T: PixelTracer> Walkthrough<'a, T> {
         for i in 0..n {
             let slow = speed.pixels()[i] < self.config.slow_motion_deg_per_s;
             let spec = frame.filled[i] && specular.contains(&(frame.item.pixels()[i] as u32));
-            let hole = !frame.filled[i];
+            let hole = !frame.filled[i] || silhouette(&frame.depth, &frame.item, i % frame.width(), i / frame.width());
             if slow {
                 statistics.slow_motion += 1;
             } else if spec {

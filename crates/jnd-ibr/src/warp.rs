@@ -14,7 +14,16 @@
 //! the motion expands stays closed and one that shrinks does not leave gaps. A
 //! z-buffer on the distance from the target camera resolves occlusions; within one surface
 //! (depths within [`SAME_SURFACE`]) the splat whose centre is nearest the pixel centre
-//! wins. Target pixels that no splat covers are **holes**: what the source never saw.
+//! wins. Source pixels on a [`silhouette`] are not warped (their colour mixes two
+//! surfaces). Target pixels that no splat covers are **holes**: what the source never saw,
+//! and the edges of what it saw.
+//!
+//! The winner also says where in the source the target pixel centre lies: the winning
+//! pixel's centre plus the inverse of the local map's Jacobian (from the same neighbour
+//! steps) applied to the offset. The colour is sampled there bilinearly among the source
+//! pixels of the same surface ([`RESAMPLE_CONTINUITY`]), so a warp moves an image by
+//! fractions of a pixel instead of snapping it to the source grid — two warps of one
+//! surface from two keyframes then agree, which is what the AQM compares.
 
 use glam::Vec3;
 use jnd_image::{GrayImage, RgbImage};
@@ -70,6 +79,66 @@ impl Warped {
     }
 }
 
+/// Whether pixel (x, y) of a view with distances `depth` and item buffer `item` lies on a
+/// silhouette: a 4-neighbour on another surface — another item, or depths apart by more
+/// than [`CONTINUITY`] and not on the line through the pixel on the other side. Its colour mixes the two surfaces, and carried to another view it would drag the
+/// mixture across the parallax between them, so it is not warped: the tracer fills it.
+pub fn silhouette(depth: &GrayImage, item: &GrayImage, x: usize, y: usize) -> bool {
+    let (w, h) = (depth.width() as isize, depth.height() as isize);
+    let at = |x: isize, y: isize| (x >= 0 && y >= 0 && x < w && y < h).then(|| depth[(x as usize, y as usize)]);
+    let here = depth[(x, y)];
+    let (x, y) = (x as isize, y as isize);
+    [(1, 0), (-1, 0), (0, 1), (0, -1)].iter().any(|&(dx, dy)| {
+        let Some(there) = at(x + dx, y + dy) else { return false };
+        if item[((x + dx) as usize, (y + dy) as usize)] != item[(x as usize, y as usize)] {
+            return true;
+        }
+        if here.is_infinite() || there.is_infinite() {
+            return here.is_infinite() != there.is_infinite();
+        }
+        let near = (here - there).abs() <= CONTINUITY * here.min(there);
+        let on_line = at(x - dx, y - dy)
+            .filter(|b| b.is_finite())
+            .is_some_and(|b| (there - (2.0 * here - b)).abs() <= CONTINUITY * here);
+        !(near || on_line)
+    })
+}
+
+/// The source colour at continuous position `at`, bilinear among the four pixels around it
+/// that lie on the surface of source pixel `own` (the same item, depths within
+/// [`RESAMPLE_CONTINUITY`]), so edges are not blurred into their background.
+fn resample(frame: &Frame, own: usize, at: glam::Vec2) -> jnd_image::Rgb {
+    let w = frame.width();
+    let (ox, oy) = (own % w, own / w);
+    let (d0, item0) = (frame.depth[(ox, oy)], frame.item[(ox, oy)]);
+    let (fx, fy) = (at.x - 0.5, at.y - 0.5);
+    let (x0, y0) = (fx.floor(), fy.floor());
+    let (tx, ty) = (fx - x0, fy - y0);
+    let mut sum = [0.0f32; 3];
+    let mut weight = 0.0;
+    for (dx, dy, wgt) in [(0, 0, (1.0 - tx) * (1.0 - ty)), (1, 0, tx * (1.0 - ty)), (0, 1, (1.0 - tx) * ty), (1, 1, tx * ty)] {
+        let (sx, sy) = (x0 as isize + dx, y0 as isize + dy);
+        if sx < 0 || sy < 0 || sx as usize >= w || sy as usize >= frame.height() || wgt <= 0.0 {
+            continue;
+        }
+        let (sx, sy) = (sx as usize, sy as usize);
+        let d = frame.depth[(sx, sy)];
+        let same = frame.item[(sx, sy)] == item0
+            && ((d.is_infinite() && d0.is_infinite()) || (d - d0).abs() <= RESAMPLE_CONTINUITY * d0.min(d));
+        if same {
+            let c = frame.colour[(sx, sy)];
+            for k in 0..3 {
+                sum[k] += wgt * c[k];
+            }
+            weight += wgt;
+        }
+    }
+    if weight > 0.0 { sum.map(|v| v / weight) } else { frame.colour[(ox, oy)] }
+}
+
+/// Relative depth difference within which resampling blends neighbouring source pixels.
+pub const RESAMPLE_CONTINUITY: f32 = 0.2;
+
 /// The world point of source pixel (x, y) of `frame` (a point at [`FAR`] where it saw
 /// nothing).
 pub fn world_point(frame: &Frame, x: usize, y: usize) -> Vec3 {
@@ -93,6 +162,9 @@ pub fn warp(frame: &Frame, camera: &Camera) -> Warped {
     let mut item = GrayImage::new(w, h, 0.0);
     let mut filled = vec![false; w * h];
     let mut centre_distance = vec![f32::INFINITY; w * h];
+    // The winning source pixel and the exact source position of each target pixel centre.
+    let mut winner = vec![0u32; w * h];
+    let mut source = vec![glam::Vec2::ZERO; w * h];
     let continuous = |a: f32, b: f32| (a - b).abs() <= CONTINUITY * a.min(b);
     let depth_at = |x: isize, y: isize| -> Option<f32> {
         (x >= 0 && y >= 0 && (x as usize) < w && (y as usize) < h).then(|| frame.depth[(x as usize, y as usize)])
@@ -101,6 +173,9 @@ pub fn warp(frame: &Frame, camera: &Camera) -> Warped {
         for x in 0..w {
             let Some((p, dist)) = landing[y * w + x] else { continue };
             let here = frame.depth[(x, y)];
+            if silhouette(&frame.depth, &frame.item, x, y) {
+                continue;
+            }
             // Footprint: half the projected step to each neighbour on the same surface (the
             // right or left one, the lower or upper one).
             let step = |nx: Option<usize>, ny: Option<usize>| -> Option<glam::Vec2> {
@@ -114,8 +189,19 @@ pub fn warp(frame: &Frame, camera: &Camera) -> Warped {
                     || extrapolated.is_some_and(|e| (there - e).abs() <= CONTINUITY * here);
                 same.then_some(q - p)
             };
-            let horizontal = step((x + 1 < w).then_some(x + 1), Some(y)).or_else(|| step(x.checked_sub(1), Some(y)));
-            let vertical = step(Some(x), (y + 1 < h).then_some(y + 1)).or_else(|| step(Some(x), y.checked_sub(1)));
+            // Signed derivatives of the landing point along source x and y.
+            let horizontal =
+                step((x + 1 < w).then_some(x + 1), Some(y)).or_else(|| step(x.checked_sub(1), Some(y)).map(|v| -v));
+            let vertical =
+                step(Some(x), (y + 1 < h).then_some(y + 1)).or_else(|| step(Some(x), y.checked_sub(1)).map(|v| -v));
+            // From a landing offset back to a source offset, where the map is invertible.
+            let inverse = match (horizontal, vertical) {
+                (Some(a), Some(b)) => {
+                    let m = glam::Mat2::from_cols(a, b);
+                    (m.determinant().abs() > 1e-6).then(|| m.inverse())
+                }
+                _ => None,
+            };
             let (hx, hy) = match (horizontal, vertical) {
                 (Some(a), Some(b)) => (0.5 * (a.x.abs() + b.x.abs()), 0.5 * (a.y.abs() + b.y.abs())),
                 (Some(a), None) => (0.5 * a.x.abs().max(a.y.abs()), 0.5 * a.x.abs().max(a.y.abs())),
@@ -145,12 +231,19 @@ pub fn warp(frame: &Frame, camera: &Camera) -> Warped {
                     if wins {
                         filled[t] = true;
                         centre_distance[t] = c;
-                        colour.pixels_mut()[t] = frame.colour[(x, y)];
+                        let back = inverse.map_or(glam::Vec2::ZERO, |m| (m * off).clamp(glam::Vec2::splat(-1.0), glam::Vec2::splat(1.0)));
+                        source[t] = glam::Vec2::new(x as f32 + 0.5, y as f32 + 0.5) + back;
+                        winner[t] = (y * w + x) as u32;
                         depth.pixels_mut()[t] = dist;
                         item.pixels_mut()[t] = frame.item[(x, y)];
                     }
                 }
             }
+        }
+    }
+    for t in 0..w * h {
+        if filled[t] {
+            colour.pixels_mut()[t] = resample(frame, winner[t] as usize, source[t]);
         }
     }
     // Background seen by the source stays +∞ for the depth readers.

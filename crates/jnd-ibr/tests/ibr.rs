@@ -22,7 +22,9 @@ fn the_warp_of_a_plane_is_its_homography() {
             // The homography: the target pixel's ray meets the plane at Q, seen in the source at π(Q).
             let r = target.ray(x as f32 + 0.5, y as f32 + 0.5, w, h);
             let t = common::to_plane(r.origin, r.direction, n, -1.2);
-            let Some((expected, _)) = (t.is_finite()).then(|| source.project(r.origin + t * r.direction, w, h)).flatten()
+            // Short of the horizon: beyond 20 m the plane is seen so obliquely that one
+            // source row spans more than the largest footprint and depth doubles per row.
+            let Some((expected, _)) = (t < 20.0).then(|| source.project(r.origin + t * r.direction, w, h)).flatten()
             else {
                 continue;
             };
@@ -37,12 +39,12 @@ fn the_warp_of_a_plane_is_its_homography() {
             checked += 1;
         }
     }
-    // Nearest-sample splatting: within one source pixel of the exact map.
+    // Resampled at the inverse of the local map: a small fraction of a pixel from the exact
+    // homography (the colours are linear in the source coordinates).
     assert!(checked > w * h / 3, "{checked}");
-    assert!(worst <= 1.0, "worst {worst} px");
+    assert!(worst <= 0.05, "worst {worst} px");
     // The plane seen by the source covers the target where it should: no holes inside,
-    // short of the horizon (beyond 20 m the plane is seen so obliquely that one source pixel
-    // spreads over more than the largest footprint, and the tracer fills the gaps).
+    // short of the horizon again.
     let holes_inside = (0..w * h)
         .filter(|&i| {
             let r = target.ray((i % w) as f32 + 0.5, (i / w) as f32 + 0.5, w, h);

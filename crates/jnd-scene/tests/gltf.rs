@@ -287,3 +287,23 @@ fn a_merl_file_named_in_extras_becomes_a_measured_material() {
     let msg = load_err(dir.path(), "nomerl.gltf", &doc);
     assert!(msg.contains("material \"grey\"") && msg.contains("missing.binary"), "{msg}");
 }
+
+#[test]
+fn the_bundled_walkthrough_moves_its_camera_through_the_keys() {
+    let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scenes/walkthrough.gltf");
+    let scene = Scene::load(&path).unwrap();
+    let walk = scene.camera_path(None).expect("an animated camera");
+    assert_eq!(walk.frame_count(25.0), 201);
+    let start = walk.at(0.0);
+    let end = walk.at(8.0);
+    assert!((start.position - glam::Vec3::new(4.4, 1.6, 3.7)).length() < 1e-5);
+    assert!((end.position - glam::Vec3::new(1.3, 1.5, 1.0)).length() < 1e-5);
+    // The cubic spline passes through its inner keys, and the path has no jumps: a frame
+    // moves the camera at most 5 cm.
+    assert!((walk.at(2.5).position - glam::Vec3::new(2.6, 1.55, 3.6)).length() < 1e-5);
+    let steps: Vec<f32> = (1..201).map(|f| (walk.frame(f, 25.0).position - walk.frame(f - 1, 25.0).position).length()).collect();
+    assert!(steps.iter().all(|&s| s > 0.0 && s < 0.05), "{:?}", steps.iter().cloned().fold(0.0, f32::max));
+    // It ends turned 60° to the right of −Z.
+    let yaw = end.forward.x.atan2(-end.forward.z).to_degrees();
+    assert!((yaw - 60.0).abs() < 0.5, "{yaw}");
+}

@@ -32,9 +32,11 @@ impl DisplayArgs {
     }
 }
 
+pub mod aqm;
 pub mod info;
 pub mod lux;
 pub mod render;
 pub mod solve;
 pub mod tonemap;
 pub mod vdp;
+pub mod walkthrough;

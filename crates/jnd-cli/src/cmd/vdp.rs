@@ -8,7 +8,7 @@ use anyhow::anyhow;
 use clap::ValueEnum;
 use jnd_hvs::{
     Adaptation, Contrast, CsfModel, Decomposition, ImageSize, LearningSlope, Masking, Vdp, VdpConfig, VdpError,
-    ViewingConditions,
+    VdpOutput, VdpSummary, ViewingConditions,
 };
 use jnd_image::{Exposure, GrayImage, ImageError, Layer, PixelEncoding, ReadLimits, THRESHOLD_1JND, TumblinRushmeier};
 use serde_json::json;
@@ -75,9 +75,10 @@ pub enum MaskingArg {
     MaskOnly,
 }
 
-/// Flags of `jnd vdp`.
+/// How two images are read and shown before a metric compares them: the display, the
+/// observer, the tone mapping of scene-referred inputs, and the outputs every metric writes.
 #[derive(Debug, clap::Args)]
-pub struct Args {
+pub struct ComparisonArgs {
     /// The reference (mask) image: EXR/HDR in cd/m², or PNG/JPEG shown on the display.
     pub reference: PathBuf,
     /// The test (target) image, of the same size.
@@ -118,6 +119,179 @@ pub struct Args {
     /// EXR layer to compare (the first by default).
     #[arg(long)]
     pub layer: Option<String>,
+}
+
+/// The pair as the display shows it.
+pub struct DisplayedPair {
+    /// Reference luminance on the display (cd/m²).
+    pub reference: GrayImage,
+    /// Test luminance on the display (cd/m²).
+    pub test: GrayImage,
+    /// The tone mapping's spelling, or `display` for display-referred inputs.
+    pub tonemap: String,
+}
+
+impl ComparisonArgs {
+    /// The viewing conditions, refusing impossible ones.
+    pub fn viewing(&self) -> Result<ViewingConditions, Failure> {
+        if !(self.exr_scale.is_finite() && self.exr_scale > 0.0) {
+            return Err(usage(format!("--exr-scale must be positive (got {})", self.exr_scale)));
+        }
+        if let Some(p) = self.fail_above
+            && !(0.0..=100.0).contains(&p)
+        {
+            return Err(usage(format!("--fail-above must be a percentage within 0…100 (got {p})")));
+        }
+        let viewing = ViewingConditions {
+            peak_luminance: self.display.peak_luminance,
+            black_level: self.display.black_level,
+            viewing_distance_m: self.viewing_distance,
+            size: match self.ppd {
+                Some(p) => ImageSize::PixelsPerDegree(p),
+                None => ImageSize::DisplayDiagonal(self.display_diagonal),
+            },
+        };
+        viewing.validate().map_err(usage)?;
+        Ok(viewing)
+    }
+
+    /// Reads both images and shows them on the display of `viewing`.
+    pub fn load(&self, viewing: &ViewingConditions, limits: &ReadLimits) -> Result<DisplayedPair, Failure> {
+        let (reference, ref_encoding) = self.luminance(&self.reference, viewing, limits)?;
+        let (test, test_encoding) = self.luminance(&self.test, viewing, limits)?;
+        let scene_referred = ref_encoding == PixelEncoding::SceneLinear && test_encoding == PixelEncoding::SceneLinear;
+        let display = viewing.display();
+        let (reference, test) = match (scene_referred, self.tonemap) {
+            (true, TonemapArg::TumblinRushmeier) => {
+                jnd_image::displayed_luminance(&TumblinRushmeier { display, scene_adaptation: None }, &reference, &test)
+            }
+            (true, TonemapArg::Exposure) => jnd_image::displayed_luminance(
+                &Exposure { display, scene_adaptation: None, compensation_ev: 0.0 },
+                &reference,
+                &test,
+            ),
+            _ => (reference, test),
+        };
+        let tonemap = if scene_referred { spelling(self.tonemap) } else { "display".to_string() };
+        Ok(DisplayedPair { reference, test, tonemap })
+    }
+
+    /// Reads an image as luminance in cd/m², refusing NaN and infinite values.
+    fn luminance(
+        &self,
+        path: &Path,
+        viewing: &ViewingConditions,
+        limits: &ReadLimits,
+    ) -> Result<(GrayImage, PixelEncoding), Failure> {
+        let decoded = jnd_image::read_image_layer(path, self.layer.as_deref(), limits)?;
+        if let Some(report) = decoded.rgb.non_finite() {
+            return Err(ImageError::NonFinite { path: path.to_path_buf(), report }.into());
+        }
+        let l = decoded.luminance(&viewing.display());
+        let l = if decoded.encoding == PixelEncoding::SceneLinear { l.map(|v| v * self.exr_scale) } else { l };
+        Ok((l, decoded.encoding))
+    }
+
+    /// A metric's error, naming the files.
+    pub fn failure(&self, e: VdpError) -> Failure {
+        match e {
+            VdpError::SizeMismatch { reference: r, test: t } => Failure::input(anyhow!(
+                "{} is {}×{} but {} is {}×{}: the metric compares images of the same size",
+                self.reference.display(),
+                r.0,
+                r.1,
+                self.test.display(),
+                t.0,
+                t.1
+            )),
+            VdpError::Empty(which) => {
+                let path = if which == jnd_hvs::Which::Reference { &self.reference } else { &self.test };
+                Failure::input(anyhow!("{}: the image has no pixels", path.display()))
+            }
+            other => Failure::input(other),
+        }
+    }
+
+    /// Writes the heat map and the EXR map the flags ask for.
+    pub fn write_maps(&self, viewing: &ViewingConditions, pair: DisplayedPair, out: &VdpOutput) -> Result<(), Failure> {
+        if let Some(path) = &self.map {
+            let display = viewing.display();
+            let background = pair.reference.map(|l| display.code_value(l));
+            jnd_image::write_png(path, &jnd_image::heat_map(&out.probability, Some(&background)))?;
+        }
+        if let Some(path) = &self.map_exr {
+            jnd_image::write_exr(
+                path,
+                &[
+                    Layer::gray("probability", out.probability.clone()),
+                    Layer::gray("reference", pair.reference),
+                    Layer::gray("test", pair.test),
+                ],
+            )?;
+        }
+        Ok(())
+    }
+
+    /// The summary keys every metric's JSON has.
+    pub fn summary_json(&self, s: &VdpSummary, seconds: f64) -> serde_json::Value {
+        json!({
+            "reference": self.reference.display().to_string(),
+            "test": self.test.display().to_string(),
+            "width": s.width,
+            "height": s.height,
+            "pixels_per_degree": s.pixels_per_degree,
+            "adaptation_luminance": s.adaptation_luminance,
+            "threshold": THRESHOLD_1JND,
+            "percent_above_threshold": s.percent_above_threshold,
+            "percent_above_2jnd": s.percent_above_2jnd,
+            "percent_above_95": s.percent_above_95,
+            "max_probability": s.max_probability,
+            "detection_probability": s.detection_probability,
+            "pooled_jnd": s.pooled_jnd,
+            "seconds": seconds,
+        })
+    }
+
+    /// The summary lines every metric prints.
+    pub fn print_summary(&self, s: &VdpSummary, tonemap: &str, seconds: f64) {
+        println!(
+            "{} vs {}: {}×{} pixels at {:.1} pixels/degree, mean {:.3} cd/m² as displayed ({tonemap})",
+            self.reference.display(),
+            self.test.display(),
+            s.width,
+            s.height,
+            s.pixels_per_degree,
+            s.adaptation_luminance
+        );
+        println!("  P > 0.75   (1 JND): {:8.3} % of pixels", s.percent_above_threshold);
+        println!("  P > 0.9375 (2 JND): {:8.3} % of pixels", s.percent_above_2jnd);
+        println!(
+            "  max P: {:.4}   whole image: P {:.4}, {:.3} JND   ({seconds:.3} s)",
+            s.max_probability, s.detection_probability, s.pooled_jnd
+        );
+    }
+
+    /// Exit code 3 when `--fail-above` is exceeded.
+    pub fn exit_code(&self, command: &str, s: &VdpSummary) -> ExitCode {
+        match self.fail_above {
+            Some(limit) if s.percent_above_threshold > limit => {
+                eprintln!(
+                    "jnd {command}: {:.3} % of pixels above one JND exceeds --fail-above {limit}",
+                    s.percent_above_threshold
+                );
+                ExitCode::from(3)
+            }
+            _ => ExitCode::SUCCESS,
+        }
+    }
+}
+
+/// Flags of `jnd vdp`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// The inputs, viewing conditions and outputs.
+    #[command(flatten)]
+    pub comparison: ComparisonArgs,
     /// Contrast sensitivity function.
     #[arg(long, value_enum, default_value_t = CsfArg::Daly)]
     pub csf: CsfArg,
@@ -149,19 +323,7 @@ impl Args {
         if !(0.1..=2.0).contains(&self.learning_slope) {
             return Err(usage(format!("--learning-slope must be within 0.1…2 (got {})", self.learning_slope)));
         }
-        if !(self.exr_scale.is_finite() && self.exr_scale > 0.0) {
-            return Err(usage(format!("--exr-scale must be positive (got {})", self.exr_scale)));
-        }
-        let viewing = ViewingConditions {
-            peak_luminance: self.display.peak_luminance,
-            black_level: self.display.black_level,
-            viewing_distance_m: self.viewing_distance,
-            size: match self.ppd {
-                Some(p) => ImageSize::PixelsPerDegree(p),
-                None => ImageSize::DisplayDiagonal(self.display_diagonal),
-            },
-        };
-        viewing.validate().map_err(usage)?;
+        let viewing = self.comparison.viewing()?;
         Ok(VdpConfig {
             viewing,
             csf: match self.csf {
@@ -197,22 +359,6 @@ impl Args {
     }
 }
 
-/// Reads an image as luminance in cd/m², refusing NaN and infinite values.
-fn luminance(
-    path: &Path,
-    args: &Args,
-    config: &VdpConfig,
-    limits: &ReadLimits,
-) -> Result<(GrayImage, PixelEncoding), Failure> {
-    let decoded = jnd_image::read_image_layer(path, args.layer.as_deref(), limits)?;
-    if let Some(report) = decoded.rgb.non_finite() {
-        return Err(ImageError::NonFinite { path: path.to_path_buf(), report }.into());
-    }
-    let l = decoded.luminance(&config.viewing.display());
-    let l = if decoded.encoding == PixelEncoding::SceneLinear { l.map(|v| v * args.exr_scale) } else { l };
-    Ok((l, decoded.encoding))
-}
-
 /// The command-line spelling of a choice.
 fn spelling(choice: impl ValueEnum) -> String {
     choice.to_possible_value().map(|v| v.get_name().to_string()).unwrap_or_default()
@@ -222,118 +368,32 @@ fn spelling(choice: impl ValueEnum) -> String {
 pub fn run(args: &Args, limits: &ReadLimits) -> Result<ExitCode, Failure> {
     let started = Instant::now();
     let config = args.config()?;
-    if let Some(p) = args.fail_above
-        && !(0.0..=100.0).contains(&p)
-    {
-        return Err(usage(format!("--fail-above must be a percentage within 0…100 (got {p})")));
-    }
-    let (reference, ref_encoding) = luminance(&args.reference, args, &config, limits)?;
-    let (test, test_encoding) = luminance(&args.test, args, &config, limits)?;
-    let scene_referred = ref_encoding == PixelEncoding::SceneLinear && test_encoding == PixelEncoding::SceneLinear;
-    let display = config.viewing.display();
-    let (reference, test) = match (scene_referred, args.tonemap) {
-        (true, TonemapArg::TumblinRushmeier) => {
-            jnd_image::displayed_luminance(&TumblinRushmeier { display, scene_adaptation: None }, &reference, &test)
-        }
-        (true, TonemapArg::Exposure) => jnd_image::displayed_luminance(
-            &Exposure { display, scene_adaptation: None, compensation_ev: 0.0 },
-            &reference,
-            &test,
-        ),
-        _ => (reference, test),
-    };
-    let out = Vdp::new(config).compare(&reference, &test).map_err(|e| match e {
-        VdpError::SizeMismatch { reference: r, test: t } => Failure::input(anyhow!(
-            "{} is {}×{} but {} is {}×{}: the VDP compares images of the same size",
-            args.reference.display(),
-            r.0,
-            r.1,
-            args.test.display(),
-            t.0,
-            t.1
-        )),
-        VdpError::Empty(which) => {
-            let path = if which == jnd_hvs::Which::Reference { &args.reference } else { &args.test };
-            Failure::input(anyhow!("{}: the image has no pixels", path.display()))
-        }
-        other => Failure::input(other),
-    })?;
-
-    if let Some(path) = &args.map {
-        let display = config.viewing.display();
-        let background = reference.map(|l| display.code_value(l));
-        jnd_image::write_png(path, &jnd_image::heat_map(&out.probability, Some(&background)))?;
-    }
-    if let Some(path) = &args.map_exr {
-        jnd_image::write_exr(
-            path,
-            &[
-                Layer::gray("probability", out.probability.clone()),
-                Layer::gray("reference", reference),
-                Layer::gray("test", test),
-            ],
-        )?;
-    }
+    let c = &args.comparison;
+    let pair = c.load(&config.viewing, limits)?;
+    let out = Vdp::new(config).compare(&pair.reference, &pair.test).map_err(|e| c.failure(e))?;
+    let tonemap = pair.tonemap.clone();
+    c.write_maps(&config.viewing, pair, &out)?;
     let s = &out.summary;
     let seconds = started.elapsed().as_secs_f64();
-    let tonemap = if scene_referred { spelling(args.tonemap) } else { "display".to_string() };
-    if args.json {
-        let v = json!({
-            "reference": args.reference.display().to_string(),
-            "test": args.test.display().to_string(),
-            "width": s.width,
-            "height": s.height,
-            "pixels_per_degree": s.pixels_per_degree,
-            "adaptation_luminance": s.adaptation_luminance,
-            "threshold": THRESHOLD_1JND,
-            "percent_above_threshold": s.percent_above_threshold,
-            "percent_above_2jnd": s.percent_above_2jnd,
-            "percent_above_95": s.percent_above_95,
-            "max_probability": s.max_probability,
-            "detection_probability": s.detection_probability,
-            "pooled_jnd": s.pooled_jnd,
-            "seconds": seconds,
-            "config": {
-                "tonemap": tonemap,
-                "csf": spelling(args.csf),
-                "decomposition": spelling(args.decomposition),
-                "adaptation": spelling(args.adaptation),
-                "contrast": spelling(args.contrast),
-                "masking": spelling(args.masking),
-                "learning_slope": if args.per_band_slope { json!("per-band") } else { json!(args.learning_slope) },
-                "phase_uncertainty": config.phase_uncertainty,
-                "adaptation_sigma_deg": config.adaptation_sigma_deg,
-                "channel_pooling_exponent": config.pooling.channel_exponent,
-                "spatial_pooling_exponent": config.pooling.exponent,
-                "aperture_sigma_deg": config.pooling.aperture_sigma_deg,
-            },
+    if c.json {
+        let mut v = c.summary_json(s, seconds);
+        v["config"] = json!({
+            "tonemap": tonemap,
+            "csf": spelling(args.csf),
+            "decomposition": spelling(args.decomposition),
+            "adaptation": spelling(args.adaptation),
+            "contrast": spelling(args.contrast),
+            "masking": spelling(args.masking),
+            "learning_slope": if args.per_band_slope { json!("per-band") } else { json!(args.learning_slope) },
+            "phase_uncertainty": config.phase_uncertainty,
+            "adaptation_sigma_deg": config.adaptation_sigma_deg,
+            "channel_pooling_exponent": config.pooling.channel_exponent,
+            "spatial_pooling_exponent": config.pooling.exponent,
+            "aperture_sigma_deg": config.pooling.aperture_sigma_deg,
         });
         println!("{v}");
     } else {
-        println!(
-            "{} vs {}: {}×{} pixels at {:.1} pixels/degree, mean {:.3} cd/m² as displayed ({tonemap})",
-            args.reference.display(),
-            args.test.display(),
-            s.width,
-            s.height,
-            s.pixels_per_degree,
-            s.adaptation_luminance
-        );
-        println!("  P > 0.75   (1 JND): {:8.3} % of pixels", s.percent_above_threshold);
-        println!("  P > 0.9375 (2 JND): {:8.3} % of pixels", s.percent_above_2jnd);
-        println!(
-            "  max P: {:.4}   whole image: P {:.4}, {:.3} JND   ({seconds:.3} s)",
-            s.max_probability, s.detection_probability, s.pooled_jnd
-        );
+        c.print_summary(s, &tonemap, seconds);
     }
-    match args.fail_above {
-        Some(limit) if s.percent_above_threshold > limit => {
-            eprintln!(
-                "jnd vdp: {:.3} % of pixels above one JND exceeds --fail-above {limit}",
-                s.percent_above_threshold
-            );
-            Ok(ExitCode::from(3))
-        }
-        _ => Ok(ExitCode::SUCCESS),
-    }
+    Ok(c.exit_code("vdp", s))
 }

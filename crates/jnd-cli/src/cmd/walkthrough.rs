@@ -1,0 +1,353 @@
+//! `jnd walkthrough SCENE -o DIR`: the frames of an animated camera, the lighting solved
+//! once on the view-independent mesh, keyframes ray traced and the frames between them
+//! derived by image-based rendering where the AQM says the shortcut cannot be seen.
+
+use std::fmt::Write as _;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::anyhow;
+use indicatif::{ProgressBar, ProgressStyle};
+use jnd_hvs::{ImageSize, ViewingConditions};
+use jnd_ibr::{Frame, PixelTracer, Report, Statistics, TracedPixel, Walkthrough, WalkthroughConfig};
+use jnd_image::{Layer, RgbImage, ToneMap, TumblinRushmeier};
+use jnd_lighting::{LightingMesh, RenderSettings, render, render_pixels};
+use jnd_scene::{Camera, Kind, Scene};
+use serde_json::json;
+
+use super::solve::{self, SolveArgs};
+use crate::failure::{Failure, usage};
+
+/// Flags of `jnd walkthrough`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// The scene (glTF 2.0) with an animated camera.
+    pub scene: PathBuf,
+    /// Directory for the frames (`frame-NNNN.exr`, `.png`), `walkthrough.json` and `frames.csv`.
+    #[arg(short, long, value_name = "FRAMES_DIR")]
+    pub output: PathBuf,
+    /// The animated camera (the file's first one by default).
+    #[arg(long)]
+    pub camera: Option<String>,
+    /// Frames to render, `A..B` (A up to B − 1), of the whole path by default.
+    #[arg(long, value_name = "A..B")]
+    pub frames: Option<String>,
+    /// Render shard I of N (`I/N`, I from 0): whole initial segments, so that the shards'
+    /// frames together are the frames of one run, bit for bit. Needs `--photons`.
+    #[arg(long, value_name = "I/N")]
+    pub shard: Option<String>,
+    /// Frames per second of the path.
+    #[arg(long, default_value_t = 25.0)]
+    pub fps: f64,
+    /// Frames between the initial keyframes.
+    #[arg(long, default_value_t = 25)]
+    pub keyframe_every: usize,
+    /// Check every K-th frame that is derived against a fully traced one (AQM and VDP),
+    /// writing its heat map; 0 for none.
+    #[arg(long, value_name = "K", default_value_t = 50)]
+    pub check_every: usize,
+    /// Image width in pixels.
+    #[arg(long, default_value_t = 320)]
+    pub width: usize,
+    /// Image height in pixels (from the width and the camera's aspect ratio by default).
+    #[arg(long)]
+    pub height: Option<usize>,
+    /// Camera rays per pixel of the traced pixels.
+    #[arg(long, default_value_t = 16)]
+    pub spp: u32,
+    /// Also write each frame tone-mapped (Tumblin–Rushmeier, one adaptation for the whole
+    /// walkthrough so it does not flicker).
+    #[arg(long)]
+    pub png: bool,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+    /// The simulation.
+    #[command(flatten)]
+    pub solve: SolveArgs,
+    /// The display the frames are for.
+    #[command(flatten)]
+    pub display: super::DisplayArgs,
+    /// Viewing distance (m).
+    #[arg(long, default_value_t = 0.5)]
+    pub viewing_distance: f64,
+    /// Diagonal of the display the frames fill (m).
+    #[arg(long, default_value_t = 0.2)]
+    pub display_diagonal: f64,
+}
+
+/// The final pass as image-based rendering's tracer.
+struct FinalPass<'a> {
+    scene: &'a Scene,
+    mesh: &'a LightingMesh,
+    settings: RenderSettings,
+}
+
+impl PixelTracer for FinalPass<'_> {
+    fn size(&self) -> (usize, usize) {
+        (self.settings.width, self.settings.height)
+    }
+
+    fn trace_frame(&self, camera: &Camera) -> Frame {
+        let r = render(self.scene, self.mesh, camera, &self.settings);
+        Frame { camera: camera.clone(), colour: r.beauty, depth: r.depth, item: r.material_id }
+    }
+
+    fn trace_pixels(&self, camera: &Camera, indices: &[usize]) -> Vec<TracedPixel> {
+        render_pixels(self.scene, self.mesh, camera, &self.settings, indices)
+            .into_iter()
+            .map(|p| TracedPixel { colour: p.beauty(), depth: p.depth, item: p.material_id })
+            .collect()
+    }
+
+    fn is_specular(&self, item: u32) -> bool {
+        item > 0
+            && self.scene.materials().get(item as usize - 1).is_some_and(|m| m.material.kind() != Kind::Diffuse)
+    }
+}
+
+/// Parses `A..B`.
+fn parse_range(text: &str, frames: usize) -> Result<Range<usize>, Failure> {
+    let bad = || usage(format!("--frames takes A..B with 0 ≤ A < B ≤ {frames} (got {text:?})"));
+    let (a, b) = text.split_once("..").ok_or_else(bad)?;
+    let a: usize = if a.is_empty() { 0 } else { a.trim().parse().map_err(|_| bad())? };
+    let b: usize = if b.is_empty() { frames } else { b.trim().parse().map_err(|_| bad())? };
+    if a >= b || b > frames {
+        return Err(bad());
+    }
+    Ok(a..b)
+}
+
+/// Parses `I/N`.
+fn parse_shard(text: &str) -> Result<(usize, usize), Failure> {
+    let bad = || usage(format!("--shard takes I/N with 0 ≤ I < N (got {text:?})"));
+    let (i, n) = text.split_once('/').ok_or_else(bad)?;
+    let (i, n): (usize, usize) = (i.trim().parse().map_err(|_| bad())?, n.trim().parse().map_err(|_| bad())?);
+    if n == 0 || i >= n {
+        return Err(bad());
+    }
+    Ok((i, n))
+}
+
+/// The frames of shard `i` of `n` within `frames`: whole initial segments (of `every`
+/// frames), so no segment is split between shards.
+fn shard_frames(frames: &Range<usize>, every: usize, (i, n): (usize, usize)) -> Range<usize> {
+    let first_segment = frames.start / every;
+    let segments = (frames.end - 1) / every + 1 - first_segment;
+    let bound = |k: usize| {
+        if k == n { frames.end } else { (((first_segment + k * segments / n) * every).max(frames.start)).min(frames.end) }
+    };
+    bound(i)..bound(i + 1)
+}
+
+/// Runs `jnd walkthrough`.
+pub fn run(args: &Args) -> Result<(), Failure> {
+    let budget = args.solve.validate()?;
+    let display = args.display.model()?;
+    if args.spp == 0 || args.width == 0 || args.height == Some(0) {
+        return Err(usage("--spp, --width and --height must be at least 1"));
+    }
+    if !(args.fps.is_finite() && args.fps > 0.0) || args.keyframe_every == 0 {
+        return Err(usage("--fps must be positive and --keyframe-every at least 1"));
+    }
+    let shard = args.shard.as_deref().map(parse_shard).transpose()?;
+    if shard.is_some() && args.solve.photons.is_none() {
+        return Err(usage(
+            "--shard needs --photons N: every shard solves the same lighting, which a time limit cannot promise",
+        ));
+    }
+    let viewing = ViewingConditions {
+        peak_luminance: display.peak_luminance,
+        black_level: display.black_level,
+        viewing_distance_m: args.viewing_distance,
+        size: ImageSize::DisplayDiagonal(args.display_diagonal),
+    };
+    viewing.validate().map_err(usage)?;
+    std::fs::create_dir_all(&args.output)
+        .map_err(|e| Failure::input(anyhow!("{}: cannot create the frames directory: {e}", args.output.display())))?;
+
+    let started = Instant::now();
+    let scene = Scene::load(&args.scene)?;
+    let path = scene.camera_path(args.camera.as_deref()).ok_or_else(|| {
+        let names: Vec<&str> = scene.camera_paths().iter().map(|p| p.camera.name.as_str()).collect();
+        Failure::input(anyhow!(
+            "{}: {} (animated cameras: {})",
+            args.scene.display(),
+            match &args.camera {
+                Some(n) => format!("no animated camera named `{n}`"),
+                None => "no animated camera: a walkthrough needs a camera node moved by an animation".to_string(),
+            },
+            if names.is_empty() { "none".to_string() } else { names.join(", ") }
+        ))
+    })?;
+    let count = path.frame_count(args.fps);
+    let frames = match &args.frames {
+        Some(t) => parse_range(t, count)?,
+        None => 0..count,
+    };
+    let frames = match shard {
+        Some(s) => shard_frames(&frames, args.keyframe_every, s),
+        None => frames,
+    };
+    let cameras: Vec<Camera> = (0..count).map(|f| path.frame(f, args.fps)).collect();
+    let aspect = path.camera.aspect_ratio.unwrap_or(1.0);
+    let (width, height) = (args.width, args.height.unwrap_or_else(|| ((args.width as f32 / aspect).round() as usize).max(1)));
+
+    let view = solve::View { camera: cameras[frames.start.min(count - 1)].clone(), size: (width, height), keep_images: false };
+    let mut budget = budget.with_view(Some(view))?;
+    let mut solver = args.solve.solver(&scene, &args.scene)?;
+    let stop_reason = solve::run(&mut solver, &mut budget, |_, _| Ok(()))?;
+    let progress = solver.progress();
+    let lighting_seconds = started.elapsed().as_secs_f64();
+
+    let settings = RenderSettings { width, height, samples_per_pixel: args.spp, seed: args.solve.seed, max_depth: 8 };
+    let tracer = FinalPass { scene: &scene, mesh: solver.mesh(), settings };
+    // One adaptation for every frame (and every shard): the log-mean of the path's first
+    // frame seen by the mesh preview, so shards agree without talking to each other.
+    let preview = jnd_lighting::render_preview(&scene, solver.mesh(), &cameras[0], width, height);
+    let scene_adaptation = preview.beauty.luminance().luminance_stats().map_or(1.0, |s| s.log_mean).max(1e-3);
+    let operator = TumblinRushmeier { display, scene_adaptation: Some(scene_adaptation as f32) };
+    let config =
+        WalkthroughConfig { fps: args.fps, keyframe_every: args.keyframe_every, ..WalkthroughConfig::for_viewing(viewing) };
+    let walkthrough = Walkthrough::new(&tracer, cameras, config, &operator, scene_adaptation);
+
+    let bar = ProgressBar::new(frames.len() as u64).with_style(
+        ProgressStyle::with_template("{spinner} frames [{bar:30}] {pos}/{len} {msg}").map_err(|e| anyhow!(e))?,
+    );
+    let mut csv = String::from("frame,kind,slow_motion_percent,specular_percent,holes_percent,keyframe_percent,traced_percent\n");
+    let check = |f: usize| args.check_every > 0 && f % args.check_every == args.check_every / 2;
+    let report = walkthrough.run(frames.clone(), check, |out| -> Result<(), Failure> {
+        let name = format!("frame-{:04}", out.index);
+        let velocity = RgbImage::from_fn(width, height, |x, y| [out.velocity.x[(x, y)], out.velocity.y[(x, y)], 0.0]);
+        let depth = out.depth.map(|d| if d.is_finite() { d } else { jnd_ibr::warp::FAR });
+        jnd_image::write_exr(
+            &args.output.join(format!("{name}.exr")),
+            &[Layer::rgb("beauty", out.colour.clone()), Layer::gray("depth", depth), Layer::rgb("velocity", velocity)],
+        )?;
+        if args.png {
+            jnd_image::write_png(&args.output.join(format!("{name}.png")), &operator.tone_map(&out.colour))?;
+        }
+        let s = &out.statistics;
+        let _ = writeln!(
+            csv,
+            "{},{},{:.3},{:.3},{:.3},{:.3},{:.3}",
+            out.index,
+            if out.keyframe { "keyframe" } else { "derived" },
+            s.percent(s.slow_motion),
+            s.percent(s.specular),
+            s.percent(s.holes),
+            s.percent(s.keyframe),
+            s.percent(s.traced())
+        );
+        bar.inc(1);
+        bar.set_message(format!("{:.0} % traced", s.percent(s.traced())));
+        Ok(())
+    })?;
+    bar.finish_and_clear();
+    for c in &report.checked {
+        jnd_image::write_png(&args.output.join(format!("check-{:04}.png", c.index)), &jnd_image::heat_map(&c.probability, None))?;
+    }
+    let mut summary = summary_json(args, &report, &frames, (width, height), lighting_seconds, started.elapsed().as_secs_f64());
+    summary["method"] = json!(args.solve.method.name());
+    summary["photons"] = json!(progress.photons);
+    summary["stop_reason"] = json!(stop_reason.as_str());
+    jnd_image::write_bytes_atomically(&args.output.join("frames.csv"), csv.as_bytes())?;
+    let text = serde_json::to_string_pretty(&summary).map_err(|e| anyhow!(e))?;
+    jnd_image::write_bytes_atomically(&args.output.join("walkthrough.json"), format!("{text}\n").as_bytes())?;
+    if args.json {
+        println!("{summary}");
+    } else {
+        print_summary(args, &report, &frames, &args.output);
+    }
+    Ok(())
+}
+
+/// The seed's Table 2.1 and the cost, as JSON.
+fn summary_json(
+    args: &Args,
+    report: &Report,
+    frames: &Range<usize>,
+    (width, height): (usize, usize),
+    lighting_seconds: f64,
+    seconds: f64,
+) -> serde_json::Value {
+    let s: &Statistics = &report.statistics;
+    let t = &report.timing;
+    let every_frame = t.per_full_frame().as_secs_f64() * report.frames as f64;
+    json!({
+        "scene": args.scene.display().to_string(),
+        "frames": [frames.start, frames.end],
+        "frames_written": report.frames,
+        "width": width,
+        "height": height,
+        "spp": args.spp,
+        "fps": args.fps,
+        "keyframe_every": args.keyframe_every,
+        "keyframes": report.keyframes,
+        "table": {
+            "slow_motion_percent": s.percent(s.slow_motion),
+            "specular_percent": s.percent(s.specular),
+            "holes_percent": s.percent(s.holes),
+            "keyframes_percent": s.percent(s.keyframe),
+            "total_percent": s.percent(s.traced()),
+        },
+        "seconds": seconds,
+        "lighting_seconds": lighting_seconds,
+        "frames_seconds": t.cost().as_secs_f64(),
+        "keyframe_trace_seconds": t.keyframes.as_secs_f64(),
+        "pixel_trace_seconds": t.pixels.as_secs_f64(),
+        "image_based_seconds": t.image_based.as_secs_f64(),
+        "trace_every_frame_seconds": every_frame,
+        "cost_ratio": if every_frame > 0.0 { t.cost().as_secs_f64() / every_frame } else { 0.0 },
+        "segments": report.segments.iter().map(|d| json!({
+            "frames": [d.frames.0, d.frames.1],
+            "differing_percent": d.differing_percent,
+            "split": d.split,
+            "specular_items": d.specular_items,
+        })).collect::<Vec<_>>(),
+        "checked": report.checked.iter().map(|c| json!({
+            "frame": c.index,
+            "aqm_percent_above_threshold": c.aqm_percent,
+            "vdp_percent_above_threshold": c.vdp_percent,
+        })).collect::<Vec<_>>(),
+        "output": args.output.display().to_string(),
+    })
+}
+
+fn print_summary(args: &Args, report: &Report, frames: &Range<usize>, dir: &Path) {
+    let s = &report.statistics;
+    let t = &report.timing;
+    let every_frame = t.per_full_frame().as_secs_f64() * report.frames as f64;
+    println!(
+        "{}: frames {}..{} ({} written, {} keyframes) in {}",
+        args.scene.display(),
+        frames.start,
+        frames.end,
+        report.frames,
+        report.keyframes.len(),
+        dir.display()
+    );
+    println!(
+        "  pixels ray traced: slow motion {:.1} %, specular {:.1} %, holes {:.1} %, keyframes {:.1} %, total {:.1} %",
+        s.percent(s.slow_motion),
+        s.percent(s.specular),
+        s.percent(s.holes),
+        s.percent(s.keyframe),
+        s.percent(s.traced())
+    );
+    if every_frame > 0.0 {
+        println!(
+            "  frames in {:.1} s against {:.1} s to trace every frame: {:.0} % of the cost",
+            t.cost().as_secs_f64(),
+            every_frame,
+            100.0 * t.cost().as_secs_f64() / every_frame
+        );
+    }
+    for c in &report.checked {
+        println!(
+            "  frame {}: derived vs traced, AQM {:.2} %, VDP {:.2} % of pixels above 1 JND",
+            c.index, c.aqm_percent, c.vdp_percent
+        );
+    }
+}
