@@ -53,7 +53,18 @@ pub trait PixelTracer: Sync {
     /// The pixels `indices` (`y · width + x`) of the frame seen by `camera`, in that order.
     fn trace_pixels(&self, camera: &Camera, indices: &[usize]) -> Vec<TracedPixel>;
 
-    /// Whether item `item` is a mirror, glass or glossy object, whose appearance changes
-    /// with the view and which warping therefore cannot carry.
-    fn is_specular(&self, item: u32) -> bool;
+    /// How the look of item `item` changes with the view.
+    fn view_dependence(&self, item: u32) -> ViewDependence;
+}
+
+/// How an object's look changes with the view, which decides whether warping may carry it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ViewDependence {
+    /// Diffuse: the same from every direction; warped.
+    Diffuse,
+    /// Glossy: highlights move with the view; traced where the AQM sees the warps differ.
+    Glossy,
+    /// A mirror or glass: it shows other objects, which a warp would paint onto it; always
+    /// traced.
+    Specular,
 }

@@ -11,9 +11,11 @@
 //! 3. the AQM between the two warps, with the pixel flow of m;
 //! 4. mask out pixels that will be ray traced anyway: (a) pixel flow below
 //!    [`WalkthroughConfig::slow_motion_deg_per_s`] (slow motion, where the eye sees IBR's
-//!    blur best), (b) specular objects (mirror, glass, glossy items of the item buffer) with
-//!    any difference above 2 JND, or more than [`WalkthroughConfig::specular_share`] of
-//!    their pixels above 1 JND, (c) holes in either warp;
+//!    blur best), (b) specular objects: mirrors and glass always (a warp would paint what
+//!    they show onto them, however alike the two warps look), glossy objects of the item
+//!    buffer with any difference above 2 JND or more than
+//!    [`WalkthroughConfig::specular_share`] of their pixels above 1 JND, (c) holes in either
+//!    warp;
 //! 5. if more than [`WalkthroughConfig::split_share`] of the remaining pixels differ by
 //!    more than 1 JND, split the segment at m and process both halves; else derive every
 //!    inbetween frame by compositing the two keyframes warped to it and ray tracing its
@@ -35,7 +37,7 @@ use jnd_scene::Camera;
 use crate::composite::composite;
 use crate::flow::image_velocity;
 use crate::warp::{Warped, silhouette, warp};
-use crate::{Frame, PixelTracer};
+use crate::{Frame, PixelTracer, ViewDependence};
 
 /// The thresholds of the refinement.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -261,7 +263,7 @@ impl<'a, T: PixelTracer> Walkthrough<'a, T> {
         }
         (0..last.div_ceil(n))
             .map(|k| (k * n, ((k + 1) * n).min(last)))
-            .filter(|&(a, b)| b >= frames.start && a < frames.end)
+            .filter(|&(a, b)| b > frames.start && a < frames.end)
             .collect()
     }
 
@@ -282,6 +284,11 @@ impl<'a, T: PixelTracer> Walkthrough<'a, T> {
                 _ => (a, self.trace_keyframe(a, &mut report.timing)),
             };
             let mut current_key = start;
+            if !(a + 1..b).any(|f| frames.contains(&f)) {
+                // Only the segment's first keyframe is wanted.
+                current = Some(current_key);
+                continue;
+            }
             // Right ends still to reach, nearest last: split segments push their middle.
             let mut ends = if b > a { vec![(b, self.trace_keyframe(b, &mut report.timing))] } else { Vec::new() };
             while let Some((b, kb)) = ends.pop() {
@@ -382,7 +389,7 @@ impl<'a, T: PixelTracer> Walkthrough<'a, T> {
         let mut items: Vec<(u32, usize, usize, bool)> = Vec::new();
         for i in 0..p.pixels().len() {
             let item = both.item.pixels()[i] as u32;
-            if !both.filled[i] || item == 0 || !self.tracer.is_specular(item) {
+            if !both.filled[i] || item == 0 || self.tracer.view_dependence(item) == ViewDependence::Diffuse {
                 continue;
             }
             let pos = match items.iter().position(|e| e.0 == item) {
@@ -398,7 +405,7 @@ impl<'a, T: PixelTracer> Walkthrough<'a, T> {
             if q > THRESHOLD_1JND {
                 e.2 += 1;
             }
-            if q > self.config.specular_probability {
+            if q > self.config.specular_probability || self.tracer.view_dependence(item) == ViewDependence::Specular {
                 e.3 = true;
             }
         }

@@ -14,9 +14,10 @@
 //! the motion expands stays closed and one that shrinks does not leave gaps. A
 //! z-buffer on the distance from the target camera resolves occlusions; within one surface
 //! (depths within [`SAME_SURFACE`]) the splat whose centre is nearest the pixel centre
-//! wins. Source pixels on a [`silhouette`] are not warped (their colour mixes two
-//! surfaces). Target pixels that no splat covers are **holes**: what the source never saw,
-//! and the edges of what it saw.
+//! wins. Source pixels on a [`silhouette`] take part in the depth test (a thin occluder
+//! must still hide what lies behind it) but leave the pixels they win empty: their colour
+//! mixes two surfaces. Target pixels without a colour are **holes**: what the source never
+//! saw, and the edges of what it saw.
 //!
 //! The winner also says where in the source the target pixel centre lies: the winning
 //! pixel's centre plus the inverse of the local map's Jacobian (from the same neighbour
@@ -97,17 +98,30 @@ pub fn silhouette(depth: &GrayImage, item: &GrayImage, x: usize, y: usize) -> bo
             return here.is_infinite() != there.is_infinite();
         }
         let near = (here - there).abs() <= CONTINUITY * here.min(there);
-        let on_line = at(x - dx, y - dy)
-            .filter(|b| b.is_finite())
-            .is_some_and(|b| (there - (2.0 * here - b)).abs() <= CONTINUITY * here);
-        !(near || on_line)
+        let back = at(x - dx, y - dy).filter(|b| b.is_finite());
+        let kink = back.map(|b| (there - (2.0 * here - b)).abs() / here);
+        let on_line = kink.is_some_and(|k| k <= CONTINUITY);
+        // A crease: the slope changes across the pixel by much more than a plane's would.
+        let crease = back.is_some_and(|b| {
+            let (forward, backward) = (there - here, here - b);
+            let change = (forward - backward).abs();
+            change > CREASE_KINK * here && change > CREASE_SLOPE_CHANGE * forward.abs().max(backward.abs())
+        });
+        !(near || on_line) || crease
     })
 }
 
-/// The source colour at continuous position `at`, bilinear among the four pixels around it
-/// that lie on the surface of source pixel `own` (the same item, depths within
+/// A crease changes the depth's slope across a pixel by more than this share of the
+/// depth…
+pub const CREASE_KINK: f32 = 1e-3;
+/// …and by more than this share of the slope itself (a plane's slope changes by
+/// `2 |d'/d|` of itself per pixel, a few percent short of grazing angles).
+pub const CREASE_SLOPE_CHANGE: f32 = 0.5;
+
+/// The source colour and depth at continuous position `at`, bilinear among the four pixels
+/// around it that lie on the surface of source pixel `own` (the same item, depths within
 /// [`RESAMPLE_CONTINUITY`]), so edges are not blurred into their background.
-fn resample(frame: &Frame, own: usize, at: glam::Vec2) -> jnd_image::Rgb {
+fn resample(frame: &Frame, own: usize, at: glam::Vec2) -> (jnd_image::Rgb, f32) {
     let w = frame.width();
     let (ox, oy) = (own % w, own / w);
     let (d0, item0) = (frame.depth[(ox, oy)], frame.item[(ox, oy)]);
@@ -115,7 +129,7 @@ fn resample(frame: &Frame, own: usize, at: glam::Vec2) -> jnd_image::Rgb {
     let (x0, y0) = (fx.floor(), fy.floor());
     let (tx, ty) = (fx - x0, fy - y0);
     let mut sum = [0.0f32; 3];
-    let mut weight = 0.0;
+    let (mut depth_sum, mut weight) = (0.0, 0.0);
     for (dx, dy, wgt) in [(0, 0, (1.0 - tx) * (1.0 - ty)), (1, 0, tx * (1.0 - ty)), (0, 1, (1.0 - tx) * ty), (1, 1, tx * ty)] {
         let (sx, sy) = (x0 as isize + dx, y0 as isize + dy);
         if sx < 0 || sy < 0 || sx as usize >= w || sy as usize >= frame.height() || wgt <= 0.0 {
@@ -130,10 +144,11 @@ fn resample(frame: &Frame, own: usize, at: glam::Vec2) -> jnd_image::Rgb {
             for k in 0..3 {
                 sum[k] += wgt * c[k];
             }
+            depth_sum += wgt * d;
             weight += wgt;
         }
     }
-    if weight > 0.0 { sum.map(|v| v / weight) } else { frame.colour[(ox, oy)] }
+    if weight > 0.0 { (sum.map(|v| v / weight), depth_sum / weight) } else { (frame.colour[(ox, oy)], d0) }
 }
 
 /// Relative depth difference within which resampling blends neighbouring source pixels.
@@ -165,6 +180,7 @@ pub fn warp(frame: &Frame, camera: &Camera) -> Warped {
     // The winning source pixel and the exact source position of each target pixel centre.
     let mut winner = vec![0u32; w * h];
     let mut source = vec![glam::Vec2::ZERO; w * h];
+    let mut from_edge = vec![false; w * h];
     let continuous = |a: f32, b: f32| (a - b).abs() <= CONTINUITY * a.min(b);
     let depth_at = |x: isize, y: isize| -> Option<f32> {
         (x >= 0 && y >= 0 && (x as usize) < w && (y as usize) < h).then(|| frame.depth[(x as usize, y as usize)])
@@ -173,9 +189,7 @@ pub fn warp(frame: &Frame, camera: &Camera) -> Warped {
         for x in 0..w {
             let Some((p, dist)) = landing[y * w + x] else { continue };
             let here = frame.depth[(x, y)];
-            if silhouette(&frame.depth, &frame.item, x, y) {
-                continue;
-            }
+            let edge = silhouette(&frame.depth, &frame.item, x, y);
             // Footprint: half the projected step to each neighbour on the same surface (the
             // right or left one, the lower or upper one).
             let step = |nx: Option<usize>, ny: Option<usize>| -> Option<glam::Vec2> {
@@ -234,6 +248,7 @@ pub fn warp(frame: &Frame, camera: &Camera) -> Warped {
                         let back = inverse.map_or(glam::Vec2::ZERO, |m| (m * off).clamp(glam::Vec2::splat(-1.0), glam::Vec2::splat(1.0)));
                         source[t] = glam::Vec2::new(x as f32 + 0.5, y as f32 + 0.5) + back;
                         winner[t] = (y * w + x) as u32;
+                        from_edge[t] = edge;
                         depth.pixels_mut()[t] = dist;
                         item.pixels_mut()[t] = frame.item[(x, y)];
                     }
@@ -242,8 +257,21 @@ pub fn warp(frame: &Frame, camera: &Camera) -> Warped {
         }
     }
     for t in 0..w * h {
+        // A silhouette pixel still occludes what lies behind it, but its colour is not
+        // carried: the target pixel is left to the tracer.
+        if from_edge[t] {
+            filled[t] = false;
+            colour.pixels_mut()[t] = [0.0; 3];
+        }
         if filled[t] {
-            colour.pixels_mut()[t] = resample(frame, winner[t] as usize, source[t]);
+            let (c, d) = resample(frame, winner[t] as usize, source[t]);
+            colour.pixels_mut()[t] = c;
+            if d.is_finite() {
+                // The distance to the point seen at the exact source position, so the
+                // target's depth is as smooth as the surface (silhouettes read it).
+                let r = frame.camera.ray(source[t].x, source[t].y, w, h);
+                depth.pixels_mut()[t] = (r.origin + d * r.direction - camera.position).length();
+            }
         }
     }
     // Background seen by the source stays +∞ for the depth readers.

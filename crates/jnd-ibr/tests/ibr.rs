@@ -119,8 +119,9 @@ fn disocclusions_leave_holes_where_the_geometry_says() {
     assert!(matched as f64 >= 0.9 * expected as f64, "{matched} of {expected}");
     let holes = warped.holes();
     assert!(holes as f64 <= expected as f64 * 1.2 + (0.3 * w as f32) as f64 * h as f64, "{holes} holes");
-    // A second keyframe from the other side fills them.
+    // A second keyframe from the other side fills them, all but the post's silhouettes
+    // (a column or two on each side), which neither warp carries.
     let other = warp(&common::frame(common::camera(Vec3::new(0.6, 0.0, 0.0), 0.0), w, h, post), &target);
     let both = composite(&warped, &other, 0.5);
-    assert!(both.holes() < holes / 10, "{} of {holes}", both.holes());
+    assert!(both.holes() <= 4 * h, "{} of {holes}", both.holes());
 }

@@ -66,10 +66,8 @@ pub fn run(args: &Args, limits: &ReadLimits) -> Result<ExitCode, Failure> {
         drift_deg_per_s: args.drift,
         max_pursuit_deg_per_s: args.max_pursuit,
     };
-    if !((0.0..=1.0).contains(&eye.pursuit_gain) && eye.drift_deg_per_s > 0.0 && eye.max_pursuit_deg_per_s > 0.0)
-        || !eye.drift_deg_per_s.is_finite()
-        || !eye.max_pursuit_deg_per_s.is_finite()
-    {
+    let positive = |v: f64| v.is_finite() && v > 0.0;
+    if !((0.0..=1.0).contains(&eye.pursuit_gain) && positive(eye.drift_deg_per_s) && positive(eye.max_pursuit_deg_per_s)) {
         return Err(usage("--pursuit-gain must be within 0…1, --drift and --max-pursuit positive"));
     }
     let sources: Vec<&Path> = match &args.velocity {

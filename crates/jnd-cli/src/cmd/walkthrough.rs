@@ -10,7 +10,7 @@ use std::time::Instant;
 use anyhow::anyhow;
 use indicatif::{ProgressBar, ProgressStyle};
 use jnd_hvs::{ImageSize, ViewingConditions};
-use jnd_ibr::{Frame, PixelTracer, Report, Statistics, TracedPixel, Walkthrough, WalkthroughConfig};
+use jnd_ibr::{Frame, PixelTracer, Report, Statistics, TracedPixel, ViewDependence, Walkthrough, WalkthroughConfig};
 use jnd_image::{Layer, RgbImage, ToneMap, TumblinRushmeier};
 use jnd_lighting::{LightingMesh, RenderSettings, render, render_pixels};
 use jnd_scene::{Camera, Kind, Scene};
@@ -101,9 +101,13 @@ impl PixelTracer for FinalPass<'_> {
             .collect()
     }
 
-    fn is_specular(&self, item: u32) -> bool {
-        item > 0
-            && self.scene.materials().get(item as usize - 1).is_some_and(|m| m.material.kind() != Kind::Diffuse)
+    fn view_dependence(&self, item: u32) -> ViewDependence {
+        let kind = item.checked_sub(1).and_then(|i| self.scene.materials().get(i as usize)).map(|m| m.material.kind());
+        match kind {
+            Some(Kind::Specular) => ViewDependence::Specular,
+            Some(Kind::Glossy) => ViewDependence::Glossy,
+            _ => ViewDependence::Diffuse,
+        }
     }
 }
 
