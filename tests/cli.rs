@@ -147,7 +147,7 @@ fn nan_pixels_are_counted_by_info_and_refused_by_tonemap() {
 
 #[test]
 fn every_subcommand_has_help() {
-    for sub in ["info", "tonemap", "vdp"] {
+    for sub in ["info", "tonemap", "vdp", "aqm", "render", "lux", "walkthrough"] {
         let out = jnd(&[sub, "--help"]);
         assert!(out.status.success());
         assert!(String::from_utf8_lossy(&out.stdout).contains("Usage"));
@@ -315,7 +315,7 @@ fn render_writes_the_layers_and_reports_its_summary() {
     assert!(png.is_file());
     let layers = jnd_image::read_exr_layers(&exr, &jnd_image::ReadLimits::default()).unwrap();
     let names: Vec<&str> = layers.iter().map(|l| l.name.as_str()).collect();
-    assert_eq!(names, ["beauty", "direct", "indirect", "depth", "object_id"]);
+    assert_eq!(names, ["beauty", "direct", "indirect", "depth", "object_id", "material_id"]);
     let [beauty, direct, indirect] = [0, 1, 2].map(|i| layers[i].pixels.to_rgb());
     // beauty = direct + indirect, and interreflection adds a visible share of the light.
     let sum = |img: &RgbImage| img.pixels().iter().map(|p| f64::from(jnd_image::luminance(*p))).sum::<f64>();
@@ -492,4 +492,99 @@ fn lux_reads_inverse_square_direct_light_and_refuses_bad_points() {
     let o = jnd(&["lux", arg(&scene), "--points", arg(&points), "-o", arg(&missing), "--photons", "1000"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(!dir.path().join("nowhere").exists());
+}
+
+/// A short walkthrough of the bundled scene: 13 frames of 64 × 64 on a 10 cm display,
+/// keyframes every 6.
+fn quick_walkthrough(out: &Path, extra: &[&str]) -> Output {
+    let scene = bundled("walkthrough.gltf");
+    let mut args = vec![
+        "walkthrough",
+        arg(&scene),
+        "-o",
+        arg(out),
+        "--width",
+        "64",
+        "--spp",
+        "8",
+        "--photons",
+        "60000",
+        "--keyframe-every",
+        "6",
+        "--display-diagonal",
+        "0.1",
+    ];
+    args.extend_from_slice(extra);
+    jnd(&args)
+}
+
+#[test]
+fn walkthrough_writes_its_frames_and_the_table_of_traced_pixels() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = quick_walkthrough(dir.path(), &["--frames", "0..13", "--json", "--png", "--check-every", "4"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["frames_written"], 13);
+    let keyframes: Vec<u64> = v["keyframes"].as_array().unwrap().iter().map(|k| k.as_u64().unwrap()).collect();
+    assert!(keyframes.starts_with(&[0]) && keyframes.contains(&6) && keyframes.contains(&12), "{keyframes:?}");
+    let t = &v["table"];
+    let parts = ["slow_motion_percent", "specular_percent", "holes_percent", "keyframes_percent"];
+    let sum: f64 = parts.iter().map(|k| t[k].as_f64().unwrap()).sum();
+    assert!((sum - t["total_percent"].as_f64().unwrap()).abs() < 1e-6);
+    // Keyframes are traced whole: their share of all pixels is their share of the frames.
+    let share = 100.0 * keyframes.len() as f64 / 13.0;
+    assert!((t["keyframes_percent"].as_f64().unwrap() - share).abs() < 1e-6);
+    assert!(t["total_percent"].as_f64().unwrap() < 100.0);
+    for f in 0..13 {
+        assert!(dir.path().join(format!("frame-{f:04}.exr")).is_file() && dir.path().join(format!("frame-{f:04}.png")).is_file());
+    }
+    assert!(dir.path().join("walkthrough.json").is_file() && dir.path().join("frames.csv").is_file());
+    assert!(!v["checked"].as_array().unwrap().is_empty());
+    // Every frame carries its image velocity, which `jnd aqm` reads.
+    let (a, b) = (dir.path().join("frame-0003.exr"), dir.path().join("frame-0004.exr"));
+    let out = jnd(&["aqm", arg(&a), arg(&b), "--json", "--layer", "beauty"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(v["mean_speed_deg_per_s"].as_f64().unwrap() > 0.1, "{v}");
+    assert!(v["percent_above_threshold"].as_f64().unwrap() > 0.0);
+}
+
+#[test]
+fn three_shards_make_the_frames_of_one_run_bit_for_bit() {
+    let whole = tempfile::tempdir().unwrap();
+    let out = quick_walkthrough(whole.path(), &["--frames", "0..13"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let shards = tempfile::tempdir().unwrap();
+    for i in 0..3 {
+        let shard = format!("{i}/3");
+        let out = quick_walkthrough(shards.path(), &["--frames", "0..13", "--shard", &shard]);
+        assert!(out.status.success(), "{}", stderr(&out));
+    }
+    for f in 0..13 {
+        let name = format!("frame-{f:04}.exr");
+        let (a, b) = (std::fs::read(whole.path().join(&name)).unwrap(), std::fs::read(shards.path().join(&name)).unwrap());
+        assert!(a == b, "{name} differs between the shards and the whole run");
+    }
+}
+
+#[test]
+fn walkthrough_and_aqm_refuse_what_they_cannot_do() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = jnd(&["walkthrough", arg(&bundled("cornell-box.gltf")), "-o", arg(dir.path()), "--photons", "1000"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("no animated camera"), "{}", stderr(&out));
+    let out = quick_walkthrough(dir.path(), &["--frames", "5..500"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("--frames"), "{}", stderr(&out));
+    let scene = bundled("walkthrough.gltf");
+    let out = jnd(&["walkthrough", arg(&scene), "-o", arg(dir.path()), "--shard", "1/3"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("--photons"), "{}", stderr(&out));
+    let out = jnd(&["walkthrough", arg(&scene), "-o", arg(dir.path()), "--shard", "3/3", "--photons", "100"]);
+    assert_eq!(out.status.code(), Some(2));
+    // Frames without a velocity layer.
+    let exr = gradient_exr(dir.path());
+    let out = jnd(&["aqm", arg(&exr), arg(&exr)]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("velocity"), "{}", stderr(&out));
 }

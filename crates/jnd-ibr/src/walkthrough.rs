@@ -253,8 +253,8 @@ impl<'a, T: PixelTracer> Walkthrough<'a, T> {
         self.cameras.is_empty()
     }
 
-    /// The initial segments (keyframe to keyframe) that hold the frames `frames`; a
-    /// one-frame walkthrough is the segment (0, 0).
+    /// The initial segments (keyframe to keyframe) that hold the frames `frames` (the last
+    /// frame belongs to the last segment); a one-frame walkthrough is the segment (0, 0).
     pub fn initial_segments(&self, frames: &Range<usize>) -> Vec<(usize, usize)> {
         let last = self.cameras.len().saturating_sub(1);
         let n = self.config.keyframe_every.max(1);
@@ -263,7 +263,7 @@ impl<'a, T: PixelTracer> Walkthrough<'a, T> {
         }
         (0..last.div_ceil(n))
             .map(|k| (k * n, ((k + 1) * n).min(last)))
-            .filter(|&(a, b)| b > frames.start && a < frames.end)
+            .filter(|&(a, b)| (b > frames.start || (b == last && frames.contains(&last))) && a < frames.end)
             .collect()
     }
 
@@ -279,16 +279,25 @@ impl<'a, T: PixelTracer> Walkthrough<'a, T> {
         let frames = frames.start..frames.end.min(self.cameras.len());
         let mut current: Option<(usize, Frame)> = None;
         for (a, b) in self.initial_segments(&frames) {
+            if !(a + 1..b).any(|f| frames.contains(&f)) {
+                // Only the segment's keyframes are wanted.
+                for k in [a, b] {
+                    if frames.contains(&k) && !report.keyframes.contains(&k) {
+                        let frame = match current.take() {
+                            Some((i, f)) if i == k => f,
+                            _ => self.trace_keyframe(k, &mut report.timing),
+                        };
+                        self.emit_keyframe(k, &frame, &mut report, &mut emit)?;
+                        current = Some((k, frame));
+                    }
+                }
+                continue;
+            }
             let start = match current.take() {
                 Some((i, f)) if i == a => (i, f),
                 _ => (a, self.trace_keyframe(a, &mut report.timing)),
             };
             let mut current_key = start;
-            if !(a + 1..b).any(|f| frames.contains(&f)) {
-                // Only the segment's first keyframe is wanted.
-                current = Some(current_key);
-                continue;
-            }
             // Right ends still to reach, nearest last: split segments push their middle.
             let mut ends = if b > a { vec![(b, self.trace_keyframe(b, &mut report.timing))] } else { Vec::new() };
             while let Some((b, kb)) = ends.pop() {

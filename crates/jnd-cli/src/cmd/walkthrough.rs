@@ -198,7 +198,9 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     let aspect = path.camera.aspect_ratio.unwrap_or(1.0);
     let (width, height) = (args.width, args.height.unwrap_or_else(|| ((args.width as f32 / aspect).round() as usize).max(1)));
 
-    let view = solve::View { camera: cameras[frames.start.min(count - 1)].clone(), size: (width, height), keep_images: false };
+    // A perceptual stop judges the path's first frame, whatever the shard, so every shard
+    // stops the lighting where a one-machine run does.
+    let view = solve::View { camera: cameras[0].clone(), size: (width, height), keep_images: false };
     let mut budget = budget.with_view(Some(view))?;
     let mut solver = args.solve.solver(&scene, &args.scene)?;
     let stop_reason = solve::run(&mut solver, &mut budget, |_, _| Ok(()))?;
