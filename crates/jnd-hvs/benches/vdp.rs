@@ -1,5 +1,5 @@
 //! The VDP's cost at 512 × 512 and 1920 × 1080 on an image pair with rendering-like noise,
-//! beside its FFT floor and the peers flip-rs (FLIP) and colorvideovdp (ColorVideoVDP) on
+//! beside the AQM's on the same pair, its FFT floor and the peers flip-rs (FLIP) and colorvideovdp (ColorVideoVDP) on
 //! the same pairs, so the ratios come from one run on one machine.
 //!
 //! `cargo bench -p jnd-hvs --bench vdp`
@@ -8,7 +8,7 @@
 mod common;
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use jnd_hvs::{Vdp, VdpConfig};
+use jnd_hvs::{Aqm, AqmConfig, ImageVelocity, Vdp, VdpConfig};
 use jnd_image::{DisplayModel, GrayImage};
 
 const SIZES: [(usize, usize, &str); 2] = [(512, 512, "512x512"), (1920, 1080, "1920x1080")];
@@ -34,6 +34,13 @@ fn bench(c: &mut Criterion) {
         vdp.compare(&reference, &test).expect("valid pair");
         group.bench_function(BenchmarkId::new("jnd-vdp", name), |b| b.iter(|| vdp.compare(&reference, &test).unwrap()));
         group.bench_function(BenchmarkId::new("fft-floor", name), |b| b.iter(|| vdp.run_transforms_only(w, h)));
+        // The AQM on the same pair, its patterns panning at 3 °/s.
+        let aqm = Aqm::new(AqmConfig::default());
+        let velocity = ImageVelocity::uniform(w, h, (3.0, 0.0));
+        aqm.compare(&reference, &test, &velocity).expect("valid pair");
+        group.bench_function(BenchmarkId::new("jnd-aqm", name), |b| {
+            b.iter(|| aqm.compare(&reference, &test, &velocity).unwrap())
+        });
 
         let (r, t) = (srgb(&reference), srgb(&test));
         let flip_ref = flip_rs::RgbImage::new(w, h, r.clone()).unwrap();

@@ -29,6 +29,7 @@
 use glam::Vec3;
 use jnd_image::{GrayImage, RgbImage};
 use jnd_scene::Camera;
+use rayon::prelude::*;
 
 use crate::Frame;
 
@@ -167,11 +168,13 @@ pub fn warp(frame: &Frame, camera: &Camera) -> Warped {
     let (w, h) = (frame.width(), frame.height());
     // Landing point (continuous pixels), distance from the target camera, per source pixel.
     let landing: Vec<Option<(glam::Vec2, f32)>> = (0..w * h)
+        .into_par_iter()
         .map(|i| {
             let p = world_point(frame, i % w, i / w);
             camera.project(p, w, h).map(|(px, _)| (px, (p - camera.position).length()))
         })
         .collect();
+    let edges: Vec<bool> = (0..w * h).into_par_iter().map(|i| silhouette(&frame.depth, &frame.item, i % w, i / w)).collect();
     let mut colour = RgbImage::new(w, h, [0.0; 3]);
     let mut depth = GrayImage::new(w, h, f32::INFINITY);
     let mut item = GrayImage::new(w, h, 0.0);
@@ -189,7 +192,7 @@ pub fn warp(frame: &Frame, camera: &Camera) -> Warped {
         for x in 0..w {
             let Some((p, dist)) = landing[y * w + x] else { continue };
             let here = frame.depth[(x, y)];
-            let edge = silhouette(&frame.depth, &frame.item, x, y);
+            let edge = edges[y * w + x];
             // Footprint: half the projected step to each neighbour on the same surface (the
             // right or left one, the lower or upper one).
             let step = |nx: Option<usize>, ny: Option<usize>| -> Option<glam::Vec2> {
@@ -256,24 +259,23 @@ pub fn warp(frame: &Frame, camera: &Camera) -> Warped {
             }
         }
     }
-    for t in 0..w * h {
-        // A silhouette pixel still occludes what lies behind it, but its colour is not
-        // carried: the target pixel is left to the tracer.
-        if from_edge[t] {
-            filled[t] = false;
-            colour.pixels_mut()[t] = [0.0; 3];
+    // A silhouette pixel still occludes what lies behind it, but its colour is not carried:
+    // the target pixel is left to the tracer.
+    filled.iter_mut().zip(&from_edge).for_each(|(f, &e)| *f &= !e);
+    colour.pixels_mut().par_iter_mut().zip(depth.pixels_mut().par_iter_mut()).enumerate().for_each(|(t, (c, d))| {
+        if !filled[t] {
+            *c = [0.0; 3];
+            return;
         }
-        if filled[t] {
-            let (c, d) = resample(frame, winner[t] as usize, source[t]);
-            colour.pixels_mut()[t] = c;
-            if d.is_finite() {
-                // The distance to the point seen at the exact source position, so the
-                // target's depth is as smooth as the surface (silhouettes read it).
-                let r = frame.camera.ray(source[t].x, source[t].y, w, h);
-                depth.pixels_mut()[t] = (r.origin + d * r.direction - camera.position).length();
-            }
+        let (resampled, distance) = resample(frame, winner[t] as usize, source[t]);
+        *c = resampled;
+        if distance.is_finite() {
+            // The distance to the point seen at the exact source position, so the target's
+            // depth is as smooth as the surface (silhouettes read it).
+            let r = frame.camera.ray(source[t].x, source[t].y, w, h);
+            *d = (r.origin + distance * r.direction - camera.position).length();
         }
-    }
+    });
     // Background seen by the source stays +∞ for the depth readers.
     for (t, d) in depth.pixels_mut().iter_mut().enumerate() {
         if filled[t] && *d >= 0.5 * FAR {
