@@ -536,7 +536,10 @@ fn walkthrough_writes_its_frames_and_the_table_of_traced_pixels() {
     assert!((t["keyframes_percent"].as_f64().unwrap() - share).abs() < 1e-6);
     assert!(t["total_percent"].as_f64().unwrap() < 100.0);
     for f in 0..13 {
-        assert!(dir.path().join(format!("frame-{f:04}.exr")).is_file() && dir.path().join(format!("frame-{f:04}.png")).is_file());
+        assert!(
+            dir.path().join(format!("frame-{f:04}.exr")).is_file()
+                && dir.path().join(format!("frame-{f:04}.png")).is_file()
+        );
     }
     assert!(dir.path().join("walkthrough.json").is_file() && dir.path().join("frames.csv").is_file());
     assert!(!v["checked"].as_array().unwrap().is_empty());
@@ -562,7 +565,8 @@ fn three_shards_make_the_frames_of_one_run_bit_for_bit() {
     }
     for f in 0..13 {
         let name = format!("frame-{f:04}.exr");
-        let (a, b) = (std::fs::read(whole.path().join(&name)).unwrap(), std::fs::read(shards.path().join(&name)).unwrap());
+        let (a, b) =
+            (std::fs::read(whole.path().join(&name)).unwrap(), std::fs::read(shards.path().join(&name)).unwrap());
         assert!(a == b, "{name} differs between the shards and the whole run");
     }
 }

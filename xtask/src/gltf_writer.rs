@@ -95,7 +95,14 @@ impl GltfWriter {
 
     /// A camera moved by an animation: translation keys as a CUBICSPLINE with Catmull–Rom
     /// tangents through `positions`, rotation keys (unit quaternions) LINEAR, at `times` s.
-    pub fn animated_camera(&mut self, name: &str, times: &[f32], positions: &[[f32; 3]], rotations: &[[f32; 4]], yfov: f32) {
+    pub fn animated_camera(
+        &mut self,
+        name: &str,
+        times: &[f32],
+        positions: &[[f32; 3]],
+        rotations: &[[f32; 4]],
+        yfov: f32,
+    ) {
         self.camera(name, positions[0], rotations[0], yfov);
         let node = self.nodes.len() - 1;
         let n = times.len();
@@ -103,11 +110,14 @@ impl GltfWriter {
             let (a, b) = (k.saturating_sub(1), (k + 1).min(n - 1));
             std::array::from_fn(|c| (positions[b][c] - positions[a][c]) / (times[b] - times[a]))
         };
-        let mut spline = Vec::new();
-        for k in 0..n {
-            let t = tangent(k);
-            spline.extend([t, positions[k], t]);
-        }
+        let spline: Vec<[f32; 3]> = positions
+            .iter()
+            .enumerate()
+            .flat_map(|(k, &p)| {
+                let t = tangent(k);
+                [t, p, t]
+            })
+            .collect();
         let floats = |v: &[f32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
         let input = self.view(&floats(times));
         self.accessors.push(json!({"bufferView": input, "componentType": 5126, "count": n, "type": "SCALAR", "min": [times[0]], "max": [times[n - 1]]}));

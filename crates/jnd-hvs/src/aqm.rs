@@ -187,7 +187,11 @@ impl Aqm {
             .par_iter()
             .map(|cp| {
                 let band = &plan.bands[cp.band];
-                let table = VelocityTable::new(&self.config.csf, band.centre_cycles_per_pixel * ppd, self.config.eye.drift_deg_per_s);
+                let table = VelocityTable::new(
+                    &self.config.csf,
+                    band.centre_cycles_per_pixel * ppd,
+                    self.config.eye.drift_deg_per_s,
+                );
                 let theta = cp.channel.orientation.map(|l| self.config.decomposition.orientation_centre(l));
                 let values = vx
                     .values
@@ -252,7 +256,8 @@ impl VelocityTable {
     }
 
     fn at(&self, v: f64) -> f64 {
-        let x = ((v.max(1e-12).log10() - LOG_V_MIN) / (LOG_V_MAX - LOG_V_MIN) * V_STEPS as f64).clamp(0.0, V_STEPS as f64);
+        let x =
+            ((v.max(1e-12).log10() - LOG_V_MIN) / (LOG_V_MAX - LOG_V_MIN) * V_STEPS as f64).clamp(0.0, V_STEPS as f64);
         let i = (x as usize).min(V_STEPS - 1);
         let t = x - i as f64;
         self.values[i] * (1.0 - t) + self.values[i + 1] * t

@@ -17,9 +17,7 @@ pub fn composite(a: &Warped, b: &Warped, s: f32) -> Warped {
     let mut out = a.clone();
     for i in 0..a.filled.len() {
         let (fa, fb) = (a.filled[i], b.filled[i]);
-        let take_b = || {
-            (b.colour.pixels()[i], b.depth.pixels()[i], b.item.pixels()[i])
-        };
+        let take_b = || (b.colour.pixels()[i], b.depth.pixels()[i], b.item.pixels()[i]);
         let (da, db) = (a.depth.pixels()[i], b.depth.pixels()[i]);
         // An empty pixel with a depth is a silhouette of its keyframe: what the other warp
         // puts behind it is hidden there, and the pixel stays a hole.

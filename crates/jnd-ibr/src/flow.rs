@@ -72,5 +72,8 @@ pub fn image_velocity(
         (Some(a), Some(b)) => (b - a) * scale,
         _ => Vec2::ZERO,
     };
-    ImageVelocity { x: GrayImage::from_fn(w, h, |x, y| v(y * w + x).x), y: GrayImage::from_fn(w, h, |x, y| v(y * w + x).y) }
+    ImageVelocity {
+        x: GrayImage::from_fn(w, h, |x, y| v(y * w + x).x),
+        y: GrayImage::from_fn(w, h, |x, y| v(y * w + x).y),
+    }
 }

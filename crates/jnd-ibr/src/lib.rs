@@ -2,8 +2,8 @@
 #![deny(missing_docs)]
 
 pub mod composite;
-mod frame;
 pub mod flow;
+mod frame;
 pub mod walkthrough;
 pub mod warp;
 

@@ -239,7 +239,8 @@ impl<'a, T: PixelTracer> Walkthrough<'a, T> {
         operator: &'a (dyn ToneMap + Sync),
         scene_adaptation: f64,
     ) -> Self {
-        let vdp = Vdp::new(VdpConfig { viewing: config.aqm.viewing, pooling: config.aqm.pooling, ..VdpConfig::default() });
+        let vdp =
+            Vdp::new(VdpConfig { viewing: config.aqm.viewing, pooling: config.aqm.pooling, ..VdpConfig::default() });
         Self { tracer, cameras, aqm: Aqm::new(config.aqm), vdp, config, operator, scene_adaptation }
     }
 
@@ -378,10 +379,18 @@ impl<'a, T: PixelTracer> Walkthrough<'a, T> {
     }
 
     /// Steps 2–5 for the segment (a, b): the decision and, if split, where.
-    fn decide(&self, a: usize, ka: &Frame, b: usize, kb: &Frame, timing: &mut Timing) -> (SegmentDecision, Option<usize>) {
+    fn decide(
+        &self,
+        a: usize,
+        ka: &Frame,
+        b: usize,
+        kb: &Frame,
+        timing: &mut Timing,
+    ) -> (SegmentDecision, Option<usize>) {
         let start = Instant::now();
         let m = (a + b) / 2;
-        let mut decision = SegmentDecision { frames: (a, b), differing_percent: 0.0, split: false, specular_items: Vec::new() };
+        let mut decision =
+            SegmentDecision { frames: (a, b), differing_percent: 0.0, split: false, specular_items: Vec::new() };
         if b - a < 2 {
             timing.image_based += start.elapsed();
             return (decision, None);
@@ -428,7 +437,9 @@ impl<'a, T: PixelTracer> Walkthrough<'a, T> {
         for i in 0..p.pixels().len() {
             let slow = speed.pixels()[i] < self.config.slow_motion_deg_per_s;
             let specular = both.filled[i] && decision.specular_items.contains(&(both.item.pixels()[i] as u32));
-            let hole = !wa.filled[i] || !wb.filled[i] || silhouette(&both.depth, &both.item, i % both.width(), i / both.width());
+            let hole = !wa.filled[i]
+                || !wb.filled[i]
+                || silhouette(&both.depth, &both.item, i % both.width(), i / both.width());
             if slow || specular || hole {
                 continue;
             }
@@ -445,7 +456,14 @@ impl<'a, T: PixelTracer> Walkthrough<'a, T> {
     }
 
     /// Derives inbetween frame `f` of the accepted segment (a, b).
-    fn derive(&self, f: usize, (a, ka): (usize, &Frame), (b, kb): (usize, &Frame), specular: &[u32], timing: &mut Timing) -> OutputFrame {
+    fn derive(
+        &self,
+        f: usize,
+        (a, ka): (usize, &Frame),
+        (b, kb): (usize, &Frame),
+        specular: &[u32],
+        timing: &mut Timing,
+    ) -> OutputFrame {
         let start = Instant::now();
         let camera = &self.cameras[f];
         let s = (f - a) as f32 / (b - a) as f32;
@@ -510,7 +528,11 @@ impl<'a, T: PixelTracer> Walkthrough<'a, T> {
         let (black, peak) = (display.black_level, display.peak_luminance);
         let show = |img: &GrayImage| {
             img.map(|l| {
-                let shown = if l > 0.0 { self.operator.display_luminance(f64::from(l), self.scene_adaptation) as f32 } else { 0.0 };
+                let shown = if l > 0.0 {
+                    self.operator.display_luminance(f64::from(l), self.scene_adaptation) as f32
+                } else {
+                    0.0
+                };
                 if shown.is_nan() { black } else { shown.clamp(black, peak) }
             })
         };

@@ -131,7 +131,9 @@ fn resample(frame: &Frame, own: usize, at: glam::Vec2) -> (jnd_image::Rgb, f32) 
     let (tx, ty) = (fx - x0, fy - y0);
     let mut sum = [0.0f32; 3];
     let (mut depth_sum, mut weight) = (0.0, 0.0);
-    for (dx, dy, wgt) in [(0, 0, (1.0 - tx) * (1.0 - ty)), (1, 0, tx * (1.0 - ty)), (0, 1, (1.0 - tx) * ty), (1, 1, tx * ty)] {
+    for (dx, dy, wgt) in
+        [(0, 0, (1.0 - tx) * (1.0 - ty)), (1, 0, tx * (1.0 - ty)), (0, 1, (1.0 - tx) * ty), (1, 1, tx * ty)]
+    {
         let (sx, sy) = (x0 as isize + dx, y0 as isize + dy);
         if sx < 0 || sy < 0 || sx as usize >= w || sy as usize >= frame.height() || wgt <= 0.0 {
             continue;
@@ -174,7 +176,8 @@ pub fn warp(frame: &Frame, camera: &Camera) -> Warped {
             camera.project(p, w, h).map(|(px, _)| (px, (p - camera.position).length()))
         })
         .collect();
-    let edges: Vec<bool> = (0..w * h).into_par_iter().map(|i| silhouette(&frame.depth, &frame.item, i % w, i / w)).collect();
+    let edges: Vec<bool> =
+        (0..w * h).into_par_iter().map(|i| silhouette(&frame.depth, &frame.item, i % w, i / w)).collect();
     let mut colour = RgbImage::new(w, h, [0.0; 3]);
     let mut depth = GrayImage::new(w, h, f32::INFINITY);
     let mut item = GrayImage::new(w, h, 0.0);
@@ -248,7 +251,9 @@ pub fn warp(frame: &Frame, camera: &Camera) -> Warped {
                     if wins {
                         filled[t] = true;
                         centre_distance[t] = c;
-                        let back = inverse.map_or(glam::Vec2::ZERO, |m| (m * off).clamp(glam::Vec2::splat(-1.0), glam::Vec2::splat(1.0)));
+                        let back = inverse.map_or(glam::Vec2::ZERO, |m| {
+                            (m * off).clamp(glam::Vec2::splat(-1.0), glam::Vec2::splat(1.0))
+                        });
                         source[t] = glam::Vec2::new(x as f32 + 0.5, y as f32 + 0.5) + back;
                         winner[t] = (y * w + x) as u32;
                         from_edge[t] = edge;

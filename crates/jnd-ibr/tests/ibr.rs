@@ -28,7 +28,8 @@ fn the_warp_of_a_plane_is_its_homography() {
             else {
                 continue;
             };
-            let inside = expected.x > 1.0 && expected.y > 1.0 && expected.x < w as f32 - 1.0 && expected.y < h as f32 - 1.0;
+            let inside =
+                expected.x > 1.0 && expected.y > 1.0 && expected.x < w as f32 - 1.0 && expected.y < h as f32 - 1.0;
             if !inside || !warped.filled[i] {
                 assert!(!inside || !warped.filled[i]);
                 continue;
@@ -50,9 +51,9 @@ fn the_warp_of_a_plane_is_its_homography() {
             let r = target.ray((i % w) as f32 + 0.5, (i / w) as f32 + 0.5, w, h);
             let t = common::to_plane(r.origin, r.direction, n, -1.2);
             let seen = t < 20.0
-                && source.project(r.origin + t * r.direction, w, h).is_some_and(|(p, _)| {
-                    p.x > 1.0 && p.y > 1.0 && p.x < w as f32 - 1.0 && p.y < h as f32 - 1.0
-                });
+                && source
+                    .project(r.origin + t * r.direction, w, h)
+                    .is_some_and(|(p, _)| p.x > 1.0 && p.y > 1.0 && p.x < w as f32 - 1.0 && p.y < h as f32 - 1.0);
             seen && !warped.filled[i]
         })
         .count();

@@ -66,7 +66,10 @@ impl Animatable for Quat {
     }
     fn hermite(v0: Self, b0: Self, v1: Self, a1: Self, w: [f32; 4]) -> Self {
         let q = Quat::from_vec4(
-            w[0] * glam::Vec4::from(v0) + w[1] * glam::Vec4::from(b0) + w[2] * glam::Vec4::from(v1) + w[3] * glam::Vec4::from(a1),
+            w[0] * glam::Vec4::from(v0)
+                + w[1] * glam::Vec4::from(b0)
+                + w[2] * glam::Vec4::from(v1)
+                + w[3] * glam::Vec4::from(a1),
         );
         q.normalize()
     }
@@ -137,10 +140,14 @@ impl NodeMotion {
     }
 
     fn end(&self) -> f32 {
-        [self.translation.as_ref().map(Keyframes::end), self.rotation.as_ref().map(Keyframes::end), self.scale.as_ref().map(Keyframes::end)]
-            .into_iter()
-            .flatten()
-            .fold(0.0, f32::max)
+        [
+            self.translation.as_ref().map(Keyframes::end),
+            self.rotation.as_ref().map(Keyframes::end),
+            self.scale.as_ref().map(Keyframes::end),
+        ]
+        .into_iter()
+        .flatten()
+        .fold(0.0, f32::max)
     }
 
     fn is_animated(&self) -> bool {
@@ -206,12 +213,17 @@ mod tests {
         assert_eq!(linear.at(5.0).x, 2.0);
         // Tangents of a straight line at constant speed (2 m/s) reproduce it exactly.
         let t = Vec3::new(2.0, 0.0, 0.0);
-        let cubic = keys(&[0.0, 1.0], vec![t, Vec3::ZERO, t, t, Vec3::new(2.0, 0.0, 0.0), t], Interpolation::CubicSpline);
+        let cubic =
+            keys(&[0.0, 1.0], vec![t, Vec3::ZERO, t, t, Vec3::new(2.0, 0.0, 0.0), t], Interpolation::CubicSpline);
         for s in [0.1f32, 0.5, 0.8] {
             assert!((cubic.at(s).x - 2.0 * s).abs() < 1e-5, "{s}");
         }
         // Zero tangents: ease in and out, the midpoint halfway.
-        let ease = keys(&[0.0, 2.0], vec![Vec3::ZERO, Vec3::ZERO, Vec3::ZERO, Vec3::ZERO, t, Vec3::ZERO], Interpolation::CubicSpline);
+        let ease = keys(
+            &[0.0, 2.0],
+            vec![Vec3::ZERO, Vec3::ZERO, Vec3::ZERO, Vec3::ZERO, t, Vec3::ZERO],
+            Interpolation::CubicSpline,
+        );
         assert!((ease.at(1.0).x - 1.0).abs() < 1e-6);
         assert!(ease.at(0.2).x < 0.2 * 1.0);
     }

@@ -125,7 +125,8 @@ impl Importer<'_> {
             return Err(SceneError::NoGeometry { path: self.path.to_path_buf() });
         }
         let paths = self.camera_paths(doc, &cameras)?;
-        Ok(Scene::new(triangles, materials, lights, cameras.into_iter().map(|(_, c)| c).collect()).with_camera_paths(paths))
+        Ok(Scene::new(triangles, materials, lights, cameras.into_iter().map(|(_, c)| c).collect())
+            .with_camera_paths(paths))
     }
 
     /// The cameras whose node chain is animated, with the channels of the file's animations
@@ -142,7 +143,12 @@ impl Importer<'_> {
             .iter()
             .map(|n| {
                 let (t, r, s) = n.transform().decomposed();
-                NodeMotion { rest: (Vec3::from(t), Quat::from_array(r), Vec3::from(s)), translation: None, rotation: None, scale: None }
+                NodeMotion {
+                    rest: (Vec3::from(t), Quat::from_array(r), Vec3::from(s)),
+                    translation: None,
+                    rotation: None,
+                    scale: None,
+                }
             })
             .collect();
         for animation in doc.animations() {
@@ -160,13 +166,15 @@ impl Importer<'_> {
                     animation: animation.name().map_or_else(|| animation.index().to_string(), String::from),
                     reason: reason.to_string(),
                 };
-                let times: Vec<f32> = reader.read_inputs().ok_or_else(|| bad("its key times cannot be read"))?.collect();
+                let times: Vec<f32> =
+                    reader.read_inputs().ok_or_else(|| bad("its key times cannot be read"))?.collect();
                 use gltf::animation::util::ReadOutputs;
                 let outputs = reader.read_outputs().ok_or_else(|| bad("its values cannot be read"))?;
                 let motion = &mut motions[target];
                 match outputs {
                     ReadOutputs::Translations(v) => {
-                        motion.translation = Some(Keyframes { times, values: v.map(Vec3::from).collect(), interpolation });
+                        motion.translation =
+                            Some(Keyframes { times, values: v.map(Vec3::from).collect(), interpolation });
                     }
                     ReadOutputs::Scales(v) => {
                         motion.scale = Some(Keyframes { times, values: v.map(Vec3::from).collect(), interpolation });

@@ -301,7 +301,8 @@ fn the_bundled_walkthrough_moves_its_camera_through_the_keys() {
     // The cubic spline passes through its inner keys, and the path has no jumps: a frame
     // moves the camera at most 5 cm.
     assert!((walk.at(2.5).position - glam::Vec3::new(2.6, 1.55, 3.6)).length() < 1e-5);
-    let steps: Vec<f32> = (1..201).map(|f| (walk.frame(f, 25.0).position - walk.frame(f - 1, 25.0).position).length()).collect();
+    let steps: Vec<f32> =
+        (1..201).map(|f| (walk.frame(f, 25.0).position - walk.frame(f - 1, 25.0).position).length()).collect();
     assert!(steps.iter().all(|&s| s > 0.0 && s < 0.05), "{:?}", steps.iter().cloned().fold(0.0, f32::max));
     // It ends turned 60° to the right of −Z.
     let yaw = end.forward.x.atan2(-end.forward.z).to_degrees();

@@ -199,12 +199,18 @@ pub fn fit(config: VdpConfig, stimuli: &[Stimulus]) -> Result<Fit, ValidationErr
 /// image velocity (at ModelFest's viewing conditions): the static limit of the
 /// spatiovelocity model against the observers.
 pub fn fit_aqm(config: AqmConfig, stimuli: &[Stimulus]) -> Result<Fit, ValidationError> {
-    let aqm = Aqm::new(AqmConfig { viewing: viewing(VdpConfig { viewing: config.viewing, ..VdpConfig::default() }).viewing, ..config });
+    let aqm = Aqm::new(AqmConfig {
+        viewing: viewing(VdpConfig { viewing: config.viewing, ..VdpConfig::default() }).viewing,
+        ..config
+    });
     let still = ImageVelocity::uniform(IMAGE_SIZE, IMAGE_SIZE, (0.0, 0.0));
     fit_with(stimuli, |s| threshold_of(s, |b, t| Ok(aqm.compare(b, t, &still)?.summary.max_probability)))
 }
 
-fn fit_with(stimuli: &[Stimulus], threshold: impl Fn(&Stimulus) -> Result<f64, VdpError>) -> Result<Fit, ValidationError> {
+fn fit_with(
+    stimuli: &[Stimulus],
+    threshold: impl Fn(&Stimulus) -> Result<f64, VdpError>,
+) -> Result<Fit, ValidationError> {
     let predicted = stimuli.iter().map(|s| Ok(20.0 * threshold(s)?.log10())).collect::<Result<Vec<f64>, VdpError>>()?;
     let n = stimuli.len() as f64;
     let offset_db = stimuli.iter().zip(&predicted).map(|(s, p)| p - s.measured_db).sum::<f64>() / n;

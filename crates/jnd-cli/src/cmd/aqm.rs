@@ -67,7 +67,10 @@ pub fn run(args: &Args, limits: &ReadLimits) -> Result<ExitCode, Failure> {
         max_pursuit_deg_per_s: args.max_pursuit,
     };
     let positive = |v: f64| v.is_finite() && v > 0.0;
-    if !((0.0..=1.0).contains(&eye.pursuit_gain) && positive(eye.drift_deg_per_s) && positive(eye.max_pursuit_deg_per_s)) {
+    if !((0.0..=1.0).contains(&eye.pursuit_gain)
+        && positive(eye.drift_deg_per_s)
+        && positive(eye.max_pursuit_deg_per_s))
+    {
         return Err(usage("--pursuit-gain must be within 0…1, --drift and --max-pursuit positive"));
     }
     let sources: Vec<&Path> = match &args.velocity {
@@ -102,7 +105,8 @@ pub fn run(args: &Args, limits: &ReadLimits) -> Result<ExitCode, Failure> {
     let aqm = Aqm::new(AqmConfig { viewing, eye, ..AqmConfig::default() });
     let out = aqm.compare(&pair.reference, &pair.test, &velocity).map_err(|e| c.failure(e))?;
     let tonemap = pair.tonemap.clone();
-    let mean_speed = velocity.speed().pixels().iter().map(|&v| f64::from(v)).sum::<f64>() / velocity.x.pixels().len() as f64;
+    let mean_speed =
+        velocity.speed().pixels().iter().map(|&v| f64::from(v)).sum::<f64>() / velocity.x.pixels().len() as f64;
     c.write_maps(&viewing, pair, &out)?;
     let s = &out.summary;
     let seconds = started.elapsed().as_secs_f64();

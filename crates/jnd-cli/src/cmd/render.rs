@@ -18,7 +18,7 @@ use crate::failure::{Failure, usage};
 pub struct Args {
     /// The scene (glTF 2.0, .gltf or .glb).
     pub scene: PathBuf,
-    /// Output EXR with layers beauty, direct, indirect, depth, object_id (cd/m², m).
+    /// Output EXR with layers beauty, direct, indirect, depth, object_id, material_id (cd/m², m).
     #[arg(short, long, value_name = "OUT.exr")]
     pub output: PathBuf,
     /// Also write the beauty layer tone-mapped for the display (Tumblin–Rushmeier).

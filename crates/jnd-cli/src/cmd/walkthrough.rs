@@ -140,7 +140,11 @@ fn shard_frames(frames: &Range<usize>, every: usize, (i, n): (usize, usize)) -> 
     let first_segment = frames.start / every;
     let segments = (frames.end - 1) / every + 1 - first_segment;
     let bound = |k: usize| {
-        if k == n { frames.end } else { (((first_segment + k * segments / n) * every).max(frames.start)).min(frames.end) }
+        if k == n {
+            frames.end
+        } else {
+            (((first_segment + k * segments / n) * every).max(frames.start)).min(frames.end)
+        }
     };
     bound(i)..bound(i + 1)
 }
@@ -196,7 +200,8 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     };
     let cameras: Vec<Camera> = (0..count).map(|f| path.frame(f, args.fps)).collect();
     let aspect = path.camera.aspect_ratio.unwrap_or(1.0);
-    let (width, height) = (args.width, args.height.unwrap_or_else(|| ((args.width as f32 / aspect).round() as usize).max(1)));
+    let (width, height) =
+        (args.width, args.height.unwrap_or_else(|| ((args.width as f32 / aspect).round() as usize).max(1)));
 
     // A perceptual stop judges the path's first frame, whatever the shard, so every shard
     // stops the lighting where a one-machine run does.
@@ -214,14 +219,18 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     let preview = jnd_lighting::render_preview(&scene, solver.mesh(), &cameras[0], width, height);
     let scene_adaptation = preview.beauty.luminance().luminance_stats().map_or(1.0, |s| s.log_mean).max(1e-3);
     let operator = TumblinRushmeier { display, scene_adaptation: Some(scene_adaptation as f32) };
-    let config =
-        WalkthroughConfig { fps: args.fps, keyframe_every: args.keyframe_every, ..WalkthroughConfig::for_viewing(viewing) };
+    let config = WalkthroughConfig {
+        fps: args.fps,
+        keyframe_every: args.keyframe_every,
+        ..WalkthroughConfig::for_viewing(viewing)
+    };
     let walkthrough = Walkthrough::new(&tracer, cameras, config, &operator, scene_adaptation);
 
     let bar = ProgressBar::new(frames.len() as u64).with_style(
         ProgressStyle::with_template("{spinner} frames [{bar:30}] {pos}/{len} {msg}").map_err(|e| anyhow!(e))?,
     );
-    let mut csv = String::from("frame,kind,slow_motion_percent,specular_percent,holes_percent,keyframe_percent,traced_percent\n");
+    let mut csv =
+        String::from("frame,kind,slow_motion_percent,specular_percent,holes_percent,keyframe_percent,traced_percent\n");
     let check = |f: usize| args.check_every > 0 && f % args.check_every == args.check_every / 2;
     let report = walkthrough.run(frames.clone(), check, |out| -> Result<(), Failure> {
         let name = format!("frame-{:04}", out.index);
@@ -252,9 +261,13 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     })?;
     bar.finish_and_clear();
     for c in &report.checked {
-        jnd_image::write_png(&args.output.join(format!("check-{:04}.png", c.index)), &jnd_image::heat_map(&c.probability, None))?;
+        jnd_image::write_png(
+            &args.output.join(format!("check-{:04}.png", c.index)),
+            &jnd_image::heat_map(&c.probability, None),
+        )?;
     }
-    let mut summary = summary_json(args, &report, &frames, (width, height), lighting_seconds, started.elapsed().as_secs_f64());
+    let mut summary =
+        summary_json(args, &report, &frames, (width, height), lighting_seconds, started.elapsed().as_secs_f64());
     summary["method"] = json!(args.solve.method.name());
     summary["photons"] = json!(progress.photons);
     summary["stop_reason"] = json!(stop_reason.as_str());

@@ -289,23 +289,23 @@ impl Vdp {
 
 /// The map and its summary from the pooled result.
 pub(crate) fn output(pooled: pooling::Pooled, ppd: f64, mean_luminance: f64) -> VdpOutput {
-        let probability = pooled.probability;
-        let (w, h) = (probability.width(), probability.height());
-        let n = (w * h) as f64;
-        let share = |t: f32| 100.0 * probability.pixels().iter().filter(|&&p| p > t).count() as f64 / n;
-        let summary = VdpSummary {
-            width: w,
-            height: h,
-            pixels_per_degree: ppd,
-            adaptation_luminance: mean_luminance,
-            percent_above_threshold: share(THRESHOLD_1JND),
-            percent_above_2jnd: share(THRESHOLD_2JND),
-            percent_above_95: share(0.95),
-            max_probability: f64::from(probability.pixels().iter().copied().fold(0.0, f32::max)),
-            detection_probability: pooled.detection_probability,
-            pooled_jnd: pooled.pooled_jnd,
-        };
-        VdpOutput { probability, summary }
+    let probability = pooled.probability;
+    let (w, h) = (probability.width(), probability.height());
+    let n = (w * h) as f64;
+    let share = |t: f32| 100.0 * probability.pixels().iter().filter(|&&p| p > t).count() as f64 / n;
+    let summary = VdpSummary {
+        width: w,
+        height: h,
+        pixels_per_degree: ppd,
+        adaptation_luminance: mean_luminance,
+        percent_above_threshold: share(THRESHOLD_1JND),
+        percent_above_2jnd: share(THRESHOLD_2JND),
+        percent_above_95: share(0.95),
+        max_probability: f64::from(probability.pixels().iter().copied().fold(0.0, f32::max)),
+        detection_probability: pooled.detection_probability,
+        pooled_jnd: pooled.pooled_jnd,
+    };
+    VdpOutput { probability, summary }
 }
 
 pub(crate) fn validate(reference: &GrayImage, test: &GrayImage) -> Result<(), VdpError> {

@@ -9,7 +9,12 @@ use jnd_scene::Camera;
 
 /// A camera at `position` turned `yaw` radians about +Y, 60° vertical field of view.
 pub fn camera(position: Vec3, yaw: f32) -> Camera {
-    Camera::from_world("c".into(), Mat4::from_rotation_translation(Quat::from_rotation_y(yaw), position), 60f32.to_radians(), None)
+    Camera::from_world(
+        "c".into(),
+        Mat4::from_rotation_translation(Quat::from_rotation_y(yaw), position),
+        60f32.to_radians(),
+        None,
+    )
 }
 
 /// The distance along a ray to the plane `n · p = c`, +∞ if it misses.
