@@ -294,16 +294,14 @@ impl<'a, T: PixelTracer> Walkthrough<'a, T> {
                 }
                 continue;
             }
-            let start = match current.take() {
+            let (mut a, mut ka) = match current.take() {
                 Some((i, f)) if i == a => (i, f),
                 _ => (a, self.trace_keyframe(a, &mut report.timing)),
             };
-            let mut current_key = start;
-            // Right ends still to reach, nearest last: split segments push their middle.
-            let mut ends = if b > a { vec![(b, self.trace_keyframe(b, &mut report.timing))] } else { Vec::new() };
+            // Right ends still to reach, nearest last: a split pushes its middle.
+            let mut ends = vec![(b, self.trace_keyframe(b, &mut report.timing))];
             while let Some((b, kb)) = ends.pop() {
-                let (a, ka) = (&current_key.0, &current_key.1);
-                let (decision, split) = self.decide(*a, ka, b, &kb, &mut report.timing);
+                let (decision, split) = self.decide(a, &ka, b, &kb, &mut report.timing);
                 report.segments.push(decision.clone());
                 if let Some(m) = split {
                     let km = self.trace_keyframe(m, &mut report.timing);
@@ -311,12 +309,11 @@ impl<'a, T: PixelTracer> Walkthrough<'a, T> {
                     ends.push((m, km));
                     continue;
                 }
-                let a = *a;
                 if frames.contains(&a) && !report.keyframes.contains(&a) {
-                    self.emit_keyframe(a, ka, &mut report, &mut emit)?;
+                    self.emit_keyframe(a, &ka, &mut report, &mut emit)?;
                 }
                 for f in (a + 1..b).filter(|f| frames.contains(f)) {
-                    let out = self.derive(f, (a, ka), (b, &kb), &decision.specular_items, &mut report.timing);
+                    let out = self.derive(f, (a, &ka), (b, &kb), &decision.specular_items, &mut report.timing);
                     if check(f) {
                         report.checked.push(self.check(&out, &mut report.timing));
                     }
@@ -324,9 +321,9 @@ impl<'a, T: PixelTracer> Walkthrough<'a, T> {
                     report.frames += 1;
                     emit(&out)?;
                 }
-                current_key = (b, kb);
+                (a, ka) = (b, kb);
             }
-            current = Some(current_key);
+            current = Some((a, ka));
         }
         if let Some((last, frame)) = current
             && frames.contains(&last)
@@ -403,7 +400,8 @@ impl<'a, T: PixelTracer> Walkthrough<'a, T> {
         let (la, lb) = self.displayed(&la, &lb);
         let p = self.aqm.compare(&la, &lb, &velocity).expect("warped frames have the keyframes' size").probability;
         let speed = velocity.speed();
-        // Specular items: their pixels' probabilities.
+        // Per view-dependent item: (id, pixels, pixels above 1 JND, whether it must be
+        // traced: a pixel above 2 JND, or a mirror).
         let mut items: Vec<(u32, usize, usize, bool)> = Vec::new();
         for i in 0..p.pixels().len() {
             let item = both.item.pixels()[i] as u32;
@@ -475,7 +473,10 @@ impl<'a, T: PixelTracer> Walkthrough<'a, T> {
         let mut traced = Vec::new();
         for i in 0..n {
             let slow = speed.pixels()[i] < self.config.slow_motion_deg_per_s;
-            let spec = frame.filled[i] && specular.contains(&(frame.item.pixels()[i] as u32));
+            let item = frame.item.pixels()[i] as u32;
+            // Mirrors the middle frame did not show are traced too.
+            let spec = frame.filled[i]
+                && (specular.contains(&item) || self.tracer.view_dependence(item) == ViewDependence::Specular);
             let hole = !frame.filled[i] || silhouette(&frame.depth, &frame.item, i % frame.width(), i / frame.width());
             if slow {
                 statistics.slow_motion += 1;
