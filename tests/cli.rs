@@ -557,10 +557,30 @@ fn three_shards_make_the_frames_of_one_run_bit_for_bit() {
     let whole = tempfile::tempdir().unwrap();
     let out = quick_walkthrough(whole.path(), &["--frames", "0..13"]);
     assert!(out.status.success(), "{}", stderr(&out));
+    // The shards load the lighting a render saved, solved with the same seed and photons.
     let shards = tempfile::tempdir().unwrap();
+    let lighting = shards.path().join("room.lighting");
+    let scene = bundled("walkthrough.gltf");
+    let still = shards.path().join("still.exr");
+    let out = jnd(&[
+        "render",
+        arg(&scene),
+        "-o",
+        arg(&still),
+        "--width",
+        "8",
+        "--photons",
+        "60000",
+        "--save-lighting",
+        arg(&lighting),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
     for i in 0..3 {
         let shard = format!("{i}/3");
-        let out = quick_walkthrough(shards.path(), &["--frames", "0..13", "--shard", &shard]);
+        let mut args = vec!["walkthrough", arg(&scene), "-o", arg(shards.path()), "--width", "64", "--spp", "8"];
+        args.extend(["--keyframe-every", "6", "--display-diagonal", "0.1", "--frames", "0..13"]);
+        args.extend(["--lighting", arg(&lighting), "--shard", &shard]);
+        let out = jnd(&args);
         assert!(out.status.success(), "{}", stderr(&out));
     }
     for f in 0..13 {
@@ -586,6 +606,10 @@ fn walkthrough_and_aqm_refuse_what_they_cannot_do() {
     assert!(stderr(&out).contains("--photons"), "{}", stderr(&out));
     let out = jnd(&["walkthrough", arg(&scene), "-o", arg(dir.path()), "--shard", "3/3", "--photons", "100"]);
     assert_eq!(out.status.code(), Some(2));
+    // A lighting file that is not one.
+    let out = jnd(&["walkthrough", arg(&scene), "-o", arg(dir.path()), "--lighting", arg(&scene)]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("JNDLIGHT"), "{}", stderr(&out));
     // Frames without a velocity layer.
     let exr = gradient_exr(dir.path());
     let out = jnd(&["aqm", arg(&exr), arg(&exr)]);

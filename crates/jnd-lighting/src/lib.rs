@@ -9,6 +9,7 @@ pub mod dept;
 mod error;
 pub mod final_pass;
 pub mod hybrid;
+pub mod lighting_file;
 pub mod mesh;
 pub mod sensors;
 mod shading;
@@ -22,6 +23,7 @@ pub use crate::final_pass::{
     Pixel, RenderSettings, Rendering, element_levels, render, render_pixels, render_preview, render_with_progress,
 };
 pub use crate::hybrid::{Hybrid, HybridConfig};
+pub use crate::lighting_file::{LightingFileError, Provenance};
 pub use crate::mesh::{Estimate, Illuminance, LightingMesh, Split, VertexIlluminance};
 pub use crate::sensors::{Reading, Sensor, SensorSettings, parse_points, read_sensors, readings_csv};
 pub use crate::solver::{

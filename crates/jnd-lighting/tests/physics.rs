@@ -222,3 +222,46 @@ fn a_pixel_traced_alone_has_the_bits_it_has_in_the_whole_image() {
         assert_eq!(p.material_id, whole.material_id[(x, y)]);
     }
 }
+
+#[test]
+fn a_saved_solution_loads_as_the_same_mesh_and_renders_the_same_bits() {
+    use jnd_lighting::{PhotonBudget, Provenance, Solver, SolverConfig};
+    let scene = bundled("cornell-box.gltf");
+    let mesh = LightingMesh::build(&scene, 0.1);
+    let mut config = SolverConfig::for_mesh(jnd_lighting::Method::DdlIdept, &mesh, 5);
+    config.dept.photons_per_batch = 4096;
+    config.ddl.max_level = 2;
+    let mut solver = Solver::new(&scene, mesh, config).unwrap();
+    solver.run::<()>(&mut PhotonBudget(6 * 4096), |_, _| std::ops::ControlFlow::Continue(())).unwrap();
+    let mesh = solver.into_mesh();
+    assert!(mesh.elements().iter().any(|e| e.level > 0), "the test needs a refined mesh");
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("cornell.lighting");
+    let provenance = Provenance { method: "ddl+idept".into(), photons: 6 * 4096, seed: 5 };
+    mesh.save(&scene, &provenance, &path).unwrap();
+    let (loaded, read) = LightingMesh::load(&scene, &path).unwrap();
+    assert_eq!(read, provenance);
+    assert_eq!(loaded.elements(), mesh.elements());
+    assert_eq!(loaded.vertices(), mesh.vertices());
+    assert_eq!(loaded.illuminance(), mesh.illuminance());
+    let camera = scene.camera(None).unwrap();
+    let settings = jnd_lighting::RenderSettings { width: 24, height: 24, samples_per_pixel: 2, seed: 1, max_depth: 4 };
+    let (a, b) = (
+        jnd_lighting::render(&scene, &mesh, &camera, &settings),
+        jnd_lighting::render(&scene, &loaded, &camera, &settings),
+    );
+    assert_eq!(a.beauty, b.beauty);
+
+    // A damaged file, a file of another scene and a file that is not one are refused, by name.
+    let mut bytes = std::fs::read(&path).unwrap();
+    bytes[100] ^= 1;
+    let damaged = dir.path().join("damaged.lighting");
+    std::fs::write(&damaged, &bytes).unwrap();
+    let err = LightingMesh::load(&scene, &damaged).unwrap_err().to_string();
+    assert!(err.contains("damaged.lighting") && err.contains("checksum"), "{err}");
+    let err = LightingMesh::load(&bundled("sphere.gltf"), &path).unwrap_err().to_string();
+    assert!(err.contains("another scene"), "{err}");
+    let bin = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scenes/cornell-box.bin");
+    let err = LightingMesh::load(&scene, &bin).unwrap_err().to_string();
+    assert!(err.contains("JNDLIGHT"), "{err}");
+}

@@ -6,7 +6,7 @@ use anyhow::anyhow;
 use jnd_lighting::{LightingError, SensorSettings, parse_points, read_sensors, readings_csv};
 use jnd_scene::Scene;
 
-use super::solve::{self, SolveArgs};
+use super::solve::SolveArgs;
 use crate::failure::{Failure, usage};
 
 /// Flags of `jnd lux`.
@@ -45,11 +45,10 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         other => Failure::input(other),
     })?;
     let scene = Scene::load(&args.scene)?;
-    let mut solver = args.solve.solver(&scene, &args.scene)?;
-    solve::run(&mut solver, &mut budget, |_, _| Ok(()))?;
+    let solution = args.solve.solution(&scene, &args.scene, &mut budget, |_, _| Ok(()))?;
     let settings =
         SensorSettings { area_light_rays: args.area_light_rays, gather_rays: args.gather_rays, seed: args.solve.seed };
-    let readings = read_sensors(&scene, solver.mesh(), &sensors, &settings);
+    let readings = read_sensors(&scene, &solution.mesh, &sensors, &settings);
     jnd_image::write_bytes_atomically(&args.output, readings_csv(&sensors, &readings).as_bytes())?;
     Ok(())
 }

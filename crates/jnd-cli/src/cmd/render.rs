@@ -89,8 +89,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     };
     let view = solve::View { camera: camera.clone(), size: (width, height), keep_images: args.progress_dir.is_some() };
     let mut budget = budget.with_view(Some(view))?;
-    let mut solver = args.solve.solver(&scene, &args.scene)?;
-    let stop_reason = solve::run(&mut solver, &mut budget, |s, p| {
+    let solution = args.solve.solution(&scene, &args.scene, &mut budget, |s, p| {
         if let Some(dir) = &args.progress_dir {
             let preview = render_preview(&scene, s.mesh(), &camera, width, height);
             let path = dir.join(format!("preview-{:08}ms.exr", p.elapsed.as_millis()));
@@ -98,7 +97,8 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         }
         Ok(())
     })?;
-    let progress = solver.progress();
+    let progress = solution.progress;
+    let stop_reason = solution.stop_reason;
     if let (Some(dir), Some(rule)) = (&args.progress_dir, &budget.perceptual) {
         for (t, image) in rule.images() {
             let path = dir.join(format!("perceptual-{:08}ms.exr", t.as_millis()));
@@ -122,7 +122,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     let bar = ProgressBar::new(0).with_style(
         ProgressStyle::with_template("{spinner} final pass [{bar:30}] {pos}/{len} tiles").map_err(|e| anyhow!(e))?,
     );
-    let image = render_with_progress(&scene, solver.mesh(), &camera, &settings, &|done, total| {
+    let image = render_with_progress(&scene, &solution.mesh, &camera, &settings, &|done, total| {
         bar.set_length(total as u64);
         bar.set_position(done as u64);
     });
@@ -133,14 +133,14 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     }
     jnd_image::write_exr(&args.output, &image.into_layers())?;
     let seconds = started.elapsed().as_secs_f64();
-    let mesh = solver.mesh();
+    let mesh = &solution.mesh;
     if args.json {
         let v = json!({
             "scene": args.scene.display().to_string(),
-            "method": args.solve.method.name(),
+            "method": solution.method,
             "seconds": seconds,
             "photon_seconds": progress.elapsed.as_secs_f64(),
-            "stop_reason": stop_reason.as_str(),
+            "stop_reason": stop_reason,
             "photons": progress.photons,
             "steps": progress.steps,
             "batches": progress.batches,
@@ -164,10 +164,10 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         println!(
             "{}: {}, {} photons in {:.1} s ({}), indirect RMS error {:.2} %, {} vertices",
             args.scene.display(),
-            args.solve.method.name(),
+            solution.method,
             progress.photons,
             progress.elapsed.as_secs_f64(),
-            stop_reason.as_str(),
+            stop_reason,
             100.0 * progress.indirect_relative_error,
             mesh.vertices().len()
         );

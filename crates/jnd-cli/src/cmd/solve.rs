@@ -2,14 +2,14 @@
 //! and the solver run with a progress bar.
 
 use std::ops::ControlFlow;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use anyhow::anyhow;
 use indicatif::{ProgressBar, ProgressStyle};
 use jnd_lighting::{
-    AnyOf, EnergyTarget, Halt, LightingError, LightingMesh, Perceptual, PhotonBudget, Progress, Solver, SolverConfig,
-    StopReason, StopRule, TimeLimit,
+    AnyOf, EnergyTarget, Halt, LightingError, LightingMesh, Perceptual, PhotonBudget, Progress, Provenance, Solver,
+    SolverConfig, StopReason, StopRule, TimeLimit,
 };
 use jnd_scene::{Camera, Scene};
 
@@ -94,6 +94,24 @@ pub struct SolveArgs {
     /// by default.
     #[arg(long, value_name = "METRES")]
     pub element_size: Option<f32>,
+    /// Save the lighting solution (versioned, checksummed) for later runs' `--lighting`.
+    #[arg(long, value_name = "FILE")]
+    pub save_lighting: Option<PathBuf>,
+    /// Use the lighting solution saved in FILE for this scene instead of simulating.
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["save_lighting", "time_limit", "photons", "element_size"])]
+    pub lighting: Option<PathBuf>,
+}
+
+/// The lighting a command works on: simulated now, or loaded from `--lighting`.
+pub struct Solution {
+    /// The mesh and its illuminance.
+    pub mesh: LightingMesh,
+    /// The run's figures (for a loaded solution, its photons only).
+    pub progress: Progress,
+    /// Why the run stopped, or `loaded`.
+    pub stop_reason: &'static str,
+    /// The method that made it.
+    pub method: String,
 }
 
 /// Time budget when none is given (s).
@@ -177,6 +195,9 @@ impl SolveArgs {
         if !(self.target_error > 0.0 && self.target_error < 1.0) {
             return Err(usage(format!("--target-error must lie in (0, 1) (got {})", self.target_error)));
         }
+        if let Some(file) = &self.save_lighting {
+            jnd_image::output_directory(file)?;
+        }
         let default_time = if self.stop == Stop::Perceptual { PERCEPTUAL_TIME_CAP } else { DEFAULT_TIME_LIMIT };
         let time = Duration::from_secs_f64(self.time_limit.unwrap_or(default_time));
         let time_bar = (time.as_millis() as u64, "ms");
@@ -200,6 +221,43 @@ impl SolveArgs {
                 bar: time_bar,
             },
         })
+    }
+
+    /// The lighting for `scene` (read from `path`): loaded from `--lighting`, or simulated
+    /// within `budget` (calling `after_step` after every step) and saved to
+    /// `--save-lighting` if asked.
+    pub fn solution(
+        &self,
+        scene: &Scene,
+        path: &Path,
+        budget: &mut Budget,
+        after_step: impl FnMut(&Solver<'_>, &Progress) -> Result<(), Failure>,
+    ) -> Result<Solution, Failure> {
+        if let Some(file) = &self.lighting {
+            let (mesh, provenance) = LightingMesh::load(scene, file).map_err(Failure::input)?;
+            let progress = Progress {
+                steps: 0,
+                batches: 0,
+                photons: provenance.photons,
+                shadow_rays: 0,
+                elapsed: Duration::ZERO,
+                indirect_rms_error: f32::INFINITY,
+                indirect_relative_error: f32::INFINITY,
+                elements: mesh.leaves().count(),
+                complete: true,
+            };
+            return Ok(Solution { mesh, progress, stop_reason: "loaded", method: provenance.method });
+        }
+        let mut solver = self.solver(scene, path)?;
+        let stop_reason = run(&mut solver, budget, after_step)?;
+        let progress = solver.progress();
+        let mesh = solver.into_mesh();
+        if let Some(file) = &self.save_lighting {
+            let provenance =
+                Provenance { method: self.method.name().into(), photons: progress.photons, seed: self.seed };
+            mesh.save(scene, &provenance, file).map_err(Failure::input)?;
+        }
+        Ok(Solution { mesh, progress, stop_reason: stop_reason.as_str(), method: self.method.name().into() })
     }
 
     /// The lighting mesh and the solver for `scene` (read from `path`).

@@ -34,7 +34,8 @@ pub struct Args {
     #[arg(long, value_name = "A..B")]
     pub frames: Option<String>,
     /// Render shard I of N (`I/N`, I from 0): whole initial segments, so that the shards'
-    /// frames together are the frames of one run, bit for bit. Needs `--photons`.
+    /// frames together are the frames of one run, bit for bit. Needs `--lighting` (or
+    /// `--photons`).
     #[arg(long, value_name = "I/N")]
     pub shard: Option<String>,
     /// Frames per second of the path.
@@ -160,9 +161,9 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         return Err(usage("--fps must be positive and --keyframe-every at least 1"));
     }
     let shard = args.shard.as_deref().map(parse_shard).transpose()?;
-    if shard.is_some() && args.solve.photons.is_none() {
+    if shard.is_some() && args.solve.photons.is_none() && args.solve.lighting.is_none() {
         return Err(usage(
-            "--shard needs --photons N: every shard solves the same lighting, which a time limit cannot promise",
+            "--shard needs --lighting FILE (or --photons N): every shard must use the same lighting, which a time limit cannot promise",
         ));
     }
     let viewing = ViewingConditions {
@@ -207,16 +208,14 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     // stops the lighting where a one-machine run does.
     let view = solve::View { camera: cameras[0].clone(), size: (width, height), keep_images: false };
     let mut budget = budget.with_view(Some(view))?;
-    let mut solver = args.solve.solver(&scene, &args.scene)?;
-    let stop_reason = solve::run(&mut solver, &mut budget, |_, _| Ok(()))?;
-    let progress = solver.progress();
+    let solution = args.solve.solution(&scene, &args.scene, &mut budget, |_, _| Ok(()))?;
     let lighting_seconds = started.elapsed().as_secs_f64();
 
     let settings = RenderSettings { width, height, samples_per_pixel: args.spp, seed: args.solve.seed, max_depth: 8 };
-    let tracer = FinalPass { scene: &scene, mesh: solver.mesh(), settings };
+    let tracer = FinalPass { scene: &scene, mesh: &solution.mesh, settings };
     // One adaptation for every frame (and every shard): the log-mean of the path's first
     // frame seen by the mesh preview, so shards agree without talking to each other.
-    let preview = jnd_lighting::render_preview(&scene, solver.mesh(), &cameras[0], width, height);
+    let preview = jnd_lighting::render_preview(&scene, &solution.mesh, &cameras[0], width, height);
     let scene_adaptation = preview.beauty.luminance().luminance_stats().map_or(1.0, |s| s.log_mean).max(1e-3);
     let operator = TumblinRushmeier { display, scene_adaptation: Some(scene_adaptation as f32) };
     let config = WalkthroughConfig {
@@ -268,9 +267,9 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     }
     let mut summary =
         summary_json(args, &report, &frames, (width, height), lighting_seconds, started.elapsed().as_secs_f64());
-    summary["method"] = json!(args.solve.method.name());
-    summary["photons"] = json!(progress.photons);
-    summary["stop_reason"] = json!(stop_reason.as_str());
+    summary["method"] = json!(solution.method);
+    summary["photons"] = json!(solution.progress.photons);
+    summary["stop_reason"] = json!(solution.stop_reason);
     jnd_image::write_bytes_atomically(&args.output.join("frames.csv"), csv.as_bytes())?;
     let text = serde_json::to_string_pretty(&summary).map_err(|e| anyhow!(e))?;
     jnd_image::write_bytes_atomically(&args.output.join("walkthrough.json"), format!("{text}\n").as_bytes())?;
