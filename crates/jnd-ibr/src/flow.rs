@@ -30,14 +30,15 @@ pub struct PixelFlow {
 /// in camera `to`: its continuous pixel coordinates, `None` behind `to`.
 fn landing(camera: &Camera, depth: &GrayImage, to: &Camera) -> Vec<Option<Vec2>> {
     let (w, h) = (depth.width(), depth.height());
+    let (from, to) = (camera.view(w, h), to.view(w, h));
     (0..w * h)
         .into_par_iter()
         .map(|i| {
             let (x, y) = (i % w, i / w);
-            let ray = camera.ray(x as f32 + 0.5, y as f32 + 0.5, w, h);
+            let ray = from.ray(x as f32 + 0.5, y as f32 + 0.5);
             let d = depth[(x, y)];
             let p = ray.origin + if d.is_finite() { d } else { FAR } * ray.direction;
-            to.project(p, w, h).map(|(q, _)| q)
+            to.project(p).map(|(q, _)| q)
         })
         .collect()
 }

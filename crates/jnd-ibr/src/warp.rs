@@ -157,10 +157,10 @@ fn resample(frame: &Frame, own: usize, at: glam::Vec2) -> (jnd_image::Rgb, f32) 
 /// Relative depth difference within which resampling blends neighbouring source pixels.
 pub const RESAMPLE_CONTINUITY: f32 = 0.2;
 
-/// The world point of source pixel (x, y) of `frame` (a point at [`FAR`] where it saw
-/// nothing).
-pub fn world_point(frame: &Frame, x: usize, y: usize) -> Vec3 {
-    let ray = frame.camera.ray(x as f32 + 0.5, y as f32 + 0.5, frame.width(), frame.height());
+/// The world point of source pixel (x, y) of `frame`, seen through `view` (a point at
+/// [`FAR`] where it saw nothing).
+fn world_point(frame: &Frame, view: &jnd_scene::View, x: usize, y: usize) -> Vec3 {
+    let ray = view.ray(x as f32 + 0.5, y as f32 + 0.5);
     let d = frame.depth[(x, y)];
     ray.origin + if d.is_finite() { d } else { FAR } * ray.direction
 }
@@ -169,11 +169,12 @@ pub fn world_point(frame: &Frame, x: usize, y: usize) -> Vec3 {
 pub fn warp(frame: &Frame, camera: &Camera) -> Warped {
     let (w, h) = (frame.width(), frame.height());
     // Landing point (continuous pixels), distance from the target camera, per source pixel.
+    let (source_view, target_view) = (frame.camera.view(w, h), camera.view(w, h));
     let landing: Vec<Option<(glam::Vec2, f32)>> = (0..w * h)
         .into_par_iter()
         .map(|i| {
-            let p = world_point(frame, i % w, i / w);
-            camera.project(p, w, h).map(|(px, _)| (px, (p - camera.position).length()))
+            let p = world_point(frame, &source_view, i % w, i / w);
+            target_view.project(p).map(|(px, _)| (px, (p - camera.position).length()))
         })
         .collect();
     let edges: Vec<bool> =
@@ -277,7 +278,7 @@ pub fn warp(frame: &Frame, camera: &Camera) -> Warped {
         if distance.is_finite() {
             // The distance to the point seen at the exact source position, so the target's
             // depth is as smooth as the surface (silhouettes read it).
-            let r = frame.camera.ray(source[t].x, source[t].y, w, h);
+            let r = source_view.ray(source[t].x, source[t].y);
             *d = (r.origin + distance * r.direction - camera.position).length();
         }
     });

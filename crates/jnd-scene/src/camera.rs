@@ -47,28 +47,63 @@ impl Camera {
     /// coordinates (y down) and its depth along the viewing direction (m); `None` behind
     /// the camera.
     pub fn project(&self, p: Vec3, width: usize, height: usize) -> Option<(Vec2, f32)> {
-        let d = p - self.position;
-        let z = d.dot(self.forward);
-        if z <= 1e-6 {
-            return None;
-        }
-        let right = self.forward.cross(self.up).normalize();
-        let tan = (0.5 * self.vertical_fov).tan();
-        let aspect = width as f32 / height as f32;
-        let sx = d.dot(right) / (z * tan * aspect);
-        let sy = d.dot(self.up) / (z * tan);
-        Some((Vec2::new(0.5 * (sx + 1.0) * width as f32, 0.5 * (1.0 - sy) * height as f32), z))
+        self.view(width, height).project(p)
     }
 
     /// The ray through image position (x, y) in pixels (continuous, y down) of a
     /// `width × height` image.
     pub fn ray(&self, x: f32, y: f32, width: usize, height: usize) -> Ray {
-        let aspect = width as f32 / height as f32;
-        let tan = (0.5 * self.vertical_fov).tan();
-        let right = self.forward.cross(self.up).normalize();
-        let sx = (2.0 * x / width as f32 - 1.0) * tan * aspect;
-        let sy = (1.0 - 2.0 * y / height as f32) * tan;
-        Ray::new(self.position, (self.forward + sx * right + sy * self.up).normalize())
+        self.view(width, height).ray(x, y)
+    }
+
+    /// The camera's rays and projection for a `width × height` image, with its frame
+    /// computed once (for per-pixel loops).
+    pub fn view(&self, width: usize, height: usize) -> View {
+        View {
+            position: self.position,
+            forward: self.forward,
+            up: self.up,
+            right: self.forward.cross(self.up).normalize(),
+            tan: (0.5 * self.vertical_fov).tan(),
+            aspect: width as f32 / height as f32,
+            size: (width as f32, height as f32),
+        }
+    }
+}
+
+/// A camera seen through an image of a given size.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct View {
+    position: Vec3,
+    forward: Vec3,
+    up: Vec3,
+    right: Vec3,
+    tan: f32,
+    aspect: f32,
+    size: (f32, f32),
+}
+
+impl View {
+    /// The ray through image position (x, y) in pixels (continuous, y down).
+    #[inline]
+    pub fn ray(&self, x: f32, y: f32) -> Ray {
+        let sx = (2.0 * x / self.size.0 - 1.0) * self.tan * self.aspect;
+        let sy = (1.0 - 2.0 * y / self.size.1) * self.tan;
+        Ray::new(self.position, (self.forward + sx * self.right + sy * self.up).normalize())
+    }
+
+    /// Where world point `p` lands: continuous pixel coordinates (y down) and its depth along
+    /// the viewing direction (m); `None` behind the camera.
+    #[inline]
+    pub fn project(&self, p: Vec3) -> Option<(Vec2, f32)> {
+        let d = p - self.position;
+        let z = d.dot(self.forward);
+        if z <= 1e-6 {
+            return None;
+        }
+        let sx = d.dot(self.right) / (z * self.tan * self.aspect);
+        let sy = d.dot(self.up) / (z * self.tan);
+        Some((Vec2::new(0.5 * (sx + 1.0) * self.size.0, 0.5 * (1.0 - sy) * self.size.1), z))
     }
 }
 
