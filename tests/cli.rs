@@ -365,6 +365,13 @@ fn render_refuses_what_it_cannot_do() {
         &out,
     );
     assert_refused(&["render", arg(&scene), "-o", arg(&out), "--camera", "nobody"], "nobody", &out);
+    // Budgets and sizes that cannot be met are refused before any work.
+    assert_refused(&["render", arg(&scene), "-o", arg(&out), "--time-limit", "1e300"], "--time-limit", &out);
+    assert_refused(
+        &["render", arg(&scene), "-o", arg(&out), "--width", "100000", "--height", "100000", "--photons", "1000"],
+        "100000 × 100000",
+        &out,
+    );
     // A scene whose only light has zero intensity.
     let dark = dir.path().join("dark.gltf");
     let text = std::fs::read_to_string(bundled("analytic-cube.gltf")).unwrap();

@@ -55,6 +55,16 @@ pub enum SceneError {
         /// What is wrong.
         reason: String,
     },
+    /// A node or its camera is unusable.
+    #[error("{}: node {node}: {reason}", path.display())]
+    Node {
+        /// The file.
+        path: PathBuf,
+        /// The node's name or index.
+        node: String,
+        /// What is wrong.
+        reason: String,
+    },
     /// A light element is unusable.
     #[error("{}: {element}: {reason}", path.display())]
     Light {

@@ -99,10 +99,26 @@ impl Importer<'_> {
         let mut cameras = Vec::new();
         let roots: Vec<gltf::Node<'_>> = match doc.default_scene().or_else(|| doc.scenes().next()) {
             Some(s) => s.nodes().collect(),
-            None => doc.nodes().collect(),
+            // Without a scene, every node that is nobody's child.
+            None => {
+                let children: std::collections::HashSet<usize> =
+                    doc.nodes().flat_map(|n| n.children().map(|c| c.index()).collect::<Vec<_>>()).collect();
+                doc.nodes().filter(|n| !children.contains(&n.index())).collect()
+            }
         };
         let mut stack: Vec<(gltf::Node<'_>, Mat4)> = roots.into_iter().map(|n| (n, Mat4::IDENTITY)).collect();
+        // glTF nodes form a forest: one parent at most, no cycles. A node met twice is its own
+        // ancestor (or has two parents), and following it would never end.
+        let mut visited = vec![false; doc.nodes().len()];
         while let Some((node, parent)) = stack.pop() {
+            let node_error = |reason: &str| SceneError::Node {
+                path: self.path.to_path_buf(),
+                node: node.name().map_or_else(|| node.index().to_string(), |n| format!("{n:?}")),
+                reason: reason.to_string(),
+            };
+            if std::mem::replace(&mut visited[node.index()], true) {
+                return Err(node_error("is reached twice: the node hierarchy has a cycle or a node with two parents"));
+            }
             let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
             if let Some(mesh) = node.mesh() {
                 self.mesh(&mesh, world, default_material, &mut triangles)?;
@@ -117,7 +133,20 @@ impl Importer<'_> {
                 && let gltf::camera::Projection::Perspective(p) = cam.projection()
             {
                 let name = node.name().or(cam.name()).map_or_else(|| format!("camera {}", node.index()), String::from);
-                cameras.push((node.index(), Camera::from_world(name, world, p.yfov(), p.aspect_ratio())));
+                let yfov = p.yfov();
+                if !(yfov.is_finite() && yfov > 0.0 && yfov < 3.1) {
+                    return Err(node_error(&format!("camera yfov {yfov} rad: it must lie in (0, 3.1)")));
+                }
+                if let Some(a) = p.aspect_ratio().filter(|a| !(a.is_finite() && (0.01..=100.0).contains(a))) {
+                    return Err(node_error(&format!("camera aspectRatio {a}: it must lie in [0.01, 100]")));
+                }
+                let camera = Camera::from_world(name, world, yfov, p.aspect_ratio());
+                if !(camera.position.is_finite() && camera.forward.is_finite() && camera.up.is_finite()) {
+                    return Err(node_error(
+                        "the camera's transform is degenerate (a scale of 0?): it has no viewing direction",
+                    ));
+                }
+                cameras.push((node.index(), camera));
             }
             stack.extend(node.children().map(|c| (c, world)));
         }

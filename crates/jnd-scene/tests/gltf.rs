@@ -308,3 +308,46 @@ fn the_bundled_walkthrough_moves_its_camera_through_the_keys() {
     let yaw = end.forward.x.atan2(-end.forward.z).to_degrees();
     assert!((yaw - 60.0).abs() < 0.5, "{yaw}");
 }
+
+#[test]
+fn node_cycles_and_impossible_cameras_are_refused_naming_the_node() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // A node that is its own child, and two nodes that are each other's.
+    let mut own = document(&TRI, &[0, 1, 2], json!({"name": "loop"}), json!({}), None);
+    own["nodes"][0]["children"] = json!([0]);
+    let msg = load_err(d, "own.gltf", &own);
+    assert!(msg.contains("\"loop\"") && msg.contains("cycle"), "{msg}");
+    let mut pair = document(&TRI, &[0, 1, 2], json!({"children": [1]}), json!({}), None);
+    pair["nodes"].as_array_mut().unwrap().push(json!({"name": "b", "children": [0]}));
+    let msg = load_err(d, "pair.gltf", &pair);
+    assert!(msg.contains("cycle"), "{msg}");
+
+    let camera = |perspective: Value, node: Value| {
+        let mut doc = document(
+            &TRI,
+            &[0, 1, 2],
+            json!({}),
+            json!({"cameras": [{"type": "perspective", "perspective": perspective}]}),
+            None,
+        );
+        let mut n = node;
+        n["camera"] = json!(0);
+        doc["nodes"].as_array_mut().unwrap().push(n);
+        doc["scenes"][0]["nodes"] = json!([0, 1]);
+        doc
+    };
+    for (name, yfov) in [("zero", 0.0), ("negative", -1.0), ("pi", std::f64::consts::PI), ("huge", 1e39)] {
+        let doc = camera(json!({"yfov": yfov, "znear": 0.1}), json!({"name": "cam"}));
+        let msg = load_err(d, &format!("yfov-{name}.gltf"), &doc);
+        assert!(msg.contains("\"cam\"") && msg.contains("yfov"), "{msg}");
+    }
+    for (name, aspect) in [("tiny", 1e-6), ("negative", -1.0)] {
+        let doc = camera(json!({"yfov": 0.8, "znear": 0.1, "aspectRatio": aspect}), json!({"name": "cam"}));
+        let msg = load_err(d, &format!("aspect-{name}.gltf"), &doc);
+        assert!(msg.contains("aspectRatio"), "{msg}");
+    }
+    let doc = camera(json!({"yfov": 0.8, "znear": 0.1}), json!({"name": "flat", "scale": [0.0, 0.0, 0.0]}));
+    let msg = load_err(d, "scale0.gltf", &doc);
+    assert!(msg.contains("\"flat\"") && msg.contains("degenerate"), "{msg}");
+}

@@ -32,6 +32,21 @@ impl DisplayArgs {
     }
 }
 
+/// The largest image `render` and `walkthrough` make: 2²⁶ pixels (64 Mpx; the final pass
+/// keeps about 60 bytes per pixel), at most 65 536 on a side.
+pub const MAX_RENDER_PIXELS: usize = 1 << 26;
+
+/// Refuses an image size the renderer cannot allocate.
+pub fn check_image_size(width: usize, height: usize) -> Result<(), Failure> {
+    if width == 0 || height == 0 || width > 65_536 || height > 65_536 || width * height > MAX_RENDER_PIXELS {
+        return Err(usage(format!(
+            "an image of {width} × {height} pixels: each side must be 1 to 65 536 pixels and the whole at most {MAX_RENDER_PIXELS} pixels (about {} GB to render)",
+            (width as f64 * height as f64 * 60.0 / 1e9).ceil()
+        )));
+    }
+    Ok(())
+}
+
 pub mod aqm;
 pub mod info;
 pub mod lux;

@@ -87,6 +87,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         (None, Some(h)) => (((h as f32 * aspect).round() as usize).max(1), h),
         (None, None) => (512, ((512.0 / aspect).round() as usize).max(1)),
     };
+    super::check_image_size(width, height)?;
     let view = solve::View { camera: camera.clone(), size: (width, height), keep_images: args.progress_dir.is_some() };
     let mut budget = budget.with_view(Some(view))?;
     let solution = args.solve.solution(&scene, &args.scene, &mut budget, |s, p| {

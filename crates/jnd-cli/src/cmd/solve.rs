@@ -114,6 +114,9 @@ pub struct Solution {
     pub method: String,
 }
 
+/// The longest time limit accepted (s): a year.
+const MAX_TIME_LIMIT: f64 = 3.2e7;
+
 /// Time budget when none is given (s).
 const DEFAULT_TIME_LIMIT: f64 = 15.0;
 
@@ -183,8 +186,10 @@ impl SolveArgs {
                 self.stop_threshold
             )));
         }
-        if let Some(t) = self.time_limit.filter(|t| !(t.is_finite() && *t > 0.0)) {
-            return Err(usage(format!("--time-limit must be a positive number of seconds (got {t})")));
+        if let Some(t) = self.time_limit.filter(|t| !(t.is_finite() && *t > 0.0 && *t <= MAX_TIME_LIMIT)) {
+            return Err(usage(format!(
+                "--time-limit must be a positive number of seconds up to {MAX_TIME_LIMIT:e} (got {t})"
+            )));
         }
         if self.photons == Some(0) {
             return Err(usage("--photons must be at least 1"));
