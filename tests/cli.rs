@@ -623,3 +623,18 @@ fn walkthrough_and_aqm_refuse_what_they_cannot_do() {
     assert_eq!(out.status.code(), Some(2));
     assert!(stderr(&out).contains("velocity"), "{}", stderr(&out));
 }
+
+#[test]
+fn a_closed_pipe_ends_the_command_quietly() {
+    // The reader is gone before `jnd info` prints a line, as with `| head -1`.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_jnd"))
+        .args(["info", arg(&bundled("theater.gltf"))])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    assert!(out.stderr.is_empty(), "{}", stderr(&out));
+}

@@ -1,6 +1,7 @@
 //! How the command fails: `error: …` with the cause chain on stderr, exit code 2 for bad
 //! input or usage, 1 for internal failures, and never a panic trace.
 
+use std::io::Write as _;
 use std::process::ExitCode;
 
 /// A failed run and its exit code.
@@ -16,11 +17,12 @@ impl Failure {
         Self { code: 2, error: error.into() }
     }
 
-    /// Prints the error and its causes; returns the exit code.
+    /// Prints the error and its causes (if stderr is still open); returns the exit code.
     pub fn report(self) -> ExitCode {
-        eprintln!("error: {}", self.error);
+        let mut err = std::io::stderr().lock();
+        let _ = writeln!(err, "error: {}", self.error);
         for cause in self.error.chain().skip(1) {
-            eprintln!("  caused by: {cause}");
+            let _ = writeln!(err, "  caused by: {cause}");
         }
         ExitCode::from(self.code)
     }
@@ -52,7 +54,9 @@ pub fn usage(message: impl std::fmt::Display) -> Failure {
     Failure::input(anyhow::anyhow!("{message}"))
 }
 
-/// A panic is a bug: report it on one line and exit with code 1.
+/// A panic is a bug: report it on one line and exit with code 1. A reader that closed its
+/// end of the pipe (`jnd info big.exr | head -1`) is not one: the command ends quietly with
+/// code 0, as Unix tools do.
 pub fn install_panic_hook() {
     std::panic::set_hook(Box::new(|info| {
         let message = info
@@ -61,8 +65,12 @@ pub fn install_panic_hook() {
             .map(ToString::to_string)
             .or_else(|| info.payload().downcast_ref::<String>().cloned())
             .unwrap_or_else(|| "unknown panic".into());
+        if message.starts_with("failed printing to stdout") && message.contains("Broken pipe") {
+            std::process::exit(0);
+        }
         let at = info.location().map(|l| format!(" at {}:{}", l.file(), l.line())).unwrap_or_default();
-        eprintln!("error: internal failure: {message}{at}");
+        // With stderr closed too, there is nobody to tell.
+        let _ = writeln!(std::io::stderr(), "error: internal failure: {message}{at}");
         std::process::exit(1);
     }));
 }
