@@ -638,3 +638,29 @@ fn a_closed_pipe_ends_the_command_quietly() {
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     assert!(out.stderr.is_empty(), "{}", stderr(&out));
 }
+
+#[test]
+fn outputs_are_checked_before_any_work() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = bundled("cornell-box.gltf");
+    let png = dir.path().join("x.png");
+    std::fs::write(&png, b"keep me").unwrap();
+    // An EXR under a .png name, and a PNG under an EXR name.
+    assert_refused(&["render", arg(&scene), "-o", arg(&png), "--photons", "1000"], ".exr", &png);
+    let exr = gradient_exr(dir.path());
+    let before = std::fs::read(&exr).unwrap();
+    let out =
+        jnd(&["render", arg(&scene), "-o", arg(&dir.path().join("o.exr")), "--png", arg(&exr), "--photons", "1000"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(std::fs::read(&exr).unwrap(), before);
+    assert!(!dir.path().join("o.exr").exists(), "nothing is written when an output is refused");
+    // An output that is an input.
+    let out = jnd(&["vdp", arg(&exr), arg(&exr), "--map-exr", arg(&exr)]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("must not overwrite the input"), "{}", stderr(&out));
+    assert_eq!(std::fs::read(&exr).unwrap(), before);
+    let map = dir.path().join("d.jpg");
+    let out = jnd(&["vdp", arg(&exr), arg(&exr), "--map", arg(&map)]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains(".png") && !map.exists(), "{}", stderr(&out));
+}

@@ -37,7 +37,11 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     if args.gather_rays == 0 || args.area_light_rays == 0 {
         return Err(usage("--gather-rays and --area-light-rays must be at least 1"));
     }
-    jnd_image::output_directory(&args.output)?;
+    let mut outputs: Vec<(&std::path::Path, &[&str])> = vec![(&args.output, &["csv"])];
+    if let Some(file) = &args.solve.save_lighting {
+        outputs.push((file, &["lighting"]));
+    }
+    super::check_outputs(&[&args.scene, &args.points], &outputs)?;
     let text = std::fs::read_to_string(&args.points)
         .map_err(|e| Failure::input(anyhow!("{}: cannot read the sensor points: {e}", args.points.display())))?;
     let sensors = parse_points(&text).map_err(|e| match e {

@@ -1,5 +1,7 @@
 //! One module per subcommand, and the flags they share.
 
+use std::path::Path;
+
 use jnd_image::DisplayModel;
 
 use crate::failure::{Failure, usage};
@@ -43,6 +45,38 @@ pub fn check_image_size(width: usize, height: usize) -> Result<(), Failure> {
             "an image of {width} × {height} pixels: each side must be 1 to 65 536 pixels and the whole at most {MAX_RENDER_PIXELS} pixels (about {} GB to render)",
             (width as f64 * height as f64 * 60.0 / 1e9).ceil()
         )));
+    }
+    Ok(())
+}
+
+/// Checks a command's outputs before any work: each has one of its allowed extensions (the
+/// format is the one the extension names), its directory exists, none is one of the inputs,
+/// and no file is named twice.
+pub fn check_outputs(inputs: &[&Path], outputs: &[(&Path, &[&str])]) -> Result<(), Failure> {
+    let same = |a: &Path, b: &Path| match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => a == b,
+    };
+    for (k, &(path, extensions)) in outputs.iter().enumerate() {
+        let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+        if !ext.as_deref().is_some_and(|e| extensions.contains(&e)) {
+            return Err(usage(format!(
+                "{}: this output is written as {}; name it with that extension",
+                path.display(),
+                extensions.iter().map(|e| format!(".{e}")).collect::<Vec<_>>().join(" or ")
+            )));
+        }
+        jnd_image::output_directory(path)?;
+        if let Some(input) = inputs.iter().find(|i| same(i, path)) {
+            return Err(usage(format!(
+                "{}: an output must not overwrite the input {}",
+                path.display(),
+                input.display()
+            )));
+        }
+        if outputs[..k].iter().any(|(other, _)| same(other, path)) {
+            return Err(usage(format!("{}: named as two outputs", path.display())));
+        }
     }
     Ok(())
 }

@@ -61,10 +61,16 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     if args.width == Some(0) || args.height == Some(0) {
         return Err(usage("--width and --height must be at least 1 pixel"));
     }
-    jnd_image::output_directory(&args.output)?;
+    let mut outputs: Vec<(&std::path::Path, &[&str])> = vec![(&args.output, &["exr"])];
     if let Some(png) = &args.png {
-        jnd_image::output_directory(png)?;
+        outputs.push((png, &["png"]));
     }
+    if let Some(file) = &args.solve.save_lighting {
+        outputs.push((file, &["lighting"]));
+    }
+    let mut inputs = vec![args.scene.as_path()];
+    inputs.extend(args.solve.lighting.as_deref());
+    super::check_outputs(&inputs, &outputs)?;
     if let Some(dir) = &args.progress_dir {
         std::fs::create_dir_all(dir)
             .map_err(|e| Failure::input(anyhow!("{}: cannot create the progress directory: {e}", dir.display())))?;

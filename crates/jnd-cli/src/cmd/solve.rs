@@ -95,10 +95,10 @@ pub struct SolveArgs {
     #[arg(long, value_name = "METRES")]
     pub element_size: Option<f32>,
     /// Save the lighting solution (versioned, checksummed) for later runs' `--lighting`.
-    #[arg(long, value_name = "FILE")]
+    #[arg(long, value_name = "FILE.lighting")]
     pub save_lighting: Option<PathBuf>,
     /// Use the lighting solution saved in FILE for this scene instead of simulating.
-    #[arg(long, value_name = "FILE", conflicts_with_all = ["save_lighting", "time_limit", "photons", "element_size"])]
+    #[arg(long, value_name = "FILE.lighting", conflicts_with_all = ["save_lighting", "time_limit", "photons", "element_size"])]
     pub lighting: Option<PathBuf>,
 }
 
@@ -199,9 +199,6 @@ impl SolveArgs {
         }
         if !(self.target_error > 0.0 && self.target_error < 1.0) {
             return Err(usage(format!("--target-error must lie in (0, 1) (got {})", self.target_error)));
-        }
-        if let Some(file) = &self.save_lighting {
-            jnd_image::output_directory(file)?;
         }
         let default_time = if self.stop == Stop::Perceptual { PERCEPTUAL_TIME_CAP } else { DEFAULT_TIME_LIMIT };
         let time = Duration::from_secs_f64(self.time_limit.unwrap_or(default_time));

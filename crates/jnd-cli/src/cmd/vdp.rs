@@ -152,6 +152,14 @@ impl ComparisonArgs {
             },
         };
         viewing.validate().map_err(usage)?;
+        let mut outputs: Vec<(&Path, &[&str])> = Vec::new();
+        if let Some(map) = &self.map {
+            outputs.push((map, &["png"]));
+        }
+        if let Some(map) = &self.map_exr {
+            outputs.push((map, &["exr"]));
+        }
+        super::check_outputs(&[&self.reference, &self.test], &outputs)?;
         Ok(viewing)
     }
 

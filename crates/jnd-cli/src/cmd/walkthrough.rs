@@ -173,6 +173,11 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         size: ImageSize::DisplayDiagonal(args.display_diagonal),
     };
     viewing.validate().map_err(usage)?;
+    if let Some(file) = &args.solve.save_lighting {
+        let mut inputs = vec![args.scene.as_path()];
+        inputs.extend(args.solve.lighting.as_deref());
+        super::check_outputs(&inputs, &[(file, &["lighting"])])?;
+    }
     std::fs::create_dir_all(&args.output)
         .map_err(|e| Failure::input(anyhow!("{}: cannot create the frames directory: {e}", args.output.display())))?;
 
