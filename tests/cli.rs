@@ -664,3 +664,30 @@ fn outputs_are_checked_before_any_work() {
     assert_eq!(out.status.code(), Some(2));
     assert!(stderr(&out).contains(".png") && !map.exists(), "{}", stderr(&out));
 }
+
+#[test]
+fn negative_luminance_and_impossible_exposures_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let exr = dir.path().join("negative.exr");
+    let mut img = RgbImage::new(16, 16, [5.0; 3]);
+    img[(3, 9)] = [5.0, -0.1, 5.0];
+    write_exr(&exr, &[Layer::rgb("beauty", img)]).unwrap();
+    let png = dir.path().join("n.png");
+    assert_refused(&["tonemap", arg(&exr), "-o", arg(&png)], "x = 3, y = 9", &png);
+    let out = jnd(&["vdp", arg(&exr), arg(&exr), "--json"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("negative"), "{}", stderr(&out));
+    let fine = gradient_exr(dir.path());
+    assert_refused(
+        &["tonemap", arg(&fine), "-o", arg(&png), "--operator", "exposure", "--exposure", "NaN"],
+        "--exposure",
+        &png,
+    );
+    // A light far brighter than any real one.
+    let scene = dir.path().join("blinding.gltf");
+    let text = std::fs::read_to_string(bundled("analytic-cube.gltf")).unwrap();
+    std::fs::write(&scene, text.replace("\"intensity\": 100.0", "\"intensity\": 1e38")).unwrap();
+    std::fs::copy(bundled("analytic-cube.bin"), dir.path().join("analytic-cube.bin")).unwrap();
+    let out = dir.path().join("o.exr");
+    assert_refused(&["render", arg(&scene), "-o", arg(&out), "--photons", "1000"], "beyond any real source", &out);
+}

@@ -22,6 +22,14 @@ use crate::camera_path::{CameraPath, Interpolation, Keyframes, NodeMotion};
 use crate::scene::SurfaceMaterial;
 use crate::{Camera, IesProfile, Light, Material, Scene, SceneError, Texture, Triangle, scale, unit_luminance};
 
+/// The largest coordinate accepted (m), after the node transforms: far beyond any building,
+/// and far enough below f32's range that bounding boxes and ray distances stay finite.
+pub const MAX_COORDINATE: f32 = 1e9;
+
+/// The largest light intensity accepted (cd; lux for directional lights): a thousand times
+/// the brightest searchlight, far from the f32 overflow of the luminances it makes.
+pub const MAX_LIGHT_INTENSITY: f32 = 1e12;
+
 /// The extensions jnd reads; any other in `extensionsRequired` is refused.
 pub const SUPPORTED_EXTENSIONS: &[&str] = &[
     "KHR_lights_punctual",
@@ -324,8 +332,22 @@ impl Importer<'_> {
             if let Some(i) = positions.iter().position(|p| !p.is_finite()) {
                 return Err(bad(format!("POSITION {i} is not finite: {}", positions[i])));
             }
+            if let Some(i) =
+                positions.iter().position(|p| world.transform_point3(*p).abs().max_element() > MAX_COORDINATE)
+            {
+                return Err(bad(format!(
+                    "POSITION {i} lies {:e} m from the origin; jnd takes coordinates within {MAX_COORDINATE:e} m",
+                    world.transform_point3(positions[i]).abs().max_element()
+                )));
+            }
             let normals: Option<Vec<Vec3>> = reader.read_normals().map(|n| n.map(Vec3::from).collect());
             let uvs: Option<Vec<Vec2>> = reader.read_tex_coords(0).map(|t| t.into_f32().map(Vec2::from).collect());
+            for (name, len) in [("NORMAL", normals.as_ref().map(Vec::len)), ("TEXCOORD_0", uvs.as_ref().map(Vec::len))]
+            {
+                if let Some(n) = len.filter(|&n| n != positions.len()) {
+                    return Err(bad(format!("{name} has {n} entries for {} positions", positions.len())));
+                }
+            }
             let indices: Vec<u32> = match reader.read_indices() {
                 Some(i) => i.into_u32().collect(),
                 None => (0..positions.len() as u32).collect(),
@@ -371,6 +393,16 @@ impl Importer<'_> {
                 path: self.path.to_path_buf(),
                 element,
                 reason: format!("intensity {intensity} is not a non-negative number"),
+            });
+        }
+        if intensity > MAX_LIGHT_INTENSITY {
+            return Err(SceneError::Light {
+                path: self.path.to_path_buf(),
+                element,
+                reason: format!(
+                    "intensity {intensity:e} (cd, or lux for a directional light) is beyond any real source \
+                     ({MAX_LIGHT_INTENSITY:e}): luminances would overflow"
+                ),
             });
         }
         let colour = scale(unit_luminance(light.color()), intensity);

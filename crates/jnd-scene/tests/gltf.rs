@@ -351,3 +351,24 @@ fn node_cycles_and_impossible_cameras_are_refused_naming_the_node() {
     let msg = load_err(d, "scale0.gltf", &doc);
     assert!(msg.contains("\"flat\"") && msg.contains("degenerate"), "{msg}");
 }
+
+#[test]
+fn short_attributes_and_far_coordinates_are_refused_not_panicked_on() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let mut short_normals = document(&TRI, &[0, 1, 2], json!({}), json!({}), None);
+    add_attribute(&mut short_normals, "NORMAL", &[0.0, 0.0, 1.0, 0.0, 0.0, 1.0], "VEC3");
+    let msg = load_err(d, "normals.gltf", &short_normals);
+    assert!(msg.contains("NORMAL has 2 entries for 3 positions"), "{msg}");
+    let mut short_uvs = document(&TRI, &[0, 1, 2], json!({}), json!({}), None);
+    add_attribute(&mut short_uvs, "TEXCOORD_0", &[0.0, 0.0], "VEC2");
+    let msg = load_err(d, "uvs.gltf", &short_uvs);
+    assert!(msg.contains("TEXCOORD_0 has 1 entries"), "{msg}");
+    let far = document(&[[0.0, 0.0, 0.0], [1.5e38, 0.0, 0.0], [0.0, 1.0, 0.0]], &[0, 1, 2], json!({}), json!({}), None);
+    let msg = load_err(d, "far.gltf", &far);
+    assert!(msg.contains("POSITION 1 lies"), "{msg}");
+    // Within range but scaled out of it by the node.
+    let scaled = document(&TRI, &[0, 1, 2], json!({"scale": [1e30, 1.0, 1.0]}), json!({}), None);
+    let msg = load_err(d, "scaled.gltf", &scaled);
+    assert!(msg.contains("POSITION 1 lies"), "{msg}");
+}

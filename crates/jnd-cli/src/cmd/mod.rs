@@ -81,6 +81,23 @@ pub fn check_outputs(inputs: &[&Path], outputs: &[(&Path, &[&str])]) -> Result<(
     Ok(())
 }
 
+/// Refuses scene luminance below zero: no light is negative, and a metric or a tone mapping
+/// would read it as darker than black.
+pub fn refuse_negative(path: &Path, image: &jnd_image::RgbImage) -> Result<(), Failure> {
+    let mut negative = image.pixels().iter().enumerate().filter(|(_, p)| p.iter().any(|&v| v < 0.0));
+    if let Some((first, _)) = negative.next() {
+        let w = image.width();
+        return Err(usage(format!(
+            "{}: {} pixels have negative values (the first at x = {}, y = {}): luminance cannot be negative",
+            path.display(),
+            1 + negative.count(),
+            first % w,
+            first / w
+        )));
+    }
+    Ok(())
+}
+
 pub mod aqm;
 pub mod info;
 pub mod lux;

@@ -48,13 +48,14 @@ pub fn run(args: &Args, limits: &ReadLimits) -> Result<(), Failure> {
     if args.exposure.is_some() && args.operator != Operator::Exposure {
         return Err(usage("--exposure applies to --operator exposure only"));
     }
+    if let Some(ev) = args.exposure.filter(|ev| !(ev.is_finite() && ev.abs() <= 64.0)) {
+        return Err(usage(format!("--exposure must be a number of stops within ±64 (got {ev})")));
+    }
     let display = args.display.model()?;
     if let Some(l) = args.adaptation_luminance.filter(|l| !(*l > 0.0 && l.is_finite())) {
         return Err(usage(format!("--adaptation-luminance must be positive (got {l})")));
     }
-    if !args.output.extension().is_some_and(|e| e.eq_ignore_ascii_case("png")) {
-        return Err(usage(format!("{}: the output of tonemap is a PNG file (.png)", args.output.display())));
-    }
+    super::check_outputs(&[&args.input], &[(&args.output, &["png"])])?;
     let input = jnd_image::read_image_layer(&args.input, args.layer.as_deref(), limits)?;
     if input.encoding != PixelEncoding::SceneLinear {
         return Err(Failure::input(anyhow!(
@@ -65,6 +66,7 @@ pub fn run(args: &Args, limits: &ReadLimits) -> Result<(), Failure> {
     if let Some(report) = input.rgb.non_finite() {
         return Err(ImageError::NonFinite { path: args.input.clone(), report }.into());
     }
+    super::refuse_negative(&args.input, &input.rgb)?;
     let shown = match args.operator {
         Operator::TumblinRushmeier => {
             TumblinRushmeier { display, scene_adaptation: args.adaptation_luminance }.tone_map(&input.rgb)

@@ -195,6 +195,7 @@ impl ComparisonArgs {
         if let Some(report) = decoded.rgb.non_finite() {
             return Err(ImageError::NonFinite { path: path.to_path_buf(), report }.into());
         }
+        super::refuse_negative(path, &decoded.rgb)?;
         let l = decoded.luminance(&viewing.display());
         let l = if decoded.encoding == PixelEncoding::SceneLinear { l.map(|v| v * self.exr_scale) } else { l };
         Ok((l, decoded.encoding))
