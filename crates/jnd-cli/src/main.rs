@@ -19,6 +19,10 @@ struct Cli {
     #[arg(long, global = true, default_value_t = 1 << 28, value_name = "PIXELS")]
     max_pixels: u64,
 
+    /// Let scenes reference files outside their own folder (absolute paths, `..`).
+    #[arg(long, global = true)]
+    allow_external_paths: bool,
+
     #[command(subcommand)]
     command: Command,
 }
@@ -48,15 +52,16 @@ fn main() -> ExitCode {
     failure::install_panic_hook();
     let cli = Cli::parse();
     let limits = jnd_image::ReadLimits { max_pixels: cli.max_pixels };
+    let scenes = jnd_scene::LoadOptions { allow_external_paths: cli.allow_external_paths };
     let done = |r: Result<(), Failure>| r.map(|()| ExitCode::SUCCESS);
     let outcome: Result<ExitCode, Failure> = match cli.command {
-        Command::Info(args) => done(cmd::info::run(&args, &limits)),
+        Command::Info(args) => done(cmd::info::run(&args, &limits, &scenes)),
         Command::Tonemap(args) => done(cmd::tonemap::run(&args, &limits)),
         Command::Vdp(args) => cmd::vdp::run(&args, &limits),
         Command::Aqm(args) => cmd::aqm::run(&args, &limits),
-        Command::Walkthrough(args) => done(cmd::walkthrough::run(&args)),
-        Command::Render(args) => done(cmd::render::run(&args)),
-        Command::Lux(args) => done(cmd::lux::run(&args)),
+        Command::Walkthrough(args) => done(cmd::walkthrough::run(&args, &scenes)),
+        Command::Render(args) => done(cmd::render::run(&args, &scenes)),
+        Command::Lux(args) => done(cmd::lux::run(&args, &scenes)),
     };
     outcome.unwrap_or_else(|failure| failure.report())
 }

@@ -55,6 +55,16 @@ pub enum SceneError {
         /// What is wrong.
         reason: String,
     },
+    /// A file reference or an accessor of the scene cannot be used.
+    #[error("{}: {element}: {reason}", path.display())]
+    Uri {
+        /// The scene file.
+        path: PathBuf,
+        /// The referring element.
+        element: String,
+        /// What is wrong.
+        reason: String,
+    },
     /// A node or its camera is unusable.
     #[error("{}: node {node}: {reason}", path.display())]
     Node {

@@ -13,14 +13,16 @@
 //! `{"EXT_lights_ies": {"light": i, "multiplier": m, "color": [r, g, b]}}` with the root's
 //! `{"EXT_lights_ies": {"lights": [{"uri": "profile.ies"}]}}` (paths relative to the file).
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Arc;
 
 use glam::{Mat3, Mat4, Quat, Vec2, Vec3};
 
 use crate::camera_path::{CameraPath, Interpolation, Keyframes, NodeMotion};
 use crate::scene::SurfaceMaterial;
-use crate::{Camera, IesProfile, Light, Material, Scene, SceneError, Texture, Triangle, scale, unit_luminance};
+use crate::{
+    Camera, IesProfile, Light, LoadOptions, Material, Scene, SceneError, Texture, Triangle, scale, unit_luminance,
+};
 
 /// The largest coordinate accepted (m), after the node transforms: far beyond any building,
 /// and far enough below f32's range that bounding boxes and ray distances stay finite.
@@ -40,8 +42,14 @@ pub const SUPPORTED_EXTENSIONS: &[&str] = &[
 ];
 
 impl Scene {
-    /// Loads a `.gltf` or `.glb` file.
+    /// Loads a `.gltf` or `.glb` file whose files lie in its folder.
     pub fn load(path: &Path) -> Result<Scene, SceneError> {
+        Self::load_with(path, &LoadOptions::default())
+    }
+
+    /// Loads a `.gltf` or `.glb` file, checking what it references first
+    /// ([`crate::preflight`]).
+    pub fn load_with(path: &Path, options: &LoadOptions) -> Result<Scene, SceneError> {
         let bytes = std::fs::read(path).map_err(|source| SceneError::Read { path: path.to_path_buf(), source })?;
         let gltf_err = |what: &str| {
             let path = path.to_path_buf();
@@ -51,6 +59,7 @@ impl Scene {
         let bytes = strip_own_required_extensions(path, bytes)?;
         let gltf = gltf::Gltf::from_slice(&bytes).map_err(gltf_err("not a valid glTF 2.0 file"))?;
         let base = path.parent().unwrap_or(Path::new("."));
+        crate::preflight::check_document(path, &gltf.document, options)?;
         let buffers = gltf::import_buffers(&gltf.document, Some(base), gltf.blob.clone())
             .map_err(gltf_err("cannot load a buffer"))?;
         let images = if gltf.document.textures().next().is_some() {
@@ -58,7 +67,7 @@ impl Scene {
         } else {
             Vec::new()
         };
-        Importer { path, base, buffers: &buffers, images: &images, ies: Vec::new() }.scene(&gltf.document)
+        Importer { path, options: *options, buffers: &buffers, images: &images, ies: Vec::new() }.scene(&gltf.document)
     }
 }
 
@@ -83,7 +92,7 @@ fn strip_own_required_extensions(path: &Path, bytes: Vec<u8>) -> Result<Vec<u8>,
 
 struct Importer<'a> {
     path: &'a Path,
-    base: &'a Path,
+    options: LoadOptions,
     buffers: &'a [gltf::buffer::Data],
     images: &'a [gltf::image::Data],
     ies: Vec<Option<Arc<IesProfile>>>,
@@ -264,7 +273,7 @@ impl Importer<'_> {
             .and_then(|v| v.get("jnd")?.get("merl")?.as_str().map(String::from));
         let material = match merl {
             Some(file) => {
-                let brdf = self.base.join(&file);
+                let brdf = crate::preflight::resolve(self.path, &file, &format!("material {name:?}"), &self.options)?;
                 let measured = crate::MerlBrdf::load(&brdf).map_err(|source| SceneError::Brdf {
                     path: self.path.to_path_buf(),
                     material: name.clone(),
@@ -429,7 +438,7 @@ impl Importer<'_> {
         list.iter()
             .map(|entry| {
                 let Some(uri) = entry.get("uri").and_then(|u| u.as_str()) else { return Ok(None) };
-                let ies_path: PathBuf = self.base.join(uri);
+                let ies_path = crate::preflight::resolve(self.path, uri, "EXT_lights_ies profile", &self.options)?;
                 let err = |source: Box<dyn std::error::Error + Send + Sync>| SceneError::Ies {
                     path: self.path.to_path_buf(),
                     ies: ies_path.clone(),

@@ -11,6 +11,7 @@ pub mod ies;
 mod light;
 mod material;
 pub mod merl;
+pub mod preflight;
 pub mod sampling;
 mod scene;
 mod texture;
@@ -25,6 +26,7 @@ pub use crate::ies::{IesError, IesProfile};
 pub use crate::light::{Light, LightSample, Photon, spot_attenuation, unit_luminance};
 pub use crate::material::{Kind, Material, Sample};
 pub use crate::merl::{MerlBrdf, MerlError};
+pub use crate::preflight::LoadOptions;
 pub use crate::scene::{Scene, SurfaceMaterial};
 pub use crate::texture::Texture;
 

@@ -372,3 +372,36 @@ fn short_attributes_and_far_coordinates_are_refused_not_panicked_on() {
     let msg = load_err(d, "scaled.gltf", &scaled);
     assert!(msg.contains("POSITION 1 lies"), "{msg}");
 }
+
+#[test]
+fn uris_stay_in_the_scene_folder_and_accessors_in_their_buffers() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    for (name, uri, says) in [
+        ("percent.gltf", "%ff%fe.bin", "percent-encoding"),
+        ("zero.gltf", "/dev/zero", "outside the scene's folder"),
+        ("parent.gltf", "../secret.bin", "outside the scene's folder"),
+        ("scheme.gltf", "file:///etc/passwd", "outside the scene's folder"),
+    ] {
+        let doc = document(&TRI, &[0, 1, 2], json!({}), json!({}), Some(uri));
+        let msg = load_err(d, name, &doc);
+        assert!(msg.contains("buffer 0") && msg.contains(says), "{msg}");
+    }
+    // Allowed out of the folder, a device is still not a file to read.
+    let doc = document(&TRI, &[0, 1, 2], json!({}), json!({}), Some("/dev/zero"));
+    let path = write(d, "device.gltf", &doc);
+    let err = Scene::load_with(&path, &jnd_scene::LoadOptions { allow_external_paths: true }).unwrap_err();
+    assert!(err.to_string().contains("not a regular file"), "{err}");
+
+    // An accessor claiming 10⁹ elements without data, and one running past its view.
+    let mut huge = document(&TRI, &[0, 1, 2], json!({}), json!({}), None);
+    let sparse = json!({"count": 1, "indices": {"bufferView": 1, "componentType": 5125}, "values": {"bufferView": 0}});
+    huge["accessors"][0] = json!({"componentType": 5126, "count": 1_000_000_000u64, "type": "VEC3",
+        "min": [0.0, 0.0, 0.0], "max": [1.0, 1.0, 0.0], "sparse": sparse});
+    let msg = load_err(d, "huge.gltf", &huge);
+    assert!(msg.contains("accessor 0") && msg.contains("without data"), "{msg}");
+    let mut long = document(&TRI, &[0, 1, 2], json!({}), json!({}), None);
+    long["accessors"][1]["count"] = json!(1_000_000_000u64);
+    let msg = load_err(d, "long.gltf", &long);
+    assert!(msg.contains("accessor 1") && msg.contains("buffer view"), "{msg}");
+}

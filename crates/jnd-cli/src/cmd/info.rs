@@ -30,11 +30,11 @@ struct LayerSummary {
 }
 
 /// Runs `jnd info`.
-pub fn run(args: &Args, limits: &ReadLimits) -> Result<(), Failure> {
+pub fn run(args: &Args, limits: &ReadLimits, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> {
     let path = &args.file;
     let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
     if matches!(ext.as_deref(), Some("gltf" | "glb")) {
-        return scene_info(args);
+        return scene_info(args, scenes);
     }
     let format =
         Format::from_path(path).ok_or_else(|| jnd_image::ImageError::UnknownExtension { path: path.clone() })?;
@@ -130,9 +130,9 @@ fn summary(
 }
 
 /// `jnd info SCENE.gltf`.
-fn scene_info(args: &Args) -> Result<(), Failure> {
+fn scene_info(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> {
     use jnd_scene::{Kind, Light, Scene};
-    let scene = Scene::load(&args.file)?;
+    let scene = Scene::load_with(&args.file, scenes)?;
     let mut kinds = [0usize; 3];
     let mut emissive = 0;
     let used: std::collections::BTreeSet<u32> = scene.triangles().iter().map(|t| t.material).collect();

@@ -32,7 +32,7 @@ pub struct Args {
 }
 
 /// Runs `jnd lux`.
-pub fn run(args: &Args) -> Result<(), Failure> {
+pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> {
     let mut budget = args.solve.validate()?.with_view(None)?;
     if args.gather_rays == 0 || args.area_light_rays == 0 {
         return Err(usage("--gather-rays and --area-light-rays must be at least 1"));
@@ -48,7 +48,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         LightingError::Points { .. } => Failure::input(anyhow!("{}: {e}", args.points.display())),
         other => Failure::input(other),
     })?;
-    let scene = Scene::load(&args.scene)?;
+    let scene = Scene::load_with(&args.scene, scenes)?;
     let solution = args.solve.solution(&scene, &args.scene, &mut budget, |_, _| Ok(()))?;
     let settings =
         SensorSettings { area_light_rays: args.area_light_rays, gather_rays: args.gather_rays, seed: args.solve.seed };

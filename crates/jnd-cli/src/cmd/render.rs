@@ -52,7 +52,7 @@ pub struct Args {
 }
 
 /// Runs `jnd render`.
-pub fn run(args: &Args) -> Result<(), Failure> {
+pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> {
     let budget = args.solve.validate()?;
     let display = args.display.model()?;
     if args.spp == 0 {
@@ -76,7 +76,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
             .map_err(|e| Failure::input(anyhow!("{}: cannot create the progress directory: {e}", dir.display())))?;
     }
     let started = Instant::now();
-    let scene = Scene::load(&args.scene)?;
+    let scene = Scene::load_with(&args.scene, scenes)?;
     let camera = scene.camera(args.camera.as_deref()).ok_or_else(|| {
         let names: Vec<&str> = scene.cameras().iter().map(|c| c.name.as_str()).collect();
         Failure::input(anyhow!(

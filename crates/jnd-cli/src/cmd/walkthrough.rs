@@ -151,7 +151,7 @@ fn shard_frames(frames: &Range<usize>, every: usize, (i, n): (usize, usize)) -> 
 }
 
 /// Runs `jnd walkthrough`.
-pub fn run(args: &Args) -> Result<(), Failure> {
+pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> {
     let budget = args.solve.validate()?;
     let display = args.display.model()?;
     if args.spp == 0 || args.width == 0 || args.height == Some(0) {
@@ -182,7 +182,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         .map_err(|e| Failure::input(anyhow!("{}: cannot create the frames directory: {e}", args.output.display())))?;
 
     let started = Instant::now();
-    let scene = Scene::load(&args.scene)?;
+    let scene = Scene::load_with(&args.scene, scenes)?;
     let path = scene.camera_path(args.camera.as_deref()).ok_or_else(|| {
         let names: Vec<&str> = scene.camera_paths().iter().map(|p| p.camera.name.as_str()).collect();
         Failure::input(anyhow!(

@@ -1,0 +1,137 @@
+//! Checks made on a glTF document before any of its data is read: where its files are, and
+//! how much memory its accessors claim.
+//!
+//! A scene is data from elsewhere, and a few bytes of JSON can point anywhere or claim
+//! anything. Before the gltf crate reads buffers and images, and before jnd reads IES
+//! profiles and measured BRDFs:
+//! - every external URI must be valid percent-encoding, and resolve inside the scene's
+//!   folder (no absolute paths, schemes or `..` escapes) unless the caller allows external
+//!   paths ([`LoadOptions::allow_external_paths`]);
+//! - it must name a regular file (not `/dev/zero`, not a directory) of at most
+//!   [`MAX_FILE_BYTES`];
+//! - every accessor must fit in its buffer view, and one without a view (all zeros, or
+//!   sparse) may claim at most [`MAX_VIEWLESS_COUNT`] elements.
+
+use std::path::{Component, Path, PathBuf};
+
+use crate::SceneError;
+
+/// The largest file a scene may reference (4 GiB).
+pub const MAX_FILE_BYTES: u64 = 4 << 30;
+
+/// The most elements an accessor without a buffer view may claim (its data is made up).
+pub const MAX_VIEWLESS_COUNT: usize = 1 << 24;
+
+/// How a scene is loaded.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct LoadOptions {
+    /// Let URIs name files outside the scene's folder (absolute paths, `..`).
+    pub allow_external_paths: bool,
+}
+
+/// Where a URI of the scene at `scene` points, checked as the module says; `what` names the
+/// referring element in errors.
+pub fn resolve(scene: &Path, uri: &str, what: &str, options: &LoadOptions) -> Result<PathBuf, SceneError> {
+    let bad = |reason: String| SceneError::Uri { path: scene.to_path_buf(), element: what.to_string(), reason };
+    let decoded = percent_decode(uri).ok_or_else(|| bad(format!("URI {uri:?} is not valid percent-encoding")))?;
+    let relative = Path::new(&decoded);
+    let scheme =
+        decoded.split_once(':').is_some_and(|(s, _)| s.len() > 1 && s.chars().all(|c| c.is_ascii_alphanumeric()));
+    let escapes = relative.is_absolute() || scheme || relative.components().any(|c| c == Component::ParentDir);
+    if escapes && !options.allow_external_paths {
+        return Err(bad(format!(
+            "URI {uri:?} points outside the scene's folder (allow it with --allow-external-paths)"
+        )));
+    }
+    let base = scene.parent().unwrap_or(Path::new("."));
+    let file = base.join(relative);
+    let meta = std::fs::metadata(&file).map_err(|e| bad(format!("{}: {e}", file.display())))?;
+    if !meta.is_file() {
+        return Err(bad(format!("{} is not a regular file", file.display())));
+    }
+    if meta.len() > MAX_FILE_BYTES {
+        return Err(bad(format!(
+            "{} holds {} bytes, more than the {MAX_FILE_BYTES} a scene may reference",
+            file.display(),
+            meta.len()
+        )));
+    }
+    Ok(file)
+}
+
+/// Checks every buffer and image URI and every accessor of `doc` (the scene at `path`).
+pub fn check_document(path: &Path, doc: &gltf::Document, options: &LoadOptions) -> Result<(), SceneError> {
+    for buffer in doc.buffers() {
+        if let gltf::buffer::Source::Uri(uri) = buffer.source()
+            && !uri.starts_with("data:")
+        {
+            resolve(path, uri, &format!("buffer {}", buffer.index()), options)?;
+        }
+    }
+    for image in doc.images() {
+        if let gltf::image::Source::Uri { uri, .. } = image.source()
+            && !uri.starts_with("data:")
+        {
+            resolve(path, uri, &format!("image {}", image.index()), options)?;
+        }
+    }
+    for accessor in doc.accessors() {
+        let bad = |reason: String| SceneError::Uri {
+            path: path.to_path_buf(),
+            element: format!("accessor {}", accessor.index()),
+            reason,
+        };
+        let count = accessor.count();
+        let element = accessor.size();
+        match accessor.view() {
+            None if count > MAX_VIEWLESS_COUNT => {
+                return Err(bad(format!("claims {count} elements without data (at most {MAX_VIEWLESS_COUNT})")));
+            }
+            None => {}
+            Some(view) => {
+                let stride = view.stride().unwrap_or(element);
+                let needed = count
+                    .checked_sub(1)
+                    .map_or(Some(0), |n| n.checked_mul(stride)?.checked_add(element)?.checked_add(accessor.offset()));
+                if needed.is_none_or(|n| n > view.length()) {
+                    return Err(bad(format!(
+                        "claims {count} elements of {element} bytes, more than its buffer view's {} bytes hold",
+                        view.length()
+                    )));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// `%XX`-decoding into UTF-8; `None` for a malformed escape or invalid UTF-8.
+fn percent_decode(uri: &str) -> Option<String> {
+    let bytes = uri.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        if bytes[i] == b'%' {
+            let hex = std::str::from_utf8(bytes.get(i + 1..i + 3)?).ok()?;
+            out.push(u8::from_str_radix(hex, 16).ok()?);
+            i += 3;
+        } else {
+            out.push(bytes[i]);
+            i += 1;
+        }
+    }
+    String::from_utf8(out).ok()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn percent_decoding_takes_valid_escapes_and_refuses_the_rest() {
+        assert_eq!(percent_decode("a%20b.bin").as_deref(), Some("a b.bin"));
+        assert_eq!(percent_decode("%ff%fe.bin"), None);
+        assert_eq!(percent_decode("bad%2"), None);
+        assert_eq!(percent_decode("bad%zz"), None);
+    }
+}
