@@ -115,9 +115,10 @@ pub fn silhouette(depth: &GrayImage, item: &GrayImage, x: usize, y: usize) -> bo
 /// A crease changes the depth's slope across a pixel by more than this share of the
 /// depth…
 pub const CREASE_KINK: f32 = 1e-3;
-/// …and by more than this share of the slope itself (a plane's slope changes by
-/// `2 |d'/d|` of itself per pixel, a few percent short of grazing angles).
-pub const CREASE_SLOPE_CHANGE: f32 = 0.5;
+/// …and by more than this share of the slope itself. A plane's slope changes by `2 |d'/d|`
+/// of itself per pixel: a few percent, short of grazing angles, where a plane whose depth
+/// grows by a tenth per pixel counts as a crease and is traced.
+pub const CREASE_SLOPE_CHANGE: f32 = 0.2;
 
 /// The source colour and depth at continuous position `at`, bilinear among the four pixels
 /// around it that lie on the surface of source pixel `own` (the same item, depths within

@@ -45,12 +45,13 @@ fn the_warp_of_a_plane_is_its_homography() {
     assert!(checked > w * h / 3, "{checked}");
     assert!(worst <= 0.05, "worst {worst} px");
     // The plane seen by the source covers the target where it should: no holes inside,
-    // short of the horizon again.
+    // within 10 m. Farther, its depth grows by more than a tenth per pixel: the warp takes
+    // it for a crease (a kink of the depth) and leaves it to the tracer.
     let holes_inside = (0..w * h)
         .filter(|&i| {
             let r = target.ray((i % w) as f32 + 0.5, (i / w) as f32 + 0.5, w, h);
             let t = common::to_plane(r.origin, r.direction, n, -1.2);
-            let seen = t < 20.0
+            let seen = t < 10.0
                 && source
                     .project(r.origin + t * r.direction, w, h)
                     .is_some_and(|(p, _)| p.x > 1.0 && p.y > 1.0 && p.x < w as f32 - 1.0 && p.y < h as f32 - 1.0);
