@@ -47,7 +47,7 @@ use crate::decomposition::Decomposition;
 use crate::masking::{LearningSlope, Masking};
 use crate::nonlinearity::{Adaptation, contrast_gain, response, semi_saturation};
 use crate::spatiovelocity::{EyeMovements, KellyDaly};
-use crate::vdp::detection::{CSF_FIELD_DEG2, Detection};
+use crate::vdp::detection::{CSF_FIELD_DEG2, Detection, LogTable};
 use crate::vdp::plan::Coarse;
 use crate::vdp::{self, DETECTION_GAIN, Pooling, Vdp, VdpConfig, VdpError, VdpOutput};
 use crate::viewing::ViewingConditions;
@@ -187,7 +187,7 @@ impl Aqm {
             .par_iter()
             .map(|cp| {
                 let band = &plan.bands[cp.band];
-                let table = VelocityTable::new(
+                let table = velocity_ratio(
                     &self.config.csf,
                     band.centre_cycles_per_pixel * ppd,
                     self.config.eye.drift_deg_per_s,
@@ -234,32 +234,8 @@ impl Aqm {
     }
 }
 
-/// `S_KD(ρ_k, v) / S_KD(ρ_k, v_drift)` of one channel, tabulated over log₁₀ v.
-struct VelocityTable {
-    values: Vec<f64>,
-}
-
-const LOG_V_MIN: f64 = -2.0;
-const LOG_V_MAX: f64 = 3.0;
-const V_STEPS: usize = 1000;
-
-impl VelocityTable {
-    fn new(csf: &KellyDaly, rho_cpd: f64, drift: f64) -> Self {
-        let still = csf.sensitivity(rho_cpd, drift).max(1e-30);
-        let values = (0..=V_STEPS)
-            .map(|i| {
-                let v = 10f64.powf(LOG_V_MIN + (LOG_V_MAX - LOG_V_MIN) * i as f64 / V_STEPS as f64);
-                csf.sensitivity(rho_cpd, v) / still
-            })
-            .collect();
-        Self { values }
-    }
-
-    fn at(&self, v: f64) -> f64 {
-        let x =
-            ((v.max(1e-12).log10() - LOG_V_MIN) / (LOG_V_MAX - LOG_V_MIN) * V_STEPS as f64).clamp(0.0, V_STEPS as f64);
-        let i = (x as usize).min(V_STEPS - 1);
-        let t = x - i as f64;
-        self.values[i] * (1.0 - t) + self.values[i + 1] * t
-    }
+/// `S_KD(ρ_k, v) / S_KD(ρ_k, v_drift)` of one channel, for v from 0.01 to 1000 °/s.
+fn velocity_ratio(csf: &KellyDaly, rho_cpd: f64, drift: f64) -> LogTable {
+    let still = csf.sensitivity(rho_cpd, drift).max(1e-30);
+    LogTable::new(-2.0, 3.0, 1000, |v| csf.sensitivity(rho_cpd, v) / still)
 }

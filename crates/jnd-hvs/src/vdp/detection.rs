@@ -154,7 +154,7 @@ pub(crate) fn prepare(
         .map(|band| {
             let values = if config.adaptation == Adaptation::Local {
                 let rho_cpd = band.centre_cycles_per_pixel * ppd;
-                let ratio = LuminanceRatio::new(config.csf, rho_cpd, &conditions(mean_luminance));
+                let ratio = luminance_ratio(config.csf, rho_cpd, &conditions(mean_luminance));
                 base.iter().zip(&adaptation.values).map(|(&b, &la)| (b * ratio.at(f64::from(la))) as f32).collect()
             } else {
                 base.iter().map(|&b| b as f32).collect()
@@ -179,35 +179,39 @@ pub(crate) fn prepare(
     Detection::new(config, plan, normalisers, plan.channels.iter().map(|c| c.band).collect())
 }
 
-/// `S(ρ_k; L_a) / S(ρ_k; L̄)` for one band, tabulated over log₁₀ L_a.
-struct LuminanceRatio {
+/// A positive function tabulated over log₁₀ of its argument, interpolated linearly and held
+/// at the ends: the per-band sensitivity ratios, evaluated once per coarse cell.
+pub(crate) struct LogTable {
+    log_min: f64,
+    log_max: f64,
     values: Vec<f64>,
 }
 
-const RATIO_LOG_MIN: f64 = -4.0;
-const RATIO_LOG_MAX: f64 = 6.0;
-const RATIO_STEPS: usize = 500;
-
-impl LuminanceRatio {
-    fn new(csf: CsfModel, rho_cpd: f64, at_mean: &CsfConditions) -> Self {
-        let reference = csf.sensitivity(rho_cpd, 0.0, at_mean).max(1e-12);
-        let values = (0..=RATIO_STEPS)
-            .map(|i| {
-                let log_l = RATIO_LOG_MIN + (RATIO_LOG_MAX - RATIO_LOG_MIN) * i as f64 / RATIO_STEPS as f64;
-                let c = CsfConditions { adaptation_luminance: 10f64.powf(log_l), ..*at_mean };
-                csf.sensitivity(rho_cpd, 0.0, &c) / reference
-            })
-            .collect();
-        Self { values }
+impl LogTable {
+    /// `f` at `steps + 1` points from 10^`log_min` to 10^`log_max`.
+    pub fn new(log_min: f64, log_max: f64, steps: usize, f: impl Fn(f64) -> f64) -> Self {
+        let values =
+            (0..=steps).map(|i| f(10f64.powf(log_min + (log_max - log_min) * i as f64 / steps as f64))).collect();
+        Self { log_min, log_max, values }
     }
 
-    fn at(&self, l: f64) -> f64 {
-        let x = ((l.max(1e-12).log10() - RATIO_LOG_MIN) / (RATIO_LOG_MAX - RATIO_LOG_MIN) * RATIO_STEPS as f64)
-            .clamp(0.0, RATIO_STEPS as f64);
-        let i = (x as usize).min(RATIO_STEPS - 1);
-        let t = x - i as f64;
+    /// The table at `x` (> 0).
+    pub fn at(&self, x: f64) -> f64 {
+        let steps = self.values.len() - 1;
+        let u = ((x.max(1e-30).log10() - self.log_min) / (self.log_max - self.log_min) * steps as f64)
+            .clamp(0.0, steps as f64);
+        let i = (u as usize).min(steps - 1);
+        let t = u - i as f64;
         self.values[i] * (1.0 - t) + self.values[i + 1] * t
     }
+}
+
+/// `S(ρ_k; L_a) / S(ρ_k; L̄)` for one band over L_a from 10⁻⁴ to 10⁶ cd/m².
+fn luminance_ratio(csf: CsfModel, rho_cpd: f64, at_mean: &CsfConditions) -> LogTable {
+    let reference = csf.sensitivity(rho_cpd, 0.0, at_mean).max(1e-12);
+    LogTable::new(-4.0, 6.0, 500, |l| {
+        csf.sensitivity(rho_cpd, 0.0, &CsfConditions { adaptation_luminance: l, ..*at_mean }) / reference
+    })
 }
 
 impl ChannelSink for Detection {
