@@ -154,8 +154,8 @@ fn shard_frames(frames: &Range<usize>, every: usize, (i, n): (usize, usize)) -> 
 pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> {
     let budget = args.solve.validate()?;
     let display = args.display.model()?;
-    if args.spp == 0 || args.width == 0 || args.height == Some(0) {
-        return Err(usage("--spp, --width and --height must be at least 1"));
+    if args.spp == 0 {
+        return Err(usage("--spp must be at least 1"));
     }
     if !(args.fps.is_finite() && args.fps > 0.0) || args.keyframe_every == 0 {
         return Err(usage("--fps must be positive and --keyframe-every at least 1"));
@@ -208,6 +208,7 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
     let aspect = path.camera.aspect_ratio.unwrap_or(1.0);
     let (width, height) =
         (args.width, args.height.unwrap_or_else(|| ((args.width as f32 / aspect).round() as usize).max(1)));
+    super::check_image_size(width, height)?;
 
     // A perceptual stop judges the path's first frame, whatever the shard, so every shard
     // stops the lighting where a one-machine run does.
