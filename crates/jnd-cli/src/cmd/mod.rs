@@ -88,7 +88,7 @@ pub fn refuse_negative(path: &Path, image: &jnd_image::RgbImage) -> Result<(), F
     if let Some((first, _)) = negative.next() {
         let w = image.width();
         return Err(usage(format!(
-            "{}: {} pixels have negative values (the first at x = {}, y = {}): luminance cannot be negative",
+            "{}: {} pixel(s) have negative values (the first at x = {}, y = {}): luminance cannot be negative",
             path.display(),
             1 + negative.count(),
             first % w,

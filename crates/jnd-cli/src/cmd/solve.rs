@@ -188,7 +188,7 @@ impl SolveArgs {
         }
         if let Some(t) = self.time_limit.filter(|t| !(t.is_finite() && *t > 0.0 && *t <= MAX_TIME_LIMIT)) {
             return Err(usage(format!(
-                "--time-limit must be a positive number of seconds up to {MAX_TIME_LIMIT:e} (got {t})"
+                "--time-limit must be a positive number of seconds up to {MAX_TIME_LIMIT:e} (got {t:e})"
             )));
         }
         if self.photons == Some(0) {

@@ -178,9 +178,6 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
         inputs.extend(args.solve.lighting.as_deref());
         super::check_outputs(&inputs, &[(file, &["lighting"])])?;
     }
-    std::fs::create_dir_all(&args.output)
-        .map_err(|e| Failure::input(anyhow!("{}: cannot create the frames directory: {e}", args.output.display())))?;
-
     let started = Instant::now();
     let scene = Scene::load_with(&args.scene, scenes)?;
     let path = scene.camera_path(args.camera.as_deref()).ok_or_else(|| {
@@ -209,6 +206,10 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
     let (width, height) =
         (args.width, args.height.unwrap_or_else(|| ((args.width as f32 / aspect).round() as usize).max(1)));
     super::check_image_size(width, height)?;
+    // The frames' directory once the inputs are known to be good, so a refused run leaves
+    // nothing behind.
+    std::fs::create_dir_all(&args.output)
+        .map_err(|e| Failure::input(anyhow!("{}: cannot create the frames directory: {e}", args.output.display())))?;
 
     // A perceptual stop judges the path's first frame, whatever the shard, so every shard
     // stops the lighting where a one-machine run does.
