@@ -2,12 +2,13 @@
 //!
 //! The content is written to a temporary file in the target's own directory (so the
 //! final rename never crosses file systems), flushed to disk, then renamed over the
-//! target. A run that fails part-way leaves no partial file and never clobbers a good one.
+//! target. A run that fails part-way leaves no partial file and never clobbers a good one:
+//! the temporary file (`tempfile`'s `NamedTempFile`, named `.NAME.XXXXXX.tmp`) is removed
+//! when it is dropped, on an error and on a panic alike.
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
 
 use crate::ImageError;
 
@@ -21,23 +22,23 @@ pub fn write_atomically<E>(path: &Path, write: impl FnOnce(&mut BufWriter<File>)
 where
     E: From<ImageError>,
 {
-    static COUNTER: AtomicU64 = AtomicU64::new(0);
     let dir = output_directory(path)?;
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.{}.{}.tmp", std::process::id(), COUNTER.fetch_add(1, Ordering::Relaxed)));
     let io_err = |source| ImageError::Write { path: path.to_path_buf(), source };
-    let file = File::create(&tmp).map_err(io_err)?;
-    let mut writer = BufWriter::new(file);
-    let outcome = write(&mut writer).and_then(|()| {
-        let file = writer.into_inner().map_err(|e| io_err(e.into_error()))?;
-        file.sync_all().map_err(io_err)?;
-        std::fs::rename(&tmp, path).map_err(io_err)?;
-        Ok(())
-    });
-    if outcome.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    outcome
+    let prefix = format!(".{name}.");
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(&prefix).suffix(".tmp");
+    // Outputs are readable by everyone and writable by their owner, as files a shell makes
+    // are (temporary files are private by default).
+    #[cfg(unix)]
+    builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o644));
+    let tmp = builder.tempfile_in(&dir).map_err(io_err)?;
+    let mut writer = BufWriter::new(tmp.as_file().try_clone().map_err(io_err)?);
+    write(&mut writer)?;
+    let file = writer.into_inner().map_err(|e| io_err(e.into_error()))?;
+    file.sync_all().map_err(io_err)?;
+    tmp.persist(path).map_err(|e| io_err(e.error))?;
+    Ok(())
 }
 
 /// The existing directory `path` is to be written into: what every write checks first, and
@@ -76,6 +77,16 @@ mod tests {
         assert!(r.is_err());
         assert_eq!(std::fs::read(&target).unwrap(), b"good");
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn outputs_are_readable_by_everyone() {
+        use std::os::unix::fs::PermissionsExt;
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("out.txt");
+        write_bytes_atomically(&target, b"x").unwrap();
+        assert_eq!(std::fs::metadata(&target).unwrap().permissions().mode() & 0o777, 0o644);
     }
 
     #[test]
