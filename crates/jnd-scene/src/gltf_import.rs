@@ -294,22 +294,37 @@ impl Importer<'_> {
             name,
             material,
             emission: scale(m.emissive_factor(), strength),
-            base_colour_texture: pbr.base_color_texture().and_then(|info| self.texture(&info.texture())),
+            base_colour_texture: pbr.base_color_texture().map(|info| self.texture(&info.texture())).transpose()?,
         })
     }
 
     /// An 8-bit texture image as linear reflectance (16-bit and float images are not read).
-    fn texture(&self, texture: &gltf::Texture<'_>) -> Option<Arc<Texture>> {
+    /// A base-colour texture: 8- or 16-bit sRGB; any other format is refused, not dropped.
+    fn texture(&self, texture: &gltf::Texture<'_>) -> Result<Arc<Texture>, SceneError> {
         use gltf::image::Format;
-        let data = self.images.get(texture.source().index())?;
-        let channels = match data.format {
-            Format::R8 => 1,
-            Format::R8G8 => 2,
-            Format::R8G8B8 => 3,
-            Format::R8G8B8A8 => 4,
-            _ => return None,
+        let bad = |reason: String| SceneError::Uri {
+            path: self.path.to_path_buf(),
+            element: format!("texture {}", texture.index()),
+            reason,
         };
-        Texture::from_srgb8(data.width as usize, data.height as usize, channels, &data.pixels).map(Arc::new)
+        let data = self.images.get(texture.source().index()).ok_or_else(|| bad("its image was not loaded".into()))?;
+        let (w, h) = (data.width as usize, data.height as usize);
+        let made = match data.format {
+            Format::R8 => Texture::from_srgb8(w, h, 1, &data.pixels),
+            Format::R8G8 => Texture::from_srgb8(w, h, 2, &data.pixels),
+            Format::R8G8B8 => Texture::from_srgb8(w, h, 3, &data.pixels),
+            Format::R8G8B8A8 => Texture::from_srgb8(w, h, 4, &data.pixels),
+            Format::R16 => Texture::from_srgb16(w, h, 1, &data.pixels),
+            Format::R16G16 => Texture::from_srgb16(w, h, 2, &data.pixels),
+            Format::R16G16B16 => Texture::from_srgb16(w, h, 3, &data.pixels),
+            Format::R16G16B16A16 => Texture::from_srgb16(w, h, 4, &data.pixels),
+            other => {
+                return Err(bad(format!(
+                    "pixel format {other:?} is not supported as a base colour (8- or 16-bit only)"
+                )));
+            }
+        };
+        made.map(Arc::new).ok_or_else(|| bad(format!("its {w} × {h} pixels do not match the image data")))
     }
 
     fn mesh(

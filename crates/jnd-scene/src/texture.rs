@@ -15,15 +15,31 @@ pub struct Texture {
 impl Texture {
     /// A texture from 8-bit sRGB texels (row-major, first row at v = 0).
     pub fn from_srgb8(width: usize, height: usize, channels: usize, bytes: &[u8]) -> Option<Self> {
-        if width == 0 || height == 0 || channels == 0 || bytes.len() != width * height * channels {
+        let values: Vec<f32> = bytes.iter().map(|&b| f32::from(b) / 255.0).collect();
+        Self::from_srgb(width, height, channels, &values)
+    }
+
+    /// A texture from 16-bit sRGB texels in native byte order, as image decoders give them.
+    pub fn from_srgb16(width: usize, height: usize, channels: usize, bytes: &[u8]) -> Option<Self> {
+        if bytes.len() % 2 != 0 {
             return None;
         }
-        let decode = |b: u8| srgb_decode(f32::from(b) / 255.0);
-        let texels = bytes
+        let values: Vec<f32> =
+            bytes.chunks_exact(2).map(|b| f32::from(u16::from_ne_bytes([b[0], b[1]])) / 65535.0).collect();
+        Self::from_srgb(width, height, channels, &values)
+    }
+
+    /// A texture from sRGB-encoded values in [0, 1], `channels` per texel (grey, grey and
+    /// alpha, RGB or RGBA; alpha is ignored).
+    fn from_srgb(width: usize, height: usize, channels: usize, values: &[f32]) -> Option<Self> {
+        if width == 0 || height == 0 || !(1..=4).contains(&channels) || values.len() != width * height * channels {
+            return None;
+        }
+        let texels = values
             .chunks_exact(channels)
             .map(|c| match channels {
-                1 | 2 => [decode(c[0]); 3],
-                _ => [decode(c[0]), decode(c[1]), decode(c[2])],
+                1 | 2 => [srgb_decode(c[0]); 3],
+                _ => [srgb_decode(c[0]), srgb_decode(c[1]), srgb_decode(c[2])],
             })
             .collect();
         Some(Self { width, height, texels })
@@ -60,5 +76,13 @@ mod tests {
         assert!((t.sample(Vec2::new(0.5, 0.5))[1] - 0.5 * 0.215_861).abs() < 1e-5);
         assert!((t.sample(Vec2::new(1.0, 0.5))[1] - 0.5 * 0.215_861).abs() < 1e-5);
         assert!(Texture::from_srgb8(2, 2, 3, &[0; 5]).is_none());
+    }
+
+    #[test]
+    fn sixteen_bit_texels_decode_like_eight_bit_ones() {
+        let eight = Texture::from_srgb8(1, 1, 3, &[128, 64, 255]).unwrap();
+        let wide: Vec<u8> = [128u16 * 257, 64 * 257, 65535].iter().flat_map(|v| v.to_ne_bytes()).collect();
+        let sixteen = Texture::from_srgb16(1, 1, 3, &wide).unwrap();
+        assert_eq!(eight.sample(Vec2::splat(0.5)), sixteen.sample(Vec2::splat(0.5)));
     }
 }
