@@ -21,7 +21,7 @@ impl Texture {
 
     /// A texture from 16-bit sRGB texels in native byte order, as image decoders give them.
     pub fn from_srgb16(width: usize, height: usize, channels: usize, bytes: &[u8]) -> Option<Self> {
-        if bytes.len() % 2 != 0 {
+        if !bytes.len().is_multiple_of(2) {
             return None;
         }
         let values: Vec<f32> =
