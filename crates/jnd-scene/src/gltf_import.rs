@@ -21,7 +21,7 @@ use glam::{Mat3, Mat4, Quat, Vec2, Vec3};
 use crate::camera_path::{CameraPath, Interpolation, Keyframes, NodeMotion};
 use crate::scene::SurfaceMaterial;
 use crate::{
-    Camera, IesProfile, Light, LoadOptions, Material, Scene, SceneError, Texture, Triangle, scale, unit_luminance,
+    Camera, IesProfile, Light, LoadOptions, Material, Scene, SceneError, Texture, Triangle, light_colour, scale,
 };
 
 /// The largest coordinate accepted (m), after the node transforms: far beyond any building,
@@ -429,7 +429,7 @@ impl Importer<'_> {
                 ),
             });
         }
-        let colour = scale(unit_luminance(light.color()), intensity);
+        let colour = scale(light_colour(light.color()), intensity);
         let position = world.transform_point3(Vec3::ZERO);
         let direction = world.transform_vector3(Vec3::NEG_Z).normalize();
         Ok(match light.kind() {
@@ -494,7 +494,7 @@ impl Importer<'_> {
             position: world.transform_point3(Vec3::ZERO),
             orientation,
             profile,
-            tint: scale(unit_luminance(colour), multiplier),
+            tint: scale(light_colour(colour), multiplier),
         }))
     }
 }

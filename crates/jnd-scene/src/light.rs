@@ -8,9 +8,11 @@
 //!   the side its normal faces.
 //! - [`Light::Goniometric`]: a point light whose intensity follows an IES diagram.
 //!
-//! glTF gives a light colour and an intensity; jnd keeps photometry exact by normalising the
-//! colour to unit luminance, so the light's luminous intensity (or illuminance, luminance)
-//! is the number in the file and the colour only tints it.
+//! glTF gives a light colour and an intensity. As the Khronos clarification of
+//! KHR_lights_punctual says (KhronosGroup/glTF#2215), the intensity is what the light would
+//! emit were it pure white, and `color` (clamped to [0, 1]) multiplies it per channel: a
+//! pure blue light of 100 cd has 7.22 cd of luminous intensity. EXT_lights_ies's `color`
+//! works the same way.
 //!
 //! Every light reports its flux (lm), samples a point on itself as seen from a receiver (for
 //! shadow rays), and emits photons distributed like its flux.
@@ -72,7 +74,7 @@ pub enum Light {
         orientation: Mat3,
         /// The diagram.
         profile: Arc<IesProfile>,
-        /// Colour with unit luminance, times the multiplier of the scene file.
+        /// The file's colour times its multiplier.
         tint: Rgb,
     },
 }
@@ -116,10 +118,9 @@ pub fn spot_attenuation(cos_theta: f32, cos_inner: f32, cos_outer: f32) -> f32 {
     ((cos_theta - cos_outer) * s).clamp(0.0, 1.0).powi(2)
 }
 
-/// A colour scaled to unit luminance (white when it has none).
-pub fn unit_luminance(colour: Rgb) -> Rgb {
-    let y = luminance(colour);
-    if y > 0.0 { scale(colour, 1.0 / y) } else { [1.0; 3] }
+/// A light's colour as glTF defines it: each channel clamped to [0, 1] (NaN as 0).
+pub fn light_colour(colour: Rgb) -> Rgb {
+    colour.map(|c| if c.is_nan() { 0.0 } else { c.clamp(0.0, 1.0) })
 }
 
 impl Light {

@@ -153,7 +153,10 @@ fn punctual_emissive_and_ies_lights_report_their_flux() {
     let find = |f: fn(&Light) -> bool| scene.lights().iter().find(|l| f(l)).unwrap().clone();
 
     let point = find(|l| matches!(l, Light::Point { .. }));
-    assert!((point.flux().unwrap() - 400.0 * pi).abs() < 1e-3, "colour must not change the lumens");
+    // The colour multiplies the intensity given for white (Khronos, glTF#2215): luminance
+    // 0.2126 + 0.7152 · 0.5 + 0.0722 · 0.25 of 100 cd.
+    let y = 0.2126 + 0.7152 * 0.5 + 0.0722 * 0.25;
+    assert!((point.flux().unwrap() - 400.0 * pi * y).abs() < 1e-2, "{}", point.flux().unwrap());
     if let Light::Point { position, intensity } = point {
         assert_eq!(position, Vec3::new(0.0, 2.0, 0.0));
         assert!(intensity[0] > intensity[2], "the tint is kept");
