@@ -69,6 +69,18 @@ pub fn run(root: &Path, args: &[String]) -> Result<()> {
         fit.offset_db,
         fit_started.elapsed().as_secs_f64()
     );
+    let aqm_started = Instant::now();
+    let aqm_fit = modelfest::fit_aqm(jnd_hvs::AqmConfig::default(), &modelfest::gabor_stimuli(quick)?)?;
+    let aqm_passes = aqm_fit.rmse_db <= modelfest::TARGET_RMSE_DB;
+    println!(
+        "{:<22} {:>4}  {:>2} stimuli  RMSE {:5.2} dB after an offset of {:+.2} dB  ({:.1} s)",
+        "aqm-modelfest",
+        if aqm_passes { "pass" } else { "FAIL" },
+        aqm_fit.rows.len(),
+        aqm_fit.rmse_db,
+        aqm_fit.offset_db,
+        aqm_started.elapsed().as_secs_f64()
+    );
     // The noise study renders 4096 spp and runs both peers: full runs only (a small series is
     // a unit test of jnd-validation).
     let noise = if quick { None } else { Some(noise_study(&effort)?) };
@@ -84,6 +96,7 @@ pub fn run(root: &Path, args: &[String]) -> Result<()> {
             outcomes: &outcomes,
             discretisation: &study,
             modelfest: Some(&fit),
+            aqm_modelfest: Some(&aqm_fit),
             noise: noise.as_ref(),
             convergence: &convergence,
             meshing: &meshing,
@@ -105,6 +118,9 @@ pub fn run(root: &Path, args: &[String]) -> Result<()> {
         .collect();
     if !modelfest::passes(&fit, quick) {
         failed.push("modelfest");
+    }
+    if !aqm_passes {
+        failed.push("aqm-modelfest");
     }
     if noise.as_ref().is_some_and(|n| !n.passes()) {
         failed.push("noise");

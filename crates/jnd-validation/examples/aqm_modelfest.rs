@@ -7,7 +7,7 @@ use jnd_hvs::AqmConfig;
 use jnd_validation::modelfest;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let stimuli: Vec<_> = modelfest::stimuli()?.into_iter().filter(|s| s.number <= 10).collect();
+    let stimuli = modelfest::gabor_stimuli(false)?;
     let fit = modelfest::fit_aqm(AqmConfig::default(), &stimuli)?;
     println!("{:>3} {:<24} {:>9} {:>9} {:>7}", "#", "stimulus", "measured", "AQM", "error");
     for r in &fit.rows {

@@ -241,6 +241,13 @@ pub fn passes(fit: &Fit, quick: bool) -> bool {
     fit.rmse_db <= limit
 }
 
+/// The Gabor patches (stimuli 1–10), on which the animation quality metric is checked at
+/// rest; the quick run takes the low, peak and high frequency ones.
+pub fn gabor_stimuli(quick: bool) -> Result<Vec<Stimulus>, ValidationError> {
+    let wanted = |n: u32| if quick { [1, 4, 8].contains(&n) } else { n <= 10 };
+    Ok(stimuli()?.into_iter().filter(|s| wanted(s.number)).collect())
+}
+
 /// The stimuli of the quick subset.
 pub fn quick_stimuli() -> Result<Vec<Stimulus>, ValidationError> {
     Ok(stimuli()?.into_iter().filter(|s| QUICK_SUBSET.contains(&s.number)).collect())

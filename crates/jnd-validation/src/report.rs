@@ -110,6 +110,8 @@ pub struct Report<'a> {
     pub discretisation: &'a [StudyRow],
     /// The ModelFest fit.
     pub modelfest: Option<&'a crate::modelfest::Fit>,
+    /// The animation quality metric's ModelFest fit at zero image velocity.
+    pub aqm_modelfest: Option<&'a crate::modelfest::Fit>,
     /// The rendering-noise study.
     pub noise: Option<&'a NoiseStudy>,
     /// The convergence study's curves.
@@ -123,7 +125,8 @@ pub struct Report<'a> {
 /// # Errors
 /// When a file cannot be written or a plot drawn.
 pub fn write_report(dir: &Path, report: &Report<'_>) -> Result<PathBuf, ValidationError> {
-    let Report { title, outcomes, discretisation: study, modelfest, noise, convergence, meshing } = *report;
+    let Report { title, outcomes, discretisation: study, modelfest, aqm_modelfest, noise, convergence, meshing } =
+        *report;
     std::fs::create_dir_all(dir).map_err(|source| ValidationError::Write { path: dir.into(), source })?;
     let mut md = format!("# {title}\n\n## Summary\n\n{}\n", results_table(outcomes));
     let all_errors: Vec<f64> = outcomes
@@ -180,6 +183,21 @@ pub fn write_report(dir: &Path, report: &Report<'_>) -> Result<PathBuf, Validati
              ![Predicted vs measured ModelFest thresholds](modelfest.svg)\n",
             fit.offset_db,
             fit.rmse_db,
+            crate::modelfest::TARGET_RMSE_DB,
+            modelfest_table(fit)
+        );
+    }
+    if let Some(fit) = aqm_modelfest {
+        let _ = write!(
+            md,
+            "## The animation quality metric at rest: ModelFest
+
+The AQM with every pattern still (the eye's \
+             drift, 0.15 °/s), on the ModelFest Gabor patches, as above: RMS error {:.2} dB after an offset of {:+.2} dB \
+             (target ≤ {} dB). Its spectrum takes the VDP's static CSF and motion scales each channel by Kelly and \
+             Daly's spatiovelocity ratio, so at rest it must judge as the VDP does.\n\n{}\n",
+            fit.rmse_db,
+            fit.offset_db,
             crate::modelfest::TARGET_RMSE_DB,
             modelfest_table(fit)
         );

@@ -50,6 +50,7 @@ fn the_report_tables_read_back_as_written() {
             outcomes: &outcomes,
             discretisation: &study,
             modelfest: None,
+            aqm_modelfest: None,
             noise: None,
             convergence: &[],
             meshing: &[],
