@@ -25,6 +25,7 @@ fn main() -> Result<(), jnd_validation::ValidationError> {
         outcomes: &[],
         discretisation: &[],
         modelfest: None,
+        aqm_modelfest: None,
         noise: None,
         convergence: &[],
         meshing: std::slice::from_ref(&study),
