@@ -105,8 +105,11 @@ pub fn run(root: &Path, args: &[String]) -> Result<()> {
     println!("wrote {} in {:.0} s", report.display(), started.elapsed().as_secs_f64());
     if !quick {
         let docs = root.join("docs/validation.md");
-        std::fs::write(&docs, validation_doc(&outcomes, &study, &fit, noise.as_ref(), &convergence, &meshing))
-            .with_context(|| format!("writing {}", docs.display()))?;
+        std::fs::write(
+            &docs,
+            validation_doc(&outcomes, &study, &fit, &aqm_fit, noise.as_ref(), &convergence, &meshing),
+        )
+        .with_context(|| format!("writing {}", docs.display()))?;
         println!("wrote {}", docs.display());
     }
     let mut failed: Vec<&str> = outcomes
@@ -199,6 +202,7 @@ fn validation_doc(
     outcomes: &[Outcome],
     study: &[jnd_validation::StudyRow],
     fit: &modelfest::Fit,
+    aqm_fit: &modelfest::Fit,
     noise: Option<&NoiseStudy>,
     convergence: &[convergence::Curve],
     meshing: &[meshing::Study],
@@ -224,6 +228,15 @@ fn validation_doc(
         fit.rmse_db,
         modelfest::TARGET_RMSE_DB,
         modelfest_table(fit)
+    );
+    let _ = write!(
+        md,
+        "\n## The animation quality metric at rest\n\nThe AQM with every pattern still, on the ModelFest Gabor \
+         patches: RMS error **{:.2} dB** after an offset of {:+.2} dB (target ≤ {} dB). See `docs/walkthroughs.md`.\n\n{}",
+        aqm_fit.rmse_db,
+        aqm_fit.offset_db,
+        modelfest::TARGET_RMSE_DB,
+        modelfest_table(aqm_fit)
     );
     if let Some(noise) = noise {
         let _ = write!(md, "\n## The VDP on rendering noise\n\n{}", noise_section(noise));
