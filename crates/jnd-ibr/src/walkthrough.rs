@@ -33,6 +33,7 @@ use std::time::{Duration, Instant};
 use jnd_hvs::{Aqm, AqmConfig, ImageVelocity, Pooling, Vdp, VdpConfig, ViewingConditions};
 use jnd_image::{GrayImage, RgbImage, THRESHOLD_1JND, THRESHOLD_2JND, ToneMap};
 use jnd_scene::Camera;
+use rayon::prelude::*;
 
 use crate::composite::composite;
 use crate::flow::image_velocity;
@@ -470,22 +471,34 @@ impl<'a, T: PixelTracer> Walkthrough<'a, T> {
         let speed = velocity.speed();
         let n = frame.filled.len();
         let mut statistics = Statistics { pixels: n, ..Statistics::default() };
+        // Why each pixel is traced, in the masks' order (0 for not at all).
+        let reasons: Vec<u8> = (0..n)
+            .into_par_iter()
+            .map(|i| {
+                let item = frame.item.pixels()[i] as u32;
+                // Mirrors the middle frame did not show are traced too.
+                let spec = frame.filled[i]
+                    && (specular.contains(&item) || self.tracer.view_dependence(item) == ViewDependence::Specular);
+                if speed.pixels()[i] < self.config.slow_motion_deg_per_s {
+                    1
+                } else if spec {
+                    2
+                } else if !frame.filled[i]
+                    || silhouette(&frame.depth, &frame.item, i % frame.width(), i / frame.width())
+                {
+                    3
+                } else {
+                    0
+                }
+            })
+            .collect();
         let mut traced = Vec::new();
-        for i in 0..n {
-            let slow = speed.pixels()[i] < self.config.slow_motion_deg_per_s;
-            let item = frame.item.pixels()[i] as u32;
-            // Mirrors the middle frame did not show are traced too.
-            let spec = frame.filled[i]
-                && (specular.contains(&item) || self.tracer.view_dependence(item) == ViewDependence::Specular);
-            let hole = !frame.filled[i] || silhouette(&frame.depth, &frame.item, i % frame.width(), i / frame.width());
-            if slow {
-                statistics.slow_motion += 1;
-            } else if spec {
-                statistics.specular += 1;
-            } else if hole {
-                statistics.holes += 1;
-            } else {
-                continue;
+        for (i, &reason) in reasons.iter().enumerate() {
+            match reason {
+                1 => statistics.slow_motion += 1,
+                2 => statistics.specular += 1,
+                3 => statistics.holes += 1,
+                _ => continue,
             }
             traced.push(i);
         }
