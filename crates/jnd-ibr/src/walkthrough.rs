@@ -21,11 +21,11 @@
 //!    inbetween frame by compositing the two keyframes warped to it and ray tracing its
 //!    masked pixels: its slow-motion pixels, the selected specular objects, the pixels
 //!    neither keyframe saw, and its silhouettes (pixels whose colour mixes two surfaces,
-//!    which no warp carries correctly; the seed's keyframes are not antialiased, ours are).
+//!    which no warp carries correctly; Myszkowski's keyframes were not antialiased, ours are).
 //!
 //! Inbetween frames are always warped from the fully traced keyframes, never from derived
 //! frames, so resampling errors do not accumulate. Each pixel is counted once, in the order
-//! of the masks, into the statistics of the seed's Table 2.1 ([`Statistics`]).
+//! of the masks, into the statistics of Myszkowski's (2002) Table 2.1 ([`Statistics`]).
 
 use std::ops::Range;
 use std::time::{Duration, Instant};

@@ -288,7 +288,7 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
     Ok(())
 }
 
-/// The seed's Table 2.1 and the cost, as JSON.
+/// The statistics of Myszkowski's (2002) Table 2.1 and the cost, as JSON (docs/walkthroughs.md).
 fn summary_json(
     args: &Args,
     report: &Report,
