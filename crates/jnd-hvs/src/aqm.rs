@@ -14,7 +14,9 @@
 //! 3. **global contrast** per channel k: the band value over the mean response of the frame;
 //! 4. normalisation into JNDs by the **spatiovelocity CSF** ([`KellyDaly`]) at the channel's
 //!    centre frequency ρ_k and, per pixel, the retinal velocity of the pixel's image motion
-//!    projected onto the channel's orientation ([`EyeMovements::band_velocity`]).
+//!    projected onto the channel's orientation ([`EyeMovements::band_velocity`]);
+//! 5. threshold-elevation masking and probability summation over channels, then pooling over
+//!    space, exactly as the VDP does.
 //!
 //! Kelly's surface was measured on a stabilised retina and at one luminance; its static
 //! limit (the drift velocity) falls off faster above 10 cpd than observers' thresholds do
@@ -29,8 +31,6 @@
 //! nonlinearity's contrast gain and G the VDP's calibration gain. A still or pursued
 //! pattern is thus judged exactly as the static model judges it; a moving one with the
 //! sensitivity Kelly measured at its retinal velocity.
-//! 5. threshold-elevation masking and probability summation over channels, then pooling over
-//!    space, exactly as the VDP does.
 //!
 //! The image velocity comes from the pixel flow of the walkthrough (the average of the flow
 //! to the previous and to the next frame), in degrees of visual angle per second. At zero
@@ -42,12 +42,12 @@ use jnd_image::GrayImage;
 use rayon::prelude::*;
 use rustfft::num_complex::Complex32;
 
-use crate::csf::{CsfConditions, CsfModel, CsfTable};
+use crate::csf::CsfModel;
 use crate::decomposition::Decomposition;
 use crate::masking::{LearningSlope, Masking};
 use crate::nonlinearity::{Adaptation, contrast_gain, response, semi_saturation};
 use crate::spatiovelocity::{EyeMovements, KellyDaly};
-use crate::vdp::detection::{CSF_FIELD_DEG2, Detection, LogTable};
+use crate::vdp::detection::{self, Detection, LogTable};
 use crate::vdp::plan::Coarse;
 use crate::vdp::{self, DETECTION_GAIN, Pooling, Vdp, VdpConfig, VdpError, VdpOutput};
 use crate::viewing::ViewingConditions;
@@ -170,8 +170,7 @@ impl Aqm {
         let (w, h) = (reference.width(), reference.height());
         let plan = self.stages.plan(w, h);
         let ppd = self.config.viewing.pixels_per_degree(w, h);
-        let mean = |img: &GrayImage| img.pixels().iter().map(|&l| f64::from(l.max(0.0))).sum::<f64>() / (w * h) as f64;
-        let mean_luminance = (0.5 * (mean(reference) + mean(test))).max(1e-3);
+        let mean_luminance = vdp::mean_luminance(reference, test);
 
         let mut ws = plan.take_workspace();
         let spectrum = &mut ws.spectrum;
@@ -205,26 +204,9 @@ impl Aqm {
                 Coarse { values, ..vx.clone() }
             })
             .collect();
-        let sink = Detection::new(&self.config.shared(), &plan, normalisers, (0..plan.channels.len()).collect());
-
-        plan.levels[0].fft.forward(spectrum, &mut ws.channel);
-        let conditions = CsfConditions {
-            adaptation_luminance: mean_luminance,
-            image_area_deg2: CSF_FIELD_DEG2,
-            viewing_distance_m: self.config.viewing.viewing_distance_m,
-            eccentricity_deg: 0.0,
-        };
-        let table = CsfTable::new(self.config.static_csf, conditions, 0.75 * ppd);
-        let norm = 1.0 / (plan.pw * plan.ph) as f32;
-        let level0 = &plan.levels[0];
-        spectrum.par_chunks_mut(plan.ph).enumerate().for_each(|(kx, col)| {
-            let fx2 = plan.fx2(level0, kx);
-            for (z, &fy2) in col.iter_mut().zip(&level0.fy2) {
-                let rho2 = fx2 + fy2;
-                let cos4 = if rho2 > 0.0 { 1.0 - 8.0 * fx2 * fy2 / (rho2 * rho2) } else { 1.0 };
-                *z *= table.sensitivity_f32(rho2.sqrt() * ppd as f32, cos4) * norm;
-            }
-        });
+        let shared = self.stages.config();
+        let sink = Detection::new(shared, &plan, normalisers, (0..plan.channels.len()).collect());
+        detection::csf_weighted_spectrum(shared, &plan, &mut ws, ppd, mean_luminance);
         let mut exponent = vec![0f32; w * h];
         vdp::channels::run_channels(&plan, &mut ws, &mut exponent, &sink);
         plan.return_workspace(ws);

@@ -36,7 +36,7 @@ use rayon::prelude::*;
 /// term lowers low-frequency sensitivity for small fields, which is spatial summation; the
 /// pooling stage models summation explicitly (and fits ModelFest 0.8 dB better without the
 /// term), so the CSF is taken at its large-field limit.
-pub(crate) const CSF_FIELD_DEG2: f64 = f64::INFINITY;
+const CSF_FIELD_DEG2: f64 = f64::INFINITY;
 
 /// The VDP's sink: per-band normalisers on the coarse grid and the masking rule.
 pub(crate) struct Detection {
@@ -129,12 +129,7 @@ pub(crate) fn prepare(
         Contrast::Global => plan.coarse_constant(image_mean_response),
     };
     let floor = 1e-3 * image_mean_response.max(1e-6);
-    let conditions = |l: f64| CsfConditions {
-        adaptation_luminance: l,
-        image_area_deg2: CSF_FIELD_DEG2,
-        viewing_distance_m: config.viewing.viewing_distance_m,
-        eccentricity_deg: 0.0,
-    };
+    let conditions = |l: f64| csf_conditions(config, l);
     // `G / (g · M)` once per coarse cell; with local adaptation each band adds its ratio.
     let base: Vec<f64> = adaptation
         .values
@@ -164,10 +159,35 @@ pub(crate) fn prepare(
         .collect();
 
     // Step 2: one forward FFT for both images, weighted by the CSF at the mean luminance.
-    plan.levels[0].fft.forward(spectrum, &mut ws.channel);
-    let table = CsfTable::new(config.csf, conditions(mean_luminance), 0.75 * ppd);
+    csf_weighted_spectrum(config, plan, ws, ppd, mean_luminance);
+    Detection::new(config, plan, normalisers, plan.channels.iter().map(|c| c.band).collect())
+}
+
+/// The conditions of `config`'s CSF at adaptation luminance `l` (cd/m²).
+pub(crate) fn csf_conditions(config: &VdpConfig, l: f64) -> CsfConditions {
+    CsfConditions {
+        adaptation_luminance: l,
+        image_area_deg2: CSF_FIELD_DEG2,
+        viewing_distance_m: config.viewing.viewing_distance_m,
+        eccentricity_deg: 0.0,
+    }
+}
+
+/// Transforms the pair's responses in `ws.spectrum` (padded grid) forward, weighted by
+/// `config`'s CSF at the mean luminance `mean_luminance` and normalised for the inverse
+/// transforms.
+pub(crate) fn csf_weighted_spectrum(
+    config: &VdpConfig,
+    plan: &Plan,
+    ws: &mut Workspace,
+    ppd: f64,
+    mean_luminance: f64,
+) {
+    let level0 = &plan.levels[0];
+    level0.fft.forward(&mut ws.spectrum, &mut ws.channel);
+    let table = CsfTable::new(config.csf, csf_conditions(config, mean_luminance), 0.75 * ppd);
     let norm = 1.0 / (plan.pw * plan.ph) as f32;
-    spectrum.par_chunks_mut(plan.ph).enumerate().for_each(|(kx, col)| {
+    ws.spectrum.par_chunks_mut(plan.ph).enumerate().for_each(|(kx, col)| {
         let fx2 = plan.fx2(level0, kx);
         for (z, &fy2) in col.iter_mut().zip(&level0.fy2) {
             let rho2 = fx2 + fy2;
@@ -175,8 +195,6 @@ pub(crate) fn prepare(
             *z *= table.sensitivity_f32(rho2.sqrt() * ppd as f32, cos4) * norm;
         }
     });
-
-    Detection::new(config, plan, normalisers, plan.channels.iter().map(|c| c.band).collect())
 }
 
 /// A positive function tabulated over log₁₀ of its argument, interpolated linearly and held

@@ -273,8 +273,7 @@ impl Vdp {
         let (w, h) = (reference.width(), reference.height());
         let plan = self.plan(w, h);
         let ppd = self.config.viewing.pixels_per_degree(w, h);
-        let mean = |img: &GrayImage| img.pixels().iter().map(|&l| f64::from(l.max(0.0))).sum::<f64>() / (w * h) as f64;
-        let mean_luminance = (0.5 * (mean(reference) + mean(test))).max(1e-3);
+        let mean_luminance = mean_luminance(reference, test);
 
         let mut ws = plan.take_workspace();
         let sink = detection::prepare(&self.config, &plan, &mut ws, reference, test, ppd, mean_luminance);
@@ -285,6 +284,14 @@ impl Vdp {
         let pooled = pooling::pool(exponent, reference, test, ppd, &self.config.pooling);
         Ok(output(pooled, ppd, mean_luminance))
     }
+}
+
+/// The mean luminance of a pair (negatives as 0, at least 10⁻³ cd/m²), where the CSF is
+/// evaluated.
+pub(crate) fn mean_luminance(reference: &GrayImage, test: &GrayImage) -> f64 {
+    let mean =
+        |img: &GrayImage| img.pixels().iter().map(|&l| f64::from(l.max(0.0))).sum::<f64>() / img.pixels().len() as f64;
+    (0.5 * (mean(reference) + mean(test))).max(1e-3)
 }
 
 /// The map and its summary from the pooled result.
