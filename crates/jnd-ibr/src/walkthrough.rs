@@ -27,6 +27,7 @@
 //! frames, so resampling errors do not accumulate. Each pixel is counted once, in the order
 //! of the masks, into the statistics of Myszkowski's (2002) Table 2.1 ([`Statistics`]).
 
+use std::collections::BTreeMap;
 use std::ops::Range;
 use std::time::{Duration, Instant};
 
@@ -302,9 +303,10 @@ impl<'a, T: PixelTracer> Walkthrough<'a, T> {
             // Right ends still to reach, nearest last: a split pushes its middle.
             let mut ends = vec![(b, self.trace_keyframe(b, &mut report.timing))];
             while let Some((b, kb)) = ends.pop() {
-                let (decision, split) = self.decide(a, &ka, b, &kb, &mut report.timing);
+                let decision = self.decide(a, &ka, b, &kb, &mut report.timing);
                 report.segments.push(decision.clone());
-                if let Some(m) = split {
+                if decision.split {
+                    let m = (a + b) / 2;
                     let km = self.trace_keyframe(m, &mut report.timing);
                     ends.push((b, kb));
                     ends.push((m, km));
@@ -376,22 +378,15 @@ impl<'a, T: PixelTracer> Walkthrough<'a, T> {
         image_velocity(&self.cameras[index], depth, &self.cameras[prev], &self.cameras[next], fps, ppd)
     }
 
-    /// Steps 2–5 for the segment (a, b): the decision and, if split, where.
-    fn decide(
-        &self,
-        a: usize,
-        ka: &Frame,
-        b: usize,
-        kb: &Frame,
-        timing: &mut Timing,
-    ) -> (SegmentDecision, Option<usize>) {
+    /// Steps 2–5 for the segment (a, b): the decision (a split is at the middle frame).
+    fn decide(&self, a: usize, ka: &Frame, b: usize, kb: &Frame, timing: &mut Timing) -> SegmentDecision {
         let start = Instant::now();
         let m = (a + b) / 2;
         let mut decision =
             SegmentDecision { frames: (a, b), differing_percent: 0.0, split: false, specular_items: Vec::new() };
         if b - a < 2 {
             timing.image_based += start.elapsed();
-            return (decision, None);
+            return decision;
         }
         let camera = &self.cameras[m];
         let (wa, wb) = (warp(ka, camera), warp(kb, camera));
@@ -401,37 +396,24 @@ impl<'a, T: PixelTracer> Walkthrough<'a, T> {
         let (la, lb) = self.displayed(&la, &lb);
         let p = self.aqm.compare(&la, &lb, &velocity).expect("warped frames have the keyframes' size").probability;
         let speed = velocity.speed();
-        // Per view-dependent item: (id, pixels, pixels above 1 JND, whether it must be
-        // traced: a pixel above 2 JND, or a mirror).
-        let mut items: Vec<(u32, usize, usize, bool)> = Vec::new();
-        for i in 0..p.pixels().len() {
+        // How each view-dependent item differs between the two warps.
+        let mut items: BTreeMap<u32, ItemDifference> = BTreeMap::new();
+        for (i, &q) in p.pixels().iter().enumerate() {
             let item = both.item.pixels()[i] as u32;
-            if !both.filled[i] || item == 0 || self.tracer.view_dependence(item) == ViewDependence::Diffuse {
+            let kind = self.tracer.view_dependence(item);
+            if !both.filled[i] || item == 0 || kind == ViewDependence::Diffuse {
                 continue;
             }
-            let pos = match items.iter().position(|e| e.0 == item) {
-                Some(k) => k,
-                None => {
-                    items.push((item, 0, 0, false));
-                    items.len() - 1
-                }
-            };
-            let e = &mut items[pos];
-            e.1 += 1;
-            let q = p.pixels()[i];
-            if q > THRESHOLD_1JND {
-                e.2 += 1;
-            }
-            if q > self.config.specular_probability || self.tracer.view_dependence(item) == ViewDependence::Specular {
-                e.3 = true;
-            }
+            let e = items.entry(item).or_default();
+            e.pixels += 1;
+            e.above_1jnd += usize::from(q > THRESHOLD_1JND);
+            e.must_trace |= q > self.config.specular_probability || kind == ViewDependence::Specular;
         }
         decision.specular_items = items
-            .iter()
-            .filter(|(_, n, n1, above2)| *above2 || *n1 as f64 > self.config.specular_share * *n as f64)
-            .map(|e| e.0)
+            .into_iter()
+            .filter(|(_, e)| e.must_trace || e.above_1jnd as f64 > self.config.specular_share * e.pixels as f64)
+            .map(|(item, _)| item)
             .collect();
-        decision.specular_items.sort_unstable();
         let (mut remaining, mut differing) = (0usize, 0usize);
         for i in 0..p.pixels().len() {
             let slow = speed.pixels()[i] < self.config.slow_motion_deg_per_s;
@@ -450,8 +432,7 @@ impl<'a, T: PixelTracer> Walkthrough<'a, T> {
         decision.differing_percent = if remaining == 0 { 0.0 } else { 100.0 * differing as f64 / remaining as f64 };
         decision.split = decision.differing_percent > 100.0 * self.config.split_share;
         timing.image_based += start.elapsed();
-        let split = decision.split.then_some(m);
-        (decision, split)
+        decision
     }
 
     /// Derives inbetween frame `f` of the accepted segment (a, b).
@@ -552,6 +533,17 @@ impl<'a, T: PixelTracer> Walkthrough<'a, T> {
         };
         (show(a), show(b))
     }
+}
+
+/// How one view-dependent item differs between a segment's two warps.
+#[derive(Debug, Clone, Copy, Default)]
+struct ItemDifference {
+    /// Its pixels in the middle frame.
+    pixels: usize,
+    /// Those above 1 JND.
+    above_1jnd: usize,
+    /// A pixel above 2 JND, or a mirror: traced whatever the share.
+    must_trace: bool,
 }
 
 /// The luminance of two warps, each hole filled from the other warp, so that the metric
