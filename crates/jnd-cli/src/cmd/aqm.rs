@@ -60,7 +60,7 @@ fn velocity_of(path: &Path, limits: &ReadLimits) -> Result<Option<ImageVelocity>
 pub fn run(args: &Args, limits: &ReadLimits) -> Result<ExitCode, Failure> {
     let started = Instant::now();
     let c = &args.comparison;
-    let viewing = c.viewing()?;
+    let viewing = c.validate()?;
     let eye = EyeMovements {
         pursuit_gain: args.pursuit_gain,
         drift_deg_per_s: args.drift,

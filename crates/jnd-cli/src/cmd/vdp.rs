@@ -132,8 +132,8 @@ pub struct DisplayedPair {
 }
 
 impl ComparisonArgs {
-    /// The viewing conditions, refusing impossible ones.
-    pub fn viewing(&self) -> Result<ViewingConditions, Failure> {
+    /// Checks the flags and the outputs before any work; returns the viewing conditions.
+    pub fn validate(&self) -> Result<ViewingConditions, Failure> {
         if !(self.exr_scale.is_finite() && self.exr_scale > 0.0) {
             return Err(usage(format!("--exr-scale must be positive (got {})", self.exr_scale)));
         }
@@ -332,7 +332,7 @@ impl Args {
         if !(0.1..=2.0).contains(&self.learning_slope) {
             return Err(usage(format!("--learning-slope must be within 0.1…2 (got {})", self.learning_slope)));
         }
-        let viewing = self.comparison.viewing()?;
+        let viewing = self.comparison.validate()?;
         Ok(VdpConfig {
             viewing,
             csf: match self.csf {
