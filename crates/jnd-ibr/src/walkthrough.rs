@@ -225,25 +225,24 @@ pub struct Walkthrough<'a, T: PixelTracer> {
     cameras: Vec<Camera>,
     config: WalkthroughConfig,
     operator: &'a (dyn ToneMap + Sync),
-    scene_adaptation: f64,
     aqm: Aqm,
     vdp: Vdp,
 }
 
 impl<'a, T: PixelTracer> Walkthrough<'a, T> {
     /// A walkthrough of `cameras` (one per frame) traced by `tracer`, judged as `operator`
-    /// shows the frames on the display with the scene adaptation `scene_adaptation` cd/m²
-    /// (fixed for the whole animation, so that its tone mapping does not flicker).
+    /// shows the frames on the display. Give the operator a fixed scene adaptation
+    /// ([`ToneMap::fixed_scene_adaptation`]) so that the tone mapping does not flicker from
+    /// frame to frame; without one, each comparison adapts to its reference's log-mean.
     pub fn new(
         tracer: &'a T,
         cameras: Vec<Camera>,
         config: WalkthroughConfig,
         operator: &'a (dyn ToneMap + Sync),
-        scene_adaptation: f64,
     ) -> Self {
         let vdp =
             Vdp::new(VdpConfig { viewing: config.aqm.viewing, pooling: config.aqm.pooling, ..VdpConfig::default() });
-        Self { tracer, cameras, aqm: Aqm::new(config.aqm), vdp, config, operator, scene_adaptation }
+        Self { tracer, cameras, aqm: Aqm::new(config.aqm), vdp, config, operator }
     }
 
     /// The number of frames.
@@ -393,7 +392,7 @@ impl<'a, T: PixelTracer> Walkthrough<'a, T> {
         let both = composite(&wa, &wb, 0.5);
         let velocity = self.velocity(m, &both.depth);
         let (la, lb) = comparable(&wa, &wb);
-        let (la, lb) = self.displayed(&la, &lb);
+        let (la, lb) = jnd_image::displayed_luminance(self.operator, &la, &lb);
         let p = self.aqm.compare(&la, &lb, &velocity).expect("warped frames have the keyframes' size").probability;
         let speed = velocity.speed();
         // How each view-dependent item differs between the two warps.
@@ -504,7 +503,8 @@ impl<'a, T: PixelTracer> Walkthrough<'a, T> {
         let traced = self.tracer.trace_frame(&self.cameras[derived.index]);
         timing.checks += start.elapsed();
         timing.full_frames += 1;
-        let (reference, test) = self.displayed(&traced.colour.luminance(), &derived.colour.luminance());
+        let (reference, test) =
+            jnd_image::displayed_luminance(self.operator, &traced.colour.luminance(), &derived.colour.luminance());
         let velocity = self.velocity(derived.index, &traced.depth);
         let aqm = self.aqm.compare(&reference, &test, &velocity).expect("frames of one size");
         let vdp = self.vdp.compare(&reference, &test).expect("frames of one size");
@@ -514,24 +514,6 @@ impl<'a, T: PixelTracer> Walkthrough<'a, T> {
             vdp_percent: vdp.summary.percent_above_threshold,
             probability: aqm.probability,
         }
-    }
-
-    /// Two scene-referred luminance images as the display shows them, with the walkthrough's
-    /// fixed adaptation.
-    fn displayed(&self, a: &GrayImage, b: &GrayImage) -> (GrayImage, GrayImage) {
-        let display = self.operator.display();
-        let (black, peak) = (display.black_level, display.peak_luminance);
-        let show = |img: &GrayImage| {
-            img.map(|l| {
-                let shown = if l > 0.0 {
-                    self.operator.display_luminance(f64::from(l), self.scene_adaptation) as f32
-                } else {
-                    0.0
-                };
-                if shown.is_nan() { black } else { shown.clamp(black, peak) }
-            })
-        };
-        (show(a), show(b))
     }
 }
 

@@ -230,7 +230,7 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
         keyframe_every: args.keyframe_every,
         ..WalkthroughConfig::for_viewing(viewing)
     };
-    let walkthrough = Walkthrough::new(&tracer, cameras, config, &operator, scene_adaptation);
+    let walkthrough = Walkthrough::new(&tracer, cameras, config, &operator);
 
     let bar = ProgressBar::new(frames.len() as u64).with_style(
         ProgressStyle::with_template("{spinner} frames [{bar:30}] {pos}/{len} {msg}").map_err(|e| anyhow!(e))?,
