@@ -17,6 +17,7 @@ pub struct GltfWriter {
     nodes: Vec<Value>,
     animations: Vec<Value>,
     lights: Vec<Value>,
+    ies_profiles: Vec<Value>,
     cameras: Vec<Value>,
     extensions_used: Vec<&'static str>,
 }
@@ -187,6 +188,22 @@ impl GltfWriter {
         self.nodes.push(json!({"name": name, "translation": position, "extensions": {"KHR_lights_punctual": {"light": self.lights.len() - 1}}}));
     }
 
+    /// A goniometric light (EXT_lights_ies) at `position`, its node rotated by `rotation`
+    /// (unit quaternion x, y, z, w; unrotated, the profile's nadir points down −z), with
+    /// the profile at `uri` (relative to the scene) and the node's `multiplier`.
+    pub fn ies_light(&mut self, name: &str, position: [f32; 3], rotation: [f32; 4], uri: &str, multiplier: f32) {
+        self.use_extension("EXT_lights_ies");
+        let profile = match self.ies_profiles.iter().position(|p| p["uri"] == uri) {
+            Some(i) => i,
+            None => {
+                self.ies_profiles.push(json!({"uri": uri}));
+                self.ies_profiles.len() - 1
+            }
+        };
+        self.nodes.push(json!({"name": name, "translation": position, "rotation": rotation,
+            "extensions": {"EXT_lights_ies": {"light": profile, "multiplier": multiplier}}}));
+    }
+
     /// Writes `dir/name.gltf` and `dir/name.bin`.
     pub fn write(self, dir: &Path, name: &str, generator: &str) -> Result<()> {
         let bin_name = format!("{name}.bin");
@@ -211,7 +228,10 @@ impl GltfWriter {
             doc["extensionsUsed"] = json!(self.extensions_used);
         }
         if !self.lights.is_empty() {
-            doc["extensions"] = json!({"KHR_lights_punctual": {"lights": self.lights}});
+            doc["extensions"]["KHR_lights_punctual"] = json!({"lights": self.lights});
+        }
+        if !self.ies_profiles.is_empty() {
+            doc["extensions"]["EXT_lights_ies"] = json!({"lights": self.ies_profiles});
         }
         let json_path = dir.join(format!("{name}.gltf"));
         let mut text = serde_json::to_string_pretty(&doc)?;

@@ -21,6 +21,7 @@ pub fn write_all(dir: &Path) -> Result<()> {
     point_room(dir)?;
     walkthrough(dir)?;
     theater(dir)?;
+    office(dir)?;
     Ok(())
 }
 
@@ -214,6 +215,133 @@ pub fn theater(dir: &Path) -> Result<()> {
     }
     w.camera("camera", [0.0, 5.0, 38.0], [0.0, 0.0, 0.0, 1.0], 0.9);
     w.write(dir, "theater", GENERATOR)
+}
+
+/// A furnished office for validating lux against an established program: 6 m × 3 m × 5 m,
+/// two desks, a cabinet, a partition casting shadows, a wall mirror (ρ = 0.85) on the back
+/// wall, four goniometric downlights of one asymmetric profile (`office-downlight.ies`,
+/// three of them turned about the vertical), a luminous ceiling panel, an isotropic point
+/// light and a spot aimed at the mirror, whose reflected beam falls across the work plane.
+/// Every surface is neutral grey, so illuminance does not depend on how a program turns
+/// colour into luminance; nothing touches anything else (1 mm gaps), so no surfaces
+/// coincide. Writes `office-sensors.csv`: 47 sensors on the work plane, in the mirror's
+/// beam, on the walls and facing the mirror.
+pub fn office(dir: &Path) -> Result<()> {
+    let mut w = GltfWriter::default();
+    let wall = w.lambertian("wall paint 0.6", [0.6; 3], None);
+    let ceiling = w.lambertian("ceiling paint 0.8", [0.8; 3], None);
+    let floor = w.lambertian("carpet 0.3", [0.3; 3], None);
+    let furniture = w.lambertian("furniture 0.45", [0.45; 3], None);
+    let panel = w.lambertian("partition 0.5", [0.5; 3], None);
+    let mirror = w.mirror("wall mirror 0.85", 0.85);
+    let luminous = w.emitter("ceiling panel 1500 cd/m2", [0.0; 3], [1.0; 3], 1500.0);
+    let shell = room_shell([0.0, 0.0, 0.0], [6.0, 3.0, 5.0], 0.5);
+    for (k, tris) in shell.iter().enumerate() {
+        let (name, m) = match k {
+            2 => ("floor", floor),
+            3 => ("ceiling", ceiling),
+            _ => ("wall", wall),
+        };
+        w.mesh(&format!("{name} {k}"), tris, m);
+    }
+    const GAP: f32 = 0.001;
+    w.mesh("partition", &block([2.95, GAP, GAP], [3.05, 1.7, 2.6]), panel);
+    let mut desks = Vec::new();
+    for x in [0.8f32, 3.8] {
+        desks.extend(block([x, 0.70, 1.0], [x + 1.6, 0.74, 1.8]));
+        for (dx, dz) in [(0.02, 0.02), (1.54, 0.02), (0.02, 0.74), (1.54, 0.74)] {
+            desks.extend(block([x + dx, GAP, 1.0 + dz], [x + dx + 0.04, 0.70 - GAP, 1.0 + dz + 0.04]));
+        }
+    }
+    desks.extend(block([0.2, GAP, 3.6], [0.7, 1.2, 4.6]));
+    w.mesh("desks and cabinet", &desks, furniture);
+    // The mirror 5 mm off the back wall, facing the room; the panel 2 mm below the ceiling.
+    let z = 5.0 - 0.005;
+    let mirror_corners = [[1.8, 0.8, z], [3.6, 0.8, z], [3.6, 2.2, z], [1.8, 2.2, z]];
+    w.mesh("wall mirror", &rectangle(mirror_corners, [2.7, 1.5, 0.0]), mirror);
+    let y = 3.0 - 0.002;
+    let panel_corners = [[2.7, y, 3.9], [3.3, y, 3.9], [3.3, y, 4.5], [2.7, y, 4.5]];
+    w.mesh("ceiling panel", &rectangle(panel_corners, [3.0, 0.0, 4.2]), luminous);
+    jnd_image::write_bytes_atomically(&dir.join("office-downlight.ies"), office_downlight_ies().as_bytes())?;
+    // Nadir down: −90° about x turns the light's −z onto −y; then a turn about the vertical.
+    for (k, (x, z, yaw)) in [(1.5f32, 1.4f32, 0.0f32), (4.5, 1.4, 90.0), (1.5, 3.6, 200.0), (4.5, 3.6, -35.0)]
+        .into_iter()
+        .enumerate()
+    {
+        let down = yaw_then_pitch(yaw, -90.0);
+        w.ies_light(&format!("downlight {k}"), [x, 2.9, z], down, "office-downlight.ies", 1.0);
+    }
+    w.point_light("desk lamp 80 cd", [5.3, 1.3, 4.3], 80.0);
+    w.spot_light("mirror spot 3000 cd", [2.7, 2.6, 2.2], [0.0, -1.1, 2.795], 3000.0, (0.2, 0.3));
+    w.camera("camera", [5.6, 1.7, 0.4], yaw_then_pitch(150.0, -12.0), 1.1);
+    w.write(dir, "office", GENERATOR)?;
+    let mut sensors = String::from("x,y,z,nx,ny,nz\n");
+    for i in 0..6 {
+        for j in 0..5 {
+            sensors += &format!("{},0.8,{},0,1,0\n", 0.5 + i as f32, 0.5 + j as f32);
+        }
+    }
+    for z in [2.6f32, 2.9, 3.2, 3.5, 3.8] {
+        sensors += &format!("2.7,0.8,{z},0,1,0\n");
+    }
+    sensors += "2.1,0.8,3.2,0,1,0\n3.3,0.8,3.2,0,1,0\n";
+    for line in [
+        "0.02,1.5,1.5,1,0,0",
+        "0.02,1.5,3,1,0,0",
+        "5.98,1.5,1.5,-1,0,0",
+        "5.98,1.5,3.5,-1,0,0",
+        "1,1.5,0.02,0,0,1",
+        "4.5,1.5,0.02,0,0,1",
+        "0.8,1.5,4.98,0,0,-1",
+        "4.6,1.5,4.98,0,0,-1",
+        "2.7,1.4,2,0,0,1",
+        "2,1.2,3,0,0,1",
+    ] {
+        sensors += line;
+        sensors.push('\n');
+    }
+    jnd_image::write_bytes_atomically(&dir.join("office-sensors.csv"), sensors.as_bytes())?;
+    Ok(())
+}
+
+/// The office's downlight: type C photometry, γ 0°–90° in 5° steps, C 0°–360° in 22.5°
+/// steps, `I = 400 cos^1.5 γ · (1 + 0.4 cos C + 0.2 sin C + 0.1 cos 2C)` cd before the file's
+/// candela multiplier 1.25 and ballast factor 0.9: asymmetric, every quadrant different
+/// (C = 45°, 135°, 225°, 315° give 1.42, 0.86, 0.58, 1.14 times the mean), so a profile
+/// mirrored or turned comes out wrong.
+fn office_downlight_ies() -> String {
+    let gammas: Vec<f32> = (0..=18).map(|i| 5.0 * i as f32).collect();
+    let cs: Vec<f32> = (0..=16).map(|i| 22.5 * i as f32).collect();
+    let mut text = String::from(
+        "IESNA:LM-63-2002\n[TEST] jnd office validation downlight\n[MANUFAC] jnd xtask scenes\n\
+         [LUMCAT] JND-OFFICE-1\n[LUMINAIRE] asymmetric downlight, analytic profile\nTILT=NONE\n",
+    );
+    // lamps, lumens per lamp (-1: absolute photometry), multiplier, vertical and horizontal
+    // angle counts, photometric type C, units (2: metres), width, length, height.
+    text += &format!("1 -1 1.25 {} {} 1 2 0 0 0\n", gammas.len(), cs.len());
+    // ballast factor, future use, input watts.
+    text += "0.9 1 20\n";
+    let join = |v: &[String]| v.join(" ");
+    text += &join(&gammas.iter().map(|g| format!("{g}")).collect::<Vec<_>>());
+    text.push('\n');
+    text += &join(&cs.iter().map(|c| format!("{c}")).collect::<Vec<_>>());
+    text.push('\n');
+    for c in &cs {
+        let cr = c.to_radians();
+        let shape = 1.0 + 0.4 * cr.cos() + 0.2 * cr.sin() + 0.1 * (2.0 * cr).cos();
+        let row: Vec<String> =
+            gammas.iter().map(|g| format!("{:.3}", 400.0 * g.to_radians().cos().max(0.0).powf(1.5) * shape)).collect();
+        text += &join(&row);
+        text.push('\n');
+    }
+    text
+}
+
+/// The two triangles of the planar quadrilateral `corners` (in order round it), facing
+/// `towards`.
+fn rectangle(corners: [[f32; 3]; 4], towards: [f32; 3]) -> Vec<Tri> {
+    let [p, q, r, s] = corners;
+    vec![orient([p, q, r], towards, false), orient([p, r, s], towards, false)]
 }
 
 /// Orients `t` so its normal points towards `inside` (or away, for `outward`).
