@@ -11,7 +11,11 @@
 //! (luminance = emissiveFactor × strength, cd/m²), KHR_materials_transmission and
 //! KHR_materials_ior (dielectrics), and EXT_lights_ies on nodes:
 //! `{"EXT_lights_ies": {"light": i, "multiplier": m, "color": [r, g, b]}}` with the root's
-//! `{"EXT_lights_ies": {"lights": [{"uri": "profile.ies"}]}}` (paths relative to the file).
+//! `{"EXT_lights_ies": {"lights": [{"uri": "profile.ies"}]}}` (paths relative to the file)
+//! or `{"bufferView": v, "mimeType": "application/x-ies-lm-63"}` (a profile inside the
+//! binary, as `.glb` exporters write it). The light points down its node's local −Z; see
+//! [`crate::ies`] for how the photometric web maps onto the node's axes. Data URIs for
+//! profiles are not read.
 
 use std::path::Path;
 use std::sync::Arc;
@@ -451,18 +455,43 @@ impl Importer<'_> {
             return Ok(Vec::new());
         };
         list.iter()
-            .map(|entry| {
-                let Some(uri) = entry.get("uri").and_then(|u| u.as_str()) else { return Ok(None) };
-                let ies_path = crate::preflight::resolve(self.path, uri, "EXT_lights_ies profile", &self.options)?;
-                let err = |source: Box<dyn std::error::Error + Send + Sync>| SceneError::Ies {
-                    path: self.path.to_path_buf(),
-                    ies: ies_path.clone(),
-                    source,
+            .enumerate()
+            .map(|(i, entry)| {
+                let (text, ies_path) = if let Some(uri) = entry.get("uri").and_then(|u| u.as_str()) {
+                    let ies_path = crate::preflight::resolve(self.path, uri, "EXT_lights_ies profile", &self.options)?;
+                    let text = std::fs::read_to_string(&ies_path).map_err(|e| SceneError::Ies {
+                        path: self.path.to_path_buf(),
+                        ies: ies_path.clone(),
+                        source: Box::new(e),
+                    })?;
+                    (text, ies_path)
+                } else if let Some(view) = entry.get("bufferView").and_then(|v| v.as_u64()) {
+                    let ies_path = std::path::PathBuf::from(format!("in bufferView {view}"));
+                    let bytes = self.buffer_view_bytes(doc, view as usize).ok_or_else(|| SceneError::Light {
+                        path: self.path.to_path_buf(),
+                        element: format!("EXT_lights_ies light {i}"),
+                        reason: format!("bufferView {view} does not exist or lies outside its buffer"),
+                    })?;
+                    let text = String::from_utf8_lossy(bytes).into_owned();
+                    (text, ies_path)
+                } else {
+                    return Ok(None);
                 };
-                let text = std::fs::read_to_string(&ies_path).map_err(|e| err(Box::new(e)))?;
-                Ok(Some(Arc::new(IesProfile::parse(&text).map_err(|e| err(Box::new(e)))?)))
+                let profile = IesProfile::parse(&text).map_err(|e| SceneError::Ies {
+                    path: self.path.to_path_buf(),
+                    ies: ies_path,
+                    source: Box::new(e),
+                })?;
+                Ok(Some(Arc::new(profile)))
             })
             .collect()
+    }
+
+    /// The bytes of buffer view `index`, if it lies within its buffer.
+    fn buffer_view_bytes(&self, doc: &gltf::Document, index: usize) -> Option<&[u8]> {
+        let view = doc.views().nth(index)?;
+        let buffer = self.buffers.get(view.buffer().index())?;
+        buffer.0.get(view.offset()..view.offset().checked_add(view.length())?)
     }
 
     fn ies_light(&self, node: &gltf::Node<'_>, world: Mat4) -> Result<Option<Light>, SceneError> {
@@ -479,6 +508,13 @@ impl Importer<'_> {
             reason: format!("light {index} is not in the root's EXT_lights_ies list"),
         })?;
         let multiplier = ext.get("multiplier").and_then(|m| m.as_f64()).unwrap_or(1.0) as f32;
+        if !(multiplier.is_finite() && (0.0..=MAX_LIGHT_INTENSITY).contains(&multiplier)) {
+            return Err(SceneError::Light {
+                path: self.path.to_path_buf(),
+                element: format!("node {:?} EXT_lights_ies", node.name().unwrap_or("")),
+                reason: format!("multiplier {multiplier} is not a number from 0 to {:e}", MAX_LIGHT_INTENSITY),
+            });
+        }
         let colour = ext
             .get("color")
             .and_then(|c| c.as_array())

@@ -5,10 +5,17 @@
 //! say the symmetry: a single angle 0° is rotational symmetry, a last angle of 90° is
 //! quadrant symmetry, 180° bilateral symmetry about the 0°–180° plane, 360° none.
 //! Intensities between grid points are interpolated bilinearly; outside the vertical range
-//! they are zero. The candela multiplier of the file (and the caller's) is honoured.
+//! they are zero. The file's candela multiplier and ballast factor both scale the table,
+//! as LM-63 defines them (and as Radiance's `ies2rad` applies them); the "future use" field
+//! (LM-63-1995's ballast-lamp photometric factor, 1 in later files) and the TILT table are
+//! read and not applied. Of LM-63-1995's horizontal ranges, 90°–270° (bilateral symmetry
+//! about the 90°–270° plane) is accepted too.
 //!
-//! Orientation in jnd: nadir (γ = 0) is the light's local −Y axis, and C = 0° is its local
-//! +X axis, C = 90° its local +Z axis.
+//! Orientation, as EXT_lights_ies maps the photometric web ("Coordinate System Mapping"):
+//! nadir (γ = 0) is the light's local −Z axis, the local X/Y plane is the horizontal
+//! photometric plane, C = 0° lies along local +X and C = 90° along local +Y (type C angles
+//! run counter-clockwise seen from above the luminaire, that is from +Z), which is also how
+//! `ies2rad` orients Radiance's luminaires.
 
 use glam::Vec3;
 
@@ -30,6 +37,9 @@ pub enum IesError {
     /// Angles must increase.
     #[error("{0} angles must be increasing")]
     Unordered(&'static str),
+    /// A scale factor or intensity is negative or not finite.
+    #[error("{0} must be a finite number ≥ 0")]
+    Negative(&'static str),
 }
 
 /// A luminaire's intensity distribution.
@@ -40,7 +50,7 @@ pub struct IesProfile {
     /// Horizontal angles, degrees, increasing.
     pub horizontal: Vec<f64>,
     /// Candela, `candela[h][v]` for horizontal index h and vertical index v, with the
-    /// file's multiplier applied.
+    /// file's candela multiplier and ballast factor applied.
     pub candela: Vec<Vec<f64>>,
     /// Built on first use by [`IesProfile::sample_direction`].
     emission: std::sync::OnceLock<EmissionTable>,
@@ -90,16 +100,15 @@ impl IesProfile {
         if kind != 1 {
             return Err(IesError::UnsupportedType(kind));
         }
-        for what in [
-            "the units type",
-            "the width",
-            "the length",
-            "the height",
-            "the ballast factor",
-            "the future-use field",
-            "the input watts",
-        ] {
+        for what in ["the units type", "the width", "the length", "the height"] {
             next(what)?;
+        }
+        let ballast_factor = next("the ballast factor")?;
+        let _future_use = next("the future-use field")?;
+        let _watts = next("the input watts")?;
+        let scale = multiplier * ballast_factor;
+        if !(scale.is_finite() && scale >= 0.0) {
+            return Err(IesError::Negative("the candela multiplier times the ballast factor"));
         }
         let vertical = (0..n_vertical).map(|_| next("the vertical angles")).collect::<Result<Vec<_>, _>>()?;
         let horizontal = (0..n_horizontal).map(|_| next("the horizontal angles")).collect::<Result<Vec<_>, _>>()?;
@@ -107,7 +116,7 @@ impl IesProfile {
         for _ in 0..n_horizontal {
             candela.push(
                 (0..n_vertical)
-                    .map(|_| next("the candela values").map(|c| c * multiplier))
+                    .map(|_| next("the candela values").map(|c| c * scale))
                     .collect::<Result<Vec<_>, _>>()?,
             );
         }
@@ -117,15 +126,21 @@ impl IesProfile {
         if horizontal.windows(2).any(|w| w[1] <= w[0]) || horizontal.is_empty() {
             return Err(IesError::Unordered("horizontal"));
         }
+        if candela.iter().flatten().any(|c| !(c.is_finite() && *c >= 0.0)) {
+            return Err(IesError::Negative("every candela value"));
+        }
         Ok(Self { vertical, horizontal, candela, emission: std::sync::OnceLock::new() })
     }
 
     /// Folds a horizontal angle (degrees) into the range the file covers, by its symmetry.
     fn fold_horizontal(&self, c: f64) -> f64 {
         let c = c.rem_euclid(360.0);
-        let last = *self.horizontal.last().expect("validated non-empty");
+        let (first, last) = (self.horizontal[0], *self.horizontal.last().expect("validated non-empty"));
         if self.horizontal.len() == 1 {
             self.horizontal[0]
+        } else if first == 90.0 && last == 270.0 {
+            // Symmetric about the 90°–270° plane: C and 180° − C are alike.
+            if (90.0..=270.0).contains(&c) { c } else { (180.0 - c).rem_euclid(360.0) }
         } else if last <= 90.0 {
             let q = c % 180.0;
             if q > 90.0 { 180.0 - q } else { q }
@@ -163,10 +178,10 @@ impl IesProfile {
         }
     }
 
-    /// Intensity (cd) towards local direction `d` (unit; nadir −Y, C = 0° along +X).
+    /// Intensity (cd) towards local direction `d` (unit; nadir −Z, C = 0° along +X, C = 90°
+    /// along +Y).
     pub fn candela_towards(&self, d: Vec3) -> f64 {
-        let gamma = f64::from(-d.y).clamp(-1.0, 1.0).acos().to_degrees();
-        let c = f64::from(d.z).atan2(f64::from(d.x)).to_degrees();
+        let (gamma, c) = photometric_angles(d);
         self.candela_at(gamma, c)
     }
 
@@ -217,7 +232,7 @@ impl IesProfile {
         let t = self.emission_table();
         let total = *t.cumulative.last().unwrap_or(&0.0);
         if total <= 0.0 {
-            return (Vec3::NEG_Y, 0.0);
+            return (Vec3::NEG_Z, 0.0);
         }
         let target = f64::from(u[0]) * total;
         let cell = t.cumulative.partition_point(|&c| c <= target).min(t.cumulative.len() - 1);
@@ -228,10 +243,18 @@ impl IesProfile {
         let c = (j as f64 + f64::from(u[2])) * dc;
         let gamma = cos_g.clamp(-1.0, 1.0).acos().to_degrees();
         let sin_g = (1.0 - cos_g * cos_g).max(0.0).sqrt();
-        let d = Vec3::new((sin_g * c.to_radians().cos()) as f32, -cos_g as f32, (sin_g * c.to_radians().sin()) as f32);
+        let d = Vec3::new((sin_g * c.to_radians().cos()) as f32, (sin_g * c.to_radians().sin()) as f32, -cos_g as f32);
         // pdf(ω) = bound / total within the cell, so I / pdf = I · total / bound.
         (d, self.candela_at(gamma, c) * total / t.bound[cell])
     }
+}
+
+/// The photometric angles (γ, C) in degrees of the local unit direction `d`: γ from the
+/// nadir −Z, C counter-clockwise about +Z from +X.
+pub fn photometric_angles(d: Vec3) -> (f64, f64) {
+    let gamma = f64::from(-d.z).clamp(-1.0, 1.0).acos().to_degrees();
+    let c = f64::from(d.y).atan2(f64::from(d.x)).to_degrees().rem_euclid(360.0);
+    (gamma, c)
 }
 
 #[cfg(test)]
@@ -267,7 +290,8 @@ mod tests {
         let expect = 100.0 * (60f64.to_radians().cos() + 65f64.to_radians().cos());
         assert!((p.candela_at(62.5, 0.0) - expect).abs() < 2e-4);
         assert_eq!(p.candela_at(120.0, 0.0), 0.0);
-        assert!((p.candela_towards(Vec3::NEG_Y) - 200.0).abs() < 1e-6);
+        assert!((p.candela_towards(Vec3::NEG_Z) - 200.0).abs() < 1e-6);
+        assert_eq!(p.candela_towards(Vec3::Z), 0.0);
     }
 
     #[test]
@@ -287,9 +311,9 @@ mod tests {
             for b in 0..k {
                 let u = [(a as f32 + 0.5) / k as f32, (b as f32 + 0.37) / k as f32, (a * 7 % k) as f32 / k as f32];
                 let (d, f) = p.sample_direction(u);
-                assert!(d.y <= 1e-6, "a downlight emits downwards: {d}");
+                assert!(d.z <= 1e-6, "a downlight emits down −z: {d}");
                 flux += f;
-                if d.y < -(45f32.to_radians().cos()) {
+                if d.z < -(45f32.to_radians().cos()) {
                     below_45 += f;
                 }
             }
@@ -299,6 +323,53 @@ mod tests {
         assert!((flux / n - exact).abs() / exact < 0.005, "{} vs {exact}", flux / n);
         // Share of a cosine source's flux within 45° of nadir: sin² 45° = 1/2.
         assert!((below_45 / flux - 0.5).abs() < 0.01, "{}", below_45 / flux);
+    }
+
+    /// A profile with every quadrant different: `I = 100 + 10 C/22.5 + γ/10` cd on a full
+    /// 0°–360° web (γ 0°–90° by 30°, C by 22.5°), multiplier 2 and ballast factor 0.75.
+    fn asymmetric() -> IesProfile {
+        let gammas = [0.0, 30.0, 60.0, 90.0];
+        let cs: Vec<f64> = (0..=16).map(|i| 22.5 * f64::from(i)).collect();
+        let rows: Vec<String> = cs
+            .iter()
+            .map(|c| gammas.iter().map(|g| format!("{}", 100.0 + 10.0 * c / 22.5 + g / 10.0)).collect::<Vec<_>>().join(" "))
+            .collect();
+        let text = format!(
+            "IESNA:LM-63-2002\nTILT=NONE\n1 -1 2 4 17 1 2 0 0 0\n0.75 1 10\n0 30 60 90\n{}\n{}\n",
+            cs.iter().map(|c| c.to_string()).collect::<Vec<_>>().join(" "),
+            rows.join("\n")
+        );
+        IesProfile::parse(&text).unwrap()
+    }
+
+    #[test]
+    fn the_web_maps_onto_local_axes_as_the_extension_says() {
+        let p = asymmetric();
+        // Multiplier 2 × ballast factor 0.75 = 1.5 times the table.
+        let table = |g: f64, c: f64| 1.5 * (100.0 + 10.0 * c / 22.5 + g / 10.0);
+        for (gamma, c) in [(30.0f64, 45.0f64), (30.0, 135.0), (60.0, 225.0), (60.0, 315.0), (90.0, 90.0), (0.0, 0.0)] {
+            let (g, cr) = (gamma.to_radians(), c.to_radians());
+            // γ from −Z, C counter-clockwise about +Z from +X.
+            let d = Vec3::new((g.sin() * cr.cos()) as f32, (g.sin() * cr.sin()) as f32, -g.cos() as f32);
+            let got = p.candela_towards(d);
+            let expect = if gamma == 0.0 { p.candela_at(0.0, 0.0) } else { table(gamma, c) };
+            assert!((got - expect).abs() < 1e-3 * expect, "γ {gamma}, C {c}: {got} vs {expect}");
+            let (g2, c2) = photometric_angles(d);
+            assert!((g2 - gamma).abs() < 1e-4 && (gamma == 0.0 || (c2 - c).abs() < 1e-4), "{g2} {c2}");
+        }
+        // The four quadrants differ, and C = 90° is local +Y, not −Y.
+        let towards = |x: f32, y: f32| p.candela_towards(Vec3::new(x, y, -1.0).normalize());
+        let quadrants = [towards(1.0, 1.0), towards(-1.0, 1.0), towards(-1.0, -1.0), towards(1.0, -1.0)];
+        assert!(quadrants.windows(2).all(|w| w[1] > w[0] + 10.0), "{quadrants:?}");
+    }
+
+    #[test]
+    fn the_lm63_1995_range_90_to_270_mirrors_about_its_plane() {
+        let text = "IESNA:LM-63-1995\nTILT=NONE\n1 -1 1 1 3 1 2 0 0 0\n1 1 1\n0\n90 180 270\n10 20 30\n";
+        let p = IesProfile::parse(text).unwrap();
+        assert!((p.candela_at(0.0, 0.0) - 20.0).abs() < 1e-9, "C = 0° mirrors to 180°");
+        assert!((p.candela_at(0.0, 45.0) - 15.0).abs() < 1e-9, "C = 45° mirrors to 135°");
+        assert!((p.candela_at(0.0, 315.0) - 25.0).abs() < 1e-9, "C = 315° mirrors to 225°");
     }
 
     #[test]
@@ -317,5 +388,7 @@ mod tests {
         assert!(matches!(IesProfile::parse("TILT=NONE\n1 -1 1 2"), Err(IesError::Truncated(_))));
         assert!(matches!(IesProfile::parse("TILT=NONE\n1 -1 1 x"), Err(IesError::NotANumber(_))));
         assert_eq!(IesProfile::parse("TILT=NONE\n1 -1 1 1 1 2 2 0 0 0 1 1 1 0 0 5"), Err(IesError::UnsupportedType(2)));
+        assert!(matches!(IesProfile::parse("TILT=NONE\n1 -1 1 1 1 1 2 0 0 0 1 1 1 0 0 -5"), Err(IesError::Negative(_))));
+        assert!(matches!(IesProfile::parse("TILT=NONE\n1 -1 1 1 1 1 2 0 0 0 -1 1 1 0 0 5"), Err(IesError::Negative(_))));
     }
 }

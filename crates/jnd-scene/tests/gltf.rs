@@ -408,3 +408,56 @@ fn uris_stay_in_the_scene_folder_and_accessors_in_their_buffers() {
     let msg = load_err(d, "long.gltf", &long);
     assert!(msg.contains("accessor 1") && msg.contains("buffer view"), "{msg}");
 }
+
+#[test]
+fn an_ies_light_points_down_its_nodes_minus_z_with_c_counter_clockwise_about_z() {
+    // I = 100 + γ/10 + (10 C/22.5) γ/90 cd on a full web: every quadrant different, one
+    // value at the nadir. The profile sits in a bufferView, as a .glb exporter writes it.
+    let profile = |g: f64, c: f64| 100.0 + g / 10.0 + 10.0 * c / 22.5 * g / 90.0;
+    let gammas = [0.0, 30.0, 60.0, 90.0];
+    let cs: Vec<f64> = (0..=16).map(|i| 22.5 * f64::from(i)).collect();
+    let rows: Vec<String> = cs
+        .iter()
+        .map(|c| gammas.iter().map(|g| format!("{}", profile(*g, *c))).collect::<Vec<_>>().join(" "))
+        .collect();
+    let ies = format!(
+        "IESNA:LM-63-2002\nTILT=NONE\n1 -1 1 4 17 1 2 0 0 0\n1 1 10\n0 30 60 90\n{}\n{}\n",
+        cs.iter().map(|c| c.to_string()).collect::<Vec<_>>().join(" "),
+        rows.join("\n")
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let extra = json!({
+        "extensionsUsed": ["EXT_lights_ies"],
+        "extensions": {"EXT_lights_ies": {"lights": [{"bufferView": 2, "mimeType": "application/x-ies-lm-63"}]}}
+    });
+    let mut doc = document(&TRI, &[0, 1, 2], json!({}), extra, None);
+    doc["buffers"].as_array_mut().unwrap().push(json!({
+        "byteLength": ies.len(),
+        "uri": format!("data:application/octet-stream;base64,{}", base64(ies.as_bytes()))
+    }));
+    doc["bufferViews"].as_array_mut().unwrap().push(json!({"buffer": 1, "byteOffset": 0, "byteLength": ies.len()}));
+    // Nadir turned down world −Y (−90° about x), then 30° about the vertical.
+    let rotation = Quat::from_rotation_y(30f32.to_radians()) * Quat::from_rotation_x(-90f32.to_radians());
+    let position = Vec3::new(1.0, 3.0, -2.0);
+    let r = rotation.to_array();
+    doc["nodes"].as_array_mut().unwrap().push(json!({
+        "translation": position.to_array(),
+        "rotation": r,
+        "extensions": {"EXT_lights_ies": {"light": 0, "multiplier": 0.5, "color": [1.0, 1.0, 1.0]}}
+    }));
+    doc["scenes"][0]["nodes"] = json!([0, 1]);
+    let scene = Scene::load(&write(dir.path(), "ies.gltf", &doc)).unwrap();
+    let light = scene.lights().iter().find(|l| matches!(l, Light::Goniometric { .. })).unwrap();
+    for (gamma, c) in [(30.0f32, 45.0f32), (30.0, 135.0), (60.0, 225.0), (60.0, 315.0), (0.0, 0.0)] {
+        let (g, cr) = (gamma.to_radians(), c.to_radians());
+        let local = Vec3::new(g.sin() * cr.cos(), g.sin() * cr.sin(), -g.cos());
+        let receiver = position + 2.0 * (rotation * local);
+        // E⊥ = I / d² at d = 2 m.
+        let candela = 4.0 * light.sample_towards(receiver, [0.5, 0.5]).illuminance[1];
+        let expect = 0.5 * profile(f64::from(gamma), f64::from(c)) as f32;
+        assert!((candela - expect).abs() < 1e-3 * expect, "γ {gamma}°, C {c}°: {candela} cd, expected {expect}");
+    }
+    // Straight down the world's −Y is the nadir.
+    let below = 4.0 * light.sample_towards(position - 2.0 * Vec3::Y, [0.5, 0.5]).illuminance[1];
+    assert!((below - 50.0).abs() < 1e-2, "{below}");
+}
