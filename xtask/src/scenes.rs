@@ -264,9 +264,8 @@ pub fn office(dir: &Path) -> Result<()> {
     w.mesh("ceiling panel", &rectangle(panel_corners, [3.0, 0.0, 4.2]), luminous);
     jnd_image::write_bytes_atomically(&dir.join("office-downlight.ies"), office_downlight_ies().as_bytes())?;
     // Nadir down: −90° about x turns the light's −z onto −y; then a turn about the vertical.
-    for (k, (x, z, yaw)) in [(1.5f32, 1.4f32, 0.0f32), (4.5, 1.4, 90.0), (1.5, 3.6, 200.0), (4.5, 3.6, -35.0)]
-        .into_iter()
-        .enumerate()
+    for (k, (x, z, yaw)) in
+        [(1.5f32, 1.4f32, 0.0f32), (4.5, 1.4, 90.0), (1.5, 3.6, 200.0), (4.5, 3.6, -35.0)].into_iter().enumerate()
     {
         let down = yaw_then_pitch(yaw, -90.0);
         w.ies_light(&format!("downlight {k}"), [x, 2.9, z], down, "office-downlight.ies", 1.0);

@@ -197,8 +197,9 @@ impl Emitters {
         Ok(Self { lights, cdf, total: acc, centre, radius })
     }
 
-    /// A photon carrying `1/p_j` times its light's flux, from five uniform numbers.
-    fn emit(&self, scene: &Scene, u: [f32; 5]) -> Option<Photon> {
+    /// A photon carrying `1/p_j` times its light's flux, from five uniform numbers, and
+    /// whether its light is point-like (has images in planar mirrors).
+    fn emit(&self, scene: &Scene, u: [f32; 5]) -> Option<(Photon, bool)> {
         let target = f64::from(u[0]) * self.total;
         let pick = self.cdf.partition_point(|&c| c <= target).min(self.lights.len() - 1);
         let (index, flux) = self.lights[pick];
@@ -215,7 +216,8 @@ impl Emitters {
             }
             other => other.emit([u[1], u[2], u[3], u[4]])?,
         };
-        Some(Photon { flux: photon.flux.map(|f| (f64::from(f) / p) as f32), ..photon })
+        let point_like = !matches!(light, Light::Area { .. });
+        Some((Photon { flux: photon.flux.map(|f| (f64::from(f) / p) as f32), ..photon }, point_like))
     }
 }
 
@@ -318,9 +320,10 @@ impl<'s> Dept<'s> {
                 let mut rays = 0;
                 for _ in 0..count {
                     let u = [rng.random(), rng.random(), rng.random(), rng.random(), rng.random()];
-                    if let Some(photon) = self.emitters.emit(self.scene, u) {
+                    if let Some((photon, point_like)) = self.emitters.emit(self.scene, u) {
                         let photon = Photon { flux: photon.flux.map(|f| f * scale), ..photon };
-                        rays += trace(self.scene, target, photon, self.config.max_bounces, &mut rng, &mut out);
+                        let max_bounces = self.config.max_bounces;
+                        rays += trace(self.scene, target, photon, point_like, max_bounces, &mut rng, &mut out);
                     }
                 }
                 (out, rays)
@@ -430,11 +433,15 @@ pub(crate) fn state_of(seed: u64) -> u128 {
     u128::from(a) << 64 | u128::from(mix(a))
 }
 
-/// Follows one photon, recording where its flux lands; returns the rays it took.
+/// Follows one photon, recording where its flux lands; returns the rays it took. A photon
+/// from a point-like light that so far has only been reflected by planar mirrors, no more
+/// often than mirror images are followed, is still direct light: the images
+/// ([`jnd_scene::mirror_images`]) are how direct lighting computes it exactly.
 fn trace(
     scene: &Scene,
     mesh: &LightingMesh,
     photon: Photon,
+    point_like: bool,
     max_bounces: u32,
     rng: &mut Pcg64,
     out: &mut Vec<Deposit>,
@@ -442,6 +449,8 @@ fn trace(
     let bvh = scene.bvh();
     let eps = bvh.epsilon();
     let Photon { mut origin, mut direction, mut flux } = photon;
+    let mirrors = scene.planar_mirrors();
+    let (mut via_images, mut reflections) = (point_like, 0);
     let mut t_min = eps;
     for bounce in 0..max_bounces {
         let ray = Ray { origin, direction, t_min, t_max: f32::INFINITY };
@@ -452,9 +461,15 @@ fn trace(
         let front = direction.dot(ng) < 0.0;
         let transmissive = matches!(surface.material, Material::Dielectric { .. });
         if front {
-            out.push(Deposit { element: mesh.locate(hit.triangle, hit.barycentrics), indirect: bounce > 0, flux });
+            let direct = bounce == 0 || (via_images && mirrors.carries_image(reflections));
+            out.push(Deposit { element: mesh.locate(hit.triangle, hit.barycentrics), indirect: !direct, flux });
         } else if !transmissive {
             return rays;
+        }
+        if front && mirrors.is_imaging(hit.triangle) {
+            reflections += 1;
+        } else {
+            via_images = false;
         }
         let (u, v) = hit.barycentrics;
         let material = surface.at(scene.triangles()[hit.triangle as usize].uv(u, v));

@@ -3,6 +3,8 @@
 //! **Direct** illuminance is computed exactly, not from the mesh:
 //! - point, spot and goniometric lights: one shadow ray, `E = I(ω) cos θ / d²`;
 //! - directional lights: one shadow ray to infinity, `E = E⊥ cos θ`;
+//! - the same lights seen in planar mirrors: their images ([`jnd_scene::mirror_images`]),
+//!   `E = ρ I(ω') cos θ / d'²`, a shadow ray per segment of the reflected path;
 //! - area lights: the triangle is clipped to the half-space in front of the sensor and its
 //!   unoccluded illuminance is Lambert's polygon formula, `E = π L F` with the point-to-polygon
 //!   configuration factor ([`configuration_factor`]); the share of it that reaches the sensor
@@ -187,7 +189,18 @@ pub(crate) fn direct_illuminance_refined(scene: &Scene, p: Vec3, n: Vec3, rays: 
                         Light::Directional { .. } => bvh.occluded_towards(p, n, s.direction, far(scene, p)),
                         _ => bvh.occluded(p, n, s.point),
                     };
-                if blocked { [0.0; 3] } else { s.illuminance.map(|x| x * cos) }
+                let mut lit = if blocked { [0.0; 3] } else { s.illuminance.map(|x| x * cos) };
+                let mirrors = scene.planar_mirrors();
+                mirrors.images(scene, p, light, |image| {
+                    let cos = n.dot(image.direction);
+                    if cos > 0.0 {
+                        cast += 1 + image.reflections() as u64;
+                        if mirrors.visible(scene, p, n, &image) {
+                            lit = std::array::from_fn(|k| lit[k] + image.illuminance[k] * cos);
+                        }
+                    }
+                });
+                lit
             }
         };
         for k in 0..3 {

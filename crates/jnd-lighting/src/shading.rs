@@ -175,53 +175,68 @@ pub(crate) fn luminance_along(
 /// picks this many of them.
 const SHADOW_RAYS_PER_SAMPLE: usize = 16;
 
-/// `Σ_lights f E⊥ cos θ`. With few lights, one shadow ray to each. With many (a theatre's
-/// hundreds of downlights), [`SHADOW_RAYS_PER_SAMPLE`] lights drawn with probability
-/// proportional to their unoccluded contribution `w_j`, each visible one adding its
-/// contribution divided by `K p_j`: unbiased, and exact but for visibility when the
-/// occlusion is uniform.
+/// Where a shadow ray goes: to a light, or along the reflected path to its image in a
+/// planar mirror.
+enum Target {
+    Light(usize, jnd_scene::LightSample),
+    Image(jnd_scene::MirrorImage),
+}
+
+/// `Σ_lights f E⊥ cos θ`, over the lights and their images in planar mirrors. With few, one
+/// shadow ray (path) to each. With many (a theatre's hundreds of downlights),
+/// [`SHADOW_RAYS_PER_SAMPLE`] of them drawn with probability proportional to their
+/// unoccluded contribution `w_j`, each visible one adding its contribution divided by
+/// `K p_j`: unbiased, and exact but for visibility when the occlusion is uniform.
 fn direct_luminance(scene: &Scene, it: &Interaction, rng: &mut impl Rng) -> Rgb {
     let p = it.hit.point;
     let lights = scene.lights();
+    let mirrors = scene.planar_mirrors();
     let mut candidates = Vec::with_capacity(lights.len());
-    for (j, light) in lights.iter().enumerate() {
-        let s = light.sample_towards(p, [rng.random(), rng.random()]);
-        let cos = it.normal.dot(s.direction);
-        if cos <= 0.0 || s.direction.dot(it.geometric) <= 0.0 || luminance(s.illuminance) <= 0.0 {
-            continue;
+    let mut consider = |target: Target, direction: Vec3, illuminance: Rgb| {
+        let cos = it.normal.dot(direction);
+        if cos <= 0.0 || direction.dot(it.geometric) <= 0.0 || luminance(illuminance) <= 0.0 {
+            return;
         }
-        let f = it.material.eval(it.wo, s.direction, it.normal);
-        let contribution: Rgb = std::array::from_fn(|k| f[k] * s.illuminance[k] * cos);
+        let f = it.material.eval(it.wo, direction, it.normal);
+        let contribution: Rgb = std::array::from_fn(|k| f[k] * illuminance[k] * cos);
         let weight = luminance(contribution);
         if weight > 0.0 {
-            candidates.push((j, s, contribution, weight));
+            candidates.push((target, contribution, weight));
         }
+    };
+    for (j, light) in lights.iter().enumerate() {
+        let s = light.sample_towards(p, [rng.random(), rng.random()]);
+        consider(Target::Light(j, s), s.direction, s.illuminance);
+        mirrors.images(scene, p, light, |image| consider(Target::Image(image), image.direction, image.illuminance));
     }
-    let visible = |j: usize, s: &jnd_scene::LightSample| match lights[j] {
-        Light::Directional { .. } => !scene.bvh().occluded_towards(p, it.geometric, s.direction, far(scene, p)),
-        _ => !scene.bvh().occluded(p, it.geometric, s.point),
+    let visible = |target: &Target| match target {
+        Target::Light(j, s) => match lights[*j] {
+            Light::Directional { .. } => !scene.bvh().occluded_towards(p, it.geometric, s.direction, far(scene, p)),
+            _ => !scene.bvh().occluded(p, it.geometric, s.point),
+        },
+        Target::Image(image) => mirrors.visible(scene, p, it.geometric, image),
     };
     let mut out = [0.0f32; 3];
     if candidates.len() <= SHADOW_RAYS_PER_SAMPLE {
-        for (j, s, c, _) in &candidates {
-            if visible(*j, s) {
+        for (target, c, _) in &candidates {
+            if visible(target) {
                 out = std::array::from_fn(|k| out[k] + c[k]);
             }
         }
         return out;
     }
-    let total: f32 = candidates.iter().map(|c| c.3).sum();
+    let total: f32 = candidates.iter().map(|c| c.2).sum();
     for _ in 0..SHADOW_RAYS_PER_SAMPLE {
-        let mut target = rng.random::<f32>() * total;
-        let pick = candidates
+        let mut pick = rng.random::<f32>() * total;
+        let index = candidates
             .iter()
             .position(|c| {
-                target -= c.3;
-                target < 0.0
+                pick -= c.2;
+                pick < 0.0
             })
             .unwrap_or(candidates.len() - 1);
-        let (j, s, c, w) = &candidates[pick];
-        if visible(*j, s) {
+        let (target, c, w) = &candidates[index];
+        if visible(target) {
             let scale = total / (w * SHADOW_RAYS_PER_SAMPLE as f32);
             out = std::array::from_fn(|k| out[k] + c[k] * scale);
         }

@@ -332,7 +332,9 @@ mod tests {
         let cs: Vec<f64> = (0..=16).map(|i| 22.5 * f64::from(i)).collect();
         let rows: Vec<String> = cs
             .iter()
-            .map(|c| gammas.iter().map(|g| format!("{}", 100.0 + 10.0 * c / 22.5 + g / 10.0)).collect::<Vec<_>>().join(" "))
+            .map(|c| {
+                gammas.iter().map(|g| format!("{}", 100.0 + 10.0 * c / 22.5 + g / 10.0)).collect::<Vec<_>>().join(" ")
+            })
             .collect();
         let text = format!(
             "IESNA:LM-63-2002\nTILT=NONE\n1 -1 2 4 17 1 2 0 0 0\n0.75 1 10\n0 30 60 90\n{}\n{}\n",
@@ -388,7 +390,13 @@ mod tests {
         assert!(matches!(IesProfile::parse("TILT=NONE\n1 -1 1 2"), Err(IesError::Truncated(_))));
         assert!(matches!(IesProfile::parse("TILT=NONE\n1 -1 1 x"), Err(IesError::NotANumber(_))));
         assert_eq!(IesProfile::parse("TILT=NONE\n1 -1 1 1 1 2 2 0 0 0 1 1 1 0 0 5"), Err(IesError::UnsupportedType(2)));
-        assert!(matches!(IesProfile::parse("TILT=NONE\n1 -1 1 1 1 1 2 0 0 0 1 1 1 0 0 -5"), Err(IesError::Negative(_))));
-        assert!(matches!(IesProfile::parse("TILT=NONE\n1 -1 1 1 1 1 2 0 0 0 -1 1 1 0 0 5"), Err(IesError::Negative(_))));
+        assert!(matches!(
+            IesProfile::parse("TILT=NONE\n1 -1 1 1 1 1 2 0 0 0 1 1 1 0 0 -5"),
+            Err(IesError::Negative(_))
+        ));
+        assert!(matches!(
+            IesProfile::parse("TILT=NONE\n1 -1 1 1 1 1 2 0 0 0 -1 1 1 0 0 5"),
+            Err(IesError::Negative(_))
+        ));
     }
 }

@@ -145,7 +145,7 @@ impl Light {
     }
 
     /// Luminous intensity (cd per channel) of a point light towards unit `d`.
-    fn intensity_towards(&self, d: Vec3) -> Rgb {
+    pub(crate) fn intensity_towards(&self, d: Vec3) -> Rgb {
         match self {
             Self::Point { intensity, .. } => *intensity,
             Self::Spot { direction, intensity, cos_inner, cos_outer, .. } => {

@@ -5,7 +5,7 @@ use std::sync::Arc;
 use glam::Vec2;
 use jnd_image::{Rgb, luminance};
 
-use crate::{Bounds, Bvh, Camera, CameraPath, Light, Material, Texture, Triangle};
+use crate::{Bounds, Bvh, Camera, CameraPath, Light, Material, PlanarMirrors, Texture, Triangle};
 
 /// A material as the scene uses it: its name, how it scatters, and what it emits.
 #[derive(Debug, Clone, PartialEq)]
@@ -54,6 +54,7 @@ pub struct Scene {
     camera_paths: Vec<CameraPath>,
     bvh: Bvh,
     bounds: Bounds,
+    mirrors: PlanarMirrors,
 }
 
 impl Scene {
@@ -77,7 +78,13 @@ impl Scene {
         let bvh = Bvh::build(&triangles);
         let bounds = Bounds::around(triangles.iter().flat_map(|t| t.vertices))
             .unwrap_or(Bounds { min: glam::Vec3::ZERO, max: glam::Vec3::ZERO });
-        Self { triangles, materials, lights, cameras, camera_paths: Vec::new(), bvh, bounds }
+        let mirrors = PlanarMirrors::new(&triangles, &materials);
+        Self { triangles, materials, lights, cameras, camera_paths: Vec::new(), bvh, bounds, mirrors }
+    }
+
+    /// The planar mirrors, in which lights have images.
+    pub fn planar_mirrors(&self) -> &PlanarMirrors {
+        &self.mirrors
     }
 
     /// The triangles.
