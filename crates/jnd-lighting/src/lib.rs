@@ -3,6 +3,7 @@
 // Colour channels are combined from several arrays at once; `for k in 0..3` says so best.
 #![allow(clippy::needless_range_loop)]
 
+pub mod accuracy;
 pub mod ddl;
 pub mod density;
 pub mod dept;
@@ -16,6 +17,7 @@ mod shading;
 pub mod solver;
 pub mod stop;
 
+pub use crate::accuracy::{Accuracy, REPLICATES, Replicates, SensorEstimate};
 pub use crate::ddl::{Criterion, Ddl, DdlConfig};
 pub use crate::dept::{Dept, DeptConfig};
 pub use crate::error::LightingError;
@@ -25,7 +27,7 @@ pub use crate::final_pass::{
 pub use crate::hybrid::{Hybrid, HybridConfig};
 pub use crate::lighting_file::{LightingFileError, Provenance};
 pub use crate::mesh::{Estimate, Illuminance, LightingMesh, Split, VertexIlluminance};
-pub use crate::sensors::{Reading, Sensor, SensorSettings, parse_points, read_sensors, readings_csv};
+pub use crate::sensors::{Reading, Sensor, SensorSettings, estimates_csv, parse_points, read_sensors, readings_csv};
 pub use crate::solver::{
     Components, Halt, LightingMethod, Method, Observation, Progress, Solver, SolverConfig, StepReport,
 };

@@ -119,10 +119,23 @@ pub fn parse_points(text: &str) -> Result<Vec<Sensor>, LightingError> {
 
 /// The output CSV: the sensor columns plus `lux,direct_lux,indirect_lux`.
 pub fn readings_csv(sensors: &[Sensor], readings: &[Reading]) -> String {
-    let mut out = format!("{POINTS_HEADER},lux,direct_lux,indirect_lux\n");
-    for (s, r) in sensors.iter().zip(readings) {
+    csv(sensors, readings, None)
+}
+
+/// The output CSV with each reading's 95 % error: the sensor columns plus
+/// `lux,direct_lux,indirect_lux,lux_error`.
+pub fn estimates_csv(sensors: &[Sensor], estimates: &[crate::SensorEstimate]) -> String {
+    let readings: Vec<Reading> = estimates.iter().map(|e| e.reading).collect();
+    let errors: Vec<f32> = estimates.iter().map(|e| e.lux_error).collect();
+    csv(sensors, &readings, Some(&errors))
+}
+
+fn csv(sensors: &[Sensor], readings: &[Reading], errors: Option<&[f32]>) -> String {
+    let mut out =
+        format!("{POINTS_HEADER},lux,direct_lux,indirect_lux{}\n", if errors.is_some() { ",lux_error" } else { "" });
+    for (i, (s, r)) in sensors.iter().zip(readings).enumerate() {
         let (p, n) = (s.position, s.normal);
-        let _ = writeln!(
+        let _ = write!(
             out,
             "{},{},{},{},{},{},{:.6},{:.6},{:.6}",
             p.x,
@@ -135,6 +148,10 @@ pub fn readings_csv(sensors: &[Sensor], readings: &[Reading]) -> String {
             luminance(r.direct),
             luminance(r.indirect)
         );
+        if let Some(e) = errors {
+            let _ = write!(out, ",{:.6}", e[i]);
+        }
+        out.push('\n');
     }
     out
 }
@@ -288,7 +305,13 @@ pub fn configuration_factor(p: Vec3, n: Vec3, polygon: &[Vec3]) -> f32 {
 }
 
 /// `π · mean L` over stratified cosine-weighted rays, `L` shaded from the mesh.
-fn gathered_indirect(scene: &Scene, mesh: &LightingMesh, sensor: &Sensor, rays: u32, rng: &mut Pcg64) -> Rgb {
+pub(crate) fn gathered_indirect(
+    scene: &Scene,
+    mesh: &LightingMesh,
+    sensor: &Sensor,
+    rays: u32,
+    rng: &mut Pcg64,
+) -> Rgb {
     let side = (rays.max(1) as f32).sqrt().ceil() as u32;
     let origin = sensor.position + scene.bvh().epsilon() * sensor.normal;
     let mut sum = [0.0f64; 3];

@@ -84,9 +84,12 @@ pub struct SolveArgs {
     /// Photons to trace (rounded up to whole batches of 65 536, or one smaller batch).
     #[arg(long, value_name = "N")]
     pub photons: Option<u64>,
-    /// Relative RMS error of the indirect solution at which --stop energy ends.
-    #[arg(long, default_value_t = 0.02)]
-    pub target_error: f32,
+    /// With --stop energy, the relative RMS error of the indirect solution at which the run
+    /// ends (0.02 by default). In `jnd lux`, the relative error (95 % confidence) every
+    /// sensor's reading must reach: the run goes on until it does (or the time limit, 600 s
+    /// by default, or --photons ends it) and the output gains a `lux_error` column.
+    #[arg(long, value_name = "FRACTION")]
+    pub target_error: Option<f32>,
     /// Seed of every random stream.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -120,8 +123,11 @@ const MAX_TIME_LIMIT: f64 = 3.2e7;
 /// Time budget when none is given (s).
 const DEFAULT_TIME_LIMIT: f64 = 15.0;
 
-/// The time cap of a perceptual stop when none is given (s).
-const PERCEPTUAL_TIME_CAP: f64 = 600.0;
+/// The relative RMS error of the indirect solution at which --stop energy ends by default.
+const DEFAULT_ENERGY_TARGET: f32 = 0.02;
+
+/// The time cap of a perceptual stop, and of `jnd lux --target-error`, when none is given (s).
+pub const PERCEPTUAL_TIME_CAP: f64 = 600.0;
 
 /// When the perceptual rule looks at the view first (s of steps).
 const PERCEPTUAL_FIRST_IMAGE: f64 = 0.5;
@@ -197,15 +203,18 @@ impl SolveArgs {
         if let Some(h) = self.element_size.filter(|h| !(h.is_finite() && *h > 0.0)) {
             return Err(usage(format!("--element-size must be a positive length in metres (got {h})")));
         }
-        if !(self.target_error > 0.0 && self.target_error < 1.0) {
-            return Err(usage(format!("--target-error must lie in (0, 1) (got {})", self.target_error)));
+        if let Some(e) = self.target_error.filter(|e| !(*e > 0.0 && *e < 1.0)) {
+            return Err(usage(format!("--target-error must lie in (0, 1) (got {e})")));
         }
         let default_time = if self.stop == Stop::Perceptual { PERCEPTUAL_TIME_CAP } else { DEFAULT_TIME_LIMIT };
         let time = Duration::from_secs_f64(self.time_limit.unwrap_or(default_time));
         let time_bar = (time.as_millis() as u64, "ms");
         Ok(match (self.stop, self.photons) {
             (Stop::Energy, _) => Budget {
-                stop: AnyOf(vec![Box::new(EnergyTarget(self.target_error)), Box::new(TimeLimit(time))]),
+                stop: AnyOf(vec![
+                    Box::new(EnergyTarget(self.target_error.unwrap_or(DEFAULT_ENERGY_TARGET))),
+                    Box::new(TimeLimit(time)),
+                ]),
                 perceptual: None,
                 awaiting_view: None,
                 bar: time_bar,
@@ -264,6 +273,12 @@ impl SolveArgs {
 
     /// The lighting mesh and the solver for `scene` (read from `path`).
     pub fn solver<'s>(&self, scene: &'s Scene, path: &Path) -> Result<Solver<'s>, Failure> {
+        let (mesh, config) = self.mesh_and_config(scene)?;
+        Solver::new(scene, mesh, config).map_err(|e| no_lights(e, path))
+    }
+
+    /// The lighting mesh the flags ask for and the solver's parameters.
+    pub fn mesh_and_config(&self, scene: &Scene) -> Result<(LightingMesh, SolverConfig), Failure> {
         let h = self.element_size.unwrap_or_else(|| LightingMesh::default_element_size(scene));
         let mesh = LightingMesh::build(scene, h);
         let method =
@@ -272,10 +287,15 @@ impl SolveArgs {
         if let Some(n) = self.photons {
             config.dept.photons_per_batch = config.dept.photons_per_batch.min(n.min(u64::from(u32::MAX)) as u32);
         }
-        Solver::new(scene, mesh, config).map_err(|e| match e {
-            LightingError::NoLights => Failure::input(anyhow!("{}: {e}", path.display())),
-            other => Failure::input(other),
-        })
+        Ok((mesh, config))
+    }
+}
+
+/// A scene without lights, named as a bad input.
+pub fn no_lights(e: LightingError, path: &Path) -> Failure {
+    match e {
+        LightingError::NoLights => Failure::input(anyhow!("{}: {e}", path.display())),
+        other => Failure::input(other),
     }
 }
 
