@@ -20,6 +20,12 @@
 //! in f32 below 2²⁴ triangles) and `material_id` (the material's index plus one): the item
 //! buffer of image-based rendering.
 //!
+//! With a **final gather** (`final_gather_rays` > 0) the indirect light at a camera hit is
+//! not read from the mesh there but gathered from it one bounce away: cosine-weighted rays
+//! whose hits the mesh shades, those landing within [`GATHER_NEAR_ELEMENTS`] element sizes
+//! shaded one bounce further by shadow rays. The mesh's bias at edges and contacts, which a
+//! converged image would otherwise keep, is averaged away, at the cost of gather rays.
+//!
 //! The **preview** shades one ray per pixel from the mesh alone, `ρ (E_d + E_i) / π`, with
 //! no light sampling: the illumination map, for feedback within a batch of photons.
 //!
@@ -52,7 +58,13 @@ pub struct RenderSettings {
     pub seed: u64,
     /// Specular and glossy bounces followed.
     pub max_depth: u32,
+    /// Final-gather rays per camera sample at diffuse and glossy hits (0: indirect light
+    /// read from the mesh).
+    pub final_gather_rays: u32,
 }
+
+/// Gather rays landing within this many element sizes are shaded one bounce further.
+pub const GATHER_NEAR_ELEMENTS: f32 = 3.0;
 
 /// A rendered image and its auxiliary layers.
 #[derive(Debug, Clone)]
@@ -156,13 +168,17 @@ fn traced_pixel(
     let columns = (spp as f32).sqrt().ceil() as u32;
     let rows = spp.div_ceil(columns);
     let (w, h) = (settings.width, settings.height);
+    let shading = match settings.final_gather_rays {
+        0 => DirectLight::Sampled,
+        rays => DirectLight::Gathered { rays, near: GATHER_NEAR_ELEMENTS * mesh.element_size() },
+    };
     let mut sum = Luminance::default();
     for s in 0..spp {
         let (cx, cy) = (s % columns, s / columns);
         let px = x as f32 + (cx as f32 + rng.random::<f32>()) / columns as f32;
         let py = y as f32 + (cy as f32 + rng.random::<f32>()) / rows as f32;
         let ray = camera.ray(px, py, w, h);
-        let seen = luminance_along(scene, mesh, &ray, settings.max_depth, true, DirectLight::Sampled, rng);
+        let seen = luminance_along(scene, mesh, &ray, settings.max_depth, true, shading, rng);
         sum.add_weighted(seen, [1.0; 3]);
     }
     let mut light = Luminance::default();

@@ -101,13 +101,22 @@ impl Interaction {
     }
 }
 
-/// How a diffuse or glossy hit finds its direct light.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// How a diffuse or glossy hit finds its light.
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) enum DirectLight {
-    /// From the mesh, `ρ E_d / π`: the illumination map (preview, sensor gathers).
+    /// Direct and indirect from the mesh, `ρ (E_d + E_i) / π`: the illumination map
+    /// (preview, sensor gathers).
     FromMesh,
-    /// Recomputed with shadow rays: the final pass.
+    /// Direct recomputed with shadow rays, indirect from the mesh: the final pass.
     Sampled,
+    /// Direct with shadow rays, indirect by a final gather of `rays` rays into the mesh
+    /// (see [`gathered_indirect`]), hits nearer than `near` metres shaded one bounce further.
+    Gathered {
+        /// Gather rays per hit.
+        rays: u32,
+        /// Distance (m) within which a gather ray's hit is shaded as [`DirectLight::Sampled`].
+        near: f32,
+    },
 }
 
 /// The luminance along `ray`: emission (when `emission` is set; always after a specular
@@ -125,6 +134,19 @@ pub(crate) fn luminance_along(
     rng: &mut impl Rng,
 ) -> Luminance {
     let Some(it) = Interaction::find(scene, ray) else { return Luminance::default() };
+    shade(scene, mesh, &it, depth, emission, direct, rng)
+}
+
+/// [`luminance_along`] from the hit `it` on.
+fn shade(
+    scene: &Scene,
+    mesh: &LightingMesh,
+    it: &Interaction,
+    depth: u32,
+    emission: bool,
+    direct: DirectLight,
+    rng: &mut impl Rng,
+) -> Luminance {
     let mut out = Luminance::default();
     if emission {
         out.direct = it.emission;
@@ -139,8 +161,8 @@ pub(crate) fn luminance_along(
         return out;
     }
     match direct {
-        DirectLight::Sampled => {
-            let d = direct_luminance(scene, &it, rng);
+        DirectLight::Sampled | DirectLight::Gathered { .. } => {
+            let d = direct_luminance(scene, it, rng);
             for k in 0..3 {
                 out.direct[k] += d[k];
             }
@@ -149,26 +171,71 @@ pub(crate) fn luminance_along(
         DirectLight::FromMesh if !it.front => return out,
         DirectLight::FromMesh => {}
     }
-    if it.front {
-        let rho = it.material.diffuse_reflectance();
-        let e = mesh.illuminance_at(it.hit.triangle, it.hit.barycentrics);
-        for k in 0..3 {
-            if direct == DirectLight::FromMesh {
-                out.direct[k] += rho[k] * e.direct[k] / PI;
+    let rho = it.material.diffuse_reflectance();
+    match direct {
+        DirectLight::Gathered { rays, near } => {
+            let e = gathered_indirect(scene, mesh, it, rays, near, rng);
+            for k in 0..3 {
+                out.indirect[k] += rho[k] * e[k] / PI;
             }
-            out.indirect[k] += rho[k] * e.indirect[k] / PI;
         }
+        _ if it.front => {
+            let e = mesh.illuminance_at(it.hit.triangle, it.hit.barycentrics);
+            for k in 0..3 {
+                if direct == DirectLight::FromMesh {
+                    out.direct[k] += rho[k] * e.direct[k] / PI;
+                }
+                out.indirect[k] += rho[k] * e.indirect[k] / PI;
+            }
+        }
+        _ => {}
     }
     if depth > 0
         && let Some((d, w)) = it.sample_glossy([rng.random(), rng.random(), rng.random()])
     {
         let ray = it.spawn(scene, d);
-        let seen = luminance_along(scene, mesh, &ray, depth - 1, direct == DirectLight::FromMesh, direct, rng).total();
+        // A glossy ray's own hit reads the mesh: one gather per camera sample is enough.
+        let onward = if matches!(direct, DirectLight::Gathered { .. }) { DirectLight::Sampled } else { direct };
+        let seen = luminance_along(scene, mesh, &ray, depth - 1, direct == DirectLight::FromMesh, onward, rng).total();
         for k in 0..3 {
             out.indirect[k] += w[k] * seen[k];
         }
     }
     out
+}
+
+/// The final gather (Jensen 1996, "Global illumination using photon maps"; Christensen,
+/// "Faster photon map global illumination", 1999; the "one bounce of gather rays into the
+/// solution" that Radiance's ambient calculation also makes): the indirect illuminance at
+/// a hit, `E_i = ∫ L(ω) cos θ dω ≈ π · mean L` over `rays` cosine-weighted rays, `L` the
+/// mesh's outgoing luminance where each ray lands, emitters left out (light sampling has
+/// counted them) and mirrors followed. The mesh's bias (blur at concave edges and contacts,
+/// where its filter reaches across) is seen only through a second bounce and averaged over
+/// the hemisphere. Rays landing nearer than `near`, where that bias would still show, are
+/// shaded one bounce further: their hit's direct light by shadow rays, its indirect light
+/// from the mesh.
+fn gathered_indirect(
+    scene: &Scene,
+    mesh: &LightingMesh,
+    it: &Interaction,
+    rays: u32,
+    near: f32,
+    rng: &mut impl Rng,
+) -> Rgb {
+    let mut sum = [0.0f32; 3];
+    for _ in 0..rays {
+        let d = jnd_scene::sampling::cosine_hemisphere(it.normal, rng.random(), rng.random());
+        if d.dot(it.geometric) <= 0.0 {
+            continue;
+        }
+        let Some(hit) = Interaction::find(scene, &it.spawn(scene, d)) else { continue };
+        let shading = if hit.hit.distance < near { DirectLight::Sampled } else { DirectLight::FromMesh };
+        let seen = shade(scene, mesh, &hit, 4, false, shading, rng).total();
+        for k in 0..3 {
+            sum[k] += seen[k];
+        }
+    }
+    sum.map(|s| PI * s / rays.max(1) as f32)
 }
 
 /// Up to this many lights every light gets a shadow ray per sample; beyond, the sample

@@ -87,6 +87,38 @@ fn furnace_every_surface_reads_exitance_over_one_minus_rho() {
 }
 
 #[test]
+fn the_final_gather_neither_loses_nor_double_counts_light_in_a_furnace() {
+    // Every surface emits L_e = 10 cd/m² and reflects ρ = 0.5, so every surface's
+    // luminance is L_e / (1 − ρ) = 20 cd/m²; a camera inside sees 20 everywhere. The
+    // emission is seen directly, the first reflection comes from light sampling, the rest
+    // from the gather (its near hits one bounce further).
+    let scene = cube(0.5, 10.0, Vec::new());
+    let (_, mesh) = solve(&scene, 0.2, 2_000_000, Some(smooth_filter(0.01, 1.0, 0.2)));
+    let forward = Vec3::new(-0.5, 0.1, -1.0).normalize();
+    let camera = jnd_scene::Camera {
+        name: "inside".into(),
+        position: Vec3::new(0.3, -0.2, 0.9),
+        forward,
+        up: (Vec3::Y - forward.y * forward).normalize(),
+        vertical_fov: 1.2,
+        aspect_ratio: None,
+    };
+    for rays in [0, 4] {
+        let settings = jnd_lighting::RenderSettings {
+            width: 24,
+            height: 24,
+            samples_per_pixel: 16,
+            seed: 3,
+            max_depth: 4,
+            final_gather_rays: rays,
+        };
+        let image = jnd_lighting::render(&scene, &mesh, &camera, &settings).beauty.luminance();
+        let mean = image.pixels().iter().sum::<f32>() / image.pixels().len() as f32;
+        assert!((mean / 20.0 - 1.0).abs() < 0.01, "{rays} gather rays: mean {mean} cd/m², expected 20");
+    }
+}
+
+#[test]
 fn analytic_cube_direct_is_inverse_square_and_the_mean_balances_energy() {
     let scene = bundled("analytic-cube.gltf");
     let intensity = 100.0f32;
@@ -211,7 +243,14 @@ fn a_pixel_traced_alone_has_the_bits_it_has_in_the_whole_image() {
     let scene = bundled("cornell-box.gltf");
     let (_, mesh) = solve(&scene, 0.1, 20_000, None);
     let camera = scene.camera(None).unwrap();
-    let settings = jnd_lighting::RenderSettings { width: 40, height: 30, samples_per_pixel: 4, seed: 5, max_depth: 4 };
+    let settings = jnd_lighting::RenderSettings {
+        width: 40,
+        height: 30,
+        samples_per_pixel: 4,
+        seed: 5,
+        max_depth: 4,
+        final_gather_rays: 0,
+    };
     let whole = jnd_lighting::render(&scene, &mesh, &camera, &settings);
     let picked = [0, 17, 40 * 15 + 20, 40 * 30 - 1];
     let alone = jnd_lighting::render_pixels(&scene, &mesh, &camera, &settings, &picked);
@@ -245,7 +284,14 @@ fn a_saved_solution_loads_as_the_same_mesh_and_renders_the_same_bits() {
     assert_eq!(loaded.vertices(), mesh.vertices());
     assert_eq!(loaded.illuminance(), mesh.illuminance());
     let camera = scene.camera(None).unwrap();
-    let settings = jnd_lighting::RenderSettings { width: 24, height: 24, samples_per_pixel: 2, seed: 1, max_depth: 4 };
+    let settings = jnd_lighting::RenderSettings {
+        width: 24,
+        height: 24,
+        samples_per_pixel: 2,
+        seed: 1,
+        max_depth: 4,
+        final_gather_rays: 0,
+    };
     let (a, b) = (
         jnd_lighting::render(&scene, &mesh, &camera, &settings),
         jnd_lighting::render(&scene, &loaded, &camera, &settings),

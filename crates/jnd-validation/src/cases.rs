@@ -10,8 +10,8 @@ use jnd_image::luminance;
 use jnd_lighting::density::DensityFilter;
 use jnd_lighting::sensors::direct_illuminance;
 use jnd_lighting::{
-    DeptConfig, Illuminance, LightingMesh, Method, PhotonBudget, Sensor, SensorSettings, Solver, SolverConfig,
-    read_sensors,
+    DeptConfig, Illuminance, LightingMesh, Method, PhotonBudget, Replicates, Sensor, SensorEstimate, SensorSettings,
+    Solver, SolverConfig, read_sensors,
 };
 use jnd_scene::{Light, Material, MerlBrdf, Ray, Scene, SurfaceMaterial, axis_aligned_box};
 
@@ -50,6 +50,17 @@ pub struct PointResult {
     pub computed: f64,
     /// The reference value (lux).
     pub reference: f64,
+    /// The error the computation states for itself (95 % half-width, lux), where it does.
+    pub stated_error: Option<f64>,
+    /// The reference's own error (95 % half-width, lux; 0 for analytic answers).
+    pub reference_error: f64,
+}
+
+impl PointResult {
+    /// Whether the difference lies within the two stated errors, when there is one.
+    pub fn covered(&self) -> Option<bool> {
+        self.stated_error.map(|e| (self.computed - self.reference).abs() <= e + self.reference_error)
+    }
 }
 
 /// A case that ran.
@@ -247,6 +258,30 @@ pub(crate) fn solve(
     Ok(solver.into_mesh())
 }
 
+/// `jnd lux --method dept --target-error target` on a uniform mesh of element size `h`:
+/// replicate solutions until every sensor's 95 % error is within `target` of its reading,
+/// or `photons` are traced.
+fn lux_to_accuracy(
+    scene: &Scene,
+    sensors: &[Sensor],
+    h: f32,
+    filter: Option<DensityFilter>,
+    (target, photons): (f32, u64),
+    seed: u64,
+) -> Result<Vec<SensorEstimate>, ValidationError> {
+    let mesh = LightingMesh::build(scene, h);
+    let mut config = SolverConfig::for_mesh(Method::Dept, &mesh, seed);
+    if let Some(f) = filter {
+        config.dept.filter = f;
+    }
+    let mut replicates = Replicates::new(scene, &mesh, config)?;
+    let settings = SensorSettings { seed, ..SensorSettings::default() };
+    Ok(replicates.run_to_accuracy(sensors, &settings, target, |n, _| n < photons).estimates)
+}
+
+/// The relative error (95 %) the cases that state their error run to.
+const ACCURACY_TARGET: f32 = 0.005;
+
 /// A wide filter for fields known to be smooth.
 fn smooth(h: f32, max_radius: f32) -> DensityFilter {
     DensityFilter { target_relative_error: 0.01, min_radius: 1.5 * h, max_radius }
@@ -290,6 +325,8 @@ fn cube_direct(effort: &Effort) -> Result<Computed, ValidationError> {
                 x: i as f64,
                 computed: f64::from(luminance(direct_illuminance(&scene, s, 64))),
                 reference: analytic::point_source(100.0, DVec3::ZERO, s.position.as_dvec3(), s.normal.as_dvec3()),
+                stated_error: None,
+                reference_error: 0.0,
             })
             .collect(),
     ))
@@ -304,6 +341,8 @@ fn cube_energy(effort: &Effort) -> Result<Computed, ValidationError> {
         x: 0.0,
         computed: f64::from(luminance(mesh.mean_illuminance().total())),
         reference: flux / 24.0 + analytic::enclosure_mean_indirect(flux, 24.0, 0.5),
+        stated_error: None,
+        reference_error: 0.0,
     }]))
 }
 
@@ -335,6 +374,8 @@ fn furnace(effort: &Effort) -> Result<Computed, ValidationError> {
                 x: i as f64,
                 computed: total,
                 reference: expected,
+                stated_error: None,
+                reference_error: 0.0,
             })
             .collect(),
     ))
@@ -349,7 +390,6 @@ fn sphere_point(scene: &Scene, from: Vec3, d: Vec3) -> Option<Sensor> {
 
 fn sphere(effort: &Effort) -> Result<Computed, ValidationError> {
     let scene = load(effort, "sphere.gltf")?;
-    let mesh = solve(&scene, 0.1, effort.photons(8_000_000), effort.seed, Some(smooth(0.1, 0.6)))?;
     let expected = analytic::sphere_indirect(400.0 * std::f64::consts::PI, 1.0, 0.5);
     let sensors: Vec<Sensor> = (0..10)
         .filter_map(|i| {
@@ -358,15 +398,20 @@ fn sphere(effort: &Effort) -> Result<Computed, ValidationError> {
             sphere_point(&scene, Vec3::ZERO, d)
         })
         .collect();
+    let budget = (ACCURACY_TARGET, effort.photons(8_000_000));
+    let estimates = lux_to_accuracy(&scene, &sensors, 0.1, Some(smooth(0.1, 0.6)), budget, effort.seed)?;
     Ok(Computed::Points(
-        sensor_points(&scene, &mesh, &sensors, effort.seed)
-            .into_iter()
+        sensors
+            .iter()
+            .zip(estimates)
             .enumerate()
-            .map(|(i, (s, _, _, indirect))| PointResult {
+            .map(|(i, (s, e))| PointResult {
                 label: label(s.position),
                 x: i as f64,
-                computed: indirect,
+                computed: f64::from(luminance(e.reading.indirect)),
                 reference: expected,
+                stated_error: Some(f64::from(e.lux_error)),
+                reference_error: 0.0,
             })
             .collect(),
     ))
@@ -401,6 +446,8 @@ fn mirrored(
             x: f64::from(degrees),
             computed: direct + indirect,
             reference,
+            stated_error: None,
+            reference_error: 0.0,
         });
     }
     Ok(Computed::Points(points))
@@ -448,6 +495,8 @@ fn rectangle_source(_: &Effort) -> Result<Computed, ValidationError> {
                 x: f64::from(x),
                 computed: f64::from(luminance(direct_illuminance(&scene, &s, 64))),
                 reference: std::f64::consts::PI * f64::from(l) * f,
+                stated_error: None,
+                reference_error: 0.0,
             }
         })
         .collect();
@@ -514,7 +563,14 @@ fn khodulev_cube(effort: &Effort) -> Result<Computed, ValidationError> {
             .into_iter()
             .zip(reference)
             .enumerate()
-            .map(|(i, ((label, c), (_, _, r)))| PointResult { label, x: i as f64, computed: c, reference: r })
+            .map(|(i, ((label, c), (_, _, r)))| PointResult {
+                label,
+                x: i as f64,
+                computed: c,
+                reference: r,
+                stated_error: None,
+                reference_error: 0.0,
+            })
             .collect(),
     ))
 }
@@ -533,7 +589,14 @@ fn kdks(effort: &Effort) -> Result<Computed, ValidationError> {
             .into_iter()
             .zip(measured)
             .enumerate()
-            .map(|(i, ((label, a), (_, m)))| PointResult { label, x: i as f64, computed: a, reference: m })
+            .map(|(i, ((label, a), (_, m)))| PointResult {
+                label,
+                x: i as f64,
+                computed: a,
+                reference: m,
+                stated_error: None,
+                reference_error: 0.0,
+            })
             .collect(),
     ))
 }

@@ -60,6 +60,13 @@ pub fn results_table(outcomes: &[Outcome]) -> String {
     out
 }
 
+/// The share of points whose difference from the reference lies within the stated errors,
+/// among those that state one.
+pub fn coverage(points: &[crate::cases::PointResult]) -> Option<f64> {
+    let judged: Vec<bool> = points.iter().filter_map(|p| p.covered()).collect();
+    (!judged.is_empty()).then(|| judged.iter().filter(|&&c| c).count() as f64 / judged.len() as f64)
+}
+
 /// Reads the summary table back from a report.
 pub fn parse_results_table(markdown: &str) -> Vec<TableRow> {
     let percent = |s: &str| s.trim().trim_end_matches('%').trim().parse::<f64>().unwrap_or(f64::NAN);
@@ -145,18 +152,38 @@ pub fn write_report(dir: &Path, report: &Report<'_>) -> Result<PathBuf, Validati
                     plot(&dir.join(&file), |p| line_plot(p, r))?;
                     let _ = write!(md, "![{} computed vs reference]({file})\n\n", r.name);
                 }
-                md.push_str("| point | computed (lx) | reference (lx) | error |\n|---|---:|---:|---:|\n");
+                let stated = r.points.iter().any(|p| p.stated_error.is_some());
+                md.push_str(if stated {
+                    "| point | computed (lx) | stated error (95 %) | reference (lx) | its error (95 %) | error | covered |\n\
+                     |---|---:|---:|---:|---:|---:|---|\n"
+                } else {
+                    "| point | computed (lx) | reference (lx) | error |\n|---|---:|---:|---:|\n"
+                });
                 for p in &r.points {
-                    let _ = writeln!(
-                        md,
-                        "| {} | {:.3} | {:.3} | {:+.2} % |",
-                        p.label,
-                        p.computed,
-                        p.reference,
-                        100.0 * (p.computed - p.reference) / p.reference
-                    );
+                    let error = 100.0 * (p.computed - p.reference) / p.reference;
+                    let _ = match (p.stated_error, p.covered()) {
+                        (Some(e), Some(c)) => writeln!(
+                            md,
+                            "| {} | {:.3} | ±{:.3} | {:.3} | ±{:.3} | {error:+.2} % | {} |",
+                            p.label,
+                            p.computed,
+                            e,
+                            p.reference,
+                            p.reference_error,
+                            if c { "yes" } else { "no" }
+                        ),
+                        _ => writeln!(md, "| {} | {:.3} | {:.3} | {error:+.2} % |", p.label, p.computed, p.reference),
+                    };
                 }
                 md.push('\n');
+                if let Some(share) = coverage(&r.points) {
+                    let _ = write!(
+                        md,
+                        "The error the computation states for itself (95 %, `jnd lux --target-error`), with the \
+                         reference's own, covers the true difference at {:.0} % of the points.\n\n",
+                        100.0 * share
+                    );
+                }
             }
             Outcome::Skipped { name, reason } => {
                 let _ = write!(md, "### {name}\n\nSkipped: {reason}.\n\n");

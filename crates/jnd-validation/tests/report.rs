@@ -10,7 +10,14 @@ fn synthetic(name: &str, pairs: &[(f64, f64)], tolerance: Tolerance) -> Outcome 
     let points: Vec<PointResult> = pairs
         .iter()
         .enumerate()
-        .map(|(i, &(computed, reference))| PointResult { label: format!("p{i}"), x: i as f64, computed, reference })
+        .map(|(i, &(computed, reference))| PointResult {
+            label: format!("p{i}"),
+            x: i as f64,
+            computed,
+            reference,
+            stated_error: None,
+            reference_error: 0.0,
+        })
         .collect();
     let (c, r): (Vec<f64>, Vec<f64>) = pairs.iter().copied().unzip();
     Outcome::Ran(CaseResult {

@@ -36,6 +36,11 @@ pub struct Args {
     /// Camera rays per pixel, stratified.
     #[arg(long, default_value_t = 16)]
     pub spp: u32,
+    /// Final-gather rays per camera sample: indirect light gathered from the mesh one
+    /// bounce away instead of read from it where the camera looks (removes the mesh's bias
+    /// at edges and contacts from converged images; 0 reads the mesh).
+    #[arg(long, value_name = "RAYS", default_value_t = 0)]
+    pub final_gather: u32,
     /// Write the illumination-map preview (EXR) into this directory after every photon
     /// batch, named by the tracing time so far.
     #[arg(long, value_name = "DIR")]
@@ -125,7 +130,14 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
             })
         })
         .collect();
-    let settings = RenderSettings { width, height, samples_per_pixel: args.spp, seed: args.solve.seed, max_depth: 8 };
+    let settings = RenderSettings {
+        width,
+        height,
+        samples_per_pixel: args.spp,
+        seed: args.solve.seed,
+        max_depth: 8,
+        final_gather_rays: args.final_gather,
+    };
     let bar = ProgressBar::new(0).with_style(
         ProgressStyle::with_template("{spinner} final pass [{bar:30}] {pos}/{len} tiles").map_err(|e| anyhow!(e))?,
     );
@@ -162,6 +174,7 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
             "width": width,
             "height": height,
             "spp": args.spp,
+            "final_gather": args.final_gather,
             "seed": args.solve.seed,
             "output": args.output.display().to_string(),
             "png": args.png.as_ref().map(|p| p.display().to_string()),

@@ -218,7 +218,14 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
     let solution = args.solve.solution(&scene, &args.scene, &mut budget, |_, _| Ok(()))?;
     let lighting_seconds = started.elapsed().as_secs_f64();
 
-    let settings = RenderSettings { width, height, samples_per_pixel: args.spp, seed: args.solve.seed, max_depth: 8 };
+    let settings = RenderSettings {
+        width,
+        height,
+        samples_per_pixel: args.spp,
+        seed: args.solve.seed,
+        max_depth: 8,
+        final_gather_rays: 0,
+    };
     let tracer = FinalPass { scene: &scene, mesh: &solution.mesh, settings };
     // One adaptation for every frame (and every shard): the log-mean of the path's first
     // frame seen by the mesh preview, so shards agree without talking to each other.
