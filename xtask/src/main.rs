@@ -3,6 +3,8 @@
 //! - `scenes`: writes the bundled procedural scenes and images into `scenes/`,
 //!   deterministically (the same bytes on every run).
 //! - `validate [--quick] [--merl FILE]`: runs the validation cases and writes the report.
+//! - `mitsuba-scores DIR`: judges Mitsuba 3's Cornell-box renders in DIR once, for the
+//!   converged-image study's data.
 
 mod gltf_writer;
 mod peers;
@@ -19,7 +21,13 @@ fn main() -> Result<()> {
     match args.first().map(String::as_str) {
         Some("scenes") => scenes(&workspace_root().join("scenes")),
         Some("validate") => validate::run(&workspace_root(), &args[1..]),
-        _ => bail!("usage: cargo xtask scenes | cargo xtask validate [--quick] [--merl FILE.binary]"),
+        Some("mitsuba-scores") => {
+            let dir = args.get(1).context("usage: cargo xtask mitsuba-scores DIR")?;
+            validate::mitsuba_scores(&workspace_root(), Path::new(dir))
+        }
+        _ => bail!(
+            "usage: cargo xtask scenes | cargo xtask validate [--quick] [--merl FILE.binary] | cargo xtask mitsuba-scores DIR"
+        ),
     }
 }
 

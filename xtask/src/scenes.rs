@@ -224,8 +224,8 @@ pub fn theater(dir: &Path) -> Result<()> {
 /// light and a spot aimed at the mirror, whose reflected beam falls across the work plane.
 /// Every surface is neutral grey, so illuminance does not depend on how a program turns
 /// colour into luminance; nothing touches anything else (1 mm gaps), so no surfaces
-/// coincide. Writes `office-sensors.csv`: 47 sensors on the work plane, in the mirror's
-/// beam, on the walls and facing the mirror.
+/// coincide. Writes `office-sensors.csv`: 47 sensors on the work plane (one on the cabinet),
+/// in the mirror's beam, on the walls and facing the mirror.
 pub fn office(dir: &Path) -> Result<()> {
     let mut w = GltfWriter::default();
     let wall = w.lambertian("wall paint 0.6", [0.6; 3], None);
@@ -277,7 +277,10 @@ pub fn office(dir: &Path) -> Result<()> {
     let mut sensors = String::from("x,y,z,nx,ny,nz\n");
     for i in 0..6 {
         for j in 0..5 {
-            sensors += &format!("{},0.8,{},0,1,0\n", 0.5 + i as f32, 0.5 + j as f32);
+            let (x, z) = (0.5 + i as f32, 0.5 + j as f32);
+            // Over the cabinet the work-plane point would lie inside it: 5 cm above its top.
+            let y = if (0.2..0.7).contains(&x) && (3.6..4.6).contains(&z) { 1.25 } else { 0.8 };
+            sensors += &format!("{x},{y},{z},0,1,0\n");
         }
     }
     for z in [2.6f32, 2.9, 3.2, 3.5, 3.8] {

@@ -10,11 +10,11 @@ use anyhow::{Context, Result, bail};
 use jnd_lighting::Method;
 use jnd_validation::noise::{self, NoiseStudy};
 use jnd_validation::report::{
-    Report, convergence_section, meshing_section, modelfest_table, noise_section, results_table, stopping_section,
-    study_table, write_report,
+    Report, converged_section, convergence_section, meshing_section, modelfest_table, noise_section, results_table,
+    stopping_section, study_table, write_report,
 };
 use jnd_validation::{Effort, Outcome, all_cases, discretisation_study};
-use jnd_validation::{convergence, meshing, modelfest};
+use jnd_validation::{converged, convergence, meshing, modelfest};
 
 pub fn run(root: &Path, args: &[String]) -> Result<()> {
     let mut quick = false;
@@ -86,30 +86,27 @@ pub fn run(root: &Path, args: &[String]) -> Result<()> {
     let noise = if quick { None } else { Some(noise_study(&effort)?) };
     let convergence = if quick { Vec::new() } else { convergence_study(&effort)? };
     let meshing = if quick { Vec::new() } else { meshing_study(&effort)? };
+    let converged = if quick { None } else { Some(converged_study(&effort)?) };
     let mode = if quick { "quick" } else { "full" };
     let dir = root.join("target/validation");
     let title = format!("jnd validation report ({mode} run)");
-    let report = write_report(
-        &dir,
-        &Report {
-            title: &title,
-            outcomes: &outcomes,
-            discretisation: &study,
-            modelfest: Some(&fit),
-            aqm_modelfest: Some(&aqm_fit),
-            noise: noise.as_ref(),
-            convergence: &convergence,
-            meshing: &meshing,
-        },
-    )?;
+    let report_data = Report {
+        title: &title,
+        outcomes: &outcomes,
+        discretisation: &study,
+        modelfest: Some(&fit),
+        aqm_modelfest: Some(&aqm_fit),
+        noise: noise.as_ref(),
+        convergence: &convergence,
+        meshing: &meshing,
+        converged: converged.as_ref(),
+    };
+    let report = write_report(&dir, &report_data)?;
     println!("wrote {} in {:.0} s", report.display(), started.elapsed().as_secs_f64());
     if !quick {
         let docs = root.join("docs/validation.md");
-        std::fs::write(
-            &docs,
-            validation_doc(&outcomes, &study, &fit, &aqm_fit, noise.as_ref(), &convergence, &meshing),
-        )
-        .with_context(|| format!("writing {}", docs.display()))?;
+        std::fs::write(&docs, validation_doc(&report_data, &fit, &aqm_fit))
+            .with_context(|| format!("writing {}", docs.display()))?;
         println!("wrote {}", docs.display());
     }
     let mut failed: Vec<&str> = outcomes
@@ -128,9 +125,65 @@ pub fn run(root: &Path, args: &[String]) -> Result<()> {
     if noise.as_ref().is_some_and(|n| !n.passes()) {
         failed.push("noise");
     }
+    if converged.as_ref().is_some_and(|c| !c.passes()) {
+        failed.push("converged");
+    }
     if !failed.is_empty() {
         bail!("out of tolerance: {}", failed.join(", "));
     }
+    Ok(())
+}
+
+/// Budget doublings of jnd's converged-image curve.
+const CONVERGED_STEPS: u32 = 7;
+
+/// jnd's Cornell box against Mitsuba 3's, time to quality for both.
+fn converged_study(effort: &Effort) -> Result<converged::Study> {
+    let started = Instant::now();
+    let judge = converged::Judge::new(converged::reference()?, &crate::peers::Flip, &crate::peers::ColorVideoVdp);
+    let study = converged::study(effort, &judge, CONVERGED_STEPS)?;
+    for p in study.jnd.iter().chain([&study.mesh_only]) {
+        println!(
+            "{:<22} {:>8.2} s  FLIP {:.4}  JOD {:.3}  VDP {:5.2} %  ({})",
+            "converged", p.seconds, p.flip, p.jod, p.vdp_percent, p.label
+        );
+    }
+    println!(
+        "{:<22} {:>4}  speed-up to JOD {} over Mitsuba 3: {}  ({:.1} s)",
+        "converged",
+        if study.passes() { "pass" } else { "FAIL" },
+        converged::QUALITY_JOD,
+        study.speedup().map_or("–".to_owned(), |s| format!("{s:.1}×")),
+        started.elapsed().as_secs_f64()
+    );
+    Ok(study)
+}
+
+/// Judges Mitsuba 3's renders at 1 … 1024 spp (`mitsuba-spp-N.exr` and `mitsuba-times.csv`,
+/// `spp,seconds`, in `dir`) against the reference once, into `data/mitsuba-cornell.csv`.
+pub fn mitsuba_scores(root: &Path, dir: &Path) -> Result<()> {
+    let judge = converged::Judge::new(converged::reference()?, &crate::peers::Flip, &crate::peers::ColorVideoVdp);
+    let times = std::fs::read_to_string(dir.join("mitsuba-times.csv"))
+        .with_context(|| format!("reading {}", dir.join("mitsuba-times.csv").display()))?;
+    let mut out = String::from(
+        "# Mitsuba 3 (scalar_rgb, path, multijitter, box filter) on the bundled Cornell box, 256 x 256, at 1 ... 1024 spp:\n\
+         # its render time on the jnd development machine (2 cores) and its images judged against the 4096-spp\n\
+         # reference as jnd's validation judges its own (Tumblin-Rushmeier with the reference's adaptation, FLIP mean,\n\
+         # ColorVideoVDP JOD, jnd's VDP percent of pixels above 1 JND). Written by `cargo xtask mitsuba-scores`.\n\
+         spp,seconds,flip,jod,vdp_percent\n",
+    );
+    for line in times.lines().skip(1).filter(|l| !l.trim().is_empty() && !l.starts_with('#')) {
+        let (spp, seconds) = line.split_once(',').context("mitsuba-times.csv: expected `spp,seconds`")?;
+        let seconds: f64 = seconds.trim().parse().context("mitsuba-times.csv: seconds")?;
+        let exr = dir.join(format!("mitsuba-spp-{}.exr", spp.trim()));
+        let image = jnd_image::read_exr_layer(&exr, None, &jnd_image::ReadLimits::default())?.pixels.to_gray();
+        let p = judge.point(format!("{spp} spp"), seconds, &image)?;
+        println!("{spp:>5} spp  {seconds:8.2} s  FLIP {:.4}  JOD {:.3}  VDP {:.2} %", p.flip, p.jod, p.vdp_percent);
+        writeln!(out, "{},{seconds},{:.6},{:.6},{:.4}", spp.trim(), p.flip, p.jod, p.vdp_percent)?;
+    }
+    let path = root.join("crates/jnd-validation/data/mitsuba-cornell.csv");
+    jnd_image::write_bytes_atomically(&path, out.as_bytes())?;
+    println!("wrote {}", path.display());
     Ok(())
 }
 
@@ -198,15 +251,8 @@ fn meshing_study(effort: &Effort) -> Result<Vec<meshing::Study>> {
 }
 
 /// `docs/validation.md`: what each case checks and the latest full results.
-fn validation_doc(
-    outcomes: &[Outcome],
-    study: &[jnd_validation::StudyRow],
-    fit: &modelfest::Fit,
-    aqm_fit: &modelfest::Fit,
-    noise: Option<&NoiseStudy>,
-    convergence: &[convergence::Curve],
-    meshing: &[meshing::Study],
-) -> String {
+fn validation_doc(report: &Report<'_>, fit: &modelfest::Fit, aqm_fit: &modelfest::Fit) -> String {
+    let Report { outcomes, discretisation: study, noise, convergence, meshing, converged, .. } = *report;
     let mut md = String::from(
         "# Validation\n\n<!-- Written by `cargo xtask validate`; do not edit by hand. -->\n\n\
          Every case runs the lighting simulation as a user would (DEPT on the lighting mesh, then the sensor \
@@ -251,6 +297,9 @@ fn validation_doc(
     }
     if !meshing.is_empty() {
         let _ = write!(md, "\n## Meshing: elements each criterion needs\n\n{}", meshing_section(meshing));
+    }
+    if let Some(c) = converged {
+        let _ = write!(md, "\n## A converged image without the mesh's bias\n\n{}", converged_section(c));
     }
     md
 }

@@ -29,6 +29,7 @@ fn main() -> Result<(), jnd_validation::ValidationError> {
         noise: None,
         convergence: &[],
         meshing: std::slice::from_ref(&study),
+        converged: None,
     };
     println!("wrote {}", write_report(std::path::Path::new(&dir), &report)?.display());
     Ok(())

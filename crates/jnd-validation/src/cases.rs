@@ -224,6 +224,14 @@ pub fn all_cases() -> Vec<Case> {
             compute: khodulev_cube,
         },
         Case {
+            name: "office-radiance",
+            checks: "Total illuminance at 47 sensors of a furnished office (scenes/office.gltf): asymmetric IES downlights turned different ways, a partition casting shadows, a wall mirror reflecting a spot's beam across the work plane, a luminous ceiling panel and a point light; `jnd lux --method dept --target-error 0.005`, whose stated 95 % error is tabled.",
+            reference: "Radiance 6.0a, `rtrace -I` without the irradiance cache, independent runs averaged (data/radiance-office.csv, written by data/radiance-office/make_office_reference.py; its provenance in the file's header).",
+            tolerance: within(0.01, 0.02),
+            line: Some("sensor"),
+            compute: office_radiance,
+        },
+        Case {
             name: "kdks",
             checks: "Floor illuminance of the CUBE test with a measured BRDF on the floor, computed with the BRDF and with its averaged diffuse and specular coefficients (the KDKS approximation of Myszkowski 2002, §3.2).",
             reference: "The same simulation with the measured BRDF; CIE tolerances (10 % mean, 20 % per point).",
@@ -501,6 +509,79 @@ fn rectangle_source(_: &Effort) -> Result<Computed, ValidationError> {
         })
         .collect();
     Ok(Computed::Points(points))
+}
+
+/// A sensor and Radiance's reading there: total lux and its 95 % error.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RadianceReading {
+    /// Where and facing what.
+    pub sensor: Sensor,
+    /// Total illuminance (lux), the mean of the runs.
+    pub lux: f64,
+    /// 95 % half-width of that mean (lux).
+    pub error: f64,
+}
+
+/// The office's Radiance reference (data/radiance-office.csv): columns
+/// `x,y,z,nx,ny,nz,lux,spread_lux,…`, `spread_lux` the standard deviation across the `runs`
+/// the header's `# runs:` line gives.
+pub fn radiance_office_reference() -> Result<Vec<RadianceReading>, ValidationError> {
+    let path = Path::new("data/radiance-office.csv");
+    let bad = |line: usize, reason: String| ValidationError::Data { path: path.into(), line, reason };
+    let text = include_str!("../data/radiance-office.csv");
+    let runs: f64 = text
+        .lines()
+        .find_map(|l| l.strip_prefix("# runs:"))
+        .and_then(|r| r.trim().parse().ok())
+        .ok_or_else(|| bad(0, "no `# runs: N` line".into()))?;
+    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.starts_with('#') && !l.trim().is_empty());
+    let (_, header) = lines.next().ok_or_else(|| bad(0, "no header".into()))?;
+    let columns: Vec<&str> = header.split(',').map(str::trim).collect();
+    let column =
+        |name: &str| columns.iter().position(|c| *c == name).ok_or_else(|| bad(1, format!("no `{name}` column")));
+    let at: Vec<usize> =
+        ["x", "y", "z", "nx", "ny", "nz", "lux", "spread_lux"].into_iter().map(column).collect::<Result<_, _>>()?;
+    let mut rows = Vec::new();
+    for (i, line) in lines {
+        let fields: Vec<f64> = line
+            .split(',')
+            .map(|x| x.trim().parse::<f64>())
+            .collect::<Result<_, _>>()
+            .map_err(|_| bad(i + 1, "not numbers".into()))?;
+        let get = |k: usize| fields.get(at[k]).copied().ok_or_else(|| bad(i + 1, "too few fields".into()));
+        let v = |a: usize| -> Result<Vec3, ValidationError> {
+            Ok(Vec3::new(get(a)? as f32, get(a + 1)? as f32, get(a + 2)? as f32))
+        };
+        let sensor = Sensor { position: v(0)?, normal: v(3)?.normalize() };
+        // Student's t for the runs' degrees of freedom is near 2 for the 8 or more runs used.
+        let error = 2.0 * get(7)? / runs.sqrt();
+        rows.push(RadianceReading { sensor, lux: get(6)?, error });
+    }
+    Ok(rows)
+}
+
+fn office_radiance(effort: &Effort) -> Result<Computed, ValidationError> {
+    let scene = load(effort, "office.gltf")?;
+    let reference = radiance_office_reference()?;
+    let sensors: Vec<Sensor> = reference.iter().map(|r| r.sensor).collect();
+    let h = LightingMesh::default_element_size(&scene);
+    let budget = (ACCURACY_TARGET, effort.photons(400_000_000));
+    let estimates = lux_to_accuracy(&scene, &sensors, h, None, budget, effort.seed)?;
+    Ok(Computed::Points(
+        reference
+            .iter()
+            .zip(estimates)
+            .enumerate()
+            .map(|(i, (r, e))| PointResult {
+                label: label(r.sensor.position),
+                x: i as f64,
+                computed: f64::from(e.reading.lux()),
+                reference: r.lux,
+                stated_error: Some(f64::from(e.lux_error)),
+                reference_error: r.error,
+            })
+            .collect(),
+    ))
 }
 
 /// The CUBE test's reference points: face-local (u, v) and total lux.

@@ -3,6 +3,7 @@
 
 pub mod analytic;
 pub mod cases;
+pub mod converged;
 pub mod convergence;
 mod error;
 pub mod meshing;

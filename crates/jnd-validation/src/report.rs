@@ -125,6 +125,8 @@ pub struct Report<'a> {
     pub convergence: &'a [crate::convergence::Curve],
     /// The meshing study, per scene.
     pub meshing: &'a [crate::meshing::Study],
+    /// The converged image against Mitsuba 3's.
+    pub converged: Option<&'a crate::converged::Study>,
 }
 
 /// Writes `report.md` and its plots into `dir` (created if missing); returns the report's path.
@@ -132,8 +134,17 @@ pub struct Report<'a> {
 /// # Errors
 /// When a file cannot be written or a plot drawn.
 pub fn write_report(dir: &Path, report: &Report<'_>) -> Result<PathBuf, ValidationError> {
-    let Report { title, outcomes, discretisation: study, modelfest, aqm_modelfest, noise, convergence, meshing } =
-        *report;
+    let Report {
+        title,
+        outcomes,
+        discretisation: study,
+        modelfest,
+        aqm_modelfest,
+        noise,
+        convergence,
+        meshing,
+        converged,
+    } = *report;
     std::fs::create_dir_all(dir).map_err(|source| ValidationError::Write { path: dir.into(), source })?;
     let mut md = format!("# {title}\n\n## Summary\n\n{}\n", results_table(outcomes));
     let all_errors: Vec<f64> = outcomes
@@ -269,9 +280,85 @@ The AQM with every pattern still (the eye's \
             );
         }
     }
+    if let Some(c) = converged {
+        plot(&dir.join("converged.svg"), |p| converged_plot(p, c))?;
+        md.push_str("## A converged image without the mesh's bias\n\n");
+        md.push_str(&converged_section(c));
+        md.push_str("![JOD against time, jnd and Mitsuba 3](converged.svg)\n\n");
+    }
     let path = dir.join("report.md");
     jnd_image::write_bytes_atomically(&path, md.as_bytes())?;
     Ok(path)
+}
+
+/// The converged-image study in Markdown: both curves, the targets and the verdict.
+pub fn converged_section(c: &crate::converged::Study) -> String {
+    use crate::converged::{MIN_SPEEDUP, QUALITY_JOD, Study, TARGET_FLIP, TARGET_JOD};
+    let mut md = format!(
+        "The Cornell box, {0}² pixels, against Mitsuba 3's path-traced 4096 spp (scalar_rgb, multijitter, the glTF's \
+         camera pixel for pixel), every image as displayed (Tumblin–Rushmeier, the reference's adaptation) at the \
+         image's default viewing. jnd: DEPT and a final gather of {1} rays per sample, photons and samples doubling; \
+         its time is lighting plus final pass. Mitsuba: its render time at each spp on the same machine.\n\n\
+         | renderer | budget | seconds | FLIP (mean) | JOD | VDP % > 1 JND |\n|---|---|---:|---:|---:|---:|\n",
+        crate::converged::IMAGE_SIZE,
+        crate::converged::GATHER_RAYS
+    );
+    let mut row = |who: &str, p: &crate::converged::Point| {
+        let _ = writeln!(
+            md,
+            "| {who} | {} | {:.2} | {:.4} | {:.3} | {:.2} |",
+            p.label, p.seconds, p.flip, p.jod, p.vdp_percent
+        );
+    };
+    for p in &c.jnd {
+        row("jnd", p);
+    }
+    row("jnd, mesh only", &c.mesh_only);
+    for p in &c.mitsuba {
+        row("Mitsuba 3", p);
+    }
+    let time = |t: Option<f64>| t.map_or("never".to_owned(), |t| format!("{t:.2} s"));
+    let converged = c.converged();
+    let _ = write!(
+        md,
+        "\nAt convergence jnd has FLIP {} (target ≤ {TARGET_FLIP}) and JOD {} (target ≥ {TARGET_JOD}); without the \
+         gather, FLIP {:.4} and JOD {:.3}. Time to JOD ≥ {QUALITY_JOD}: jnd {}, Mitsuba {}; ratio {} (target ≥ \
+         {MIN_SPEEDUP}). **{}**\n\n",
+        converged.map_or("–".to_owned(), |p| format!("{:.4}", p.flip)),
+        converged.map_or("–".to_owned(), |p| format!("{:.3}", p.jod)),
+        c.mesh_only.flip,
+        c.mesh_only.jod,
+        time(Study::time_to(&c.jnd, QUALITY_JOD)),
+        time(Study::time_to(&c.mitsuba, QUALITY_JOD)),
+        c.speedup().map_or("–".to_owned(), |s| format!("{s:.1}×")),
+        if c.passes() { "pass" } else { "FAIL" }
+    );
+    md
+}
+
+fn converged_plot(path: &Path, c: &crate::converged::Study) -> PlotResult {
+    let root = SVGBackend::new(path, (720, 420)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let all = c.jnd.iter().chain(&c.mitsuba);
+    let (t0, t1) = all.clone().fold((f64::INFINITY, 0.0f64), |(a, b), p| (a.min(p.seconds), b.max(p.seconds)));
+    let j0 = all.fold(10.0f64, |m, p| m.min(p.jod)).min(9.5);
+    let mut chart = ChartBuilder::on(&root)
+        .caption("Cornell box: quality against time", ("sans-serif", 16))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(48)
+        .build_cartesian_2d((0.7 * t0.max(1e-3)..1.3 * t1.max(1e-3)).log_scale(), j0..10.0)?;
+    chart.configure_mesh().x_desc("seconds").y_desc("ColorVideoVDP JOD").draw()?;
+    for (name, points, colour) in [("jnd", &c.jnd, BLUE), ("Mitsuba 3", &c.mitsuba, RED)] {
+        let xy: Vec<(f64, f64)> = points.iter().map(|p| (p.seconds, p.jod)).collect();
+        chart
+            .draw_series(LineSeries::new(xy.clone(), colour.stroke_width(2)))?
+            .label(name)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour));
+        chart.draw_series(xy.into_iter().map(|p| Circle::new(p, 3, colour.filled())))?;
+    }
+    chart.configure_series_labels().background_style(WHITE).border_style(BLACK).draw()?;
+    Ok(root.present()?)
 }
 
 /// The convergence study in Markdown: what it measures and each method's times to 5 % and

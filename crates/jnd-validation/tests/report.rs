@@ -61,6 +61,7 @@ fn the_report_tables_read_back_as_written() {
             noise: None,
             convergence: &[],
             meshing: &[],
+            converged: None,
         },
     )
     .unwrap();

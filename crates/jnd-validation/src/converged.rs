@@ -1,0 +1,213 @@
+//! A converged image without the mesh's bias: the bundled Cornell box rendered by jnd
+//! against an independent path-traced reference, and both renderers' time to quality.
+//!
+//! The reference is Mitsuba 3's (`scalar_rgb`, path tracer without a depth limit,
+//! multijitter sampler, box filter, 4096 spp, 256 × 256, the glTF's own camera matched pixel
+//! for pixel; `data/cornell-mitsuba-4096.exr`, written by
+//! `data/cornell-mitsuba/make_cornell_reference.py`). jnd renders with DEPT and a final
+//! gather, its photons and samples doubling together; every image is shown through the
+//! Tumblin–Rushmeier operator with the reference's adaptation and judged against the
+//! reference by FLIP, ColorVideoVDP and jnd's VDP, at the image's default viewing. Mitsuba's
+//! own curve, at 1 … 1024 spp timed on the same machine, was judged the same way once
+//! (`data/mitsuba-cornell.csv`, by `cargo xtask mitsuba-scores`).
+//!
+//! The targets: at jnd's longest budget FLIP ≤ [`TARGET_FLIP`] and JOD ≥ [`TARGET_JOD`], and
+//! JOD ≥ [`QUALITY_JOD`] reached at least [`MIN_SPEEDUP`] times sooner than Mitsuba.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use jnd_hvs::{Vdp, VdpConfig, ViewingConditions};
+use jnd_image::{GrayImage, ReadLimits, TumblinRushmeier, displayed_luminance, read_exr_layer};
+use jnd_lighting::{LightingMesh, Method, PhotonBudget, RenderSettings, Solver, SolverConfig, render};
+
+use crate::cases::{Effort, load};
+use crate::error::ValidationError;
+use crate::noise::PeerMetric;
+
+/// FLIP's mean at convergence must not exceed this.
+pub const TARGET_FLIP: f64 = 0.025;
+/// ColorVideoVDP's JOD at convergence must reach this.
+pub const TARGET_JOD: f64 = 9.9;
+/// The quality whose time is compared with Mitsuba's.
+pub const QUALITY_JOD: f64 = 9.8;
+/// jnd must reach [`QUALITY_JOD`] at least this many times sooner than Mitsuba.
+pub const MIN_SPEEDUP: f64 = 3.0;
+/// The side of the images (pixels).
+pub const IMAGE_SIZE: usize = 256;
+/// Final-gather rays per camera sample.
+pub const GATHER_RAYS: u32 = 2;
+
+/// One image judged against the reference.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Point {
+    /// What made it (photons, spp, gather).
+    pub label: String,
+    /// Wall-clock time to make it (s): lighting and final pass, or Mitsuba's render.
+    pub seconds: f64,
+    /// FLIP's mean.
+    pub flip: f64,
+    /// ColorVideoVDP's JOD.
+    pub jod: f64,
+    /// Percent of pixels jnd's VDP finds above one JND.
+    pub vdp_percent: f64,
+}
+
+/// The study.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Study {
+    /// jnd's curve, budgets doubling.
+    pub jnd: Vec<Point>,
+    /// jnd's longest budget without the final gather: the mesh's bias as it was.
+    pub mesh_only: Point,
+    /// Mitsuba's curve.
+    pub mitsuba: Vec<Point>,
+}
+
+impl Study {
+    /// The first time each curve reaches `jod`.
+    pub fn time_to(points: &[Point], jod: f64) -> Option<f64> {
+        points.iter().filter(|p| p.jod >= jod).map(|p| p.seconds).reduce(f64::min)
+    }
+
+    /// jnd's converged point: its longest budget.
+    pub fn converged(&self) -> Option<&Point> {
+        self.jnd.last()
+    }
+
+    /// Mitsuba's time to [`QUALITY_JOD`] over jnd's.
+    pub fn speedup(&self) -> Option<f64> {
+        Some(Self::time_to(&self.mitsuba, QUALITY_JOD)? / Self::time_to(&self.jnd, QUALITY_JOD)?)
+    }
+
+    /// Whether every target holds.
+    pub fn passes(&self) -> bool {
+        self.converged().is_some_and(|p| p.flip <= TARGET_FLIP && p.jod >= TARGET_JOD)
+            && self.speedup().is_some_and(|s| s >= MIN_SPEEDUP)
+    }
+}
+
+fn data(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("data").join(name)
+}
+
+/// The reference's luminance (cd/m²).
+pub fn reference() -> Result<GrayImage, ValidationError> {
+    let path = data("cornell-mitsuba-4096.exr");
+    Ok(read_exr_layer(&path, None, &ReadLimits::default())?.pixels.to_gray())
+}
+
+/// Judges `image` (scene luminance) against `reference` as displayed.
+pub struct Judge<'a> {
+    reference: GrayImage,
+    peers: [&'a dyn PeerMetric; 2],
+    vdp: Vdp,
+    ppd: f64,
+}
+
+impl std::fmt::Debug for Judge<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Judge")
+            .field("peers", &self.peers.map(|p| p.name()))
+            .field("pixels_per_degree", &self.ppd)
+            .finish_non_exhaustive()
+    }
+}
+
+impl<'a> Judge<'a> {
+    /// A judge with FLIP's and ColorVideoVDP's [`PeerMetric`]s (in that order; the second
+    /// scoring 10 − JOD).
+    pub fn new(reference: GrayImage, flip: &'a dyn PeerMetric, cvvdp: &'a dyn PeerMetric) -> Self {
+        let (w, h) = (reference.width(), reference.height());
+        let ppd = ViewingConditions::default().pixels_per_degree(w, h);
+        Self { reference, peers: [flip, cvvdp], vdp: Vdp::new(VdpConfig::default()), ppd }
+    }
+
+    /// The point for `image`, made in `seconds`.
+    pub fn point(&self, label: String, seconds: f64, image: &GrayImage) -> Result<Point, ValidationError> {
+        let (r, t) = displayed_luminance(&TumblinRushmeier::default(), &self.reference, image);
+        let score = |k: usize| {
+            self.peers[k]
+                .score(&r, &t, self.ppd)
+                .map_err(|reason| ValidationError::Peer { peer: self.peers[k].name().into(), reason })
+        };
+        let vdp = self.vdp.compare(&r, &t)?;
+        Ok(Point {
+            label,
+            seconds,
+            flip: score(0)?,
+            jod: 10.0 - score(1)?,
+            vdp_percent: vdp.summary.percent_above_threshold,
+        })
+    }
+}
+
+/// Mitsuba's curve as judged once: `data/mitsuba-cornell.csv`, columns
+/// `spp,seconds,flip,jod,vdp_percent`.
+pub fn mitsuba_curve() -> Result<Vec<Point>, ValidationError> {
+    let path = data("mitsuba-cornell.csv");
+    let text = std::fs::read_to_string(&path).map_err(|e| ValidationError::Data {
+        path: path.clone(),
+        line: 0,
+        reason: format!("cannot read it: {e}"),
+    })?;
+    let bad = |line: usize, reason: &str| ValidationError::Data { path: path.clone(), line, reason: reason.into() };
+    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.starts_with('#') && !l.trim().is_empty());
+    match lines.next() {
+        Some((_, "spp,seconds,flip,jod,vdp_percent")) => {}
+        other => {
+            return Err(bad(other.map_or(0, |(i, _)| i + 1), "the header must be `spp,seconds,flip,jod,vdp_percent`"));
+        }
+    }
+    lines
+        .map(|(i, l)| {
+            let f: Vec<f64> = l
+                .split(',')
+                .map(|x| x.trim().parse())
+                .collect::<Result<_, _>>()
+                .map_err(|_| bad(i + 1, "not numbers"))?;
+            let [spp, seconds, flip, jod, vdp_percent] = f[..] else { return Err(bad(i + 1, "not five numbers")) };
+            Ok(Point { label: format!("{spp} spp"), seconds, flip, jod, vdp_percent })
+        })
+        .collect()
+}
+
+/// jnd's image of the Cornell box with `photons` and `spp`, `gather` rays per sample, and
+/// the seconds it took (lighting and final pass).
+fn jnd_image(effort: &Effort, photons: u64, spp: u32, gather: u32) -> Result<(GrayImage, f64), ValidationError> {
+    let scene = load(effort, "cornell-box.gltf")?;
+    let camera = scene.camera(None).expect("a scene always has a camera");
+    let started = Instant::now();
+    let mesh = LightingMesh::build(&scene, LightingMesh::default_element_size(&scene));
+    let config = SolverConfig::for_mesh(Method::Dept, &mesh, effort.seed);
+    let mut solver = Solver::new(&scene, mesh, config)?;
+    let Ok(_) =
+        solver.run::<std::convert::Infallible>(&mut PhotonBudget(photons), |_, _| std::ops::ControlFlow::Continue(()));
+    let mesh = solver.into_mesh();
+    let settings = RenderSettings {
+        width: IMAGE_SIZE,
+        height: IMAGE_SIZE,
+        samples_per_pixel: spp,
+        seed: effort.seed,
+        max_depth: 8,
+        final_gather_rays: gather,
+    };
+    let image = render(&scene, &mesh, &camera, &settings).beauty.luminance();
+    Ok((image, started.elapsed().as_secs_f64()))
+}
+
+/// Runs the study: jnd at budgets doubling `steps` times from 2¹⁷ photons and 4 spp, and
+/// once at the longest without the final gather.
+pub fn study(effort: &Effort, judge: &Judge<'_>, steps: u32) -> Result<Study, ValidationError> {
+    let budget = |k: u32| ((1u64 << 17) << k, 4u32 << k);
+    let mut jnd = Vec::new();
+    for k in 0..steps {
+        let (photons, spp) = budget(k);
+        let (image, seconds) = jnd_image(effort, photons, spp, GATHER_RAYS)?;
+        jnd.push(judge.point(format!("{photons} photons, {spp} spp, gather {GATHER_RAYS}"), seconds, &image)?);
+    }
+    let (photons, spp) = budget(steps.saturating_sub(1));
+    let (image, seconds) = jnd_image(effort, photons, spp, 0)?;
+    let mesh_only = judge.point(format!("{photons} photons, {spp} spp, no gather"), seconds, &image)?;
+    Ok(Study { jnd, mesh_only, mitsuba: mitsuba_curve()? })
+}
