@@ -18,7 +18,8 @@
 //! relative to its reading, or the caller's budget ends. The gather's own noise does not
 //! fall with photons (a sensor seeing a small bright patch, a lamp in a mirror, needs
 //! rays), so each reading doubles the gather rays too, up to [`MAX_GATHER_GROWTH`] times
-//! the caller's.
+//! the caller's (growing them by √2 instead took three times as long on the validation
+//! office: the gather's noise then decides).
 
 use std::time::{Duration, Instant};
 

@@ -109,6 +109,11 @@ pub(crate) enum DirectLight {
     FromMesh,
     /// Direct recomputed with shadow rays, indirect from the mesh: the final pass.
     Sampled,
+    /// At the front of a Lambertian surface, the exact direct illuminance (as at sensors:
+    /// point-like lights and their images by shadow rays, area lights by Lambert's formula
+    /// times their visible share) and the indirect from the mesh; elsewhere as
+    /// [`DirectLight::FromMesh`]: the sensors' gather.
+    Exact,
     /// Direct with shadow rays, indirect by a final gather of `rays` rays into the mesh
     /// (see [`gathered_indirect`]), hits nearer than `near` metres shaded one bounce further.
     Gathered {
@@ -147,6 +152,8 @@ fn shade(
     direct: DirectLight,
     rng: &mut impl Rng,
 ) -> Luminance {
+    let lambertian_front = it.front && matches!(it.material, jnd_scene::Material::Lambertian { .. });
+    let direct = if direct == DirectLight::Exact && !lambertian_front { DirectLight::FromMesh } else { direct };
     let mut out = Luminance::default();
     if emission {
         out.direct = it.emission;
@@ -165,6 +172,19 @@ fn shade(
             let d = direct_luminance(scene, it, rng);
             for k in 0..3 {
                 out.direct[k] += d[k];
+            }
+        }
+        DirectLight::Exact => {
+            let (e, _) = crate::sensors::direct_illuminance_refined(
+                scene,
+                it.hit.point,
+                it.geometric,
+                EXACT_RAYS.0,
+                EXACT_RAYS.1,
+            );
+            let rho = it.material.diffuse_reflectance();
+            for k in 0..3 {
+                out.direct[k] += rho[k] * e[k] / PI;
             }
         }
         // The mesh knows nothing of a surface's back.
@@ -237,6 +257,10 @@ fn gathered_indirect(
     }
     sum.map(|s| PI * s / rays.max(1) as f32)
 }
+
+/// Shadow rays per area light at a gather hit in [`DirectLight::Exact`], and where it is
+/// partly hidden.
+const EXACT_RAYS: (u32, u32) = (4, 16);
 
 /// Up to this many lights every light gets a shadow ray per sample; beyond, the sample
 /// picks this many of them.

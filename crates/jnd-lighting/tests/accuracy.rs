@@ -31,8 +31,10 @@ fn the_stated_error_covers_the_true_error_in_a_diffuse_sphere() {
     assert!(run.reached, "1 % was reached within the budget: {:?}", run.estimates);
     for (s, e) in sensors.iter().zip(&run.estimates) {
         let indirect = jnd_image::luminance(e.reading.indirect);
-        // Facets sit up to 5 · 10⁻⁴ R inside the sphere: about 0.1 % of illuminance.
-        let bias = 0.001 * 100.0;
+        // Facets sit up to 5 · 10⁻⁴ R inside the sphere: their direct light is up to 0.1 %
+        // higher than on the sphere and their area 0.1 % smaller, so the faceted enclosure's
+        // indirect light lies up to about 0.25 % above the sphere's.
+        let bias = 0.0025 * 100.0;
         assert!(e.lux_error <= target * e.reading.lux(), "{:?}: the target holds", s.position);
         assert!(
             (indirect - 100.0).abs() <= e.lux_error + bias,
