@@ -321,7 +321,7 @@ pub fn converged_section(c: &crate::converged::Study) -> String {
     let converged = c.converged();
     let _ = write!(
         md,
-        "\nAt convergence jnd has FLIP {} (target ≤ {TARGET_FLIP}) and JOD {} (target ≥ {TARGET_JOD}); without the \
+        "\nAt its longest budget jnd has FLIP {} (target at convergence ≤ {TARGET_FLIP}) and JOD {} (target ≥ {TARGET_JOD}); without the \
          gather, FLIP {:.4} and JOD {:.3}. Time to JOD ≥ {QUALITY_JOD}: jnd {}, Mitsuba {}; ratio {} (target ≥ \
          {MIN_SPEEDUP}). **{}**\n\n",
         converged.map_or("–".to_owned(), |p| format!("{:.4}", p.flip)),
