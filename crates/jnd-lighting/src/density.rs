@@ -98,7 +98,7 @@ impl Neighbourhoods {
             .par_iter()
             .map(|v| {
                 let [x, y, z] = cell_of(v.position, radius);
-                let mut found = Vec::new();
+                let mut found = Vec::with_capacity(64);
                 for dx in -1..=1 {
                     for dy in -1..=1 {
                         for dz in -1..=1 {
@@ -112,7 +112,9 @@ impl Neighbourhoods {
                         }
                     }
                 }
-                found.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
+                // Distinct ids make the order total: an unstable sort gives the same order.
+                found.sort_unstable_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
+                found.shrink_to_fit();
                 found
             })
             .collect();
