@@ -7,7 +7,7 @@
 //! its own rays, give readings `x_r`; the estimate is their mean `x̄` and its 95 % error
 //! `t_{0.975, R−1} s / √R` (s the readings' standard deviation, t Student's quantile). The
 //! replicates run side by side, so they cost what one solution with all their photons
-//! costs; each one's density-estimation filter is asked for `√R` times the single run's
+//! costs (they share the density filter's neighbourhood table); each one's density-estimation filter is asked for `√R` times the single run's
 //! relative error, so that its support, and with it the filter's blur, stays what one run
 //! with all the photons would have. The stated error covers noise only: the mesh's
 //! discretisation and the filter's blur are biases that no replication sees (the
@@ -21,11 +21,13 @@
 //! the caller's (growing them by √2 instead took three times as long on the validation
 //! office: the gather's noise then decides).
 
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use jnd_scene::Scene;
 
 use crate::LightingError;
+use crate::density::Neighbourhoods;
 use crate::mesh::LightingMesh;
 use crate::sensors::{Reading, Sensor, SensorSettings, direct_illuminance, gathered_indirect};
 use crate::solver::{Solver, SolverConfig};
@@ -81,12 +83,13 @@ impl<'s> Replicates<'s> {
     /// As [`Solver::new`].
     pub fn new(scene: &'s Scene, mesh: &LightingMesh, config: SolverConfig) -> Result<Self, LightingError> {
         let scale = (REPLICATES as f32).sqrt();
+        let neighbourhoods = Arc::new(Neighbourhoods::new(mesh, config.dept.filter.max_radius));
         let solvers = (0..REPLICATES)
             .map(|r| {
                 let mut c = config;
                 c.dept.seed = replicate_seed(config.dept.seed, r);
                 c.dept.filter.target_relative_error = config.dept.filter.target_relative_error * scale;
-                Solver::new(scene, mesh.clone(), c)
+                Solver::sharing(scene, mesh.clone(), c, &neighbourhoods)
             })
             .collect::<Result<Vec<_>, _>>()?;
         Ok(Self { scene, solvers })

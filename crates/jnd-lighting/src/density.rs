@@ -90,6 +90,16 @@ impl Neighbourhoods {
         n
     }
 
+    /// The radius neighbours are found within (m).
+    pub fn radius(&self) -> f32 {
+        self.radius
+    }
+
+    /// Whether every vertex of `mesh` has its neighbours.
+    pub fn covers(&self, mesh: &LightingMesh) -> bool {
+        self.near.len() >= mesh.vertices().len()
+    }
+
     /// Finds the neighbours of the vertices `mesh` has beyond those already known.
     pub fn extend(&mut self, mesh: &LightingMesh) {
         let (radius, grid) = (self.radius, &self.grid);

@@ -23,6 +23,8 @@
 //! result does not depend on the number of threads; it depends on time only through how
 //! many batches a time budget allows.
 
+use std::sync::Arc;
+
 use glam::Vec3;
 use jnd_image::{Rgb, luminance};
 use jnd_scene::{Light, Material, Photon, Ray, Scene};
@@ -238,7 +240,8 @@ pub struct Dept<'s> {
     config: DeptConfig,
     writes: Components,
     emitters: Emitters,
-    neighbourhoods: Neighbourhoods,
+    /// Shared by replicates of one mesh until refinement makes this one's its own.
+    neighbourhoods: Arc<Neighbourhoods>,
     direct: Accumulator,
     indirect: Accumulator,
     batches: u64,
@@ -252,8 +255,21 @@ impl<'s> Dept<'s> {
     /// # Errors
     /// [`LightingError::NoLights`] when no light in the scene emits.
     pub fn new(scene: &'s Scene, mesh: &LightingMesh, config: DeptConfig) -> Result<Self, LightingError> {
+        Self::sharing(scene, mesh, config, Arc::new(Neighbourhoods::new(mesh, config.filter.max_radius)))
+    }
+
+    /// [`Dept::new`] with the filter's neighbourhoods already found (for `mesh`, within
+    /// `config.filter.max_radius`): replicates of one solution share them.
+    ///
+    /// # Errors
+    /// [`LightingError::NoLights`] when no light in the scene emits.
+    pub fn sharing(
+        scene: &'s Scene,
+        mesh: &LightingMesh,
+        config: DeptConfig,
+        neighbourhoods: Arc<Neighbourhoods>,
+    ) -> Result<Self, LightingError> {
         let emitters = Emitters::new(scene)?;
-        let neighbourhoods = Neighbourhoods::new(mesh, config.filter.max_radius);
         let elements = mesh.elements().len();
         Ok(Self {
             scene,
@@ -343,7 +359,9 @@ impl<'s> Dept<'s> {
     /// Recomputes the estimates of the components it writes from the buckets (each batch
     /// ends with it).
     pub fn update_vertices(&mut self, mesh: &mut LightingMesh) {
-        self.neighbourhoods.extend(mesh);
+        if !self.neighbourhoods.covers(mesh) {
+            Arc::make_mut(&mut self.neighbourhoods).extend(mesh);
+        }
         let filter = &self.config.filter;
         let estimate = |a: &Accumulator, batches: u64| {
             let (mean, variance) = a.mean_and_variance(batches);

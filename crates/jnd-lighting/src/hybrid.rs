@@ -104,15 +104,26 @@ impl<'s> Hybrid<'s> {
         ddl: DdlConfig,
         config: HybridConfig,
     ) -> Result<Self, LightingError> {
-        Ok(Self {
-            dept: Dept::new(scene, mesh, dept)?,
+        Ok(Self::with_dept(scene, mesh, Dept::new(scene, mesh, dept)?, ddl, config))
+    }
+
+    /// The schedule around a photon tracer made already (one sharing its neighbourhoods).
+    pub fn with_dept(
+        scene: &'s Scene,
+        mesh: &LightingMesh,
+        dept: Dept<'s>,
+        ddl: DdlConfig,
+        config: HybridConfig,
+    ) -> Self {
+        Self {
+            dept,
             ddl: Ddl::new(scene, mesh, ddl),
             config,
             phase: Phase::Pilot,
             first_ddl_pass: f64::INFINITY,
             switch_over: None,
             work: 0,
-        })
+        }
     }
 
     /// `t_d1`, DDL's estimated first pass (rays), once the pilot has run.

@@ -16,12 +16,14 @@
 //! stops it.
 
 use std::ops::ControlFlow;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use jnd_scene::Scene;
 
 use crate::LightingError;
 use crate::ddl::{Ddl, DdlConfig};
+use crate::density::Neighbourhoods;
 use crate::dept::{Dept, DeptConfig};
 use crate::hybrid::{Hybrid, HybridConfig};
 use crate::mesh::{LightingMesh, Split};
@@ -196,13 +198,28 @@ impl<'s> Solver<'s> {
     /// # Errors
     /// [`LightingError::NoLights`] when no light in the scene emits.
     pub fn new(scene: &'s Scene, mesh: LightingMesh, config: SolverConfig) -> Result<Self, LightingError> {
+        let neighbourhoods = Arc::new(Neighbourhoods::new(&mesh, config.dept.filter.max_radius));
+        Self::sharing(scene, mesh, config, &neighbourhoods)
+    }
+
+    /// [`Solver::new`] with the photon tracer's neighbourhoods already found for `mesh`
+    /// within `config.dept.filter.max_radius`: replicate solutions of one mesh share them.
+    ///
+    /// # Errors
+    /// [`LightingError::NoLights`] when no light in the scene emits.
+    pub fn sharing(
+        scene: &'s Scene,
+        mesh: LightingMesh,
+        config: SolverConfig,
+        neighbourhoods: &Arc<Neighbourhoods>,
+    ) -> Result<Self, LightingError> {
+        let dept = Dept::sharing(scene, &mesh, config.dept, Arc::clone(neighbourhoods))?;
         let methods: Vec<Box<dyn LightingMethod + 's>> = match config.method {
-            Method::Dept => vec![Box::new(Dept::new(scene, &mesh, config.dept)?)],
-            Method::DdlIdept => vec![
-                Box::new(Ddl::new(scene, &mesh, config.ddl)),
-                Box::new(Dept::new(scene, &mesh, config.dept)?.writing(Components::INDIRECT)),
-            ],
-            Method::Hybrid => vec![Box::new(Hybrid::new(scene, &mesh, config.dept, config.ddl, config.hybrid)?)],
+            Method::Dept => vec![Box::new(dept)],
+            Method::DdlIdept => {
+                vec![Box::new(Ddl::new(scene, &mesh, config.ddl)), Box::new(dept.writing(Components::INDIRECT))]
+            }
+            Method::Hybrid => vec![Box::new(Hybrid::with_dept(scene, &mesh, dept, config.ddl, config.hybrid))],
         };
         Self::with_methods(scene, mesh, methods)
     }
