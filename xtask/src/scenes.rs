@@ -75,6 +75,19 @@ fn room_shell(min: [f32; 3], max: [f32; 3], cell: f32) -> Vec<Vec<Tri>> {
     faces
 }
 
+/// The inside of the room from the origin to `size` in squares of about `cell` metres, one
+/// mesh per face, with the `[wall, floor, ceiling]` materials.
+fn room(w: &mut GltfWriter, size: [f32; 3], cell: f32, [wall, floor, ceiling]: [usize; 3]) {
+    for (k, tris) in room_shell([0.0; 3], size, cell).iter().enumerate() {
+        let (name, m) = match k {
+            2 => ("floor", floor),
+            3 => ("ceiling", ceiling),
+            _ => ("wall", wall),
+        };
+        w.mesh(&format!("{name} {k}"), tris, m);
+    }
+}
+
 /// A furnished room in the spirit of the POINT scene of Myszkowski (2002): 5 m × 3 m × 4 m, walls in
 /// 0.25 m elements, a table with four chairs, a sofa and a bookshelf with 96 books, lit
 /// by a 600 cd ceiling lamp and a 150 cd reading lamp (direct and interreflected light
@@ -129,15 +142,7 @@ fn furnished_room(w: &mut GltfWriter) {
     let floor = w.lambertian("oak floor", [0.45, 0.30, 0.18], None);
     let wood = w.lambertian("dark wood", [0.25, 0.15, 0.09], None);
     let fabric = w.lambertian("blue fabric", [0.10, 0.18, 0.40], None);
-    let shell = room_shell([0.0, 0.0, 0.0], [5.0, 3.0, 4.0], 0.25);
-    for (k, tris) in shell.iter().enumerate() {
-        let (name, m) = match k {
-            2 => ("floor", floor),
-            3 => ("ceiling", ceiling),
-            _ => ("wall", wall),
-        };
-        w.mesh(&format!("{name} {k}"), tris, m);
-    }
+    room(w, [5.0, 3.0, 4.0], 0.25, [wall, floor, ceiling]);
     let mut furniture: Vec<Tri> = block([1.8, 0.72, 1.5], [3.2, 0.76, 2.5]);
     for (x, z) in [(1.85, 1.55), (3.1, 1.55), (1.85, 2.4), (3.1, 2.4)] {
         furniture.extend(block([x, 0.0, z], [x + 0.05, 0.72, z + 0.05]));
@@ -235,15 +240,7 @@ pub fn office(dir: &Path) -> Result<()> {
     let panel = w.lambertian("partition 0.5", [0.5; 3], None);
     let mirror = w.mirror("wall mirror 0.85", 0.85);
     let luminous = w.emitter("ceiling panel 1500 cd/m2", [0.0; 3], [1.0; 3], 1500.0);
-    let shell = room_shell([0.0, 0.0, 0.0], [6.0, 3.0, 5.0], 0.5);
-    for (k, tris) in shell.iter().enumerate() {
-        let (name, m) = match k {
-            2 => ("floor", floor),
-            3 => ("ceiling", ceiling),
-            _ => ("wall", wall),
-        };
-        w.mesh(&format!("{name} {k}"), tris, m);
-    }
+    room(&mut w, [6.0, 3.0, 5.0], 0.5, [wall, floor, ceiling]);
     const GAP: f32 = 0.001;
     w.mesh("partition", &block([2.95, GAP, GAP], [3.05, 1.7, 2.6]), panel);
     let mut desks = Vec::new();
