@@ -501,6 +501,42 @@ fn lux_reads_inverse_square_direct_light_and_refuses_bad_points() {
     assert!(!dir.path().join("nowhere").exists());
 }
 
+#[test]
+fn lux_to_a_target_error_states_every_sensors_error_within_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = bundled("analytic-cube.gltf");
+    let points = dir.path().join("points.csv");
+    let out = dir.path().join("lux.csv");
+    std::fs::write(&points, "x,y,z,nx,ny,nz\n0,-1,0,0,1,0\n0.5,-1,0.5,0,1,0\n1,0.3,-0.2,-1,0,0\n").unwrap();
+    let run = |target: &str, extra: &[&str]| {
+        let mut args = vec!["lux", arg(&scene), "--points", arg(&points), "-o", arg(&out), "--target-error", target];
+        args.extend_from_slice(extra);
+        jnd(&args)
+    };
+    let o = run("0.01", &["--method", "dept"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("every sensor is within the target"), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&out).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("x,y,z,nx,ny,nz,lux,direct_lux,indirect_lux,lux_error"));
+    for line in lines {
+        let v: Vec<f32> = line.split(',').map(|f| f.parse().unwrap()).collect();
+        // The indirect light is noisy, so the error is positive, and within 1 % of the reading.
+        assert!(v[9] > 0.0 && v[9] <= 0.01 * v[6], "lux {} ± {}", v[6], v[9]);
+    }
+    std::fs::write(&out, b"keep me").unwrap();
+    for (target, extra, says) in [
+        ("0.01", &["--stop", "energy"][..], "leave out --stop"),
+        ("0.01", &["--save-lighting", "x.lighting"][..], "replicate"),
+        ("1.5", &[][..], "--target-error must lie in (0, 1)"),
+    ] {
+        let o = run(target, extra);
+        assert_eq!(o.status.code(), Some(2), "{extra:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(says), "{extra:?}: {}", stderr(&o));
+        assert_eq!(std::fs::read(&out).unwrap(), b"keep me");
+    }
+}
+
 /// A short walkthrough of the bundled scene: 13 frames of 64 × 64 on a 10 cm display,
 /// keyframes every 6.
 fn quick_walkthrough(out: &Path, extra: &[&str]) -> Output {

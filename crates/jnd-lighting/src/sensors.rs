@@ -22,11 +22,12 @@
 //! visible hemisphere, so its error is the mesh's error averaged rather than one vertex's
 //! filter noise and blur. Recomputing the direct light where the rays land keeps the mesh's
 //! blur of sharp direct light (shadow edges, a spot's reflected beam) out of the reading: on
-//! the validation office it halves the mesh's bias against Radiance (0.25 % → 0.14 % mean),
-//! at a shadow ray per light and gather ray.
+//! the validation office it halves the mesh's bias against Radiance (0.25 % → 0.12 % mean),
+//! at a shadow ray per point-like light and a few per area light, for every gather ray.
 //!
 //! Input and output are CSV (the `jnd lux` format in the README): `x,y,z,nx,ny,nz` per
-//! sensor in, the same columns plus `lux,direct_lux,indirect_lux` out (luminance `Y` of the RGB illuminance).
+//! sensor in, the same columns plus `lux,direct_lux,indirect_lux` out (luminance `Y` of the
+//! RGB illuminance), and `lux_error` when the run states its error ([`crate::accuracy`]).
 
 use std::f32::consts::PI;
 use std::fmt::Write as _;
