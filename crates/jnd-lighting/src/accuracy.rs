@@ -40,6 +40,7 @@ pub const MAX_GATHER_GROWTH: u32 = 64;
 
 /// Student's t, two-sided 95 %, for `REPLICATES − 1` degrees of freedom.
 const STUDENT_T_975: f64 = 2.364_624;
+const _: () = assert!(REPLICATES == 8, "STUDENT_T_975 is the quantile for 7 degrees of freedom");
 
 /// A sensor's reading and its error.
 #[derive(Debug, Clone, Copy, PartialEq)]
