@@ -75,6 +75,13 @@ impl MirrorPlane {
     }
 }
 
+/// Where a light is: a position, or (at infinity) the unit direction towards it.
+#[derive(Debug, Clone, Copy)]
+enum Source {
+    At(Vec3),
+    Towards(Vec3),
+}
+
 /// The planar mirrors of a scene.
 #[derive(Debug, Clone, Default)]
 pub struct PlanarMirrors {
@@ -199,20 +206,20 @@ impl PlanarMirrors {
         if self.relays == 0 {
             return;
         }
-        let (source, at_infinity) = match light {
+        let source = match light {
             Light::Point { position, .. } | Light::Spot { position, .. } | Light::Goniometric { position, .. } => {
-                (*position, false)
+                Source::At(*position)
             }
-            Light::Directional { direction, .. } => (-*direction, true),
+            Light::Directional { direction, .. } => Source::Towards(-*direction),
             Light::Area { .. } => return,
         };
         let count = self.planes.len();
         for a in 0..count {
-            self.chain(scene, p, light, source, at_infinity, &[a as u32], &mut found);
+            self.chain(scene, p, light, source, &[a as u32], &mut found);
             if self.relays >= 2 {
                 for b in 0..count {
                     if self.faces[a * count + b] {
-                        self.chain(scene, p, light, source, at_infinity, &[a as u32, b as u32], &mut found);
+                        self.chain(scene, p, light, source, &[a as u32, b as u32], &mut found);
                     }
                 }
             }
@@ -221,17 +228,19 @@ impl PlanarMirrors {
 
     /// The image of the light through `mirrors` (light's side first), if the receiver at
     /// `p` sees it through their outlines.
-    #[allow(clippy::too_many_arguments)]
     fn chain(
         &self,
         scene: &Scene,
         p: Vec3,
         light: &Light,
-        source: Vec3,
-        at_infinity: bool,
+        source: Source,
         mirrors: &[u32],
         found: &mut impl FnMut(MirrorImage),
     ) {
+        let (source, at_infinity) = match source {
+            Source::At(position) => (position, false),
+            Source::Towards(direction) => (direction, true),
+        };
         // Images along the chain: each must lie in front of the next mirror.
         let mut image = source;
         let mut images = [source; 3];
