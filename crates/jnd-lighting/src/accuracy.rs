@@ -24,7 +24,9 @@
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+use jnd_image::Rgb;
 use jnd_scene::Scene;
+use rayon::prelude::*;
 
 use crate::LightingError;
 use crate::density::Neighbourhoods;
@@ -110,14 +112,18 @@ impl<'s> Replicates<'s> {
 
     /// Every sensor's mean reading over the replicates and its 95 % error.
     pub fn read(&self, sensors: &[Sensor], settings: &SensorSettings) -> Vec<SensorEstimate> {
-        use rayon::prelude::*;
+        self.read_with_direct(sensors, settings, &direct_light(self.scene, sensors, settings))
+    }
+
+    /// [`Replicates::read`] with each sensor's direct light, which no replicate changes,
+    /// given.
+    fn read_with_direct(&self, sensors: &[Sensor], settings: &SensorSettings, direct: &[Rgb]) -> Vec<SensorEstimate> {
         let state = crate::dept::state_of(settings.seed ^ 0xbb67_ae85_84ca_a73b);
         let meshes: Vec<&LightingMesh> = self.solvers.iter().map(Solver::mesh).collect();
         sensors
             .par_iter()
             .enumerate()
             .map(|(i, s)| {
-                let direct = direct_illuminance(self.scene, s, settings.area_light_rays);
                 let indirect: Vec<[f32; 3]> = meshes
                     .iter()
                     .enumerate()
@@ -134,7 +140,7 @@ impl<'s> Replicates<'s> {
                 let y_mean = y.iter().sum::<f64>() / n;
                 let variance = y.iter().map(|v| (v - y_mean).powi(2)).sum::<f64>() / (n - 1.0);
                 SensorEstimate {
-                    reading: Reading { direct, indirect: mean },
+                    reading: Reading { direct: direct[i], indirect: mean },
                     lux_error: (STUDENT_T_975 * (variance / n).sqrt()) as f32,
                 }
             })
@@ -155,13 +161,14 @@ impl<'s> Replicates<'s> {
         let mut next_check = 0;
         let mut settings = *settings;
         let most_rays = settings.gather_rays.saturating_mul(MAX_GATHER_GROWTH);
+        let direct = direct_light(self.scene, sensors, &settings);
         loop {
             self.step();
             let photons = self.photons();
             // Judged once every replicate has traced photons: before, indirect light is absent.
             let traced = self.solvers.iter().all(|s| s.progress().photons > 0);
             if (traced && photons >= next_check) || !go_on(photons, start.elapsed()) {
-                let estimates = self.read(sensors, &settings);
+                let estimates = self.read_with_direct(sensors, &settings, &direct);
                 let reached = estimates.iter().all(|e| e.lux_error <= target * e.reading.lux());
                 if reached || !go_on(photons, start.elapsed()) || self.complete() {
                     return Accuracy { estimates, reached, photons, elapsed: start.elapsed() };
@@ -176,6 +183,11 @@ impl<'s> Replicates<'s> {
     fn complete(&self) -> bool {
         self.solvers.iter().all(|s| s.progress().complete)
     }
+}
+
+/// Every sensor's exact direct light.
+fn direct_light(scene: &Scene, sensors: &[Sensor], settings: &SensorSettings) -> Vec<Rgb> {
+    sensors.par_iter().map(|s| direct_illuminance(scene, s, settings.area_light_rays)).collect()
 }
 
 /// Replicate `r`'s seed: the run's own for the first, well-mixed others after it.

@@ -41,7 +41,7 @@ use rayon::prelude::*;
 
 use crate::LightingError;
 use crate::mesh::LightingMesh;
-use crate::shading::{DirectLight, far, luminance_along};
+use crate::shading::{DirectLight, luminance_along};
 
 /// The columns of a sensor file.
 pub const POINTS_HEADER: &str = "x,y,z,nx,ny,nz";
@@ -209,7 +209,7 @@ pub(crate) fn direct_illuminance_refined(scene: &Scene, p: Vec3, n: Vec3, rays: 
                 }
                 let blocked = cos <= 0.0
                     || match light {
-                        Light::Directional { .. } => bvh.occluded_towards(p, n, s.direction, far(scene, p)),
+                        Light::Directional { .. } => bvh.occluded_towards(p, n, s.direction, scene.distance_beyond(p)),
                         _ => bvh.occluded(p, n, s.point),
                     };
                 let mut lit = if blocked { [0.0; 3] } else { s.illuminance.map(|x| x * cos) };

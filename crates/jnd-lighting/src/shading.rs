@@ -115,7 +115,7 @@ pub(crate) enum DirectLight {
     /// [`DirectLight::FromMesh`]: the sensors' gather.
     Exact,
     /// Direct with shadow rays, indirect by a final gather of `rays` rays into the mesh
-    /// (see [`gathered_indirect`]), hits nearer than `near` metres shaded one bounce further.
+    /// (see [`final_gather`]), hits nearer than `near` metres shaded one bounce further.
     Gathered {
         /// Gather rays per hit.
         rays: u32,
@@ -194,7 +194,7 @@ fn shade(
     let rho = it.material.diffuse_reflectance();
     match direct {
         DirectLight::Gathered { rays, near } => {
-            let e = gathered_indirect(scene, mesh, it, rays, near, rng);
+            let e = final_gather(scene, mesh, it, rays, near, rng);
             for k in 0..3 {
                 out.indirect[k] += rho[k] * e[k] / PI;
             }
@@ -234,14 +234,7 @@ fn shade(
 /// the hemisphere. Rays landing nearer than `near`, where that bias would still show, are
 /// shaded one bounce further: their hit's direct light by shadow rays, its indirect light
 /// from the mesh.
-fn gathered_indirect(
-    scene: &Scene,
-    mesh: &LightingMesh,
-    it: &Interaction,
-    rays: u32,
-    near: f32,
-    rng: &mut impl Rng,
-) -> Rgb {
+fn final_gather(scene: &Scene, mesh: &LightingMesh, it: &Interaction, rays: u32, near: f32, rng: &mut impl Rng) -> Rgb {
     let mut sum = [0.0f32; 3];
     for _ in 0..rays {
         let d = jnd_scene::sampling::cosine_hemisphere(it.normal, rng.random(), rng.random());
@@ -302,7 +295,9 @@ fn direct_luminance(scene: &Scene, it: &Interaction, rng: &mut impl Rng) -> Rgb 
     }
     let visible = |target: &Target| match target {
         Target::Light(j, s) => match lights[*j] {
-            Light::Directional { .. } => !scene.bvh().occluded_towards(p, it.geometric, s.direction, far(scene, p)),
+            Light::Directional { .. } => {
+                !scene.bvh().occluded_towards(p, it.geometric, s.direction, scene.distance_beyond(p))
+            }
             _ => !scene.bvh().occluded(p, it.geometric, s.point),
         },
         Target::Image(image) => mirrors.visible(scene, p, it.geometric, image),
@@ -333,12 +328,6 @@ fn direct_luminance(scene: &Scene, it: &Interaction, rng: &mut impl Rng) -> Rgb 
         }
     }
     out
-}
-
-/// A distance from `p` beyond everything in the scene (m).
-pub(crate) fn far(scene: &Scene, p: glam::Vec3) -> f32 {
-    let b = scene.bounds();
-    2.0 * b.size().length() + p.distance(b.centre()) + 1.0
 }
 
 #[cfg(test)]

@@ -338,9 +338,7 @@ impl PlanarMirrors {
             from = (image.points[k], image.normals[k]);
         }
         if image.at_infinity {
-            let b = scene.bounds();
-            let far = 2.0 * b.size().length() + from.0.distance(b.centre()) + 1.0;
-            !bvh.occluded_towards(from.0, from.1, image.light, far)
+            !bvh.occluded_towards(from.0, from.1, image.light, scene.distance_beyond(from.0))
         } else {
             !bvh.occluded(from.0, from.1, image.light)
         }

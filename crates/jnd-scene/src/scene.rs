@@ -82,6 +82,12 @@ impl Scene {
         Self { triangles, materials, lights, cameras, camera_paths: Vec::new(), bvh, bounds, mirrors }
     }
 
+    /// A distance from `p` beyond everything in the scene (m): how far a shadow ray towards a
+    /// light at infinity must go.
+    pub fn distance_beyond(&self, p: glam::Vec3) -> f32 {
+        2.0 * self.bounds.size().length() + p.distance(self.bounds.centre()) + 1.0
+    }
+
     /// The planar mirrors, in which lights have images.
     pub fn planar_mirrors(&self) -> &PlanarMirrors {
         &self.mirrors

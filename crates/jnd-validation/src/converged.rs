@@ -19,9 +19,10 @@ use std::time::Instant;
 
 use jnd_hvs::{Vdp, VdpConfig, ViewingConditions};
 use jnd_image::{GrayImage, ReadLimits, TumblinRushmeier, displayed_luminance, read_exr_layer};
-use jnd_lighting::{LightingMesh, Method, PhotonBudget, RenderSettings, Solver, SolverConfig, render};
+use jnd_lighting::{LightingMesh, RenderSettings, render};
+use jnd_scene::Scene;
 
-use crate::cases::{Effort, load};
+use crate::cases::{Effort, load, solve};
 use crate::error::ValidationError;
 use crate::noise::PeerMetric;
 
@@ -172,42 +173,43 @@ pub fn mitsuba_curve() -> Result<Vec<Point>, ValidationError> {
         .collect()
 }
 
-/// jnd's image of the Cornell box with `photons` and `spp`, `gather` rays per sample, and
-/// the seconds it took (lighting and final pass).
-fn jnd_image(effort: &Effort, photons: u64, spp: u32, gather: u32) -> Result<(GrayImage, f64), ValidationError> {
-    let scene = load(effort, "cornell-box.gltf")?;
+/// jnd's image of `scene` with `photons` and `spp`, `gather` rays per sample, and the
+/// seconds it took (lighting and final pass).
+fn jnd_image(
+    scene: &Scene,
+    seed: u64,
+    photons: u64,
+    spp: u32,
+    gather: u32,
+) -> Result<(GrayImage, f64), ValidationError> {
     let camera = scene.camera(None).expect("a scene always has a camera");
     let started = Instant::now();
-    let mesh = LightingMesh::build(&scene, LightingMesh::default_element_size(&scene));
-    let config = SolverConfig::for_mesh(Method::Dept, &mesh, effort.seed);
-    let mut solver = Solver::new(&scene, mesh, config)?;
-    let Ok(_) =
-        solver.run::<std::convert::Infallible>(&mut PhotonBudget(photons), |_, _| std::ops::ControlFlow::Continue(()));
-    let mesh = solver.into_mesh();
+    let mesh = solve(scene, LightingMesh::default_element_size(scene), photons, seed, None)?;
     let settings = RenderSettings {
         width: IMAGE_SIZE,
         height: IMAGE_SIZE,
         samples_per_pixel: spp,
-        seed: effort.seed,
+        seed,
         max_depth: 8,
         final_gather_rays: gather,
     };
-    let image = render(&scene, &mesh, &camera, &settings).beauty.luminance();
+    let image = render(scene, &mesh, &camera, &settings).beauty.luminance();
     Ok((image, started.elapsed().as_secs_f64()))
 }
 
 /// Runs the study: jnd at budgets doubling `steps` times from 2¹⁷ photons and 4 spp, and
 /// once at the longest without the final gather.
 pub fn study(effort: &Effort, judge: &Judge<'_>, steps: u32) -> Result<Study, ValidationError> {
+    let scene = load(effort, "cornell-box.gltf")?;
     let budget = |k: u32| ((1u64 << 17) << k, 4u32 << k);
     let mut jnd = Vec::new();
     for k in 0..steps {
         let (photons, spp) = budget(k);
-        let (image, seconds) = jnd_image(effort, photons, spp, GATHER_RAYS)?;
+        let (image, seconds) = jnd_image(&scene, effort.seed, photons, spp, GATHER_RAYS)?;
         jnd.push(judge.point(format!("{photons} photons, {spp} spp, gather {GATHER_RAYS}"), seconds, &image)?);
     }
     let (photons, spp) = budget(steps.saturating_sub(1));
-    let (image, seconds) = jnd_image(effort, photons, spp, 0)?;
+    let (image, seconds) = jnd_image(&scene, effort.seed, photons, spp, 0)?;
     let mesh_only = judge.point(format!("{photons} photons, {spp} spp, no gather"), seconds, &image)?;
     Ok(Study { jnd, mesh_only, mitsuba: mitsuba_curve()? })
 }
