@@ -14,6 +14,7 @@ pub mod lighting_file;
 pub mod mesh;
 pub mod sensors;
 mod shading;
+pub mod shr;
 pub mod solver;
 pub mod stop;
 
@@ -28,6 +29,7 @@ pub use crate::hybrid::{Hybrid, HybridConfig};
 pub use crate::lighting_file::{LightingFileError, Provenance};
 pub use crate::mesh::{Estimate, Illuminance, LightingMesh, Split, VertexIlluminance};
 pub use crate::sensors::{Reading, Sensor, SensorSettings, estimates_csv, parse_points, read_sensors, readings_csv};
+pub use crate::shr::{Shr, ShrConfig};
 pub use crate::solver::{
     Components, Halt, LightingMethod, Method, Observation, Progress, Solver, SolverConfig, StepReport,
 };

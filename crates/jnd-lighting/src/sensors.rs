@@ -274,7 +274,7 @@ fn area_illuminance(scene: &Scene, p: Vec3, n: Vec3, vertices: &[Vec3; 3], l: Rg
 
 /// The part of a convex polygon in front of the plane through `p` with normal `n`
 /// (Sutherland–Hodgman).
-fn clip_above(polygon: &[Vec3], p: Vec3, n: Vec3) -> Vec<Vec3> {
+pub(crate) fn clip_above(polygon: &[Vec3], p: Vec3, n: Vec3) -> Vec<Vec3> {
     let height = |q: Vec3| n.dot(q - p);
     let mut out = Vec::with_capacity(polygon.len() + 1);
     for (i, &a) in polygon.iter().enumerate() {

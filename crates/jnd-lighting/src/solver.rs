@@ -27,6 +27,7 @@ use crate::density::Neighbourhoods;
 use crate::dept::{Dept, DeptConfig};
 use crate::hybrid::{Hybrid, HybridConfig};
 use crate::mesh::{LightingMesh, Split};
+use crate::shr::{Shr, ShrConfig};
 use crate::stop::{StopReason, StopRule};
 
 /// Which components of the illuminance a method writes.
@@ -101,6 +102,9 @@ pub enum Method {
     /// DEPT first; DDL gradually replacing its direct component from the switch-over the
     /// heuristic sets; IDEPT to the end.
     Hybrid,
+    /// Deterministic direct lighting with perceptual adaptive meshing; shooting hierarchical
+    /// radiosity for the indirect light (diffuse scenes with few polygons).
+    DdlShr,
 }
 
 impl Method {
@@ -110,6 +114,7 @@ impl Method {
             Self::Dept => "dept",
             Self::DdlIdept => "ddl+idept",
             Self::Hybrid => "hybrid",
+            Self::DdlShr => "ddl+shr",
         }
     }
 }
@@ -125,6 +130,8 @@ pub struct SolverConfig {
     pub ddl: DdlConfig,
     /// The hybrid schedule's parameters.
     pub hybrid: HybridConfig,
+    /// Hierarchical radiosity's parameters.
+    pub shr: ShrConfig,
 }
 
 impl SolverConfig {
@@ -135,6 +142,7 @@ impl SolverConfig {
             dept: DeptConfig::for_mesh(mesh, seed),
             ddl: DdlConfig::for_element_size(mesh.element_size()),
             hybrid: HybridConfig::default(),
+            shr: ShrConfig::for_element_size(mesh.element_size()),
         }
     }
 }
@@ -220,6 +228,9 @@ impl<'s> Solver<'s> {
                 vec![Box::new(Ddl::new(scene, &mesh, config.ddl)), Box::new(dept.writing(Components::INDIRECT))]
             }
             Method::Hybrid => vec![Box::new(Hybrid::with_dept(scene, &mesh, dept, config.ddl, config.hybrid))],
+            Method::DdlShr => {
+                vec![Box::new(Ddl::new(scene, &mesh, config.ddl)), Box::new(Shr::new(scene, &mesh, config.shr))]
+            }
         };
         Self::with_methods(scene, mesh, methods)
     }

@@ -311,3 +311,13 @@ fn a_saved_solution_loads_as_the_same_mesh_and_renders_the_same_bits() {
     let err = LightingMesh::load(&scene, &bin).unwrap_err().to_string();
     assert!(err.contains("JNDLIGHT"), "{err}");
 }
+
+/// DDL and SHR are deterministic: run to completion, the same bits at any thread count, and
+/// no variance anywhere.
+#[test]
+fn the_ddl_shr_solution_does_not_depend_on_the_number_of_threads() {
+    let one = scheduled(jnd_lighting::Method::DdlShr, 1 << 40, 1);
+    assert!(one.1.iter().all(|s| s.direct.variance == 0.0 && s.indirect.variance == 0.0));
+    assert!(one.1.iter().any(|s| s.indirect.lux[0] > 0.0));
+    assert_eq!(one, scheduled(jnd_lighting::Method::DdlShr, 1 << 40, 2));
+}

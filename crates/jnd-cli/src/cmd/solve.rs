@@ -31,24 +31,19 @@ pub enum Method {
 }
 
 impl Method {
-    /// The library's schedule, where there is one.
-    fn schedule(self) -> Option<jnd_lighting::Method> {
+    /// The library's schedule.
+    fn schedule(self) -> jnd_lighting::Method {
         match self {
-            Self::Dept => Some(jnd_lighting::Method::Dept),
-            Self::DdlIdept => Some(jnd_lighting::Method::DdlIdept),
-            Self::Hybrid => Some(jnd_lighting::Method::Hybrid),
-            Self::DdlShr => None,
+            Self::Dept => jnd_lighting::Method::Dept,
+            Self::DdlIdept => jnd_lighting::Method::DdlIdept,
+            Self::Hybrid => jnd_lighting::Method::Hybrid,
+            Self::DdlShr => jnd_lighting::Method::DdlShr,
         }
     }
 
     /// The name on the command line and in reports.
     pub fn name(self) -> &'static str {
-        match self {
-            Self::Hybrid => "hybrid",
-            Self::Dept => "dept",
-            Self::DdlIdept => "ddl+idept",
-            Self::DdlShr => "ddl+shr",
-        }
+        self.schedule().name()
     }
 }
 
@@ -176,16 +171,9 @@ pub struct View {
 }
 
 impl SolveArgs {
-    /// Refuses methods and stopping conditions that are not available and impossible
-    /// budgets; returns the stopping rules the flags ask for (a perceptual one waits for
+    /// Refuses impossible stopping conditions and budgets; returns the stopping rules the flags ask for (a perceptual one waits for
     /// [`Budget::with_view`]).
     pub fn validate(&self) -> Result<Budget, Failure> {
-        if self.method.schedule().is_none() {
-            return Err(usage(format!(
-                "--method {} is not available yet (available: hybrid, dept, ddl+idept)",
-                self.method.name()
-            )));
-        }
         if !(self.stop_threshold.is_finite() && self.stop_threshold > 0.0 && self.stop_threshold < 100.0) {
             return Err(usage(format!(
                 "--stop-threshold must be a percentage in (0, 100) (got {})",
@@ -281,9 +269,7 @@ impl SolveArgs {
     pub fn mesh_and_config(&self, scene: &Scene) -> Result<(LightingMesh, SolverConfig), Failure> {
         let h = self.element_size.unwrap_or_else(|| LightingMesh::default_element_size(scene));
         let mesh = LightingMesh::build(scene, h);
-        let method =
-            self.method.schedule().ok_or_else(|| usage(format!("--method {} is not available", self.method.name())))?;
-        let mut config = SolverConfig::for_mesh(method, &mesh, self.seed);
+        let mut config = SolverConfig::for_mesh(self.method.schedule(), &mesh, self.seed);
         if let Some(n) = self.photons {
             config.dept.photons_per_batch = config.dept.photons_per_batch.min(n.min(u64::from(u32::MAX)) as u32);
         }

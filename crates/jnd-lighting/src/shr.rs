@@ -1,0 +1,773 @@
+//! SHR: shooting hierarchical radiosity, link-less and cluster-based (Myszkowski 2002,
+//! §1.4.1, after Myszkowski and Kunii's cluster-based progressive radiosity), for the
+//! indirect light of diffuse scenes with few polygons.
+//!
+//! **What it computes.** Progressive radiosity (Cohen, Chen, Wallace and Greenberg 1988):
+//! every surface holds the power it has received but not yet reflected. A step takes the
+//! surface with the most unshot power `Φ = Σ ρ ∫ E_unshot dA` and shoots all of it to every
+//! vertex of the mesh at once; what each vertex receives is added to its indirect
+//! illuminance and to its own unshot store. The first shot comes from the lights: the exact
+//! direct illuminance at every vertex (shadow rays for point-like lights and their mirror
+//! images, Lambert's formula and stratified feelers for area lights), which is the unshot
+//! store the surfaces start with. The solution is deterministic, and the unshot power left
+//! bounds what is still missing: a mean indirect illuminance short by about
+//! `Φ_unshot / (A (1 − ρ̄))`, which is the error [`Shr`] reports and the run stops on.
+//!
+//! **Hierarchy without links.** Nothing is stored between shots. The shooting surface is a
+//! binary tree of clusters over its elements (median splits of their centroids); a cluster
+//! carries its power's centroid, a bounding radius about it, its area and the cone of its
+//! normals. For each receiver vertex the tree is walked from the root: a cluster whose radius
+//! is below [`ShrConfig::size_ratio`] of its distance, and whose elements all face the
+//! receiver (or all turn away), shoots as one disc, with the form factor of Wallace,
+//! Elmquist and Haines (1989), `E = Φ cos θ_s cos θ_r / (π d² + A)`, and one shadow ray to
+//! the element of the cluster with the most power (the aggregate `Σ Φ_i n_i · ω` makes the
+//! cosine exact for a curved cluster whose elements all face the receiver). A cluster too
+//! large or too curved for that is opened; an element too large is cut in four, down to
+//! [`ShrConfig::max_shooter_depth`], so light between touching surfaces (the corners of a
+//! room) is transferred from small pieces. Clusters of small patches are thus secondary
+//! emitters for distant receivers, and only nearby receivers pay for the detail.
+//!
+//! **Receivers refined by the transfer error.** After a shot, a leaf whose three vertices
+//! received amounts differing by more than [`ShrConfig::transfer_error`] of the light already
+//! there is split (to [`ShrConfig::max_level`]): linear interpolation would misplace that
+//! shot's light over the element. The new vertices get the earlier shots' light interpolated
+//! (pushed down the hierarchy) plus this shot's, computed exactly.
+//!
+//! SHR transports diffuse reflection only: the diffuse part of glossy and measured materials
+//! reflects, mirrors and glass absorb. Scenes with specular transport belong to IDEPT.
+
+use glam::Vec3;
+use jnd_image::{Rgb, luminance};
+use jnd_scene::Scene;
+use rayon::prelude::*;
+
+use crate::mesh::{Estimate, LightingMesh, Split};
+use crate::sensors::{clip_above, configuration_factor, direct_illuminance_refined};
+use crate::solver::{Components, LightingMethod, StepReport};
+
+/// How far a vertex on a surface's rim receives inside its elements, in element sizes.
+const RECEIVER_NUDGE: f32 = 1e-3;
+
+/// An element is cut in four for its shadow rays when its radius exceeds this share of its
+/// distance to the receiver: the shadow of a nearby occluder then falls across it in pieces.
+const VISIBILITY_RATIO: f32 = 0.5;
+
+/// SHR's parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ShrConfig {
+    /// Unshot power, as a share of the power first reflected, at which SHR is complete.
+    pub residual: f64,
+    /// A cluster shoots as one disc when its radius is below this share of its distance.
+    pub size_ratio: f32,
+    /// Times an element may be cut in four when it is too large to shoot as one disc.
+    pub max_shooter_depth: u8,
+    /// A receiver leaf is split when a shot's illuminance at its vertices differs by more
+    /// than this share of the illuminance already there.
+    pub transfer_error: f32,
+    /// Splits below the uniform mesh at most, for receiver refinement.
+    pub max_level: u8,
+    /// Edges shorter than this (m) are not split.
+    pub min_edge_m: f32,
+    /// Shadow feelers per area-light triangle in the light shot.
+    pub area_light_rays: u32,
+    /// Shadow feelers where an area light is partly hidden.
+    pub penumbra_rays: u32,
+}
+
+impl ShrConfig {
+    /// Defaults for a mesh of element size `h`: complete at 10⁻³ of the first reflected
+    /// power unshot, discs below a quarter of their distance, elements cut to a quarter of
+    /// their side near a receiver, receivers refined two levels where a shot varies by 5 % across a leaf.
+    pub fn for_element_size(h: f32) -> Self {
+        Self {
+            residual: 1e-3,
+            size_ratio: 0.25,
+            max_shooter_depth: 2,
+            transfer_error: 0.1,
+            max_level: 1,
+            min_edge_m: (h / 16.0).max(1e-3),
+            area_light_rays: 16,
+            penumbra_rays: 256,
+        }
+    }
+}
+
+/// A cluster of a surface's elements.
+#[derive(Debug, Clone)]
+struct Cluster {
+    /// Total area (m²).
+    area: f32,
+    /// Area-weighted mean unit normal.
+    normal: Vec3,
+    /// Largest angle between an element's normal and `normal` (rad).
+    cone: f32,
+    /// Two sub-clusters, or the base element it is.
+    content: Content,
+}
+
+#[derive(Debug, Clone, Copy)]
+enum Content {
+    Inner([u32; 2]),
+    Element(u32),
+}
+
+/// A cluster's power for one shot.
+#[derive(Debug, Clone, Copy, Default)]
+struct Power {
+    /// `Σ Φ_i n_i` per colour channel (lm): the cluster's intensity towards `ω` is
+    /// `S · ω / π` where every element faces `ω`.
+    moment: [Vec3; 3],
+    /// Luminous power (lm), the luminance of `Σ Φ_i`.
+    luminous: f32,
+    /// The power's centroid (m).
+    centre: Vec3,
+    /// Radius about `centre` bounding the cluster (m).
+    radius: f32,
+    /// The base element with the most power, which shadow rays aim at.
+    anchor: u32,
+    /// That element's luminous power (lm).
+    anchor_power: f32,
+}
+
+/// One surface: its cluster tree.
+#[derive(Debug, Clone)]
+struct SurfaceTree {
+    clusters: Vec<Cluster>,
+    root: u32,
+}
+
+/// The shot last made, kept so that vertices its refinement creates receive it exactly.
+#[derive(Debug)]
+struct Shot {
+    surface: u32,
+    power: Vec<Power>,
+    /// What each vertex received from it (lux, RGB).
+    received: Vec<Rgb>,
+}
+
+/// Shooting hierarchical radiosity on the lighting mesh, writing the indirect component.
+#[derive(Debug)]
+pub struct Shr<'s> {
+    scene: &'s Scene,
+    config: ShrConfig,
+    trees: Vec<SurfaceTree>,
+    /// Base (level 0) elements' flat normals, by element id.
+    base_normal: Vec<Vec3>,
+    /// Where each vertex receives: moved a little into its elements, so that a vertex on
+    /// a surface's rim sees the surface meeting it there as its elements' points next to
+    /// it do (not edge-on).
+    receivers: Vec<Vec3>,
+    /// The vertices SHR computes: the uniform mesh's and those its own refinement makes.
+    receiving: Vec<u32>,
+    /// Every other vertex (made by another method's refinement) with its edge's ends, in
+    /// the order they were made: their values are interpolated, as on a fixed mesh.
+    followers: Vec<[u32; 3]>,
+    /// Direct illuminance per vertex from the light shot (lux, luminance).
+    direct: Vec<f32>,
+    /// A receiver this close to a shooter's plane (m) is in it: vertices on the line where
+    /// one surface passes through another get nothing from it, whichever side rounding puts
+    /// them on (a quarter of the rim's shift, which must still see its neighbour).
+    on_plane: f32,
+    /// Indirect illuminance received per vertex (lux, RGB).
+    received: Vec<Rgb>,
+    /// Illuminance received and not yet reflected per vertex (lux, RGB).
+    unshot: Vec<Rgb>,
+    /// Diffuse reflectance per leaf element, by element id.
+    reflectance: Vec<Rgb>,
+    /// Luminous power reflected after the light shot (lm): the scale of the residual.
+    first_power: f64,
+    /// Luminous power still unshot (lm).
+    unshot_power: f64,
+    /// Area-weighted mean diffuse reflectance (luminance).
+    mean_reflectance: f64,
+    total_area: f64,
+    shots: u64,
+    last: Option<Shot>,
+    complete: bool,
+}
+
+impl<'s> Shr<'s> {
+    /// SHR for `scene` on `mesh`; its first step shoots the lights.
+    pub fn new(scene: &'s Scene, mesh: &LightingMesh, config: ShrConfig) -> Self {
+        let elements = mesh.elements();
+        let base_normal: Vec<Vec3> =
+            elements.iter().map(|e| scene.triangles()[e.triangle as usize].geometric_normal()).collect();
+        let mut by_surface: Vec<Vec<u32>> = vec![Vec::new(); mesh.surface_count() as usize];
+        for (id, e) in elements.iter().enumerate().filter(|(_, e)| e.parent.is_none()) {
+            by_surface[e.surface as usize].push(id as u32);
+        }
+        let trees = by_surface.into_iter().map(|ids| SurfaceTree::build(mesh, &base_normal, ids)).collect();
+        let mut shr = Self {
+            scene,
+            config,
+            trees,
+            base_normal,
+            receivers: Vec::new(),
+            receiving: (0..mesh.vertices().len() as u32).collect(),
+            followers: Vec::new(),
+            direct: Vec::new(),
+            on_plane: 0.25 * RECEIVER_NUDGE * mesh.element_size(),
+            received: Vec::new(),
+            unshot: Vec::new(),
+            reflectance: Vec::new(),
+            first_power: 0.0,
+            unshot_power: f64::INFINITY,
+            mean_reflectance: 0.0,
+            total_area: 0.0,
+            shots: 0,
+            last: None,
+            complete: false,
+        };
+        // The mean direction from each vertex into the elements around it.
+        let mut inward = vec![Vec3::ZERO; mesh.vertices().len()];
+        for (id, e) in elements.iter().enumerate().filter(|(_, e)| e.parent.is_none()) {
+            let c = mesh.centroid(id as u32);
+            for &v in &e.vertices {
+                inward[v as usize] += (c - mesh.vertices()[v as usize].position).normalize_or_zero();
+            }
+        }
+        let nudge = RECEIVER_NUDGE * mesh.element_size();
+        shr.receivers =
+            mesh.vertices().iter().zip(inward).map(|(v, d)| inside(v.position, v.normal, d, nudge)).collect();
+        shr.received = vec![[0.0; 3]; mesh.vertices().len()];
+        shr.direct = vec![0.0; mesh.vertices().len()];
+        shr.unshot = shr.received.clone();
+        shr.grow_reflectance(mesh);
+        let (mut weighted, mut area) = (0.0f64, 0.0f64);
+        for (id, e) in mesh.leaves() {
+            weighted += f64::from(e.area * luminance(shr.reflectance[id as usize]));
+            area += f64::from(e.area);
+        }
+        shr.mean_reflectance = weighted / area.max(f64::MIN_POSITIVE);
+        shr.total_area = area;
+        shr
+    }
+
+    /// Whether vertex `v` takes its values from its edge's ends rather than from shots.
+    fn follows(&self, v: u32) -> bool {
+        self.followers.binary_search_by_key(&v, |f| f[0]).is_ok()
+    }
+
+    /// Shots made, the lights' included.
+    pub fn shots(&self) -> u64 {
+        self.shots
+    }
+
+    /// The diffuse reflectance of the leaves `mesh` has beyond those known.
+    fn grow_reflectance(&mut self, mesh: &LightingMesh) {
+        let known = self.reflectance.len();
+        self.reflectance.resize(mesh.elements().len(), [0.0; 3]);
+        for (id, e) in mesh.elements().iter().enumerate().skip(known) {
+            let tri = &self.scene.triangles()[e.triangle as usize];
+            let c = (e.corners[0] + e.corners[1] + e.corners[2]) / 3.0;
+            self.reflectance[id] = self.scene.material_of(e.triangle).at(tri.uv(c.x, c.y)).diffuse_reflectance();
+        }
+    }
+
+    /// The light shot: exact direct illuminance at every vertex, all of it unshot.
+    fn shoot_lights(&mut self, mesh: &LightingMesh) -> u64 {
+        let (rays, partial) = (self.config.area_light_rays, self.config.penumbra_rays);
+        let direct: Vec<(Rgb, u64)> = self
+            .receiving
+            .par_iter()
+            .map(|&v| {
+                let normal = mesh.vertices()[v as usize].normal;
+                direct_illuminance_refined(self.scene, self.receivers[v as usize], normal, rays, partial)
+            })
+            .collect();
+        let mut cast = 0;
+        for (&v, (lux, rays)) in self.receiving.iter().zip(direct) {
+            self.unshot[v as usize] = lux;
+            self.direct[v as usize] = luminance(lux);
+            cast += rays;
+        }
+        self.interpolate_followers();
+        cast
+    }
+
+    /// Sets every follower's values to the mean of its edge's ends.
+    fn interpolate_followers(&mut self) {
+        for &[m, p, q] in &self.followers {
+            let (m, p, q) = (m as usize, p as usize, q as usize);
+            self.received[m] = std::array::from_fn(|k| 0.5 * (self.received[p][k] + self.received[q][k]));
+            self.unshot[m] = std::array::from_fn(|k| 0.5 * (self.unshot[p][k] + self.unshot[q][k]));
+            self.direct[m] = 0.5 * (self.direct[p] + self.direct[q]);
+        }
+    }
+
+    /// Unshot luminous power per surface, and each base element's unshot power (lm, RGB).
+    fn unshot_powers(&self, mesh: &LightingMesh) -> (Vec<f64>, Vec<Rgb>) {
+        let elements = mesh.elements();
+        let mut surface = vec![0.0f64; mesh.surface_count() as usize];
+        let mut base = vec![[0.0f32; 3]; elements.len()];
+        for (id, e) in mesh.leaves() {
+            let rho = self.reflectance[id as usize];
+            let flux: Rgb = std::array::from_fn(|k| {
+                rho[k] * e.area * e.vertices.iter().map(|&v| self.unshot[v as usize][k]).sum::<f32>() / 3.0
+            });
+            let mut root = id;
+            while let Some(p) = elements[root as usize].parent {
+                root = p;
+            }
+            for k in 0..3 {
+                base[root as usize][k] += flux[k];
+            }
+            surface[e.surface as usize] += f64::from(luminance(flux));
+        }
+        (surface, base)
+    }
+
+    /// The illuminance that the shot `shot` brings to the point `p` with normal `n`.
+    fn receive(&self, mesh: &LightingMesh, shot: &Shot, p: Vec3, n: Vec3) -> Rgb {
+        let tree = &self.trees[shot.surface as usize];
+        let mut e = [0.0f32; 3];
+        self.cluster_light(mesh, tree, &shot.power, tree.root, p, n, &mut e);
+        e
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn cluster_light(
+        &self,
+        mesh: &LightingMesh,
+        tree: &SurfaceTree,
+        power: &[Power],
+        id: u32,
+        p: Vec3,
+        n: Vec3,
+        e: &mut Rgb,
+    ) {
+        let (c, w) = (&tree.clusters[id as usize], &power[id as usize]);
+        if w.luminous <= 0.0 {
+            return;
+        }
+        let to_p = p - w.centre;
+        let d = to_p.length();
+        // The receiver faces away from every point of the cluster, or a flat cluster
+        // (every element in one plane) faces away from the receiver.
+        if n.dot(-to_p) <= -w.radius || (c.cone == 0.0 && c.normal.dot(to_p) <= self.on_plane) {
+            return;
+        }
+        if w.radius < self.config.size_ratio * d {
+            let omega = to_p / d;
+            let (facing, sin_cone) = (c.normal.dot(omega), c.cone.min(std::f32::consts::FRAC_PI_2).sin());
+            if facing <= -sin_cone {
+                return;
+            }
+            if facing >= sin_cone || c.cone == 0.0 {
+                let cos_r = -n.dot(omega);
+                if cos_r <= 0.0 {
+                    return;
+                }
+                let scale = cos_r / (std::f32::consts::PI * d * d);
+                let lit = std::array::from_fn(|k| w.moment[k].dot(omega) * scale);
+                self.add_if_visible(p, n, mesh.centroid(w.anchor), self.base_normal[w.anchor as usize], lit, e);
+                return;
+            }
+        }
+        match c.content {
+            Content::Inner([a, b]) => {
+                self.cluster_light(mesh, tree, power, a, p, n, e);
+                self.cluster_light(mesh, tree, power, b, p, n, e);
+            }
+            Content::Element(el) => {
+                let corners = mesh.elements()[el as usize].vertices.map(|v| mesh.vertices()[v as usize].position);
+                let normal = self.base_normal[el as usize];
+                let area = mesh.elements()[el as usize].area;
+                let exitance: Rgb = std::array::from_fn(|k| w.moment[k].dot(normal) / area);
+                self.piece_light(corners, normal, exitance, 0, p, n, e);
+            }
+        }
+    }
+
+    /// Adds `lit` (lux, RGB) when the receiver at `p` (normal `n`) sees the shooter's point
+    /// `at` (normal `normal`). The ray ends a little off the shooter's surface: rays that
+    /// graze it (from a receiver at the edge where the two meet) must not hit it.
+    fn add_if_visible(&self, p: Vec3, n: Vec3, at: Vec3, normal: Vec3, lit: Rgb, e: &mut Rgb) {
+        let bvh = self.scene.bvh();
+        if lit.iter().all(|&x| x <= 0.0) || bvh.occluded(p, n, at + 4.0 * bvh.epsilon() * normal) {
+            return;
+        }
+        for k in 0..3 {
+            e[k] += lit[k].max(0.0);
+        }
+    }
+
+    /// A flat triangle of uniform `exitance` (lm/m², RGB), cut in four while it is too
+    /// large to shoot as one disc.
+    #[allow(clippy::too_many_arguments)]
+    fn piece_light(&self, t: [Vec3; 3], normal: Vec3, exitance: Rgb, depth: u8, p: Vec3, n: Vec3, e: &mut Rgb) {
+        let centre = (t[0] + t[1] + t[2]) / 3.0;
+        let to_p = p - centre;
+        if normal.dot(to_p) <= self.on_plane {
+            return;
+        }
+        let radius = t.iter().map(|c| c.distance(centre)).fold(0.0f32, f32::max);
+        if radius < VISIBILITY_RATIO * to_p.length() || depth >= self.config.max_shooter_depth {
+            // Lambert's exact point-to-polygon factor for the part above the receiver, with
+            // one shadow ray.
+            let clipped = clip_above(&t, p, n);
+            if clipped.len() >= 3 {
+                let f = configuration_factor(p, n, &clipped);
+                self.add_if_visible(p, n, centre, normal, exitance.map(|m| m * f), e);
+            }
+            return;
+        }
+        let m = [(t[0] + t[1]) / 2.0, (t[1] + t[2]) / 2.0, (t[2] + t[0]) / 2.0];
+        for piece in [[t[0], m[0], m[2]], [m[0], t[1], m[1]], [m[2], m[1], t[2]], m] {
+            self.piece_light(piece, normal, exitance, depth + 1, p, n, e);
+        }
+    }
+
+    /// Shoots surface `surface`'s unshot power (`base`: per base element) to every vertex.
+    fn shoot(&mut self, mesh: &LightingMesh, surface: u32, base: &[Rgb]) -> Shot {
+        let power = self.trees[surface as usize].powers(mesh, &self.base_normal, base);
+        for (v, vertex) in mesh.vertices().iter().enumerate() {
+            if vertex.surface == surface {
+                self.unshot[v] = [0.0; 3];
+            }
+        }
+        let mut shot = Shot { surface, power, received: Vec::new() };
+        let got: Vec<Rgb> = self
+            .receiving
+            .par_iter()
+            .map(|&v| self.receive(mesh, &shot, self.receivers[v as usize], mesh.vertices()[v as usize].normal))
+            .collect();
+        shot.received = vec![[0.0; 3]; mesh.vertices().len()];
+        for (&v, lux) in self.receiving.iter().zip(got) {
+            shot.received[v as usize] = lux;
+        }
+        shot
+    }
+
+    /// The leaves a shot's `received` values vary too much across, against `before` (the
+    /// total illuminance at the vertices before it).
+    fn refinement(&self, mesh: &LightingMesh, received: &[Rgb], before: &[f32]) -> Vec<u32> {
+        let position = |v: u32| mesh.vertices()[v as usize].position;
+        mesh.leaves()
+            .filter(|(_, e)| e.level < self.config.max_level)
+            .filter(|(_, e)| e.vertices.iter().all(|&v| !self.follows(v)))
+            .filter(|(_, e)| {
+                let [a, b, c] = e.vertices;
+                let shortest = position(a)
+                    .distance(position(b))
+                    .min(position(b).distance(position(c)))
+                    .min(position(c).distance(position(a)));
+                if shortest < 2.0 * self.config.min_edge_m {
+                    return false;
+                }
+                let got = e.vertices.map(|v| luminance(received[v as usize]));
+                let spread = got.iter().fold(f32::MIN, |m, &x| m.max(x)) - got.iter().fold(f32::MAX, |m, &x| m.min(x));
+                let there = e.vertices.iter().map(|&v| before[v as usize]).sum::<f32>() / 3.0;
+                spread > self.config.transfer_error * there.max(f32::MIN_POSITIVE)
+            })
+            .map(|(id, _)| id)
+            .collect()
+    }
+
+    /// Writes the indirect illuminance received into `mesh`.
+    fn write(&self, mesh: &mut LightingMesh) {
+        for (s, lux) in mesh.illuminance_mut().iter_mut().zip(&self.received) {
+            s.indirect = Estimate { lux: *lux, samples: self.shots, variance: 0.0 };
+        }
+    }
+}
+
+/// The point `nudge` from `p` along the part of `inward` (a sum of unit vectors into the
+/// elements around `p`) in the tangent plane of normal `n`. Only a vertex on a rim has a
+/// clear inward direction; inside a surface the vectors cancel and `p` stays.
+fn inside(p: Vec3, n: Vec3, inward: Vec3, nudge: f32) -> Vec3 {
+    let tangent = inward - n * n.dot(inward);
+    if tangent.length() < 0.25 { p } else { p + nudge * tangent.normalize() }
+}
+
+impl SurfaceTree {
+    /// The cluster tree over a surface's base elements `ids`.
+    fn build(mesh: &LightingMesh, normals: &[Vec3], ids: Vec<u32>) -> Self {
+        let mut tree = Self { clusters: Vec::with_capacity(2 * ids.len()), root: 0 };
+        if !ids.is_empty() {
+            let centroids: Vec<(u32, Vec3)> = ids.iter().map(|&id| (id, mesh.centroid(id))).collect();
+            tree.root = tree.split(mesh, normals, centroids);
+        }
+        tree
+    }
+
+    fn split(&mut self, mesh: &LightingMesh, normals: &[Vec3], mut items: Vec<(u32, Vec3)>) -> u32 {
+        if let [(id, _)] = items[..] {
+            let e = &mesh.elements()[id as usize];
+            self.clusters.push(Cluster {
+                area: e.area,
+                normal: normals[id as usize],
+                cone: 0.0,
+                content: Content::Element(id),
+            });
+            return self.clusters.len() as u32 - 1;
+        }
+        let (lo, hi) = items.iter().fold((Vec3::MAX, Vec3::MIN), |(lo, hi), (_, c)| (lo.min(*c), hi.max(*c)));
+        let axis = (hi - lo).max_position();
+        let half = items.len() / 2;
+        items.select_nth_unstable_by(half, |a, b| a.1[axis].total_cmp(&b.1[axis]).then(a.0.cmp(&b.0)));
+        let rest = items.split_off(half);
+        let (a, b) = (self.split(mesh, normals, items), self.split(mesh, normals, rest));
+        let (ca, cb) = (&self.clusters[a as usize], &self.clusters[b as usize]);
+        let area = ca.area + cb.area;
+        let sum = ca.normal * ca.area + cb.normal * cb.area;
+        let normal = sum.normalize_or_zero();
+        let spread = |c: &Cluster| c.normal.dot(normal).clamp(-1.0, 1.0).acos() + c.cone;
+        // Exactly flat when both halves are flat and parallel.
+        let cone = if ca.cone == 0.0 && cb.cone == 0.0 && ca.normal == cb.normal {
+            0.0
+        } else if normal == Vec3::ZERO {
+            std::f32::consts::PI
+        } else {
+            spread(ca).max(spread(cb))
+        };
+        self.clusters.push(Cluster { area, normal, cone, content: Content::Inner([a, b]) });
+        self.clusters.len() as u32 - 1
+    }
+
+    /// Every cluster's power for a shot of the base elements' powers `base` (lm, RGB),
+    /// children before parents (the order they were built in).
+    fn powers(&self, mesh: &LightingMesh, normals: &[Vec3], base: &[Rgb]) -> Vec<Power> {
+        let mut out = vec![Power::default(); self.clusters.len()];
+        for (i, c) in self.clusters.iter().enumerate() {
+            out[i] = match c.content {
+                Content::Element(id) => {
+                    let phi = base[id as usize];
+                    let centre = mesh.centroid(id);
+                    let radius = mesh.elements()[id as usize]
+                        .vertices
+                        .iter()
+                        .map(|&v| mesh.vertices()[v as usize].position.distance(centre))
+                        .fold(0.0f32, f32::max);
+                    let luminous = luminance(phi).max(0.0);
+                    Power {
+                        moment: phi.map(|x| x * normals[id as usize]),
+                        luminous,
+                        centre,
+                        radius,
+                        anchor: id,
+                        anchor_power: luminous,
+                    }
+                }
+                Content::Inner([a, b]) => {
+                    let (pa, pb) = (out[a as usize], out[b as usize]);
+                    let luminous = pa.luminous + pb.luminous;
+                    let centre = if luminous > 0.0 {
+                        (pa.centre * pa.luminous + pb.centre * pb.luminous) / luminous
+                    } else {
+                        (pa.centre + pb.centre) / 2.0
+                    };
+                    let radius = (pa.centre.distance(centre) + pa.radius).max(pb.centre.distance(centre) + pb.radius);
+                    let strongest = if pa.anchor_power >= pb.anchor_power { pa } else { pb };
+                    Power {
+                        moment: std::array::from_fn(|k| pa.moment[k] + pb.moment[k]),
+                        luminous,
+                        centre,
+                        radius,
+                        anchor: strongest.anchor,
+                        anchor_power: strongest.anchor_power,
+                    }
+                }
+            };
+        }
+        out
+    }
+}
+
+impl LightingMethod for Shr<'_> {
+    fn name(&self) -> &'static str {
+        "shr"
+    }
+
+    fn writes(&self) -> Components {
+        Components::INDIRECT
+    }
+
+    fn step(&mut self, mesh: &mut LightingMesh) -> StepReport {
+        let mut report = StepReport::default();
+        if self.shots == 0 {
+            report.shadow_rays = self.shoot_lights(mesh);
+            self.shots = 1;
+            let (surface, _) = self.unshot_powers(mesh);
+            self.first_power = surface.iter().sum();
+            self.unshot_power = self.first_power;
+            self.complete = self.first_power <= 0.0;
+            self.write(mesh);
+            return report;
+        }
+        let (surface, base) = self.unshot_powers(mesh);
+        let Some((brightest, _)) = surface.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1).then(b.0.cmp(&a.0)))
+        else {
+            self.complete = true;
+            return report;
+        };
+        let before: Vec<f32> = self.direct.iter().zip(&self.received).map(|(d, r)| d + luminance(*r)).collect();
+        let shot = self.shoot(mesh, brightest as u32, &base);
+        report.shadow_rays = self.receiving.len() as u64;
+        for &v in &self.receiving {
+            let got = shot.received[v as usize];
+            for k in 0..3 {
+                self.received[v as usize][k] += got[k];
+                self.unshot[v as usize][k] += got[k];
+            }
+        }
+        self.interpolate_followers();
+        self.shots += 1;
+        report.refine = self.refinement(mesh, &shot.received, &before);
+        self.last = (!report.refine.is_empty()).then_some(shot);
+        let (surface, _) = self.unshot_powers(mesh);
+        self.unshot_power = surface.iter().sum();
+        self.complete = self.unshot_power <= self.config.residual * self.first_power;
+        self.write(mesh);
+        report
+    }
+
+    fn is_complete(&self) -> bool {
+        self.complete
+    }
+
+    fn follow_splits(&mut self, mesh: &LightingMesh, splits: &[Split]) {
+        let known = self.received.len();
+        let n = mesh.vertices().len();
+        self.received.resize(n, [0.0; 3]);
+        self.unshot.resize(n, [0.0; 3]);
+        self.direct.resize(n, 0.0);
+        self.receivers.resize(n, Vec3::ZERO);
+        self.grow_reflectance(mesh);
+        let elements = mesh.elements();
+        // New midpoints and their edges' ends, each once.
+        let mut fresh: Vec<(u32, u32, u32)> = Vec::new();
+        let mut seen = std::collections::HashSet::new();
+        for s in splits {
+            let [a, b, c] = elements[s.parent as usize].vertices;
+            for (p, q) in [(a, b), (b, c), (c, a)] {
+                if let Some(m) = mesh.midpoint(p, q).filter(|&m| m as usize >= known && seen.insert(m)) {
+                    for k in 0..3 {
+                        self.received[m as usize][k] =
+                            0.5 * (self.received[p as usize][k] + self.received[q as usize][k]);
+                        self.unshot[m as usize][k] = 0.5 * (self.unshot[p as usize][k] + self.unshot[q as usize][k]);
+                    }
+                    self.direct[m as usize] = 0.5 * (self.direct[p as usize] + self.direct[q as usize]);
+                    // On a rim when both ends are: the ends' shifts carry over.
+                    let shift = |v: u32| self.receivers[v as usize] - mesh.vertices()[v as usize].position;
+                    self.receivers[m as usize] = mesh.vertices()[m as usize].position + 0.5 * (shift(p) + shift(q));
+                    fresh.push((m, p, q));
+                }
+            }
+        }
+        // Vertices the shot's own refinement made receive that shot exactly, in place of its
+        // interpolation, and are computed from then on; other methods' vertices follow.
+        let Some(shot) = self.last.take() else {
+            self.followers.extend(fresh.iter().map(|&(m, p, q)| [m, p, q]));
+            return;
+        };
+        let exact: Vec<Rgb> = fresh
+            .par_iter()
+            .map(|&(m, p, q)| {
+                let got = self.receive(mesh, &shot, self.receivers[m as usize], mesh.vertices()[m as usize].normal);
+                let (at_p, at_q) = (shot.received[p as usize], shot.received[q as usize]);
+                std::array::from_fn(|k| got[k] - 0.5 * (at_p[k] + at_q[k]))
+            })
+            .collect();
+        for (&(m, _, _), delta) in fresh.iter().zip(exact) {
+            for k in 0..3 {
+                self.received[m as usize][k] += delta[k];
+                self.unshot[m as usize][k] += delta[k];
+            }
+            self.receiving.push(m);
+        }
+    }
+
+    fn indirect_error(&self) -> Option<(f32, f32)> {
+        if self.shots == 0 || !self.unshot_power.is_finite() {
+            return None;
+        }
+        let missing = self.unshot_power / (self.total_area * (1.0 - self.mean_reflectance).max(1e-3));
+        let received: f64 =
+            self.received.iter().map(|r| f64::from(luminance(*r))).sum::<f64>() / self.received.len().max(1) as f64;
+        Some((missing as f32, (missing / received.max(f64::MIN_POSITIVE)) as f32))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use glam::Vec3;
+    use jnd_scene::{Light, SurfaceMaterial, axis_aligned_box};
+
+    use super::*;
+    use crate::solver::Solver;
+
+    fn scene(emission: f32, lights: Vec<Light>, with_block: bool) -> Scene {
+        let walls = SurfaceMaterial::lambertian("walls", [0.5; 3], [emission; 3]);
+        let mut triangles = axis_aligned_box(Vec3::splat(-1.0), Vec3::splat(1.0), true, 0);
+        if with_block {
+            triangles.extend(axis_aligned_box(Vec3::new(-0.5, -1.0, -0.5), Vec3::new(0.3, 0.2, 0.4), false, 0));
+        }
+        Scene::new(triangles, vec![walls], lights, vec![])
+    }
+
+    fn solve(scene: &Scene, h: f32, max_level: u8) -> LightingMesh {
+        let mesh = LightingMesh::build(scene, h);
+        let config = ShrConfig { max_level, ..ShrConfig::for_element_size(h) };
+        let shr = Shr::new(scene, &mesh, config);
+        let mut solver = Solver::with_methods(scene, mesh, vec![Box::new(shr)]).unwrap();
+        while !solver.step().complete {}
+        solver.into_mesh()
+    }
+
+    /// Energy balance of a closed grey enclosure (a cube with a block standing in it): the
+    /// mean indirect illuminance is `Φ ρ / (A (1 − ρ))` whatever the form factors and the
+    /// shadows, with receivers refined or not.
+    #[test]
+    fn a_closed_enclosure_balances_its_energy() {
+        let light = Light::Point { position: Vec3::new(0.1, 0.6, -0.3), intensity: [100.0; 3] };
+        let scene = scene(0.0, vec![light], true);
+        for level in [0, 1] {
+            let mesh = solve(&scene, 0.1, level);
+            let area: f32 = mesh.leaves().map(|(_, e)| e.area).sum();
+            let mean = luminance(mesh.mean_illuminance().indirect);
+            let expected = 400.0 * std::f32::consts::PI * 0.5 / (area * 0.5);
+            assert!(
+                (mean / expected - 1.0).abs() < 0.005,
+                "level {level}: mean indirect {mean} lx, expected {expected}"
+            );
+        }
+    }
+
+    /// A furnace: every wall emits L and reflects ρ, so every point reads `π L / (1 − ρ)`
+    /// in all, `π L ρ / (1 − ρ)` of it indirect, at the vertices in the corners too.
+    #[test]
+    fn a_furnace_is_uniform() {
+        let mesh = solve(&scene(10.0, vec![], false), 0.25, 0);
+        let expected = std::f32::consts::PI * 10.0;
+        let worst = mesh
+            .illuminance()
+            .iter()
+            .map(|s| (luminance(s.indirect.lux) / expected - 1.0).abs())
+            .fold(0.0f32, f32::max);
+        assert!(worst < 0.02, "indirect off by up to {:.2} %", 100.0 * worst);
+    }
+
+    /// Receivers are refined where a shot varies across an element (towards the room's
+    /// edges, where the walls meet), not in the middle of the walls, and the vertices it
+    /// makes keep the field continuous with their neighbours.
+    #[test]
+    fn receivers_are_refined_where_the_transfer_varies() {
+        let light = Light::Point { position: Vec3::new(0.0, 0.0, 0.0), intensity: [100.0; 3] };
+        let mesh = solve(&scene(0.0, vec![light], false), 0.25, 1);
+        let (mut near_edges, mut central) = (0, 0);
+        for (id, _) in mesh.leaves().filter(|(_, e)| e.level == 1) {
+            let c = mesh.centroid(id);
+            // The second largest coordinate says how close to an edge of its wall it is.
+            let mut sorted = [c.x.abs(), c.y.abs(), c.z.abs()];
+            sorted.sort_by(f32::total_cmp);
+            if sorted[1] > 0.75 {
+                near_edges += 1;
+            } else if sorted[1] < 0.5 {
+                central += 1;
+            }
+        }
+        assert!(near_edges > 0, "nothing refined near the edges");
+        assert!(central * 10 < near_edges, "{central} refined in the walls' middles, {near_edges} near edges");
+    }
+}
