@@ -170,6 +170,11 @@ struct Emitters {
     radius: f32,
 }
 
+/// Whether any light in `scene` emits.
+pub(crate) fn emits(scene: &Scene) -> bool {
+    Emitters::new(scene).is_ok()
+}
+
 impl Emitters {
     fn new(scene: &Scene) -> Result<Self, LightingError> {
         let bounds = scene.bounds();

@@ -206,6 +206,11 @@ impl<'s> Solver<'s> {
     /// # Errors
     /// [`LightingError::NoLights`] when no light in the scene emits.
     pub fn new(scene: &'s Scene, mesh: LightingMesh, config: SolverConfig) -> Result<Self, LightingError> {
+        if config.method == Method::DdlShr {
+            // No photons: no neighbourhoods to find.
+            let methods = ddl_shr(scene, &mesh, &config)?;
+            return Self::with_methods(scene, mesh, methods);
+        }
         let neighbourhoods = Arc::new(Neighbourhoods::new(&mesh, config.dept.filter.max_radius));
         Self::sharing(scene, mesh, config, &neighbourhoods)
     }
@@ -221,16 +226,14 @@ impl<'s> Solver<'s> {
         config: SolverConfig,
         neighbourhoods: &Arc<Neighbourhoods>,
     ) -> Result<Self, LightingError> {
-        let dept = Dept::sharing(scene, &mesh, config.dept, Arc::clone(neighbourhoods))?;
+        let dept = || Dept::sharing(scene, &mesh, config.dept, Arc::clone(neighbourhoods));
         let methods: Vec<Box<dyn LightingMethod + 's>> = match config.method {
-            Method::Dept => vec![Box::new(dept)],
+            Method::Dept => vec![Box::new(dept()?)],
             Method::DdlIdept => {
-                vec![Box::new(Ddl::new(scene, &mesh, config.ddl)), Box::new(dept.writing(Components::INDIRECT))]
+                vec![Box::new(Ddl::new(scene, &mesh, config.ddl)), Box::new(dept()?.writing(Components::INDIRECT))]
             }
-            Method::Hybrid => vec![Box::new(Hybrid::with_dept(scene, &mesh, dept, config.ddl, config.hybrid))],
-            Method::DdlShr => {
-                vec![Box::new(Ddl::new(scene, &mesh, config.ddl)), Box::new(Shr::new(scene, &mesh, config.shr))]
-            }
+            Method::Hybrid => vec![Box::new(Hybrid::with_dept(scene, &mesh, dept()?, config.ddl, config.hybrid))],
+            Method::DdlShr => ddl_shr(scene, &mesh, &config)?,
         };
         Self::with_methods(scene, mesh, methods)
     }
@@ -345,6 +348,18 @@ impl<'s> Solver<'s> {
             }
         }
     }
+}
+
+/// DDL for the direct light and SHR for the indirect.
+fn ddl_shr<'s>(
+    scene: &'s Scene,
+    mesh: &LightingMesh,
+    config: &SolverConfig,
+) -> Result<Vec<Box<dyn LightingMethod + 's>>, LightingError> {
+    if !crate::dept::emits(scene) {
+        return Err(LightingError::NoLights);
+    }
+    Ok(vec![Box::new(Ddl::new(scene, mesh, config.ddl)), Box::new(Shr::new(scene, mesh, config.shr))])
 }
 
 #[cfg(test)]
