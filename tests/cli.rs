@@ -358,7 +358,6 @@ fn render_refuses_what_it_cannot_do() {
     let out = dir.path().join("out.exr");
     std::fs::write(&out, b"keep me").unwrap();
     let scene = bundled("cornell-box.gltf");
-    assert_refused(&["render", arg(&scene), "-o", arg(&out), "--method", "ddl+shr"], "not available yet", &out);
     assert_refused(
         &["render", arg(&scene), "-o", arg(&out), "--stop", "perceptual", "--stop-threshold", "0"],
         "--stop-threshold",
@@ -431,7 +430,7 @@ fn render_stops_perceptually_and_records_the_curve() {
 
 /// `--method ddl+idept` refines the mesh where the light changes, and its JSON says so.
 #[test]
-fn render_with_ddl_idept_refines_the_mesh() {
+fn render_with_ddl_refines_the_mesh_and_shr_completes() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("c.exr");
     let scene = bundled("cornell-box.gltf");
@@ -460,6 +459,14 @@ fn render_with_ddl_idept_refines_the_mesh() {
     assert_eq!(ddl["method"], "ddl+idept");
     assert!(ddl["mesh_elements"].as_u64() > dept["mesh_elements"].as_u64(), "{ddl} vs {dept}");
     assert!(ddl["shadow_rays"].as_u64().unwrap() > 0 && dept["shadow_rays"] == 0);
+    // Hierarchical radiosity traces no photons and runs until its unshot power is 10⁻³ of
+    // the first reflected; the error it states is what that power could still add.
+    let shr = run("ddl+shr");
+    assert_eq!(shr["method"], "ddl+shr");
+    assert_eq!(shr["stop_reason"], "complete", "{shr}");
+    assert_eq!(shr["photons"], 0);
+    let error = shr["indirect_relative_error"].as_f64().unwrap();
+    assert!(error > 0.0 && error < 0.01, "{shr}");
 }
 
 #[test]

@@ -216,7 +216,7 @@ fn noise_study(effort: &Effort) -> Result<NoiseStudy> {
 /// Each lighting method's view against the converged one over time, on the Cornell box and
 /// the point room: 32 s per method, the converged image from 96 s of `ddl+idept`.
 fn convergence_study(effort: &Effort) -> Result<Vec<convergence::Curve>> {
-    let methods = [Method::Dept, Method::DdlIdept, Method::Hybrid];
+    let methods = [Method::Dept, Method::DdlIdept, Method::DdlShr, Method::Hybrid];
     let mut curves = Vec::new();
     for scene in ["cornell-box.gltf", "point-room.gltf"] {
         let started = Instant::now();

@@ -11,7 +11,7 @@ use jnd_lighting::density::DensityFilter;
 use jnd_lighting::sensors::direct_illuminance;
 use jnd_lighting::{
     DeptConfig, Illuminance, LightingMesh, Method, PhotonBudget, Replicates, Sensor, SensorEstimate, SensorSettings,
-    Solver, SolverConfig, read_sensors,
+    Solver, SolverConfig, TimeLimit, read_sensors,
 };
 use jnd_scene::{Light, Material, MerlBrdf, Ray, Scene, SurfaceMaterial, axis_aligned_box};
 
@@ -192,6 +192,38 @@ pub fn all_cases() -> Vec<Case> {
             compute: sphere,
         },
         Case {
+            name: "cube-energy-shr",
+            checks: "The cube's energy balance (as cube-energy) with `--method ddl+shr`: DDL's direct light and hierarchical radiosity's indirect light, run until the unshot power is 10⁻³ of the first reflected.",
+            reference: "Analytic: Φ / (A (1 − ρ)) with Φ = 400π lm, A = 24 m².",
+            tolerance: within(0.02, 0.02),
+            line: None,
+            compute: cube_energy_shr,
+        },
+        Case {
+            name: "furnace-shr",
+            checks: "The furnace (as furnace) with `--method ddl+shr`, read at the same 20 sensors.",
+            reference: "Analytic: M / (1 − ρ) with M = π L.",
+            tolerance: within(0.02, 0.02),
+            line: None,
+            compute: furnace_shr,
+        },
+        Case {
+            name: "sphere-shr",
+            checks: "Indirect illuminance at the sphere's 10 points (as sphere) with `--method ddl+shr`: a curved surface shooting at itself through its clusters.",
+            reference: "Analytic: Φ ρ / (4π R² (1 − ρ)) = 100 lx.",
+            tolerance: within(0.02, 0.03),
+            line: None,
+            compute: sphere_shr,
+        },
+        Case {
+            name: "cornell-shr",
+            checks: "Area-mean indirect illuminance of each of the Cornell box's 16 surfaces with `--method ddl+shr`, on the default mesh.",
+            reference: "DEPT on the same mesh, 16 M photons (its converged solution; computed in the run).",
+            tolerance: within(0.02, 0.05),
+            line: Some("surface"),
+            compute: cornell_shr,
+        },
+        Case {
             name: "mirror-hemisphere",
             checks: "Total illuminance at 12 points along a meridian of a diffuse hemisphere closed by a perfect mirror, the source 0.3 m above the mirror: exact direct light plus the mesh's indirect light, which holds what the mirror reflects.",
             reference: "Analytic by image sources: Σ I cos θ / d² over the source and its image, plus 2 Φ ρ / (4π R² (1 − ρ)).",
@@ -263,6 +295,17 @@ pub(crate) fn solve(
     let mut solver = Solver::new(scene, mesh, config)?;
     let Ok(_) =
         solver.run::<std::convert::Infallible>(&mut PhotonBudget(photons), |_, _| std::ops::ControlFlow::Continue(()));
+    Ok(solver.into_mesh())
+}
+
+/// Runs `--method ddl+shr` on `scene` to completion and returns the mesh.
+fn solve_shr(scene: &Scene, h: f32) -> Result<LightingMesh, ValidationError> {
+    let mesh = LightingMesh::build(scene, h);
+    let config = SolverConfig::for_mesh(Method::DdlShr, &mesh, 1);
+    let mut solver = Solver::new(scene, mesh, config)?;
+    let Ok(_) = solver.run::<std::convert::Infallible>(&mut TimeLimit(std::time::Duration::from_secs(3600)), |_, _| {
+        std::ops::ControlFlow::Continue(())
+    });
     Ok(solver.into_mesh())
 }
 
@@ -342,16 +385,24 @@ fn cube_direct(effort: &Effort) -> Result<Computed, ValidationError> {
 
 fn cube_energy(effort: &Effort) -> Result<Computed, ValidationError> {
     let scene = load(effort, "analytic-cube.gltf")?;
-    let mesh = solve(&scene, 0.1, effort.photons(4_000_000), effort.seed, None)?;
+    Ok(cube_energy_of(&solve(&scene, 0.1, effort.photons(4_000_000), effort.seed, None)?))
+}
+
+fn cube_energy_shr(effort: &Effort) -> Result<Computed, ValidationError> {
+    let scene = load(effort, "analytic-cube.gltf")?;
+    Ok(cube_energy_of(&solve_shr(&scene, 0.1)?))
+}
+
+fn cube_energy_of(mesh: &LightingMesh) -> Computed {
     let flux = 400.0 * std::f64::consts::PI;
-    Ok(Computed::Points(vec![PointResult {
+    Computed::Points(vec![PointResult {
         label: "area mean".into(),
         x: 0.0,
         computed: f64::from(luminance(mesh.mean_illuminance().total())),
         reference: flux / 24.0 + analytic::enclosure_mean_indirect(flux, 24.0, 0.5),
         stated_error: None,
         reference_error: 0.0,
-    }]))
+    }])
 }
 
 fn grey(rho: f32, emission: f32) -> SurfaceMaterial {
@@ -367,13 +418,26 @@ fn sensor_points(scene: &Scene, mesh: &LightingMesh, sensors: &[Sensor], seed: u
         .collect()
 }
 
-fn furnace(effort: &Effort) -> Result<Computed, ValidationError> {
+fn furnace_scene() -> Scene {
     let walls = axis_aligned_box(Vec3::splat(-1.0), Vec3::splat(1.0), true, 0);
-    let scene = Scene::new(walls, vec![grey(0.5, 10.0)], Vec::new(), Vec::new());
+    Scene::new(walls, vec![grey(0.5, 10.0)], Vec::new(), Vec::new())
+}
+
+fn furnace(effort: &Effort) -> Result<Computed, ValidationError> {
+    let scene = furnace_scene();
     let mesh = solve(&scene, 0.2, effort.photons(4_000_000), effort.seed, Some(smooth(0.2, 1.0)))?;
+    Ok(furnace_points(&scene, &mesh, effort.seed))
+}
+
+fn furnace_shr(effort: &Effort) -> Result<Computed, ValidationError> {
+    let scene = furnace_scene();
+    Ok(furnace_points(&scene, &solve_shr(&scene, 0.2)?, effort.seed))
+}
+
+fn furnace_points(scene: &Scene, mesh: &LightingMesh, seed: u64) -> Computed {
     let expected = analytic::furnace(std::f64::consts::PI * 10.0, 0.5);
-    let points = sensor_points(&scene, &mesh, &cube_wall_points(20), effort.seed);
-    Ok(Computed::Points(
+    let points = sensor_points(scene, mesh, &cube_wall_points(20), seed);
+    Computed::Points(
         points
             .into_iter()
             .enumerate()
@@ -386,7 +450,7 @@ fn furnace(effort: &Effort) -> Result<Computed, ValidationError> {
                 reference_error: 0.0,
             })
             .collect(),
-    ))
+    )
 }
 
 /// The point of a facetted sphere's surface in direction `d` from `from`, facing `from`.
@@ -396,29 +460,82 @@ fn sphere_point(scene: &Scene, from: Vec3, d: Vec3) -> Option<Sensor> {
     Some(Sensor { position: hit.point, normal: n })
 }
 
-fn sphere(effort: &Effort) -> Result<Computed, ValidationError> {
-    let scene = load(effort, "sphere.gltf")?;
-    let expected = analytic::sphere_indirect(400.0 * std::f64::consts::PI, 1.0, 0.5);
-    let sensors: Vec<Sensor> = (0..10)
+/// Ten points spread over the sphere's inside.
+fn sphere_sensors(scene: &Scene) -> Vec<Sensor> {
+    (0..10)
         .filter_map(|i| {
             let t = i as f32 / 10.0;
             let d = Vec3::new((7.0 * t).cos(), 1.8 * t - 0.9, (7.0 * t).sin());
-            sphere_point(&scene, Vec3::ZERO, d)
+            sphere_point(scene, Vec3::ZERO, d)
         })
-        .collect();
-    let budget = (ACCURACY_TARGET, effort.photons(8_000_000));
-    let estimates = lux_to_accuracy(&scene, &sensors, 0.1, Some(smooth(0.1, 0.6)), budget, effort.seed)?;
-    Ok(Computed::Points(
+        .collect()
+}
+
+fn sphere_indirect(sensors: &[Sensor], indirect: impl Iterator<Item = (f64, Option<f64>)>) -> Computed {
+    let expected = analytic::sphere_indirect(400.0 * std::f64::consts::PI, 1.0, 0.5);
+    Computed::Points(
         sensors
             .iter()
-            .zip(estimates)
+            .zip(indirect)
             .enumerate()
-            .map(|(i, (s, e))| PointResult {
+            .map(|(i, (s, (computed, stated_error)))| PointResult {
                 label: label(s.position),
                 x: i as f64,
-                computed: f64::from(luminance(e.reading.indirect)),
+                computed,
                 reference: expected,
-                stated_error: Some(f64::from(e.lux_error)),
+                stated_error,
+                reference_error: 0.0,
+            })
+            .collect(),
+    )
+}
+
+fn sphere(effort: &Effort) -> Result<Computed, ValidationError> {
+    let scene = load(effort, "sphere.gltf")?;
+    let sensors = sphere_sensors(&scene);
+    let budget = (ACCURACY_TARGET, effort.photons(8_000_000));
+    let estimates = lux_to_accuracy(&scene, &sensors, 0.1, Some(smooth(0.1, 0.6)), budget, effort.seed)?;
+    let indirect = estimates.iter().map(|e| (f64::from(luminance(e.reading.indirect)), Some(f64::from(e.lux_error))));
+    Ok(sphere_indirect(&sensors, indirect))
+}
+
+fn sphere_shr(effort: &Effort) -> Result<Computed, ValidationError> {
+    let scene = load(effort, "sphere.gltf")?;
+    let sensors = sphere_sensors(&scene);
+    let mesh = solve_shr(&scene, 0.1)?;
+    let readings = sensor_points(&scene, &mesh, &sensors, effort.seed);
+    Ok(sphere_indirect(&sensors, readings.into_iter().map(|(_, _, _, indirect)| (indirect, None))))
+}
+
+/// The area-mean indirect illuminance of each surface of `mesh` (lux, luminance).
+fn surface_means(mesh: &LightingMesh) -> Vec<f64> {
+    let mut sums = vec![(0.0f64, 0.0f64); mesh.surface_count() as usize];
+    for (_, e) in mesh.leaves() {
+        let mean =
+            e.vertices.iter().map(|&v| luminance(mesh.illuminance()[v as usize].indirect.lux)).sum::<f32>() / 3.0;
+        let s = &mut sums[e.surface as usize];
+        s.0 += f64::from(e.area) * f64::from(mean);
+        s.1 += f64::from(e.area);
+    }
+    sums.into_iter().map(|(lit, area)| lit / area.max(f64::MIN_POSITIVE)).collect()
+}
+
+fn cornell_shr(effort: &Effort) -> Result<Computed, ValidationError> {
+    let scene = load(effort, "cornell-box.gltf")?;
+    let h = LightingMesh::default_element_size(&scene);
+    let reference = surface_means(&solve(&scene, h, 16_000_000, effort.seed, None)?);
+    let computed = surface_means(&solve_shr(&scene, h)?);
+    Ok(Computed::Points(
+        computed
+            .into_iter()
+            .zip(reference)
+            .enumerate()
+            .map(|(i, (computed, reference))| PointResult {
+                label: format!("surface {i}"),
+                x: i as f64,
+                computed,
+                reference,
+                stated_error: None,
                 reference_error: 0.0,
             })
             .collect(),

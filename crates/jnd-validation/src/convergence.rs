@@ -2,7 +2,9 @@
 //! the converged one (Myszkowski 2002, §1.4.1, Figs. 1.5 and 1.7).
 //!
 //! For a scene, a long `ddl+idept` run gives the converged image (the view rendered from the
-//! mesh, as the intermediate images are). Each method then runs for a fixed time; at
+//! mesh, as the intermediate images are); `ddl+shr`, deterministic and complete within the
+//! run, is judged against its own final image, as in the paper. Each method runs for a
+//! fixed time; at
 //! `0.25 s · 2^k` the view is rendered from its mesh and the VDP, as displayed through the
 //! Tumblin–Rushmeier operator, gives the share of pixels that differ visibly from the
 //! converged image. The curves are the paper's plots; the times at which each falls below
@@ -79,7 +81,7 @@ impl Curve {
 }
 
 /// Runs the study on `scene` for `methods`, each for `seconds`, against a `ddl+idept` run of
-/// `reference_seconds`.
+/// `reference_seconds` (`ddl+shr` against its own final image).
 pub fn study(
     effort: &Effort,
     scene: &str,
@@ -112,7 +114,7 @@ pub fn study(
         let mut images: Vec<(f64, u64, f32, GrayImage)> = Vec::new();
         let mut errors = Vec::new();
         let mut next = 0.25;
-        run(method, seconds, &mut |s, p| {
+        let last = run(method, seconds, &mut |s, p| {
             let t = p.elapsed.as_secs_f64();
             errors.push((t, p.indirect_relative_error));
             if t >= next {
@@ -120,6 +122,11 @@ pub fn study(
                 next = 2.0 * t;
             }
         })?;
+        // As the paper does, SHR is judged against its own final image: its discretisation of
+        // the light differs slightly from the photon tracer's, and the study asks how fast
+        // each method converges, not to what.
+        let own = (method == Method::DdlShr).then(|| view(&last));
+        let reference = own.as_ref().unwrap_or(&converged);
         let mut points = Vec::new();
         for (k, (t, photons, error, image)) in images.iter().enumerate() {
             let percent_against_previous = match k {
@@ -129,7 +136,7 @@ pub fn study(
             points.push(Point {
                 seconds: *t,
                 photons: *photons,
-                percent_above_threshold: judge(&converged, image)?,
+                percent_above_threshold: judge(reference, image)?,
                 percent_against_previous,
                 indirect_relative_error: *error,
             });
