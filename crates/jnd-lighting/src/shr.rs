@@ -3,35 +3,53 @@
 //! indirect light of diffuse scenes with few polygons.
 //!
 //! **What it computes.** Progressive radiosity (Cohen, Chen, Wallace and Greenberg 1988):
-//! every surface holds the power it has received but not yet reflected. A step takes the
-//! surface with the most unshot power `Φ = Σ ρ ∫ E_unshot dA` and shoots all of it to every
-//! vertex of the mesh at once; what each vertex receives is added to its indirect
-//! illuminance and to its own unshot store. The first shot comes from the lights: the exact
+//! every surface holds the power it has received but not yet reflected, `Φ = Σ ρ ∫ E_unshot
+//! dA`. A step takes the surface with the most unshot power, and every surface with at least
+//! [`ShrConfig::shoot_share`] of that, and shoots all of their power to every vertex of the
+//! mesh at once; what each vertex receives is added to its indirect illuminance and to its
+//! own unshot store. (Shooting the brightest alone, as classic progressive radiosity does,
+//! costs a walk of every receiver per surface: three times slower on a room of 800
+//! surfaces; shooting all at once, a Jacobi sweep, wastes steps on dim ones.) The first shot comes from the lights: the exact
 //! direct illuminance at every vertex (shadow rays for point-like lights and their mirror
 //! images, Lambert's formula and stratified feelers for area lights), which is the unshot
 //! store the surfaces start with. The solution is deterministic, and the unshot power left
 //! bounds what is still missing: a mean indirect illuminance short by about
 //! `Φ_unshot / (A (1 − ρ̄))`, which is the error [`Shr`] reports and the run stops on.
 //!
-//! **Hierarchy without links.** Nothing is stored between shots. The shooting surface is a
-//! binary tree of clusters over its elements (median splits of their centroids); a cluster
+//! **Hierarchy without links.** Nothing is stored between shots. Each surface's elements form
+//! a binary tree of clusters (median splits of their centroids), and the surfaces' trees are
+//! clustered in turn into one for the scene, so that the small surfaces of a distant piece of
+//! furniture shoot as one cluster when they face the same way; a cluster
 //! carries its power's centroid, a bounding radius about it, its area and the cone of its
 //! normals. For each receiver vertex the tree is walked from the root: a cluster whose radius
 //! is below [`ShrConfig::size_ratio`] of its distance, and whose elements all face the
-//! receiver (or all turn away), shoots as one disc, with the form factor of Wallace,
-//! Elmquist and Haines (1989), `E = Φ cos θ_s cos θ_r / (π d² + A)`, and one shadow ray to
-//! the element of the cluster with the most power (the aggregate `Σ Φ_i n_i · ω` makes the
-//! cosine exact for a curved cluster whose elements all face the receiver). A cluster too
-//! large or too curved for that is opened; an element too large is cut in four, down to
-//! [`ShrConfig::max_shooter_depth`], so light between touching surfaces (the corners of a
-//! room) is transferred from small pieces. Clusters of small patches are thus secondary
-//! emitters for distant receivers, and only nearby receivers pay for the detail.
+//! receiver (or all turn away), shoots as a point, `E = (Σ Φ_i n_i · ω) cos θ_r / (π d²)`
+//! (the sum makes the emission cosine exact for a curved cluster whose elements all face the
+//! receiver), with one shadow ray to the cluster's element with the most power. A cluster too
+//! large or too curved for that is opened. An element the walk reaches shoots by Lambert's
+//! exact point-to-polygon factor; near the receiver it is cut in four, down to
+//! [`ShrConfig::max_shooter_depth`], so that the pieces of an element a nearby occluder
+//! shades in part each get their own shadow ray. Clusters of small patches are thus secondary
+//! emitters for distant receivers, and only nearby receivers pay for the detail. (The disc
+//! form factor of Wallace, Elmquist and Haines, `Φ cos θ_s cos θ_r / (π d² + A)`, was tried
+//! for the clusters: it undercounts off its axis, 1.3 % on a furnace's mean against the
+//! point's 0.6 % over.)
+//!
+//! **Rims and planes.** A vertex on a surface's rim receives a hair inside its elements
+//! (10⁻³ of an element size): exactly on the rim it would see the surface meeting it there
+//! edge-on and receive nothing from it, where its elements' points next to it see half their
+//! sky filled by it. A receiver closer than a quarter of that to a shooter's plane counts as
+//! in it, so that where one surface passes through another, rounding does not decide which
+//! side a vertex on the line of intersection is on.
 //!
 //! **Receivers refined by the transfer error.** After a shot, a leaf whose three vertices
 //! received amounts differing by more than [`ShrConfig::transfer_error`] of the light already
 //! there is split (to [`ShrConfig::max_level`]): linear interpolation would misplace that
 //! shot's light over the element. The new vertices get the earlier shots' light interpolated
-//! (pushed down the hierarchy) plus this shot's, computed exactly.
+//! (pushed down the hierarchy) plus this shot's, computed exactly, and every later shot
+//! computes them. Vertices another method's refinement makes (DDL's) follow by
+//! interpolation from their edge's ends: SHR keeps its own, coarser hierarchy, as the
+//! paper's SHR stored its light on a fixed mesh.
 //!
 //! SHR transports diffuse reflection only: the diffuse part of glossy and measured materials
 //! reflects, mirrors and glass absorb. Scenes with specular transport belong to IDEPT.
@@ -57,9 +75,13 @@ const VISIBILITY_RATIO: f32 = 0.5;
 pub struct ShrConfig {
     /// Unshot power, as a share of the power first reflected, at which SHR is complete.
     pub residual: f64,
-    /// A cluster shoots as one disc when its radius is below this share of its distance.
+    /// A step shoots every surface whose unshot power is at least this share of the
+    /// brightest's (1: the brightest alone, classic progressive radiosity; 0: all at once,
+    /// a Jacobi sweep).
+    pub shoot_share: f64,
+    /// A cluster shoots as a point when its radius is below this share of its distance.
     pub size_ratio: f32,
-    /// Times an element may be cut in four when it is too large to shoot as one disc.
+    /// Times an element near a receiver may be cut in four for its shadow rays.
     pub max_shooter_depth: u8,
     /// A receiver leaf is split when a shot's illuminance at its vertices differs by more
     /// than this share of the illuminance already there.
@@ -76,11 +98,13 @@ pub struct ShrConfig {
 
 impl ShrConfig {
     /// Defaults for a mesh of element size `h`: complete at 10⁻³ of the first reflected
-    /// power unshot, discs below a quarter of their distance, elements cut to a quarter of
-    /// their side near a receiver, receivers refined two levels where a shot varies by 5 % across a leaf.
+    /// power unshot, clusters as points below a quarter of their distance, elements cut to a
+    /// quarter of their side near a receiver, receivers refined one level where a shot varies
+    /// by 10 % of the light there across a leaf.
     pub fn for_element_size(h: f32) -> Self {
         Self {
             residual: 1e-3,
+            shoot_share: 0.25,
             size_ratio: 0.25,
             max_shooter_depth: 2,
             transfer_error: 0.1,
@@ -129,17 +153,27 @@ struct Power {
     anchor_power: f32,
 }
 
-/// One surface: its cluster tree.
+/// The scene's cluster tree: each surface's elements clustered, the surfaces' clusters
+/// clustered in turn.
 #[derive(Debug, Clone)]
-struct SurfaceTree {
+struct ClusterTree {
+    /// Children before parents.
     clusters: Vec<Cluster>,
-    root: u32,
+    root: Option<u32>,
+}
+
+/// What a receiver gathers from a shot.
+#[derive(Debug, Clone, Copy, Default)]
+struct Gathered {
+    /// Illuminance (lux, RGB).
+    lux: Rgb,
+    /// Shadow rays cast for it.
+    rays: u64,
 }
 
 /// The shot last made, kept so that vertices its refinement creates receive it exactly.
 #[derive(Debug)]
 struct Shot {
-    surface: u32,
     power: Vec<Power>,
     /// What each vertex received from it (lux, RGB).
     received: Vec<Rgb>,
@@ -150,7 +184,7 @@ struct Shot {
 pub struct Shr<'s> {
     scene: &'s Scene,
     config: ShrConfig,
-    trees: Vec<SurfaceTree>,
+    tree: ClusterTree,
     /// Base (level 0) elements' flat normals, by element id.
     base_normal: Vec<Vec3>,
     /// Where each vertex receives: moved a little into its elements, so that a vertex on
@@ -196,11 +230,11 @@ impl<'s> Shr<'s> {
         for (id, e) in elements.iter().enumerate().filter(|(_, e)| e.parent.is_none()) {
             by_surface[e.surface as usize].push(id as u32);
         }
-        let trees = by_surface.into_iter().map(|ids| SurfaceTree::build(mesh, &base_normal, ids)).collect();
+        let tree = ClusterTree::build(mesh, &base_normal, by_surface);
         let mut shr = Self {
             scene,
             config,
-            trees,
+            tree,
             base_normal,
             receivers: Vec::new(),
             receiving: (0..mesh.vertices().len() as u32).collect(),
@@ -246,11 +280,6 @@ impl<'s> Shr<'s> {
     /// Whether vertex `v` takes its values from its edge's ends rather than from shots.
     fn follows(&self, v: u32) -> bool {
         self.followers.binary_search_by_key(&v, |f| f[0]).is_ok()
-    }
-
-    /// Shots made, the lights' included.
-    pub fn shots(&self) -> u64 {
-        self.shots
     }
 
     /// The diffuse reflectance of the leaves `mesh` has beyond those known.
@@ -317,26 +346,18 @@ impl<'s> Shr<'s> {
         (surface, base)
     }
 
-    /// The illuminance that the shot `shot` brings to the point `p` with normal `n`.
-    fn receive(&self, mesh: &LightingMesh, shot: &Shot, p: Vec3, n: Vec3) -> Rgb {
-        let tree = &self.trees[shot.surface as usize];
-        let mut e = [0.0f32; 3];
-        self.cluster_light(mesh, tree, &shot.power, tree.root, p, n, &mut e);
+    /// What the shot `shot` brings to the point `p` with normal `n`.
+    fn receive(&self, mesh: &LightingMesh, shot: &Shot, p: Vec3, n: Vec3) -> Gathered {
+        let mut e = Gathered::default();
+        if let Some(root) = self.tree.root {
+            self.cluster_light(mesh, &shot.power, root, p, n, &mut e);
+        }
         e
     }
 
     #[allow(clippy::too_many_arguments)]
-    fn cluster_light(
-        &self,
-        mesh: &LightingMesh,
-        tree: &SurfaceTree,
-        power: &[Power],
-        id: u32,
-        p: Vec3,
-        n: Vec3,
-        e: &mut Rgb,
-    ) {
-        let (c, w) = (&tree.clusters[id as usize], &power[id as usize]);
+    fn cluster_light(&self, mesh: &LightingMesh, power: &[Power], id: u32, p: Vec3, n: Vec3, e: &mut Gathered) {
+        let (c, w) = (&self.tree.clusters[id as usize], &power[id as usize]);
         if w.luminous <= 0.0 {
             return;
         }
@@ -366,8 +387,8 @@ impl<'s> Shr<'s> {
         }
         match c.content {
             Content::Inner([a, b]) => {
-                self.cluster_light(mesh, tree, power, a, p, n, e);
-                self.cluster_light(mesh, tree, power, b, p, n, e);
+                self.cluster_light(mesh, power, a, p, n, e);
+                self.cluster_light(mesh, power, b, p, n, e);
             }
             Content::Element(el) => {
                 let corners = mesh.elements()[el as usize].vertices.map(|v| mesh.vertices()[v as usize].position);
@@ -382,20 +403,24 @@ impl<'s> Shr<'s> {
     /// Adds `lit` (lux, RGB) when the receiver at `p` (normal `n`) sees the shooter's point
     /// `at` (normal `normal`). The ray ends a little off the shooter's surface: rays that
     /// graze it (from a receiver at the edge where the two meet) must not hit it.
-    fn add_if_visible(&self, p: Vec3, n: Vec3, at: Vec3, normal: Vec3, lit: Rgb, e: &mut Rgb) {
-        let bvh = self.scene.bvh();
-        if lit.iter().all(|&x| x <= 0.0) || bvh.occluded(p, n, at + 4.0 * bvh.epsilon() * normal) {
+    fn add_if_visible(&self, p: Vec3, n: Vec3, at: Vec3, normal: Vec3, lit: Rgb, e: &mut Gathered) {
+        if lit.iter().all(|&x| x <= 0.0) {
             return;
         }
-        for k in 0..3 {
-            e[k] += lit[k].max(0.0);
+        let bvh = self.scene.bvh();
+        e.rays += 1;
+        if !bvh.occluded(p, n, at + 4.0 * bvh.epsilon() * normal) {
+            for k in 0..3 {
+                e.lux[k] += lit[k].max(0.0);
+            }
         }
     }
 
-    /// A flat triangle of uniform `exitance` (lm/m², RGB), cut in four while it is too
-    /// large to shoot as one disc.
+    /// A flat triangle of uniform `exitance` (lm/m², RGB) shooting by Lambert's factor, cut
+    /// in four while it is large against its distance so that each piece has its own
+    /// shadow ray.
     #[allow(clippy::too_many_arguments)]
-    fn piece_light(&self, t: [Vec3; 3], normal: Vec3, exitance: Rgb, depth: u8, p: Vec3, n: Vec3, e: &mut Rgb) {
+    fn piece_light(&self, t: [Vec3; 3], normal: Vec3, exitance: Rgb, depth: u8, p: Vec3, n: Vec3, e: &mut Gathered) {
         let centre = (t[0] + t[1] + t[2]) / 3.0;
         let to_p = p - centre;
         if normal.dot(to_p) <= self.on_plane {
@@ -418,25 +443,31 @@ impl<'s> Shr<'s> {
         }
     }
 
-    /// Shoots surface `surface`'s unshot power (`base`: per base element) to every vertex.
-    fn shoot(&mut self, mesh: &LightingMesh, surface: u32, base: &[Rgb]) -> Shot {
-        let power = self.trees[surface as usize].powers(mesh, &self.base_normal, base);
+    /// Shoots the unshot power of the surfaces `shooting` (`base`: per base element) to
+    /// every vertex it computes; with the shadow rays cast.
+    fn shoot(&mut self, mesh: &LightingMesh, shooting: &[bool], base: &[Rgb]) -> (Shot, u64) {
+        let elements = mesh.elements();
+        let shot_base: Vec<Rgb> =
+            base.iter().zip(elements).map(|(b, e)| if shooting[e.surface as usize] { *b } else { [0.0; 3] }).collect();
+        let power = self.tree.powers(mesh, &self.base_normal, &shot_base);
         for (v, vertex) in mesh.vertices().iter().enumerate() {
-            if vertex.surface == surface {
+            if shooting[vertex.surface as usize] {
                 self.unshot[v] = [0.0; 3];
             }
         }
-        let mut shot = Shot { surface, power, received: Vec::new() };
-        let got: Vec<Rgb> = self
+        let mut shot = Shot { power, received: Vec::new() };
+        let got: Vec<Gathered> = self
             .receiving
             .par_iter()
             .map(|&v| self.receive(mesh, &shot, self.receivers[v as usize], mesh.vertices()[v as usize].normal))
             .collect();
         shot.received = vec![[0.0; 3]; mesh.vertices().len()];
-        for (&v, lux) in self.receiving.iter().zip(got) {
-            shot.received[v as usize] = lux;
+        let mut rays = 0;
+        for (&v, g) in self.receiving.iter().zip(got) {
+            shot.received[v as usize] = g.lux;
+            rays += g.rays;
         }
-        shot
+        (shot, rays)
     }
 
     /// The leaves a shot's `received` values vary too much across, against `before` (the
@@ -480,38 +511,51 @@ fn inside(p: Vec3, n: Vec3, inward: Vec3, nudge: f32) -> Vec3 {
     if tangent.length() < 0.25 { p } else { p + nudge * tangent.normalize() }
 }
 
-impl SurfaceTree {
-    /// The cluster tree over a surface's base elements `ids`.
-    fn build(mesh: &LightingMesh, normals: &[Vec3], ids: Vec<u32>) -> Self {
-        let mut tree = Self { clusters: Vec::with_capacity(2 * ids.len()), root: 0 };
-        if !ids.is_empty() {
-            let centroids: Vec<(u32, Vec3)> = ids.iter().map(|&id| (id, mesh.centroid(id))).collect();
-            tree.root = tree.split(mesh, normals, centroids);
+impl ClusterTree {
+    /// The tree over the base elements of each surface (`by_surface`), then over the
+    /// surfaces.
+    fn build(mesh: &LightingMesh, normals: &[Vec3], by_surface: Vec<Vec<u32>>) -> Self {
+        let mut tree = Self { clusters: Vec::new(), root: None };
+        let mut surfaces = Vec::new();
+        for ids in by_surface.into_iter().filter(|ids| !ids.is_empty()) {
+            let leaves: Vec<(u32, Vec3)> = ids
+                .iter()
+                .map(|&id| {
+                    let e = &mesh.elements()[id as usize];
+                    let leaf = Cluster {
+                        area: e.area,
+                        normal: normals[id as usize],
+                        cone: 0.0,
+                        content: Content::Element(id),
+                    };
+                    tree.clusters.push(leaf);
+                    (tree.clusters.len() as u32 - 1, mesh.centroid(id))
+                })
+                .collect();
+            let centre = leaves.iter().map(|l| l.1).sum::<Vec3>() / leaves.len() as f32;
+            surfaces.push((tree.group(leaves), centre));
+        }
+        if !surfaces.is_empty() {
+            tree.root = Some(tree.group(surfaces));
         }
         tree
     }
 
-    fn split(&mut self, mesh: &LightingMesh, normals: &[Vec3], mut items: Vec<(u32, Vec3)>) -> u32 {
+    /// Clusters `items` (clusters and their centres) by median splits along the longest
+    /// axis of the centres.
+    fn group(&mut self, mut items: Vec<(u32, Vec3)>) -> u32 {
         if let [(id, _)] = items[..] {
-            let e = &mesh.elements()[id as usize];
-            self.clusters.push(Cluster {
-                area: e.area,
-                normal: normals[id as usize],
-                cone: 0.0,
-                content: Content::Element(id),
-            });
-            return self.clusters.len() as u32 - 1;
+            return id;
         }
         let (lo, hi) = items.iter().fold((Vec3::MAX, Vec3::MIN), |(lo, hi), (_, c)| (lo.min(*c), hi.max(*c)));
         let axis = (hi - lo).max_position();
         let half = items.len() / 2;
         items.select_nth_unstable_by(half, |a, b| a.1[axis].total_cmp(&b.1[axis]).then(a.0.cmp(&b.0)));
         let rest = items.split_off(half);
-        let (a, b) = (self.split(mesh, normals, items), self.split(mesh, normals, rest));
+        let (a, b) = (self.group(items), self.group(rest));
         let (ca, cb) = (&self.clusters[a as usize], &self.clusters[b as usize]);
         let area = ca.area + cb.area;
-        let sum = ca.normal * ca.area + cb.normal * cb.area;
-        let normal = sum.normalize_or_zero();
+        let normal = (ca.normal * ca.area + cb.normal * cb.area).normalize_or_zero();
         let spread = |c: &Cluster| c.normal.dot(normal).clamp(-1.0, 1.0).acos() + c.cone;
         // Exactly flat when both halves are flat and parallel.
         let cone = if ca.cone == 0.0 && cb.cone == 0.0 && ca.normal == cb.normal {
@@ -596,14 +640,16 @@ impl LightingMethod for Shr<'_> {
             return report;
         }
         let (surface, base) = self.unshot_powers(mesh);
-        let Some((brightest, _)) = surface.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1).then(b.0.cmp(&a.0)))
-        else {
+        let brightest = surface.iter().copied().fold(0.0f64, f64::max);
+        if brightest <= 0.0 {
             self.complete = true;
             return report;
-        };
+        }
+        let shooting: Vec<bool> =
+            surface.iter().map(|&p| p > 0.0 && p >= self.config.shoot_share * brightest).collect();
         let before: Vec<f32> = self.direct.iter().zip(&self.received).map(|(d, r)| d + luminance(*r)).collect();
-        let shot = self.shoot(mesh, brightest as u32, &base);
-        report.shadow_rays = self.receiving.len() as u64;
+        let (shot, rays) = self.shoot(mesh, &shooting, &base);
+        report.shadow_rays = rays;
         for &v in &self.receiving {
             let got = shot.received[v as usize];
             for k in 0..3 {
@@ -664,7 +710,7 @@ impl LightingMethod for Shr<'_> {
         let exact: Vec<Rgb> = fresh
             .par_iter()
             .map(|&(m, p, q)| {
-                let got = self.receive(mesh, &shot, self.receivers[m as usize], mesh.vertices()[m as usize].normal);
+                let got = self.receive(mesh, &shot, self.receivers[m as usize], mesh.vertices()[m as usize].normal).lux;
                 let (at_p, at_q) = (shot.received[p as usize], shot.received[q as usize]);
                 std::array::from_fn(|k| got[k] - 0.5 * (at_p[k] + at_q[k]))
             })

@@ -2,8 +2,8 @@
 //! the converged one (Myszkowski 2002, §1.4.1, Figs. 1.5 and 1.7).
 //!
 //! For a scene, a long `ddl+idept` run gives the converged image (the view rendered from the
-//! mesh, as the intermediate images are); `ddl+shr`, deterministic and complete within the
-//! run, is judged against its own final image, as in the paper. Each method runs for a
+//! mesh, as the intermediate images are); `ddl+shr`, deterministic, is judged against its
+//! own final image when it completes within the run, as in the paper. Each method runs for a
 //! fixed time; at
 //! `0.25 s · 2^k` the view is rendered from its mesh and the VDP, as displayed through the
 //! Tumblin–Rushmeier operator, gives the share of pixels that differ visibly from the
@@ -81,7 +81,7 @@ impl Curve {
 }
 
 /// Runs the study on `scene` for `methods`, each for `seconds`, against a `ddl+idept` run of
-/// `reference_seconds` (`ddl+shr` against its own final image).
+/// `reference_seconds` (`ddl+shr` against its own final image if it completes).
 pub fn study(
     effort: &Effort,
     scene: &str,
@@ -114,7 +114,9 @@ pub fn study(
         let mut images: Vec<(f64, u64, f32, GrayImage)> = Vec::new();
         let mut errors = Vec::new();
         let mut next = 0.25;
+        let mut complete = false;
         let last = run(method, seconds, &mut |s, p| {
+            complete = p.complete;
             let t = p.elapsed.as_secs_f64();
             errors.push((t, p.indirect_relative_error));
             if t >= next {
@@ -122,10 +124,10 @@ pub fn study(
                 next = 2.0 * t;
             }
         })?;
-        // As the paper does, SHR is judged against its own final image: its discretisation of
-        // the light differs slightly from the photon tracer's, and the study asks how fast
-        // each method converges, not to what.
-        let own = (method == Method::DdlShr).then(|| view(&last));
+        // As the paper does, SHR is judged against its own final image when it completes
+        // within the run: its discretisation of the light differs slightly from the photon
+        // tracer's, and the study asks how fast each method converges, not to what.
+        let own = (method == Method::DdlShr && complete).then(|| view(&last));
         let reference = own.as_ref().unwrap_or(&converged);
         let mut points = Vec::new();
         for (k, (t, photons, error, image)) in images.iter().enumerate() {
