@@ -324,6 +324,20 @@ impl<'s> Dept<'s> {
         (total(&self.direct), total(&self.indirect))
     }
 
+    /// The area-mean indirect illuminance of each surface of `mesh` (lux, luminance) from
+    /// the IDEPT buckets themselves, unfiltered: the flux each surface received after
+    /// reflection over its area, free of the density filter's blur.
+    pub fn indirect_by_surface(&self, mesh: &LightingMesh) -> Vec<f64> {
+        let b = self.batches.max(1) as f64;
+        let mut sums = vec![(0.0f64, 0.0f64); mesh.surface_count() as usize];
+        for (id, e) in mesh.leaves() {
+            let s = &mut sums[e.surface as usize];
+            s.0 += f64::from(luminance(self.indirect.sum[id as usize].map(|x| x as f32))) / b;
+            s.1 += f64::from(e.area);
+        }
+        sums.into_iter().map(|(flux, area)| flux / area.max(f64::MIN_POSITIVE)).collect()
+    }
+
     /// Traces one batch onto `mesh` and updates the components it writes; returns the
     /// photons traced.
     pub fn run_batch(&mut self, mesh: &mut LightingMesh) -> u64 {
