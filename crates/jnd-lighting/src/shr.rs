@@ -22,8 +22,8 @@
 //! furniture shoot as one cluster when they face the same way; a cluster
 //! carries its power's centroid, a bounding radius about it, its area and the cone of its
 //! normals. For each receiver vertex the tree is walked from the root: a cluster whose radius
-//! is below [`ShrConfig::size_ratio`] of its distance, and whose elements all face the
-//! receiver (or all turn away), shoots as a point, `E = (Σ Φ_i n_i · ω) cos θ_r / (π d²)`
+//! is below [`ShrConfig::size_ratio`] of its distance, wholly above the receiver's horizon,
+//! and whose elements all face the receiver (or all turn away), shoots as a point, `E = (Σ Φ_i n_i · ω) cos θ_r / (π d²)`
 //! (the sum makes the emission cosine exact for a curved cluster whose elements all face the
 //! receiver), with one shadow ray to the cluster's element with the most power. A cluster too
 //! large or too curved for that is opened. An element the walk reaches shoots by Lambert's
@@ -374,11 +374,11 @@ impl<'s> Shr<'s> {
             if facing <= -sin_cone {
                 return;
             }
-            if facing >= sin_cone || c.cone == 0.0 {
-                let cos_r = -n.dot(omega);
-                if cos_r <= 0.0 {
-                    return;
-                }
+            let cos_r = -n.dot(omega);
+            // A cluster across the receiver's horizon is only partly seen: it is opened, down
+            // to elements, whose Lambert factor clips them to the horizon exactly.
+            let coherent = facing >= sin_cone || c.cone == 0.0;
+            if coherent && cos_r * d > w.radius {
                 let scale = cos_r / (std::f32::consts::PI * d * d);
                 let lit = std::array::from_fn(|k| w.moment[k].dot(omega) * scale);
                 self.add_if_visible(p, n, mesh.centroid(w.anchor), self.base_normal[w.anchor as usize], lit, e);

@@ -217,9 +217,9 @@ pub fn all_cases() -> Vec<Case> {
         },
         Case {
             name: "cornell-shr",
-            checks: "Area-mean indirect illuminance of each of the Cornell box's 16 surfaces with `--method ddl+shr`, on the default mesh. The two block faces that get no direct light (25 and 72 lx) read 4–5 % low; the cause is not found (cutting the shooters finer for visibility changes nothing).",
+            checks: "Area-mean indirect illuminance of each of the Cornell box's 16 surfaces with `--method ddl+shr`, on the default mesh.",
             reference: "DEPT on the same mesh, 16.8 M photons: the flux its IDEPT buckets received on each surface over its area, unfiltered (computed in the run).",
-            tolerance: within(0.02, 0.06),
+            tolerance: within(0.02, 0.05),
             line: Some("surface"),
             compute: cornell_shr,
         },
