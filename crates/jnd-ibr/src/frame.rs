@@ -11,9 +11,12 @@ pub struct Frame {
     pub camera: Camera,
     /// Luminance (cd/m², RGB).
     pub colour: RgbImage,
-    /// Distance along the pixel-centre ray to the first hit (m), +∞ where it leaves the scene.
+    /// Distance along the pixel-centre ray to the point it shows (m), +∞ where it leaves
+    /// the scene: the first hit, or on a planar mirror the distance unfolded through it to
+    /// the surface it shows (see [`PixelTracer`]).
     pub depth: GrayImage,
-    /// The item buffer: the id of the object seen (0 for none).
+    /// The item buffer: the id of the object seen (0 for none), on a planar mirror the
+    /// object the mirror shows.
     pub item: GrayImage,
 }
 
@@ -34,15 +37,23 @@ impl Frame {
 pub struct TracedPixel {
     /// Luminance (cd/m², RGB).
     pub colour: Rgb,
-    /// Distance to the first hit (m), +∞ for none.
+    /// Distance to the point the pixel shows (m), +∞ for none, as [`Frame::depth`].
     pub depth: f32,
-    /// Item id, 0 for none.
+    /// Item id, 0 for none, as [`Frame::item`].
     pub item: f32,
 }
 
 /// The ray tracer image-based rendering falls back on. A pixel traced alone must have the
 /// same value as in a whole frame, so that a frame patched from traced pixels is the frame
 /// tracing would have made there.
+///
+/// Where a pixel centre sees a planar mirror (or a chain of them), the tracer should give
+/// the distance along the ray unfolded through the mirrors to the first surface that is not
+/// one, and that surface's item. The mirror then shows a virtual scene, the scene reflected
+/// in its plane, whose points are fixed in space like any others: warping carries the
+/// reflection exactly as it carries what is seen directly (the mirror's reflectance does
+/// not change with the view). Where a tracer cannot (a curved mirror, glass), it gives the
+/// first hit and an item whose [`ViewDependence`] is `Specular`.
 pub trait PixelTracer: Sync {
     /// Frame width and height in pixels.
     fn size(&self) -> (usize, usize);
@@ -64,7 +75,7 @@ pub enum ViewDependence {
     Diffuse,
     /// Glossy: highlights move with the view; traced where the AQM sees the warps differ.
     Glossy,
-    /// A mirror or glass: it shows other objects, which a warp would paint onto it; always
-    /// traced.
+    /// A mirror or glass whose view the tracer does not give as a virtual scene: it shows
+    /// other objects, which a warp would paint onto it; always traced.
     Specular,
 }

@@ -11,17 +11,28 @@
 //! 3. the AQM between the two warps, with the pixel flow of m;
 //! 4. mask out pixels that will be ray traced anyway: (a) pixel flow below
 //!    [`WalkthroughConfig::slow_motion_deg_per_s`] (slow motion, where the eye sees IBR's
-//!    blur best), (b) specular objects: mirrors and glass always (a warp would paint what
-//!    they show onto them, however alike the two warps look), glossy objects of the item
-//!    buffer with any difference above 2 JND or more than
-//!    [`WalkthroughConfig::specular_share`] of their pixels above 1 JND, (c) holes in either
-//!    warp;
+//!    blur best), (b) specular objects: mirrors and glass whose view the tracer cannot
+//!    give as a virtual scene always (a warp would paint what they show onto them, however
+//!    alike the two warps look), glossy objects of the item buffer with any difference
+//!    above 2 JND or more than [`WalkthroughConfig::specular_share`] of their pixels above
+//!    1 JND, (c) holes in either warp;
 //! 5. if more than [`WalkthroughConfig::split_share`] of the remaining pixels differ by
 //!    more than 1 JND, split the segment at m and process both halves; else derive every
 //!    inbetween frame by compositing the two keyframes warped to it and ray tracing its
 //!    masked pixels: its slow-motion pixels, the selected specular objects, the pixels
-//!    neither keyframe saw, and its silhouettes (pixels whose colour mixes two surfaces,
-//!    which no warp carries correctly; Myszkowski's keyframes were not antialiased, ours are).
+//!    neither keyframe saw and its silhouettes (pixels whose colour mixes two surfaces,
+//!    which no warp carries correctly; Myszkowski's keyframes were not antialiased, ours
+//!    are), each with its 8-neighbours, and the pixels where the AQM sees the frame's two
+//!    warps differ by more than 1 JND.
+//!
+//! **Planar mirrors are warped, not traced.** What a planar mirror shows is a rigid
+//! virtual scene behind it, the scene reflected in its plane. The tracer gives a mirror
+//! pixel the distance along its centre ray *unfolded* through the mirror to the surface it
+//! shows, and that surface's item ([`PixelTracer`]); warped with that distance, the
+//! reflection moves across the image as it does in the traced frames, the mirror's outline
+//! (a depth step between the wall and the virtual scene) is a silhouette like any other,
+//! and what the mirror shows is judged by the AQM like the rest of the frame (a glossy
+//! object seen in it is a glossy item). Curved mirrors and glass stay traced.
 //!
 //! Inbetween frames are always warped from the fully traced keyframes, never from derived
 //! frames, so resampling errors do not accumulate. Each pixel is counted once, in the order
@@ -103,6 +114,10 @@ pub struct Statistics {
     /// the derived frame (where warping cannot give the mixed colour of an edge): IBR's
     /// occlusion errors.
     pub holes: usize,
+    /// Traced because the two keyframes, warped to the frame, differ there by more than
+    /// 1 JND: at least one of them is wrong there (a detail that one keyframe saw magnified
+    /// and the other minified, light that the parallax moved).
+    pub differing: usize,
     /// Traced because the frame is a keyframe.
     pub keyframe: usize,
 }
@@ -110,7 +125,7 @@ pub struct Statistics {
 impl Statistics {
     /// All traced pixels.
     pub fn traced(&self) -> usize {
-        self.slow_motion + self.specular + self.holes + self.keyframe
+        self.slow_motion + self.specular + self.holes + self.differing + self.keyframe
     }
 
     /// The sum of two frames' (or runs') statistics.
@@ -119,6 +134,7 @@ impl Statistics {
         self.slow_motion += other.slow_motion;
         self.specular += other.specular;
         self.holes += other.holes;
+        self.differing += other.differing;
         self.keyframe += other.keyframe;
     }
 
@@ -151,7 +167,8 @@ pub struct OutputFrame {
     pub keyframe: bool,
     /// Luminance (cd/m², RGB).
     pub colour: RgbImage,
-    /// Distance along the pixel ray (m), +∞ where nothing is seen.
+    /// Distance along the pixel ray to the point seen (m), unfolded through planar mirrors
+    /// ([`Frame::depth`]), +∞ where nothing is seen.
     pub depth: GrayImage,
     /// Image velocity (°/s) from the previous to the next frame's camera.
     pub velocity: ImageVelocity,
@@ -391,9 +408,7 @@ impl<'a, T: PixelTracer> Walkthrough<'a, T> {
         let (wa, wb) = (warp(ka, camera), warp(kb, camera));
         let both = composite(&wa, &wb, 0.5);
         let velocity = self.velocity(m, &both.depth);
-        let (la, lb) = comparable(&wa, &wb);
-        let (la, lb) = jnd_image::displayed_luminance(self.operator, &la, &lb);
-        let p = self.aqm.compare(&la, &lb, &velocity).expect("warped frames have the keyframes' size").probability;
+        let p = self.warp_difference(&wa, &wb, &velocity);
         let speed = velocity.speed();
         // How each view-dependent item differs between the two warps.
         let mut items: BTreeMap<u32, ItemDifference> = BTreeMap::new();
@@ -434,6 +449,14 @@ impl<'a, T: PixelTracer> Walkthrough<'a, T> {
         decision
     }
 
+    /// The AQM's probability map between two warps of keyframes into one frame, whose
+    /// image velocity is `velocity`, compared where both saw something.
+    fn warp_difference(&self, a: &Warped, b: &Warped, velocity: &ImageVelocity) -> GrayImage {
+        let (la, lb) = comparable(a, b);
+        let (la, lb) = jnd_image::displayed_luminance(self.operator, &la, &lb);
+        self.aqm.compare(&la, &lb, velocity).expect("warped frames have the keyframes' size").probability
+    }
+
     /// Derives inbetween frame `f` of the accepted segment (a, b).
     fn derive(
         &self,
@@ -446,27 +469,42 @@ impl<'a, T: PixelTracer> Walkthrough<'a, T> {
         let start = Instant::now();
         let camera = &self.cameras[f];
         let s = (f - a) as f32 / (b - a) as f32;
-        let mut frame = composite(&warp(ka, camera), &warp(kb, camera), s);
+        let (wa, wb) = (warp(ka, camera), warp(kb, camera));
+        let mut frame = composite(&wa, &wb, s);
         let velocity = self.velocity(f, &frame.depth);
         let speed = velocity.speed();
+        let difference = self.warp_difference(&wa, &wb, &velocity);
         let n = frame.filled.len();
+        let (w, h) = (frame.width(), frame.height());
+        let edge: Vec<bool> = (0..n)
+            .into_par_iter()
+            .map(|i| !frame.filled[i] || silhouette(&frame.depth, &frame.item, i % w, i / w))
+            .collect();
+        // The warped edges lie within a pixel of the true ones, and a pixel beside an edge
+        // may hold some of the other surface in its samples: holes and silhouettes are
+        // traced with their 8-neighbours.
+        let near_edge = |i: usize| {
+            let (x, y) = (i % w, i / w);
+            (y.saturating_sub(1)..(y + 2).min(h))
+                .any(|ny| (x.saturating_sub(1)..(x + 2).min(w)).any(|nx| edge[ny * w + nx]))
+        };
         let mut statistics = Statistics { pixels: n, ..Statistics::default() };
         // Why each pixel is traced, in the masks' order (0 for not at all).
         let reasons: Vec<u8> = (0..n)
             .into_par_iter()
             .map(|i| {
                 let item = frame.item.pixels()[i] as u32;
-                // Mirrors the middle frame did not show are traced too.
+                // Mirrors and glass the middle frame did not show are traced too.
                 let spec = frame.filled[i]
                     && (specular.contains(&item) || self.tracer.view_dependence(item) == ViewDependence::Specular);
                 if speed.pixels()[i] < self.config.slow_motion_deg_per_s {
                     1
                 } else if spec {
                     2
-                } else if !frame.filled[i]
-                    || silhouette(&frame.depth, &frame.item, i % frame.width(), i / frame.width())
-                {
+                } else if near_edge(i) {
                     3
+                } else if difference.pixels()[i] > THRESHOLD_1JND {
+                    4
                 } else {
                     0
                 }
@@ -478,6 +516,7 @@ impl<'a, T: PixelTracer> Walkthrough<'a, T> {
                 1 => statistics.slow_motion += 1,
                 2 => statistics.specular += 1,
                 3 => statistics.holes += 1,
+                4 => statistics.differing += 1,
                 _ => continue,
             }
             traced.push(i);

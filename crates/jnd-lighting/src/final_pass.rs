@@ -18,7 +18,14 @@
 //! ray through each pixel centre, `depth` (metres along the ray, +∞ where it leaves the
 //! scene), `object_id` (the scene triangle's index plus one, 0 for the background; exact
 //! in f32 below 2²⁴ triangles) and `material_id` (the material's index plus one): the item
-//! buffer of image-based rendering.
+//! buffer of image-based rendering. The same centre ray **unfolded** through planar mirrors
+//! (reflected at each, up to `max_depth` of them) gives `unfolded_depth` and
+//! `unfolded_material_id`: on a planar mirror, the distance along the unfolded ray to the
+//! surface the mirror shows and that surface's material, elsewhere `depth` and
+//! `material_id`. What a planar mirror shows is a virtual scene behind it, a rigid copy of
+//! the scene reflected in the mirror's plane, so a point of it moves across the image as
+//! the point at that unfolded distance along the centre ray does: image-based rendering
+//! warps reflections with it as it warps the rest.
 //!
 //! With a **final gather** (`final_gather_rays` > 0) the indirect light at a camera hit is
 //! not read from the mesh there but gathered from it one bounce away: cosine-weighted rays
@@ -35,7 +42,7 @@
 //! image: a walkthrough traces only the pixels image-based rendering cannot derive.
 
 use jnd_image::{GrayImage, Layer, Rgb, RgbImage};
-use jnd_scene::{Camera, Scene};
+use jnd_scene::{Camera, Hit, Ray, Scene};
 use rand::RngExt;
 use rand_pcg::Pcg64;
 use rayon::prelude::*;
@@ -81,6 +88,12 @@ pub struct Rendering {
     pub object_id: GrayImage,
     /// Material + 1 at each pixel centre, 0 for none.
     pub material_id: GrayImage,
+    /// Distance along the centre ray unfolded through planar mirrors to the first surface
+    /// that is not one (m); `depth` where the centre does not see a planar mirror.
+    pub unfolded_depth: GrayImage,
+    /// Material + 1 of that surface, 0 for none; `material_id` where the centre does not
+    /// see a planar mirror.
+    pub unfolded_material_id: GrayImage,
 }
 
 impl Rendering {
@@ -107,6 +120,11 @@ pub struct Pixel {
     pub object_id: f32,
     /// Material + 1 at the centre, 0 for none.
     pub material_id: f32,
+    /// Distance along the centre ray unfolded through planar mirrors (m), `depth` where the
+    /// centre does not see a planar mirror.
+    pub unfolded_depth: f32,
+    /// Material + 1 at the end of the unfolded centre ray, 0 for none.
+    pub unfolded_material_id: f32,
 }
 
 impl Pixel {
@@ -183,7 +201,7 @@ fn traced_pixel(
     }
     let mut light = Luminance::default();
     light.add_weighted(sum, [1.0 / spp as f32; 3]);
-    centre(scene, camera, x, y, w, h, light)
+    centre(scene, camera, x, y, w, h, light, settings.max_depth)
 }
 
 /// The illumination-map preview: one ray per pixel shaded from the mesh alone.
@@ -191,7 +209,7 @@ pub fn render_preview(scene: &Scene, mesh: &LightingMesh, camera: &Camera, width
     tiles(width, height, 0, &|_, _| {}, |x, y, rng| {
         let ray = camera.ray(x as f32 + 0.5, y as f32 + 0.5, width, height);
         let light = luminance_along(scene, mesh, &ray, 4, true, DirectLight::FromMesh, rng);
-        centre(scene, camera, x, y, width, height, light)
+        centre(scene, camera, x, y, width, height, light, 4)
     })
 }
 
@@ -211,14 +229,58 @@ pub fn element_levels(scene: &Scene, mesh: &LightingMesh, camera: &Camera, width
     GrayImage::from_pixels(width, height, levels).expect("one level per pixel")
 }
 
-fn centre(scene: &Scene, camera: &Camera, x: usize, y: usize, w: usize, h: usize, light: Luminance) -> Pixel {
-    let hit = scene.bvh().closest_hit(&camera.ray(x as f32 + 0.5, y as f32 + 0.5, w, h));
+#[allow(clippy::too_many_arguments)]
+fn centre(
+    scene: &Scene,
+    camera: &Camera,
+    x: usize,
+    y: usize,
+    w: usize,
+    h: usize,
+    light: Luminance,
+    max_depth: u32,
+) -> Pixel {
+    let ray = camera.ray(x as f32 + 0.5, y as f32 + 0.5, w, h);
+    let hit = scene.bvh().closest_hit(&ray);
+    let material = |h: &Hit| (scene.triangles()[h.triangle as usize].material + 1) as f32;
+    let (depth, material_id) = hit.map_or((f32::INFINITY, 0.0), |h| (h.distance, material(&h)));
+    let (unfolded_depth, unfolded_material_id) = match hit.and_then(|h| unfold(scene, ray, h, max_depth)) {
+        Some((distance, end)) => (distance, end.map_or(0.0, |h| material(&h))),
+        None => (depth, material_id),
+    };
     Pixel {
         light,
-        depth: hit.map_or(f32::INFINITY, |h| h.distance),
+        depth,
         object_id: hit.map_or(0.0, |h| (h.triangle + 1) as f32),
-        material_id: hit.map_or(0.0, |h| (scene.triangles()[h.triangle as usize].material + 1) as f32),
+        material_id,
+        unfolded_depth,
+        unfolded_material_id,
     }
+}
+
+/// Follows `ray`, whose first hit is `first`, through the planar mirrors it meets from their
+/// front, up to `max_depth` of them: the unfolded distance to the first surface that is not
+/// one and that hit (+∞ and `None` where the path leaves the scene). `None` when `first` is
+/// not a planar mirror seen from its front, or the path is still in mirrors after
+/// `max_depth`.
+fn unfold(scene: &Scene, mut ray: Ray, first: Hit, max_depth: u32) -> Option<(f32, Option<Hit>)> {
+    let mirrors = scene.planar_mirrors();
+    let is_mirror = |ray: &Ray, h: &Hit| mirrors.is_imaging(h.triangle) && ray.direction.dot(h.geometric_normal) < 0.0;
+    if !is_mirror(&ray, &first) {
+        return None;
+    }
+    let (mut hit, mut distance) = (first, 0.0);
+    for _ in 0..max_depth {
+        distance += hit.distance;
+        let n = hit.geometric_normal;
+        ray = Ray::new(hit.point + scene.bvh().epsilon() * n, ray.direction - 2.0 * ray.direction.dot(n) * n);
+        match scene.bvh().closest_hit(&ray) {
+            None => return Some((f32::INFINITY, None)),
+            Some(next) if is_mirror(&ray, &next) => hit = next,
+            Some(end) => return Some((distance + end.distance, Some(end))),
+        }
+    }
+    None
 }
 
 /// The stream state of the pixel streams of `seed`.
@@ -268,5 +330,7 @@ fn tiles(
         depth: GrayImage::from_fn(w, h, |x, y| grid[y * w + x].depth),
         object_id: GrayImage::from_fn(w, h, |x, y| grid[y * w + x].object_id),
         material_id: GrayImage::from_fn(w, h, |x, y| grid[y * w + x].material_id),
+        unfolded_depth: GrayImage::from_fn(w, h, |x, y| grid[y * w + x].unfolded_depth),
+        unfolded_material_id: GrayImage::from_fn(w, h, |x, y| grid[y * w + x].unfolded_material_id),
     }
 }

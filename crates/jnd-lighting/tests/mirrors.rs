@@ -161,3 +161,65 @@ fn photons_by_way_of_a_planar_mirror_are_direct_light_and_match_the_image() {
 fn flip(t: jnd_scene::Triangle) -> jnd_scene::Triangle {
     jnd_scene::Triangle::flat([t.vertices[0], t.vertices[2], t.vertices[1]], t.material)
 }
+
+#[test]
+fn a_planar_mirror_pixel_unfolds_to_the_virtual_scene_behind_the_mirror() {
+    // A 2 m × 2 m mirror in z = −2 facing the camera at the origin, which looks down −z; a
+    // wall in z = 3 behind the camera. Through the mirror the camera sees the wall's image
+    // in z = −7: along a centre ray of direction d, the unfolded distance is 7/|d_z|.
+    // Centre rays that miss the mirror leave the scene.
+    let facing = |q: [jnd_scene::Triangle; 2], towards_z: f32| {
+        if q[0].geometric_normal().z * towards_z > 0.0 { q.to_vec() } else { q.map(flip).to_vec() }
+    };
+    let mirror_quad = quad(
+        Vec3::new(-1.0, -1.0, -2.0),
+        Vec3::new(1.0, -1.0, -2.0),
+        Vec3::new(1.0, 1.0, -2.0),
+        Vec3::new(-1.0, 1.0, -2.0),
+        0,
+    );
+    let wall = quad(
+        Vec3::new(-9.0, -9.0, 3.0),
+        Vec3::new(9.0, -9.0, 3.0),
+        Vec3::new(9.0, 9.0, 3.0),
+        Vec3::new(-9.0, 9.0, 3.0),
+        1,
+    );
+    let scene = Scene::new(
+        [facing(mirror_quad, 1.0), facing(wall, -1.0)].concat(),
+        vec![mirror(0.9), SurfaceMaterial::lambertian("wall", [0.5; 3], [0.0; 3])],
+        vec![Light::Point { position: Vec3::new(0.0, 0.0, 1.0), intensity: [100.0; 3] }],
+        Vec::new(),
+    );
+    let mesh = LightingMesh::build(&scene, 0.5);
+    let camera = jnd_scene::Camera::from_world("c".into(), glam::Mat4::IDENTITY, 70f32.to_radians(), None);
+    let (w, h) = (24, 24);
+    let settings = jnd_lighting::RenderSettings {
+        width: w,
+        height: h,
+        samples_per_pixel: 1,
+        seed: 1,
+        max_depth: 4,
+        final_gather_rays: 0,
+    };
+    let r = jnd_lighting::render(&scene, &mesh, &camera, &settings);
+    let (mut through, mut past) = (0, 0);
+    for y in 0..h {
+        for x in 0..w {
+            let d = camera.ray(x as f32 + 0.5, y as f32 + 0.5, w, h).direction;
+            let at_mirror = d * (2.0 / -d.z);
+            if at_mirror.x.abs() < 0.99 && at_mirror.y.abs() < 0.99 {
+                through += 1;
+                let (first, unfolded) = (r.depth[(x, y)], r.unfolded_depth[(x, y)]);
+                assert!((first - 2.0 / -d.z).abs() < 1e-4 * first, "({x}, {y}): mirror at {first} m");
+                assert!((unfolded - 7.0 / -d.z).abs() < 1e-4 * unfolded, "({x}, {y}): image at {unfolded} m");
+                assert_eq!((r.material_id[(x, y)], r.unfolded_material_id[(x, y)]), (1.0, 2.0), "({x}, {y})");
+            } else if at_mirror.x.abs() > 1.01 || at_mirror.y.abs() > 1.01 {
+                past += 1;
+                assert!(r.depth[(x, y)].is_infinite() && r.unfolded_depth[(x, y)].is_infinite(), "({x}, {y})");
+                assert_eq!(r.unfolded_material_id[(x, y)], 0.0);
+            }
+        }
+    }
+    assert!(through > 200 && past > 50, "{through} pixels through the mirror, {past} past it");
+}

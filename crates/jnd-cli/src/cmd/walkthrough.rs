@@ -92,13 +92,13 @@ impl PixelTracer for FinalPass<'_> {
 
     fn trace_frame(&self, camera: &Camera) -> Frame {
         let r = render(self.scene, self.mesh, camera, &self.settings);
-        Frame { camera: camera.clone(), colour: r.beauty, depth: r.depth, item: r.material_id }
+        Frame { camera: camera.clone(), colour: r.beauty, depth: r.unfolded_depth, item: r.unfolded_material_id }
     }
 
     fn trace_pixels(&self, camera: &Camera, indices: &[usize]) -> Vec<TracedPixel> {
         render_pixels(self.scene, self.mesh, camera, &self.settings, indices)
             .into_iter()
-            .map(|p| TracedPixel { colour: p.beauty(), depth: p.depth, item: p.material_id })
+            .map(|p| TracedPixel { colour: p.beauty(), depth: p.unfolded_depth, item: p.unfolded_material_id })
             .collect()
     }
 
@@ -242,8 +242,9 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
     let bar = ProgressBar::new(frames.len() as u64).with_style(
         ProgressStyle::with_template("{spinner} frames [{bar:30}] {pos}/{len} {msg}").map_err(|e| anyhow!(e))?,
     );
-    let mut csv =
-        String::from("frame,kind,slow_motion_percent,specular_percent,holes_percent,keyframe_percent,traced_percent\n");
+    let mut csv = String::from(
+        "frame,kind,slow_motion_percent,specular_percent,holes_percent,differing_percent,keyframe_percent,traced_percent\n",
+    );
     let check = |f: usize| args.check_every > 0 && f % args.check_every == args.check_every / 2;
     let report = walkthrough.run(frames.clone(), check, |out| -> Result<(), Failure> {
         let name = format!("frame-{:04}", out.index);
@@ -259,12 +260,13 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
         let s = &out.statistics;
         let _ = writeln!(
             csv,
-            "{},{},{:.3},{:.3},{:.3},{:.3},{:.3}",
+            "{},{},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3}",
             out.index,
             if out.keyframe { "keyframe" } else { "derived" },
             s.percent(s.slow_motion),
             s.percent(s.specular),
             s.percent(s.holes),
+            s.percent(s.differing),
             s.percent(s.keyframe),
             s.percent(s.traced())
         );
@@ -321,6 +323,7 @@ fn summary_json(
             "slow_motion_percent": s.percent(s.slow_motion),
             "specular_percent": s.percent(s.specular),
             "holes_percent": s.percent(s.holes),
+            "differing_percent": s.percent(s.differing),
             "keyframes_percent": s.percent(s.keyframe),
             "total_percent": s.percent(s.traced()),
         },
@@ -361,10 +364,11 @@ fn print_summary(args: &Args, report: &Report, frames: &Range<usize>, dir: &Path
         dir.display()
     );
     println!(
-        "  pixels ray traced: slow motion {:.1} %, specular {:.1} %, holes {:.1} %, keyframes {:.1} %, total {:.1} %",
+        "  pixels ray traced: slow motion {:.1} %, specular {:.1} %, holes {:.1} %, warps differing {:.1} %, keyframes {:.1} %, total {:.1} %",
         s.percent(s.slow_motion),
         s.percent(s.specular),
         s.percent(s.holes),
+        s.percent(s.differing),
         s.percent(s.keyframe),
         s.percent(s.traced())
     );
@@ -381,5 +385,102 @@ fn print_summary(args: &Args, report: &Report, frames: &Range<usize>, dir: &Path
             "  frame {}: derived vs traced, AQM {:.2} %, VDP {:.2} % of pixels above 1 JND",
             c.index, c.aqm_percent, c.vdp_percent
         );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use glam::{Mat4, Vec3};
+    use jnd_lighting::LightingMesh;
+    use jnd_scene::{Light, Material, SurfaceMaterial, Triangle, quad};
+
+    use super::*;
+
+    /// The two triangles of `q`, turned to face `towards`.
+    fn facing(q: [Triangle; 2], towards: Vec3) -> Vec<Triangle> {
+        let flip = |t: Triangle| Triangle::flat([t.vertices[0], t.vertices[2], t.vertices[1]], t.material);
+        if q[0].geometric_normal().dot(towards) > 0.0 { q.to_vec() } else { q.map(flip).to_vec() }
+    }
+
+    /// A 3 m mirror in z = −3 facing a camera that looks down −z; behind the camera, a wall
+    /// of vertical stripes (0.9 m, ρ = 0.2 and 0.8) in z = 2, lit by a point light. Every
+    /// pixel sees the stripes in the mirror, 8 m away unfolded.
+    fn mirror_room() -> Scene {
+        let mut triangles = facing(
+            quad(
+                Vec3::new(-1.5, -1.5, -3.0),
+                Vec3::new(1.5, -1.5, -3.0),
+                Vec3::new(1.5, 1.5, -3.0),
+                Vec3::new(-1.5, 1.5, -3.0),
+                0,
+            ),
+            Vec3::Z,
+        );
+        for k in 0..14 {
+            let x = -6.3 + 0.9 * k as f32;
+            let stripe = quad(
+                Vec3::new(x, -4.0, 2.0),
+                Vec3::new(x + 0.9, -4.0, 2.0),
+                Vec3::new(x + 0.9, 4.0, 2.0),
+                Vec3::new(x, 4.0, 2.0),
+                1 + (k % 2),
+            );
+            triangles.extend(facing(stripe, Vec3::NEG_Z));
+        }
+        let mirror = SurfaceMaterial {
+            material: Material::Mirror { reflectance: [0.9; 3] },
+            ..SurfaceMaterial::lambertian("mirror", [0.0; 3], [0.0; 3])
+        };
+        let dark = SurfaceMaterial::lambertian("dark", [0.2; 3], [0.0; 3]);
+        let light = SurfaceMaterial::lambertian("light", [0.8; 3], [0.0; 3]);
+        Scene::new(
+            triangles,
+            vec![mirror, dark, light],
+            vec![Light::Point { position: Vec3::new(0.0, 0.5, 0.5), intensity: [200.0; 3] }],
+            Vec::new(),
+        )
+    }
+
+    /// The mean relative luminance error of `warped` against `truth` over the pixels the warp
+    /// filled away from the edges of what `truth` shows (the walkthrough traces those), and
+    /// how many those are.
+    fn warp_error(warped: &jnd_ibr::Warped, truth: &Frame) -> (f64, usize) {
+        let (a, b) = (warped.colour.luminance(), truth.colour.luminance());
+        let (w, h) = (truth.width(), truth.height());
+        let inside = |i: usize| {
+            let (x, y) = (i % w, i / w);
+            x > 0 && y > 0 && x + 1 < w && y + 1 < h && {
+                let item = truth.item[(x, y)];
+                (y - 1..y + 2).all(|ny| (x - 1..x + 2).all(|nx| truth.item[(nx, ny)] == item))
+            }
+        };
+        let judged: Vec<usize> = (0..w * h).filter(|&i| warped.filled[i] && inside(i)).collect();
+        let sum: f64 = judged.iter().map(|&i| ((a.pixels()[i] - b.pixels()[i]).abs() / b.pixels()[i]) as f64).sum();
+        (sum / judged.len() as f64, judged.len())
+    }
+
+    #[test]
+    fn a_planar_mirror_shows_a_virtual_scene_that_warps_like_any_other() {
+        let scene = mirror_room();
+        let mesh = LightingMesh::build(&scene, 0.5);
+        let settings =
+            RenderSettings { width: 64, height: 64, samples_per_pixel: 4, seed: 3, max_depth: 4, final_gather_rays: 0 };
+        let tracer = FinalPass { scene: &scene, mesh: &mesh, settings };
+        let camera = |x: f32| {
+            Camera::from_world("c".into(), Mat4::from_translation(Vec3::new(x, 0.0, 0.0)), 40f32.to_radians(), None)
+        };
+        let (key, target) = (camera(0.0), camera(0.15));
+        let keyframe = tracer.trace_frame(&key);
+        let truth = tracer.trace_frame(&target);
+        assert!(keyframe.item.pixels().iter().all(|&i| i == 2.0 || i == 3.0), "every pixel shows a stripe");
+        let (error, filled) = warp_error(&jnd_ibr::warp(&keyframe, &target), &truth);
+        assert!(filled > 64 * 64 / 2, "{filled} pixels judged");
+        assert!(error < 0.01, "the reflection warped with unfolded distances is {:.2} % off", 100.0 * error);
+        // Warped as a picture on the mirror's surface, the stripes slip by the parallax
+        // between the mirror (3 m) and their image (8 m): almost 3 pixels here.
+        let render = jnd_lighting::render(&scene, &mesh, &key, &settings);
+        let on_the_glass = Frame { depth: render.depth, item: render.material_id, ..keyframe };
+        let (error, _) = warp_error(&jnd_ibr::warp(&on_the_glass, &target), &truth);
+        assert!(error > 0.2, "warped on the mirror's surface, the reflection is only {:.2} % off", 100.0 * error);
     }
 }
