@@ -578,7 +578,7 @@ fn walkthrough_writes_its_frames_and_the_table_of_traced_pixels() {
     let keyframes: Vec<u64> = v["keyframes"].as_array().unwrap().iter().map(|k| k.as_u64().unwrap()).collect();
     assert!(keyframes.starts_with(&[0]) && keyframes.contains(&6) && keyframes.contains(&12), "{keyframes:?}");
     let t = &v["table"];
-    let parts = ["slow_motion_percent", "specular_percent", "holes_percent", "differing_percent", "keyframes_percent"];
+    let parts = ["slow_motion_percent", "specular_percent", "holes_percent", "keyframes_percent"];
     let sum: f64 = parts.iter().map(|k| t[k].as_f64().unwrap()).sum();
     assert!((sum - t["total_percent"].as_f64().unwrap()).abs() < 1e-6);
     // Keyframes are traced whole: their share of all pixels is their share of the frames.

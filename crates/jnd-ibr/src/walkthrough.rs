@@ -22,8 +22,7 @@
 //!    masked pixels: its slow-motion pixels, the selected specular objects, the pixels
 //!    neither keyframe saw and its silhouettes (pixels whose colour mixes two surfaces,
 //!    which no warp carries correctly; Myszkowski's keyframes were not antialiased, ours
-//!    are), each with its 8-neighbours, and the pixels where the AQM sees the frame's two
-//!    warps differ by more than 1 JND.
+//!    are), each with its 8-neighbours.
 //!
 //! **Planar mirrors are warped, not traced.** What a planar mirror shows is a rigid
 //! virtual scene behind it, the scene reflected in its plane. The tracer gives a mirror
@@ -114,10 +113,6 @@ pub struct Statistics {
     /// the derived frame (where warping cannot give the mixed colour of an edge): IBR's
     /// occlusion errors.
     pub holes: usize,
-    /// Traced because the two keyframes, warped to the frame, differ there by more than
-    /// 1 JND: at least one of them is wrong there (a detail that one keyframe saw magnified
-    /// and the other minified, light that the parallax moved).
-    pub differing: usize,
     /// Traced because the frame is a keyframe.
     pub keyframe: usize,
 }
@@ -125,7 +120,7 @@ pub struct Statistics {
 impl Statistics {
     /// All traced pixels.
     pub fn traced(&self) -> usize {
-        self.slow_motion + self.specular + self.holes + self.differing + self.keyframe
+        self.slow_motion + self.specular + self.holes + self.keyframe
     }
 
     /// The sum of two frames' (or runs') statistics.
@@ -134,7 +129,6 @@ impl Statistics {
         self.slow_motion += other.slow_motion;
         self.specular += other.specular;
         self.holes += other.holes;
-        self.differing += other.differing;
         self.keyframe += other.keyframe;
     }
 
@@ -408,7 +402,9 @@ impl<'a, T: PixelTracer> Walkthrough<'a, T> {
         let (wa, wb) = (warp(ka, camera), warp(kb, camera));
         let both = composite(&wa, &wb, 0.5);
         let velocity = self.velocity(m, &both.depth);
-        let p = self.warp_difference(&wa, &wb, &velocity);
+        let (la, lb) = comparable(&wa, &wb);
+        let (la, lb) = jnd_image::displayed_luminance(self.operator, &la, &lb);
+        let p = self.aqm.compare(&la, &lb, &velocity).expect("warped frames have the keyframes' size").probability;
         let speed = velocity.speed();
         // How each view-dependent item differs between the two warps.
         let mut items: BTreeMap<u32, ItemDifference> = BTreeMap::new();
@@ -449,14 +445,6 @@ impl<'a, T: PixelTracer> Walkthrough<'a, T> {
         decision
     }
 
-    /// The AQM's probability map between two warps of keyframes into one frame, whose
-    /// image velocity is `velocity`, compared where both saw something.
-    fn warp_difference(&self, a: &Warped, b: &Warped, velocity: &ImageVelocity) -> GrayImage {
-        let (la, lb) = comparable(a, b);
-        let (la, lb) = jnd_image::displayed_luminance(self.operator, &la, &lb);
-        self.aqm.compare(&la, &lb, velocity).expect("warped frames have the keyframes' size").probability
-    }
-
     /// Derives inbetween frame `f` of the accepted segment (a, b).
     fn derive(
         &self,
@@ -473,7 +461,6 @@ impl<'a, T: PixelTracer> Walkthrough<'a, T> {
         let mut frame = composite(&wa, &wb, s);
         let velocity = self.velocity(f, &frame.depth);
         let speed = velocity.speed();
-        let difference = self.warp_difference(&wa, &wb, &velocity);
         let n = frame.filled.len();
         let (w, h) = (frame.width(), frame.height());
         let edge: Vec<bool> = (0..n)
@@ -503,8 +490,6 @@ impl<'a, T: PixelTracer> Walkthrough<'a, T> {
                     2
                 } else if near_edge(i) {
                     3
-                } else if difference.pixels()[i] > THRESHOLD_1JND {
-                    4
                 } else {
                     0
                 }
@@ -516,7 +501,6 @@ impl<'a, T: PixelTracer> Walkthrough<'a, T> {
                 1 => statistics.slow_motion += 1,
                 2 => statistics.specular += 1,
                 3 => statistics.holes += 1,
-                4 => statistics.differing += 1,
                 _ => continue,
             }
             traced.push(i);

@@ -16,8 +16,10 @@
 //! (depths within [`SAME_SURFACE`]) the splat whose centre is nearest the pixel centre
 //! wins. Source pixels on a [`silhouette`] take part in the depth test (a thin occluder
 //! must still hide what lies behind it) but leave the pixels they win empty: their colour
-//! mixes two surfaces. Target pixels without a colour are **holes**: what the source never
-//! saw, and the edges of what it saw.
+//! mixes two surfaces; so do [`sharp`] pixels, where the light itself changes too fast
+//! between pixels (the edge of a shadow or of a beam) for resampling to carry it. Target
+//! pixels without a colour are **holes**: what the source never saw, and the edges of what
+//! it saw.
 //!
 //! The winner also says where in the source the target pixel centre lies: the winning
 //! pixel's centre plus the inverse of the local map's Jacobian (from the same neighbour
@@ -112,6 +114,24 @@ pub fn silhouette(depth: &GrayImage, item: &GrayImage, x: usize, y: usize) -> bo
     })
 }
 
+/// Whether the luminance at (x, y) curves so sharply that resampling between pixels may be
+/// off there by more than [`RESAMPLE_TOLERANCE`] of it: linear interpolation halfway
+/// between pixels misses a parabola through three of them by `|L₋ − 2L + L₊| / 8`. Such
+/// pixels (the edge of a shadow or of a beam, a lit streak a pixel or two wide) are
+/// treated as silhouettes: they occlude, but their colour is left to the tracer.
+pub fn sharp(luminance: &GrayImage, x: usize, y: usize) -> bool {
+    let (w, h) = (luminance.width(), luminance.height());
+    let here = luminance[(x, y)];
+    let curvature = |a: f32, b: f32| (a - 2.0 * here + b).abs() / 8.0;
+    let across = if x > 0 && x + 1 < w { curvature(luminance[(x - 1, y)], luminance[(x + 1, y)]) } else { 0.0 };
+    let down = if y > 0 && y + 1 < h { curvature(luminance[(x, y - 1)], luminance[(x, y + 1)]) } else { 0.0 };
+    across.max(down) > RESAMPLE_TOLERANCE * here
+}
+
+/// The relative resampling error above which a pixel is [`sharp`]: 2 %, about the Weber
+/// fraction of photopic vision.
+pub const RESAMPLE_TOLERANCE: f32 = 0.02;
+
 /// A crease changes the depth's slope across a pixel by more than this share of the
 /// depth…
 pub const CREASE_KINK: f32 = 1e-3;
@@ -178,8 +198,11 @@ pub fn warp(frame: &Frame, camera: &Camera) -> Warped {
             target_view.project(p).map(|(px, _)| (px, (p - camera.position).length()))
         })
         .collect();
-    let edges: Vec<bool> =
-        (0..w * h).into_par_iter().map(|i| silhouette(&frame.depth, &frame.item, i % w, i / w)).collect();
+    let luminance = frame.colour.luminance();
+    let edges: Vec<bool> = (0..w * h)
+        .into_par_iter()
+        .map(|i| silhouette(&frame.depth, &frame.item, i % w, i / w) || sharp(&luminance, i % w, i / w))
+        .collect();
     let mut colour = RgbImage::new(w, h, [0.0; 3]);
     let mut depth = GrayImage::new(w, h, f32::INFINITY);
     let mut item = GrayImage::new(w, h, 0.0);

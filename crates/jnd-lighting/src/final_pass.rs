@@ -19,7 +19,8 @@
 //! scene), `object_id` (the scene triangle's index plus one, 0 for the background; exact
 //! in f32 below 2²⁴ triangles) and `material_id` (the material's index plus one): the item
 //! buffer of image-based rendering. The same centre ray **unfolded** through planar mirrors
-//! (reflected at each, up to `max_depth` of them) gives `unfolded_depth` and
+//! (reflected at each, up to `max_depth` of them, none met more obliquely than
+//! [`UNFOLD_MIN_COSINE`]) gives `unfolded_depth` and
 //! `unfolded_material_id`: on a planar mirror, the distance along the unfolded ray to the
 //! surface the mirror shows and that surface's material, elsewhere `depth` and
 //! `material_id`. What a planar mirror shows is a virtual scene behind it, a rigid copy of
@@ -258,14 +259,21 @@ fn centre(
     }
 }
 
+/// Mirrors met more obliquely than this (cos θ, about 75.5°) are not unfolded: they squeeze
+/// what they show by 1/cos θ across the image, more than image-based rendering can resample
+/// from another view, so a walkthrough traces them.
+pub const UNFOLD_MIN_COSINE: f32 = 0.25;
+
 /// Follows `ray`, whose first hit is `first`, through the planar mirrors it meets from their
-/// front, up to `max_depth` of them: the unfolded distance to the first surface that is not
+/// front (within [`UNFOLD_MIN_COSINE`]), up to `max_depth` of them: the unfolded distance to the first surface that is not
 /// one and that hit (+∞ and `None` where the path leaves the scene). `None` when `first` is
 /// not a planar mirror seen from its front, or the path is still in mirrors after
-/// `max_depth`.
+/// `max_depth` or meets one too obliquely.
 fn unfold(scene: &Scene, mut ray: Ray, first: Hit, max_depth: u32) -> Option<(f32, Option<Hit>)> {
     let mirrors = scene.planar_mirrors();
-    let is_mirror = |ray: &Ray, h: &Hit| mirrors.is_imaging(h.triangle) && ray.direction.dot(h.geometric_normal) < 0.0;
+    let is_mirror = |ray: &Ray, h: &Hit| {
+        mirrors.is_imaging(h.triangle) && -ray.direction.dot(h.geometric_normal) >= UNFOLD_MIN_COSINE
+    };
     if !is_mirror(&ray, &first) {
         return None;
     }
@@ -277,6 +285,7 @@ fn unfold(scene: &Scene, mut ray: Ray, first: Hit, max_depth: u32) -> Option<(f3
         match scene.bvh().closest_hit(&ray) {
             None => return Some((f32::INFINITY, None)),
             Some(next) if is_mirror(&ray, &next) => hit = next,
+            Some(next) if scene.planar_mirrors().is_imaging(next.triangle) => return None,
             Some(end) => return Some((distance + end.distance, Some(end))),
         }
     }

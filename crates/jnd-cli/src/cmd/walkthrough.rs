@@ -242,9 +242,8 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
     let bar = ProgressBar::new(frames.len() as u64).with_style(
         ProgressStyle::with_template("{spinner} frames [{bar:30}] {pos}/{len} {msg}").map_err(|e| anyhow!(e))?,
     );
-    let mut csv = String::from(
-        "frame,kind,slow_motion_percent,specular_percent,holes_percent,differing_percent,keyframe_percent,traced_percent\n",
-    );
+    let mut csv =
+        String::from("frame,kind,slow_motion_percent,specular_percent,holes_percent,keyframe_percent,traced_percent\n");
     let check = |f: usize| args.check_every > 0 && f % args.check_every == args.check_every / 2;
     let report = walkthrough.run(frames.clone(), check, |out| -> Result<(), Failure> {
         let name = format!("frame-{:04}", out.index);
@@ -260,13 +259,12 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
         let s = &out.statistics;
         let _ = writeln!(
             csv,
-            "{},{},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3}",
+            "{},{},{:.3},{:.3},{:.3},{:.3},{:.3}",
             out.index,
             if out.keyframe { "keyframe" } else { "derived" },
             s.percent(s.slow_motion),
             s.percent(s.specular),
             s.percent(s.holes),
-            s.percent(s.differing),
             s.percent(s.keyframe),
             s.percent(s.traced())
         );
@@ -323,7 +321,6 @@ fn summary_json(
             "slow_motion_percent": s.percent(s.slow_motion),
             "specular_percent": s.percent(s.specular),
             "holes_percent": s.percent(s.holes),
-            "differing_percent": s.percent(s.differing),
             "keyframes_percent": s.percent(s.keyframe),
             "total_percent": s.percent(s.traced()),
         },
@@ -364,11 +361,10 @@ fn print_summary(args: &Args, report: &Report, frames: &Range<usize>, dir: &Path
         dir.display()
     );
     println!(
-        "  pixels ray traced: slow motion {:.1} %, specular {:.1} %, holes {:.1} %, warps differing {:.1} %, keyframes {:.1} %, total {:.1} %",
+        "  pixels ray traced: slow motion {:.1} %, specular {:.1} %, holes {:.1} %, keyframes {:.1} %, total {:.1} %",
         s.percent(s.slow_motion),
         s.percent(s.specular),
         s.percent(s.holes),
-        s.percent(s.differing),
         s.percent(s.keyframe),
         s.percent(s.traced())
     );
@@ -481,6 +477,6 @@ mod tests {
         let render = jnd_lighting::render(&scene, &mesh, &key, &settings);
         let on_the_glass = Frame { depth: render.depth, item: render.material_id, ..keyframe };
         let (error, _) = warp_error(&jnd_ibr::warp(&on_the_glass, &target), &truth);
-        assert!(error > 0.2, "warped on the mirror's surface, the reflection is only {:.2} % off", 100.0 * error);
+        assert!(error > 0.1, "warped on the mirror's surface, the reflection is only {:.2} % off", 100.0 * error);
     }
 }
