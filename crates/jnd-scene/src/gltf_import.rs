@@ -76,14 +76,46 @@ impl Scene {
 }
 
 /// Checks `extensionsRequired` against [`SUPPORTED_EXTENSIONS`] and removes the ones the
-/// gltf crate does not know (EXT_lights_ies), which jnd reads itself. Binary files are
-/// passed through (the gltf crate checks their requirements).
+/// gltf crate does not know (EXT_lights_ies), which jnd reads itself: in the JSON of a
+/// `.gltf`, or in the JSON chunk of a `.glb` (glTF 2.0 §4.4), whose other chunks are kept
+/// as they are.
 fn strip_own_required_extensions(path: &Path, bytes: Vec<u8>) -> Result<Vec<u8>, SceneError> {
-    if bytes.starts_with(b"glTF") || !bytes.windows(18).any(|w| w == b"extensionsRequired") {
+    if !bytes.windows(18).any(|w| w == b"extensionsRequired") {
         return Ok(bytes);
     }
-    let Ok(mut json) = serde_json::from_slice::<serde_json::Value>(&bytes) else { return Ok(bytes) };
-    let Some(required) = json.get_mut("extensionsRequired").and_then(|r| r.as_array_mut()) else { return Ok(bytes) };
+    if !bytes.starts_with(b"glTF") {
+        return Ok(strip_from_json(path, &bytes)?.unwrap_or(bytes));
+    }
+    // The header (magic, version, length), then chunks of (length, type, data); the JSON
+    // chunk comes first.
+    let word = |at: usize| bytes.get(at..at + 4).map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize);
+    let (Some(json_length), Some(kind)) = (word(12), word(16)) else { return Ok(bytes) };
+    let end = 20usize.saturating_add(json_length);
+    if kind != 0x4E4F_534A || end > bytes.len() {
+        return Ok(bytes);
+    }
+    let Some(mut json) = strip_from_json(path, &bytes[20..end])? else { return Ok(bytes) };
+    while json.len() % 4 != 0 {
+        json.push(b' ');
+    }
+    let rest = &bytes[end..];
+    let total = 20 + json.len() + rest.len();
+    let mut out = Vec::with_capacity(total);
+    out.extend_from_slice(&bytes[..8]);
+    out.extend_from_slice(&(total as u32).to_le_bytes());
+    out.extend_from_slice(&(json.len() as u32).to_le_bytes());
+    out.extend_from_slice(&bytes[16..20]);
+    out.extend_from_slice(&json);
+    out.extend_from_slice(rest);
+    Ok(out)
+}
+
+/// The glTF JSON `json` with EXT_lights_ies taken out of `extensionsRequired`, after
+/// refusing any requirement jnd cannot honour; `None` when there is nothing to change (or
+/// it is not JSON, which the gltf crate will report).
+fn strip_from_json(path: &Path, json: &[u8]) -> Result<Option<Vec<u8>>, SceneError> {
+    let Ok(mut value) = serde_json::from_slice::<serde_json::Value>(json) else { return Ok(None) };
+    let Some(required) = value.get_mut("extensionsRequired").and_then(|r| r.as_array_mut()) else { return Ok(None) };
     for ext in required.iter() {
         let name = ext.as_str().unwrap_or_default();
         if !SUPPORTED_EXTENSIONS.contains(&name) {
@@ -91,7 +123,7 @@ fn strip_own_required_extensions(path: &Path, bytes: Vec<u8>) -> Result<Vec<u8>,
         }
     }
     required.retain(|e| e.as_str() != Some("EXT_lights_ies"));
-    Ok(serde_json::to_vec(&json).unwrap_or(bytes))
+    Ok(serde_json::to_vec(&value).ok())
 }
 
 struct Importer<'a> {

@@ -460,4 +460,36 @@ fn an_ies_light_points_down_its_nodes_minus_z_with_c_counter_clockwise_about_z()
     // Straight down the world's −Y is the nadir.
     let below = 4.0 * light.sample_towards(position - 2.0 * Vec3::Y, [0.5, 0.5]).illuminance[1];
     assert!((below - 50.0).abs() < 1e-2, "{below}");
+
+    // The same scene requiring the extension loads alike as .gltf and as .glb.
+    doc["extensionsRequired"] = json!(["EXT_lights_ies"]);
+    for scene in [
+        Scene::load(&write(dir.path(), "required.gltf", &doc)),
+        Scene::load(&write_glb(dir.path(), "required.glb", &doc)),
+    ] {
+        let scene = scene.unwrap();
+        let glb_light = scene.lights().iter().find(|l| matches!(l, Light::Goniometric { .. })).unwrap();
+        let candela = 4.0 * glb_light.sample_towards(position - 2.0 * Vec3::Y, [0.5, 0.5]).illuminance[1];
+        assert!((candela - 50.0).abs() < 1e-2, "{candela}");
+    }
+    doc["extensionsRequired"] = json!(["EXT_lights_ies", "KHR_draco_mesh_compression"]);
+    let err = Scene::load(&write_glb(dir.path(), "draco.glb", &doc)).unwrap_err();
+    assert!(err.to_string().contains("KHR_draco_mesh_compression") && err.to_string().contains("draco.glb"), "{err}");
+}
+
+/// `doc` written as a binary glTF (glTF 2.0 §4.4): the header and one JSON chunk.
+fn write_glb(dir: &Path, name: &str, doc: &Value) -> PathBuf {
+    let mut json = serde_json::to_vec(doc).unwrap();
+    while json.len() % 4 != 0 {
+        json.push(b' ');
+    }
+    let mut bytes = b"glTF".to_vec();
+    bytes.extend_from_slice(&2u32.to_le_bytes());
+    bytes.extend_from_slice(&(20 + json.len() as u32).to_le_bytes());
+    bytes.extend_from_slice(&(json.len() as u32).to_le_bytes());
+    bytes.extend_from_slice(b"JSON");
+    bytes.extend_from_slice(&json);
+    let path = dir.join(name);
+    std::fs::write(&path, bytes).unwrap();
+    path
 }
