@@ -347,9 +347,23 @@ fn render_writes_the_layers_and_reports_its_summary() {
 fn the_same_seed_gives_the_same_bytes_at_one_and_two_threads() {
     let dir = tempfile::tempdir().unwrap();
     let (one, two) = (dir.path().join("one.exr"), dir.path().join("two.exr"));
-    assert!(quick_render(&one, &["--seed", "5"], "1").status.success());
+    assert!(quick_render(&one, &["--seed", "5", "--threads", "1"], "2").status.success());
     assert!(quick_render(&two, &["--seed", "5"], "2").status.success());
     assert_eq!(std::fs::read(&one).unwrap(), std::fs::read(&two).unwrap());
+}
+
+#[test]
+fn quiet_prints_nothing_but_writes_and_threads_must_be_positive() {
+    let dir = tempfile::tempdir().unwrap();
+    let exr = dir.path().join("quiet.exr");
+    let scene = bundled("cornell-box.gltf");
+    let out = jnd(&["render", arg(&scene), "-o", arg(&exr), "--photons", "20000", "--width", "16", "--quiet"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(out.stdout.is_empty() && out.stderr.is_empty(), "{}{}", String::from_utf8_lossy(&out.stdout), stderr(&out));
+    assert!(exr.is_file());
+    let out = jnd(&["render", arg(&scene), "-o", arg(&exr), "--threads", "0"]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(stderr(&out).contains("--threads"), "{}", stderr(&out));
 }
 
 #[test]

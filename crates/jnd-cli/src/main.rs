@@ -23,6 +23,15 @@ struct Cli {
     #[arg(long, global = true)]
     allow_external_paths: bool,
 
+    /// Worker threads (all cores by default). Results do not depend on it.
+    #[arg(long, global = true, value_name = "N")]
+    threads: Option<usize>,
+
+    /// No progress bars and no summary text: only files, `--json` output, warnings and
+    /// errors (`info`, whose text is its result, is not affected).
+    #[arg(short, long, global = true)]
+    quiet: bool,
+
     #[command(subcommand)]
     command: Command,
 }
@@ -51,6 +60,9 @@ enum Command {
 fn main() -> ExitCode {
     failure::install_panic_hook();
     let cli = Cli::parse();
+    if let Err(failure) = cmd::configure(cli.threads, cli.quiet) {
+        return failure.report();
+    }
     let limits = jnd_image::ReadLimits { max_pixels: cli.max_pixels };
     let scenes = jnd_scene::LoadOptions { allow_external_paths: cli.allow_external_paths };
     let done = |r: Result<(), Failure>| r.map(|()| ExitCode::SUCCESS);

@@ -123,7 +123,9 @@ pub fn run(args: &Args, limits: &ReadLimits) -> Result<ExitCode, Failure> {
         println!("{v}");
     } else {
         c.print_summary(s, &tonemap, seconds);
-        println!("  image velocity from {}: mean {mean_speed:.2} °/s", velocity_file.display());
+        if !super::quiet() {
+            println!("  image velocity from {}: mean {mean_speed:.2} °/s", velocity_file.display());
+        }
     }
     Ok(c.exit_code("aqm", s))
 }

@@ -82,13 +82,15 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
             .iter()
             .map(|e| f64::from(e.lux_error) / f64::from(e.reading.lux()).max(1e-12))
             .fold(0.0f64, f64::max);
-        eprintln!(
-            "{}: {} photons in {:.1} s; the largest sensor error is {:.2} % (95 %)",
-            if run.reached { "every sensor is within the target" } else { "the budget ended before the target" },
-            run.photons,
-            run.elapsed.as_secs_f64(),
-            100.0 * worst
-        );
+        if !super::quiet() {
+            eprintln!(
+                "{}: {} photons in {:.1} s; the largest sensor error is {:.2} % (95 %)",
+                if run.reached { "every sensor is within the target" } else { "the budget ended before the target" },
+                run.photons,
+                run.elapsed.as_secs_f64(),
+                100.0 * worst
+            );
+        }
         jnd_image::write_bytes_atomically(&args.output, estimates_csv(&sensors, &run.estimates).as_bytes())?;
         return Ok(());
     }

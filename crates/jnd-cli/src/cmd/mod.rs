@@ -1,10 +1,39 @@
 //! One module per subcommand, and the flags they share.
 
 use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
 
+use indicatif::ProgressBar;
 use jnd_image::DisplayModel;
 
 use crate::failure::{Failure, usage};
+
+static QUIET: AtomicBool = AtomicBool::new(false);
+
+/// Applies the global `--threads` and `--quiet`.
+pub fn configure(threads: Option<usize>, quiet: bool) -> Result<(), Failure> {
+    QUIET.store(quiet, Ordering::Relaxed);
+    if let Some(n) = threads {
+        if n == 0 {
+            return Err(usage("--threads must be at least 1"));
+        }
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .map_err(|e| usage(format!("--threads {n}: {e}")))?;
+    }
+    Ok(())
+}
+
+/// Whether `--quiet` asked for no summary text.
+pub fn quiet() -> bool {
+    QUIET.load(Ordering::Relaxed)
+}
+
+/// A progress bar of `length` steps, hidden under `--quiet`.
+pub fn progress_bar(length: u64) -> ProgressBar {
+    if quiet() { ProgressBar::hidden() } else { ProgressBar::new(length) }
+}
 
 /// The display images are shown on (the VDP's observer looks at it too).
 #[derive(Debug, clap::Args)]

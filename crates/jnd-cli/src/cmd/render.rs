@@ -4,7 +4,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::anyhow;
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::ProgressStyle;
 use jnd_image::{ToneMap, TumblinRushmeier};
 use jnd_lighting::{RenderSettings, render_preview, render_with_progress};
 use jnd_scene::Scene;
@@ -138,7 +138,7 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
         max_depth: 8,
         final_gather_rays: args.final_gather,
     };
-    let bar = ProgressBar::new(0).with_style(
+    let bar = super::progress_bar(0).with_style(
         ProgressStyle::with_template("{spinner} final pass [{bar:30}] {pos}/{len} tiles").map_err(|e| anyhow!(e))?,
     );
     let image = render_with_progress(&scene, &solution.mesh, &camera, &settings, &|done, total| {
@@ -180,7 +180,7 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
             "png": args.png.as_ref().map(|p| p.display().to_string()),
         });
         println!("{v}");
-    } else {
+    } else if !super::quiet() {
         println!(
             "{}: {}, {} photons in {:.1} s ({}), indirect RMS error {:.2} %, {} vertices",
             args.scene.display(),

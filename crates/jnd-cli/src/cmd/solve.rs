@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use anyhow::anyhow;
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::ProgressStyle;
 use jnd_lighting::{
     AnyOf, EnergyTarget, Halt, LightingError, LightingMesh, Perceptual, PhotonBudget, Progress, Provenance, Solver,
     SolverConfig, StopReason, StopRule, TimeLimit,
@@ -293,7 +293,7 @@ pub fn run(
     mut after_step: impl FnMut(&Solver<'_>, &Progress) -> Result<(), Failure>,
 ) -> Result<StopReason, Failure> {
     let (length, unit) = budget.bar;
-    let bar = ProgressBar::new(length).with_style(
+    let bar = super::progress_bar(length).with_style(
         ProgressStyle::with_template(&format!(
             "{{spinner}} photon tracing [{{bar:30}}] {{pos}}/{{len}} {unit} {{msg}}"
         ))

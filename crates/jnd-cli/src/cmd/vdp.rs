@@ -263,6 +263,9 @@ impl ComparisonArgs {
 
     /// The summary lines every metric prints.
     pub fn print_summary(&self, s: &VdpSummary, tonemap: &str, seconds: f64) {
+        if super::quiet() {
+            return;
+        }
         println!(
             "{} vs {}: {}×{} pixels at {:.1} pixels/degree, mean {:.3} cd/m² as displayed ({tonemap})",
             self.reference.display(),

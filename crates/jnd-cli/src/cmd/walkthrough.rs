@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::anyhow;
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::ProgressStyle;
 use jnd_hvs::{ImageSize, ViewingConditions};
 use jnd_ibr::{Frame, PixelTracer, Report, Statistics, TracedPixel, ViewDependence, Walkthrough, WalkthroughConfig};
 use jnd_image::{Layer, RgbImage, ToneMap, TumblinRushmeier};
@@ -239,7 +239,7 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
     };
     let walkthrough = Walkthrough::new(&tracer, cameras, config, &operator);
 
-    let bar = ProgressBar::new(frames.len() as u64).with_style(
+    let bar = super::progress_bar(frames.len() as u64).with_style(
         ProgressStyle::with_template("{spinner} frames [{bar:30}] {pos}/{len} {msg}").map_err(|e| anyhow!(e))?,
     );
     let mut csv =
@@ -289,7 +289,7 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
     jnd_image::write_bytes_atomically(&args.output.join("walkthrough.json"), format!("{text}\n").as_bytes())?;
     if args.json {
         println!("{summary}");
-    } else {
+    } else if !super::quiet() {
         print_summary(args, &report, &frames, &args.output);
     }
     Ok(())
