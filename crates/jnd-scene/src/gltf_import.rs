@@ -95,7 +95,7 @@ fn strip_own_required_extensions(path: &Path, bytes: Vec<u8>) -> Result<Vec<u8>,
         return Ok(bytes);
     }
     let Some(mut json) = strip_from_json(path, &bytes[20..end])? else { return Ok(bytes) };
-    while json.len() % 4 != 0 {
+    while !json.len().is_multiple_of(4) {
         json.push(b' ');
     }
     let rest = &bytes[end..];

@@ -480,7 +480,7 @@ fn an_ies_light_points_down_its_nodes_minus_z_with_c_counter_clockwise_about_z()
 /// `doc` written as a binary glTF (glTF 2.0 §4.4): the header and one JSON chunk.
 fn write_glb(dir: &Path, name: &str, doc: &Value) -> PathBuf {
     let mut json = serde_json::to_vec(doc).unwrap();
-    while json.len() % 4 != 0 {
+    while !json.len().is_multiple_of(4) {
         json.push(b' ');
     }
     let mut bytes = b"glTF".to_vec();
