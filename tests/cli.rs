@@ -748,3 +748,30 @@ fn negative_luminance_and_impossible_exposures_are_refused() {
     let out = dir.path().join("o.exr");
     assert_refused(&["render", arg(&scene), "-o", arg(&out), "--photons", "1000"], "beyond any real source", &out);
 }
+
+#[test]
+fn an_interrupted_render_writes_the_light_computed_so_far_and_exits_130() {
+    let dir = tempfile::tempdir().unwrap();
+    let exr = dir.path().join("cornell.exr");
+    let scene = bundled("cornell-box.gltf");
+    let started = std::time::Instant::now();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_jnd"))
+        .args(["render", arg(&scene), "-o", arg(&exr), "--time-limit", "300", "--width", "32", "--json"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_secs(3));
+    let kill = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert!(kill.success());
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(130), "{}", stderr(&out));
+    assert!(started.elapsed().as_secs() < 60, "the run stopped early");
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["stop_reason"], "interrupted", "{v}");
+    assert!(v["photons"].as_u64().unwrap() > 0);
+    assert!(jnd_image::read_exr_layers(&exr, &jnd_image::ReadLimits::default()).is_ok());
+    let names: Vec<String> =
+        std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    assert_eq!(names, ["cornell.exr"], "no temporary file is left");
+}

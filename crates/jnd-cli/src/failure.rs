@@ -1,8 +1,16 @@
 //! How the command fails: `error: …` with the cause chain on stderr, exit code 2 for bad
-//! input or usage, 1 for internal failures, and never a panic trace.
+//! input or usage, 1 for internal failures, 130 when interrupted, and never a panic trace.
+//!
+//! **Interrupts.** The first SIGINT, SIGTERM or SIGHUP asks the run to finish early: the
+//! lighting simulation stops with the light computed so far, and `render` and `lux` still
+//! write their outputs from it; a walkthrough stops after the frame it is on. The command
+//! then exits with code 130. A second signal stops at once, removing the temporary files
+//! of the writes under way, so no `.NAME.XXXXXX.tmp` is left behind and no target is
+//! touched.
 
 use std::io::Write as _;
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// A failed run and its exit code.
 #[derive(Debug)]
@@ -15,6 +23,11 @@ impl Failure {
     /// Bad input or usage: exit code 2.
     pub fn input(error: impl Into<anyhow::Error>) -> Self {
         Self { code: 2, error: error.into() }
+    }
+
+    /// Interrupted by a signal: exit code 130 (128 + SIGINT), as shells report it.
+    pub fn interrupted(what: impl std::fmt::Display) -> Self {
+        Self { code: 130, error: anyhow::anyhow!("interrupted: {what}") }
     }
 
     /// Prints the error and its causes (if stderr is still open); returns the exit code.
@@ -73,4 +86,25 @@ pub fn install_panic_hook() {
         let _ = writeln!(std::io::stderr(), "error: internal failure: {message}{at}");
         std::process::exit(1);
     }));
+}
+
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+/// Whether a signal asked the run to finish early.
+pub fn interrupted() -> bool {
+    INTERRUPTED.load(Ordering::Relaxed)
+}
+
+/// Handles SIGINT, SIGTERM and SIGHUP as the module documents.
+pub fn install_interrupt_handler() {
+    let _ = ctrlc::set_handler(|| {
+        if INTERRUPTED.swap(true, Ordering::Relaxed) {
+            jnd_image::remove_pending_outputs();
+            std::process::exit(130);
+        }
+        let _ = writeln!(
+            std::io::stderr(),
+            "jnd: interrupted: finishing with what is computed so far (interrupt again to stop at once)"
+        );
+    });
 }

@@ -59,6 +59,7 @@ enum Command {
 
 fn main() -> ExitCode {
     failure::install_panic_hook();
+    failure::install_interrupt_handler();
     let cli = Cli::parse();
     if let Err(failure) = cmd::configure(cli.threads, cli.quiet) {
         return failure.report();
@@ -75,5 +76,11 @@ fn main() -> ExitCode {
         Command::Render(args) => done(cmd::render::run(&args, &scenes)),
         Command::Lux(args) => done(cmd::lux::run(&args, &scenes)),
     };
-    outcome.unwrap_or_else(|failure| failure.report())
+    match outcome {
+        Ok(_) if failure::interrupted() => {
+            Failure::interrupted("the outputs hold what was computed before the signal").report()
+        }
+        Ok(code) => code,
+        Err(failure) => failure.report(),
+    }
 }

@@ -4,13 +4,44 @@
 //! final rename never crosses file systems), flushed to disk, then renamed over the
 //! target. A run that fails part-way leaves no partial file and never clobbers a good one:
 //! the temporary file (`tempfile`'s `NamedTempFile`, named `.NAME.XXXXXX.tmp`) is removed
-//! when it is dropped, on an error and on a panic alike.
+//! when it is dropped, on an error and on a panic alike. A process that is told to stop
+//! at once (a second interrupt) can remove the temporary files still being written with
+//! [`remove_pending_outputs`] before it exits, since no destructor runs then.
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 
 use crate::ImageError;
+
+/// The temporary files being written now.
+static PENDING: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+/// Removes the temporary files of the writes under way, for a process about to exit
+/// without unwinding (a signal handler); the targets are left as they were.
+pub fn remove_pending_outputs() {
+    let pending = PENDING.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    for path in pending.iter() {
+        let _ = std::fs::remove_file(path);
+    }
+}
+
+/// A temporary file listed in [`PENDING`] for as long as it lives.
+struct Pending(PathBuf);
+
+impl Pending {
+    fn new(path: &Path) -> Self {
+        PENDING.lock().unwrap_or_else(std::sync::PoisonError::into_inner).push(path.to_path_buf());
+        Self(path.to_path_buf())
+    }
+}
+
+impl Drop for Pending {
+    fn drop(&mut self) {
+        PENDING.lock().unwrap_or_else(std::sync::PoisonError::into_inner).retain(|p| p != &self.0);
+    }
+}
 
 /// Writes `path` through `write`, atomically.
 ///
@@ -33,6 +64,7 @@ where
     #[cfg(unix)]
     builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o644));
     let tmp = builder.tempfile_in(&dir).map_err(io_err)?;
+    let _pending = Pending::new(tmp.path());
     let mut writer = BufWriter::new(tmp.as_file().try_clone().map_err(io_err)?);
     write(&mut writer)?;
     let file = writer.into_inner().map_err(|e| io_err(e.into_error()))?;

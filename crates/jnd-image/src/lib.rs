@@ -10,7 +10,7 @@ mod image;
 mod read;
 mod tonemap;
 
-pub use crate::atomic::{output_directory, write_atomically, write_bytes_atomically};
+pub use crate::atomic::{output_directory, remove_pending_outputs, write_atomically, write_bytes_atomically};
 pub use crate::display::{DisplayModel, Transfer, srgb_decode, srgb_encode};
 pub use crate::error::{ImageError, Result};
 pub use crate::exr_io::{Layer, LayerInfo, LayerPixels, list_exr_layers, read_exr_layer, read_exr_layers, write_exr};

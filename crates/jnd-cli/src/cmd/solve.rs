@@ -256,7 +256,8 @@ impl SolveArgs {
                 Provenance { method: self.method.name().into(), photons: progress.photons, seed: self.seed };
             mesh.save(scene, &provenance, file).map_err(Failure::input)?;
         }
-        Ok(Solution { mesh, progress, stop_reason: stop_reason.as_str(), method: self.method.name().into() })
+        let stop_reason = if crate::failure::interrupted() { "interrupted" } else { stop_reason.as_str() };
+        Ok(Solution { mesh, progress, stop_reason, method: self.method.name().into() })
     }
 
     /// The lighting mesh and the solver for `scene` (read from `path`).
@@ -302,6 +303,9 @@ pub fn run(
     let result = solver.run(budget, |s, p| {
         bar.set_position(if unit == "photons" { p.photons } else { p.elapsed.as_millis() as u64 });
         bar.set_message(format!("indirect ±{:.1} %", 100.0 * p.indirect_relative_error));
+        if crate::failure::interrupted() {
+            return ControlFlow::Break(Halt::Stop);
+        }
         match after_step(s, p) {
             Ok(()) => ControlFlow::Continue(()),
             Err(e) => ControlFlow::Break(Halt::Fail(e)),

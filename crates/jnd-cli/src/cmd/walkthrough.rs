@@ -246,6 +246,12 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
         String::from("frame,kind,slow_motion_percent,specular_percent,holes_percent,keyframe_percent,traced_percent\n");
     let check = |f: usize| args.check_every > 0 && f % args.check_every == args.check_every / 2;
     let report = walkthrough.run(frames.clone(), check, |out| -> Result<(), Failure> {
+        if crate::failure::interrupted() {
+            return Err(Failure::interrupted(format!(
+                "the frames before frame {} are written; walkthrough.json is not",
+                out.index
+            )));
+        }
         let name = format!("frame-{:04}", out.index);
         let velocity = RgbImage::from_fn(width, height, |x, y| [out.velocity.x[(x, y)], out.velocity.y[(x, y)], 0.0]);
         let depth = out.depth.map(|d| if d.is_finite() { d } else { jnd_ibr::warp::FAR });
