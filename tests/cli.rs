@@ -755,7 +755,7 @@ fn an_interrupted_render_writes_the_light_computed_so_far_and_exits_130() {
     let exr = dir.path().join("cornell.exr");
     let scene = bundled("cornell-box.gltf");
     let started = std::time::Instant::now();
-    let mut child = Command::new(env!("CARGO_BIN_EXE_jnd"))
+    let child = Command::new(env!("CARGO_BIN_EXE_jnd"))
         .args(["render", arg(&scene), "-o", arg(&exr), "--time-limit", "300", "--width", "32", "--json"])
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
