@@ -617,6 +617,29 @@ fn walkthrough_writes_its_frames_and_the_table_of_traced_pixels() {
 }
 
 #[test]
+fn temporal_antialiasing_writes_every_frame_filtered_along_the_flow() {
+    let (plain, filtered) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    assert!(quick_walkthrough(plain.path(), &["--frames", "0..7"]).status.success());
+    let out = quick_walkthrough(filtered.path(), &["--frames", "0..7", "--temporal-aa", "1", "--json"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["temporal_aa"], 1);
+    assert!(v["temporal_aa_seconds"].as_f64().unwrap() > 0.0);
+    let limits = jnd_image::ReadLimits::default();
+    let mut changed = 0;
+    for f in 0..7 {
+        let read =
+            |dir: &Path| jnd_image::read_exr_layer(&dir.join(format!("frame-{f:04}.exr")), Some("beauty"), &limits);
+        let (a, b) = (read(plain.path()).unwrap().pixels.to_rgb(), read(filtered.path()).unwrap().pixels.to_rgb());
+        let mean = |img: &RgbImage| img.pixels().iter().map(|p| f64::from(jnd_image::luminance(*p))).sum::<f64>();
+        // Averaging along the flow moves no light around.
+        assert!((mean(&a) - mean(&b)).abs() < 0.01 * mean(&a), "frame {f}");
+        changed += usize::from(a.pixels() != b.pixels());
+    }
+    assert_eq!(changed, 7, "every frame is filtered");
+}
+
+#[test]
 fn three_shards_make_the_frames_of_one_run_bit_for_bit() {
     let whole = tempfile::tempdir().unwrap();
     let out = quick_walkthrough(whole.path(), &["--frames", "0..13"]);
@@ -670,6 +693,20 @@ fn walkthrough_and_aqm_refuse_what_they_cannot_do() {
     assert!(stderr(&out).contains("--photons"), "{}", stderr(&out));
     let out = jnd(&["walkthrough", arg(&scene), "-o", arg(dir.path()), "--shard", "3/3", "--photons", "100"]);
     assert_eq!(out.status.code(), Some(2));
+    let out = jnd(&[
+        "walkthrough",
+        arg(&scene),
+        "-o",
+        arg(dir.path()),
+        "--shard",
+        "0/3",
+        "--photons",
+        "100",
+        "--temporal-aa",
+        "1",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("--temporal-aa"), "{}", stderr(&out));
     // A lighting file that is not one.
     let out = jnd(&["walkthrough", arg(&scene), "-o", arg(dir.path()), "--lighting", arg(&scene)]);
     assert_eq!(out.status.code(), Some(2));

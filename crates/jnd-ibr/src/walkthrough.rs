@@ -164,6 +164,8 @@ pub struct OutputFrame {
     /// Distance along the pixel ray to the point seen (m), unfolded through planar mirrors
     /// ([`Frame::depth`]), +∞ where nothing is seen.
     pub depth: GrayImage,
+    /// The item buffer ([`Frame::item`]).
+    pub item: GrayImage,
     /// Image velocity (°/s) from the previous to the next frame's camera.
     pub velocity: ImageVelocity,
     /// Why its pixels were traced.
@@ -369,6 +371,7 @@ impl<'a, T: PixelTracer> Walkthrough<'a, T> {
             keyframe: true,
             colour: frame.colour.clone(),
             depth: frame.depth.clone(),
+            item: frame.item.clone(),
             velocity: self.velocity(index, &frame.depth),
             statistics,
         };
@@ -517,7 +520,15 @@ impl<'a, T: PixelTracer> Walkthrough<'a, T> {
         }
         // Holes that tracing filled change the depth the flow was computed from.
         let velocity = if statistics.holes > 0 { self.velocity(f, &frame.depth) } else { velocity };
-        OutputFrame { index: f, keyframe: false, colour: frame.colour, depth: frame.depth, velocity, statistics }
+        OutputFrame {
+            index: f,
+            keyframe: false,
+            colour: frame.colour,
+            depth: frame.depth,
+            item: frame.item,
+            velocity,
+            statistics,
+        }
     }
 
     /// A derived frame against the fully traced one.

@@ -143,7 +143,7 @@ pub const CREASE_SLOPE_CHANGE: f32 = 0.2;
 /// The source colour and depth at continuous position `at`, bilinear among the four pixels
 /// around it that lie on the surface of source pixel `own` (the same item, depths within
 /// [`RESAMPLE_CONTINUITY`]), so edges are not blurred into their background.
-fn resample(frame: &Frame, own: usize, at: glam::Vec2) -> (jnd_image::Rgb, f32) {
+pub(crate) fn resample(frame: &Frame, own: usize, at: glam::Vec2) -> (jnd_image::Rgb, f32) {
     let w = frame.width();
     let (ox, oy) = (own % w, own / w);
     let (d0, item0) = (frame.depth[(ox, oy)], frame.item[(ox, oy)]);

@@ -127,3 +127,62 @@ fn disocclusions_leave_holes_where_the_geometry_says() {
     let both = composite(&warped, &other, 0.5);
     assert!(both.holes() <= 4 * h, "{} of {holes}", both.holes());
 }
+
+/// Frames of a camera stepping sideways past a post (x ∈ [−0.1, 0.1], 1.5 m away, item 2,
+/// 100 cd/m²) in front of a wall (3 m, item 1) whose luminance is `10 + x` plus noise of its
+/// own in every frame (uniform, ±1).
+fn noisy_frames() -> Vec<jnd_ibr::Frame> {
+    let (w, h) = (64, 48);
+    (0..5)
+        .map(|k| {
+            let camera = common::camera(Vec3::new(0.04 * k as f32, 0.0, 0.0), 0.0);
+            let mut frame = common::frame(camera.clone(), w, h, |o, d| {
+                let post = common::to_plane(o, d, Vec3::Z, -1.5);
+                if (o + post * d).x.abs() <= 0.1 { (post, 2.0) } else { (common::to_plane(o, d, Vec3::Z, -3.0), 1.0) }
+            });
+            for y in 0..h {
+                for x in 0..w {
+                    let r = camera.ray(x as f32 + 0.5, y as f32 + 0.5, w, h);
+                    let p = r.origin + frame.depth[(x, y)] * r.direction;
+                    let hash = ((x * 7919 + y * 104_729 + k * 15_485_863) as u32).wrapping_mul(2_654_435_761);
+                    let noise = 2.0 * (hash >> 8) as f32 / (1u32 << 24) as f32 - 1.0;
+                    let l = if frame.item[(x, y)] == 2.0 { 100.0 } else { 10.0 + p.x + noise };
+                    frame.colour.pixels_mut()[y * w + x] = [l; 3];
+                }
+            }
+            frame
+        })
+        .collect()
+}
+
+#[test]
+fn filtering_along_the_flow_averages_the_noise_of_five_frames_and_keeps_occluders_out() {
+    let frames = noisy_frames();
+    let window: Vec<&jnd_ibr::Frame> = frames.iter().collect();
+    let filtered = jnd_ibr::antialias(&window, 2, |_| false);
+    let centre = &frames[2];
+    let (w, h) = (centre.width(), centre.height());
+    let (mut before, mut after, mut bias, mut n) = (0.0f64, 0.0f64, 0.0f64, 0);
+    for y in 2..h - 2 {
+        for x in 8..w - 8 {
+            if centre.item[(x, y)] != 1.0 || jnd_ibr::warp::silhouette(&centre.depth, &centre.item, x, y) {
+                continue;
+            }
+            let r = centre.camera.ray(x as f32 + 0.5, y as f32 + 0.5, w, h);
+            let truth = 10.0 + (r.origin + centre.depth[(x, y)] * r.direction).x;
+            let (own, got) = (centre.colour[(x, y)][0], filtered[(x, y)][0]);
+            assert!(got < 12.5, "({x}, {y}): {got}: the post leaked into the wall");
+            before += f64::from((own - truth).powi(2));
+            after += f64::from((got - truth).powi(2));
+            bias += f64::from(got - truth);
+            n += 1;
+        }
+    }
+    let (before, after, bias) = ((before / n as f64).sqrt(), (after / n as f64).sqrt(), bias / n as f64);
+    // Tent weights 1/3, 2/3, 1, 2/3, 1/3 leave √(Σw²)/Σw = 0.48 of the noise, less where
+    // resampling averages neighbours too; the disoccluded strips beside the post see fewer
+    // frames.
+    assert!(n > 1500, "{n} wall pixels judged");
+    assert!(after < 0.5 * before, "noise {before:.3} → {after:.3}");
+    assert!(bias.abs() < 0.02, "bias {bias}");
+}

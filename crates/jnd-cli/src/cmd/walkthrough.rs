@@ -2,6 +2,7 @@
 //! once on the view-independent mesh, keyframes ray traced and the frames between them
 //! derived by image-based rendering where the AQM says the shortcut cannot be seen.
 
+use std::collections::VecDeque;
 use std::fmt::Write as _;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
@@ -10,7 +11,9 @@ use std::time::Instant;
 use anyhow::anyhow;
 use indicatif::ProgressStyle;
 use jnd_hvs::{ImageSize, ViewingConditions};
-use jnd_ibr::{Frame, PixelTracer, Report, Statistics, TracedPixel, ViewDependence, Walkthrough, WalkthroughConfig};
+use jnd_ibr::{
+    Frame, OutputFrame, PixelTracer, Report, Statistics, TracedPixel, ViewDependence, Walkthrough, WalkthroughConfig,
+};
 use jnd_image::{Layer, RgbImage, ToneMap, TumblinRushmeier};
 use jnd_lighting::{LightingMesh, RenderSettings, render, render_pixels};
 use jnd_scene::{Camera, Kind, Scene};
@@ -57,6 +60,11 @@ pub struct Args {
     /// Camera rays per pixel of the traced pixels.
     #[arg(long, default_value_t = 16)]
     pub spp: u32,
+    /// Motion-compensated spatiotemporal antialiasing: each frame written is averaged along
+    /// the pixel flow with the R frames before and after it (tent weights; 0 for none).
+    /// Refused with --shard, whose first and last frames would lack their neighbours.
+    #[arg(long, value_name = "R", default_value_t = 0)]
+    pub temporal_aa: usize,
     /// Also write each frame tone-mapped (Tumblin–Rushmeier, one adaptation for the whole
     /// walkthrough so it does not flicker).
     #[arg(long)]
@@ -161,6 +169,9 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
         return Err(usage("--fps must be positive and --keyframe-every at least 1"));
     }
     let shard = args.shard.as_deref().map(parse_shard).transpose()?;
+    if shard.is_some() && args.temporal_aa > 0 {
+        return Err(usage("--temporal-aa filters across frames, so it cannot be split into --shard runs"));
+    }
     if shard.is_some() && args.solve.photons.is_none() && args.solve.lighting.is_none() {
         return Err(usage(
             "--shard needs --lighting FILE (or --photons N): every shard must use the same lighting, which a time limit cannot promise",
@@ -237,7 +248,7 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
         keyframe_every: args.keyframe_every,
         ..WalkthroughConfig::for_viewing(viewing)
     };
-    let walkthrough = Walkthrough::new(&tracer, cameras, config, &operator);
+    let walkthrough = Walkthrough::new(&tracer, cameras.clone(), config, &operator);
 
     let bar = super::progress_bar(frames.len() as u64).with_style(
         ProgressStyle::with_template("{spinner} frames [{bar:30}] {pos}/{len} {msg}").map_err(|e| anyhow!(e))?,
@@ -245,22 +256,16 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
     let mut csv =
         String::from("frame,kind,slow_motion_percent,specular_percent,holes_percent,keyframe_percent,traced_percent\n");
     let check = |f: usize| args.check_every > 0 && f % args.check_every == args.check_every / 2;
-    let report = walkthrough.run(frames.clone(), check, |out| -> Result<(), Failure> {
-        if crate::failure::interrupted() {
-            return Err(Failure::interrupted(format!(
-                "the frames before frame {} are written; walkthrough.json is not",
-                out.index
-            )));
-        }
+    let mut write = |out: &OutputFrame, colour: &RgbImage| -> Result<(), Failure> {
         let name = format!("frame-{:04}", out.index);
         let velocity = RgbImage::from_fn(width, height, |x, y| [out.velocity.x[(x, y)], out.velocity.y[(x, y)], 0.0]);
         let depth = out.depth.map(|d| if d.is_finite() { d } else { jnd_ibr::warp::FAR });
         jnd_image::write_exr(
             &args.output.join(format!("{name}.exr")),
-            &[Layer::rgb("beauty", out.colour.clone()), Layer::gray("depth", depth), Layer::rgb("velocity", velocity)],
+            &[Layer::rgb("beauty", colour.clone()), Layer::gray("depth", depth), Layer::rgb("velocity", velocity)],
         )?;
         if args.png {
-            jnd_image::write_png(&args.output.join(format!("{name}.png")), &operator.tone_map(&out.colour))?;
+            jnd_image::write_png(&args.output.join(format!("{name}.png")), &operator.tone_map(colour))?;
         }
         let s = &out.statistics;
         let _ = writeln!(
@@ -277,7 +282,23 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
         bar.inc(1);
         bar.set_message(format!("{:.0} % traced", s.percent(s.traced())));
         Ok(())
+    };
+    let mut filter = TemporalWindow { radius: args.temporal_aa, frames: VecDeque::new(), written: 0, seconds: 0.0 };
+    let view_dependent = |item: u32| tracer.view_dependence(item) != ViewDependence::Diffuse;
+    let report = walkthrough.run(frames.clone(), check, |out| -> Result<(), Failure> {
+        if crate::failure::interrupted() {
+            return Err(Failure::interrupted(format!(
+                "the frames before frame {} are written; walkthrough.json is not",
+                out.index.saturating_sub(args.temporal_aa)
+            )));
+        }
+        if args.temporal_aa == 0 {
+            return write(out, &out.colour);
+        }
+        filter.push(out.clone(), &cameras[out.index]);
+        filter.write_ready(false, &view_dependent, &mut write)
     })?;
+    filter.write_ready(true, &view_dependent, &mut write)?;
     bar.finish_and_clear();
     for c in &report.checked {
         jnd_image::write_png(
@@ -285,8 +306,15 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
             &jnd_image::heat_map(&c.probability, None),
         )?;
     }
-    let mut summary =
-        summary_json(args, &report, &frames, (width, height), lighting_seconds, started.elapsed().as_secs_f64());
+    let mut summary = summary_json(
+        args,
+        &report,
+        &frames,
+        (width, height),
+        filter.seconds,
+        lighting_seconds,
+        started.elapsed().as_secs_f64(),
+    );
     summary["method"] = json!(solution.method);
     summary["photons"] = json!(solution.progress.photons);
     summary["stop_reason"] = json!(solution.stop_reason);
@@ -296,7 +324,7 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
     if args.json {
         println!("{summary}");
     } else if !super::quiet() {
-        print_summary(args, &report, &frames, &args.output);
+        print_summary(args, &report, &frames, filter.seconds, &args.output);
     }
     Ok(())
 }
@@ -307,12 +335,14 @@ fn summary_json(
     report: &Report,
     frames: &Range<usize>,
     (width, height): (usize, usize),
+    temporal_aa_seconds: f64,
     lighting_seconds: f64,
     seconds: f64,
 ) -> serde_json::Value {
     let s: &Statistics = &report.statistics;
     let t = &report.timing;
     let every_frame = t.per_full_frame().as_secs_f64() * report.frames as f64;
+    let cost = t.cost().as_secs_f64() + temporal_aa_seconds;
     json!({
         "scene": args.scene.display().to_string(),
         "frames": [frames.start, frames.end],
@@ -332,12 +362,14 @@ fn summary_json(
         },
         "seconds": seconds,
         "lighting_seconds": lighting_seconds,
-        "frames_seconds": t.cost().as_secs_f64(),
+        "frames_seconds": cost,
         "keyframe_trace_seconds": t.keyframes.as_secs_f64(),
         "pixel_trace_seconds": t.pixels.as_secs_f64(),
         "image_based_seconds": t.image_based.as_secs_f64(),
+        "temporal_aa": args.temporal_aa,
+        "temporal_aa_seconds": temporal_aa_seconds,
         "trace_every_frame_seconds": every_frame,
-        "cost_ratio": if every_frame > 0.0 { t.cost().as_secs_f64() / every_frame } else { 0.0 },
+        "cost_ratio": if every_frame > 0.0 { cost / every_frame } else { 0.0 },
         "segments": report.segments.iter().map(|d| json!({
             "frames": [d.frames.0, d.frames.1],
             "differing_percent": d.differing_percent,
@@ -353,10 +385,11 @@ fn summary_json(
     })
 }
 
-fn print_summary(args: &Args, report: &Report, frames: &Range<usize>, dir: &Path) {
+fn print_summary(args: &Args, report: &Report, frames: &Range<usize>, temporal_aa_seconds: f64, dir: &Path) {
     let s = &report.statistics;
     let t = &report.timing;
     let every_frame = t.per_full_frame().as_secs_f64() * report.frames as f64;
+    let cost = t.cost().as_secs_f64() + temporal_aa_seconds;
     println!(
         "{}: frames {}..{} ({} written, {} keyframes) in {}",
         args.scene.display(),
@@ -377,9 +410,9 @@ fn print_summary(args: &Args, report: &Report, frames: &Range<usize>, dir: &Path
     if every_frame > 0.0 {
         println!(
             "  frames in {:.1} s against {:.1} s to trace every frame: {:.0} % of the cost",
-            t.cost().as_secs_f64(),
+            cost,
             every_frame,
-            100.0 * t.cost().as_secs_f64() / every_frame
+            100.0 * cost / every_frame
         );
     }
     for c in &report.checked {
@@ -387,6 +420,54 @@ fn print_summary(args: &Args, report: &Report, frames: &Range<usize>, dir: &Path
             "  frame {}: derived vs traced, AQM {:.2} %, VDP {:.2} % of pixels above 1 JND",
             c.index, c.aqm_percent, c.vdp_percent
         );
+    }
+}
+
+/// The frames around the next one to write, for `--temporal-aa`: each is written once the
+/// R frames after it have arrived (or the run has ended), filtered along the flow over the
+/// frames within R of it, and the R before the next stay for its window.
+struct TemporalWindow {
+    radius: usize,
+    frames: VecDeque<(OutputFrame, Frame)>,
+    /// How many of `frames` are written.
+    written: usize,
+    /// Time spent filtering.
+    seconds: f64,
+}
+
+impl TemporalWindow {
+    fn push(&mut self, out: OutputFrame, camera: &Camera) {
+        let frame = Frame {
+            camera: camera.clone(),
+            colour: out.colour.clone(),
+            depth: out.depth.clone(),
+            item: out.item.clone(),
+        };
+        self.frames.push_back((out, frame));
+    }
+
+    /// Writes the frames whose window is complete (all of them at the `end`).
+    fn write_ready(
+        &mut self,
+        end: bool,
+        view_dependent: &(impl Fn(u32) -> bool + Sync),
+        write: &mut impl FnMut(&OutputFrame, &RgbImage) -> Result<(), Failure>,
+    ) -> Result<(), Failure> {
+        while self.written < self.frames.len() && (end || self.frames.len() - 1 - self.written >= self.radius) {
+            let i = self.written;
+            let started = Instant::now();
+            let (first, last) = (i.saturating_sub(self.radius), (i + self.radius).min(self.frames.len() - 1));
+            let window: Vec<&Frame> = (first..=last).map(|k| &self.frames[k].1).collect();
+            let colour = jnd_ibr::antialias(&window, i - first, view_dependent);
+            self.seconds += started.elapsed().as_secs_f64();
+            write(&self.frames[i].0, &colour)?;
+            self.written += 1;
+            while self.written > self.radius {
+                self.frames.pop_front();
+                self.written -= 1;
+            }
+        }
+        Ok(())
     }
 }
 
