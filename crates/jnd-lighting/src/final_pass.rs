@@ -202,7 +202,7 @@ fn traced_pixel(
     }
     let mut light = Luminance::default();
     light.add_weighted(sum, [1.0 / spp as f32; 3]);
-    centre(scene, camera, x, y, w, h, light, settings.max_depth)
+    centre(scene, camera, (x, y), (w, h), light, settings.max_depth)
 }
 
 /// The illumination-map preview: one ray per pixel shaded from the mesh alone.
@@ -210,7 +210,7 @@ pub fn render_preview(scene: &Scene, mesh: &LightingMesh, camera: &Camera, width
     tiles(width, height, 0, &|_, _| {}, |x, y, rng| {
         let ray = camera.ray(x as f32 + 0.5, y as f32 + 0.5, width, height);
         let light = luminance_along(scene, mesh, &ray, 4, true, DirectLight::FromMesh, rng);
-        centre(scene, camera, x, y, width, height, light, 4)
+        centre(scene, camera, (x, y), (width, height), light, 4)
     })
 }
 
@@ -230,14 +230,11 @@ pub fn element_levels(scene: &Scene, mesh: &LightingMesh, camera: &Camera, width
     GrayImage::from_pixels(width, height, levels).expect("one level per pixel")
 }
 
-#[allow(clippy::too_many_arguments)]
 fn centre(
     scene: &Scene,
     camera: &Camera,
-    x: usize,
-    y: usize,
-    w: usize,
-    h: usize,
+    (x, y): (usize, usize),
+    (w, h): (usize, usize),
     light: Luminance,
     max_depth: u32,
 ) -> Pixel {
