@@ -15,7 +15,7 @@ use crate::failure::Failure;
 #[derive(Debug, Parser)]
 #[command(name = "jnd", version, about, long_about = None, propagate_version = true)]
 struct Cli {
-    /// Refuse input images whose headers declare more pixels than this.
+    /// Refuse input images, and scene textures, whose headers declare more pixels than this.
     #[arg(long, global = true, default_value_t = 1 << 28, value_name = "PIXELS")]
     max_pixels: u64,
 
@@ -65,7 +65,8 @@ fn main() -> ExitCode {
         return failure.report();
     }
     let limits = jnd_image::ReadLimits { max_pixels: cli.max_pixels };
-    let scenes = jnd_scene::LoadOptions { allow_external_paths: cli.allow_external_paths };
+    let scenes =
+        jnd_scene::LoadOptions { allow_external_paths: cli.allow_external_paths, max_texture_pixels: cli.max_pixels };
     let done = |r: Result<(), Failure>| r.map(|()| ExitCode::SUCCESS);
     let outcome: Result<ExitCode, Failure> = match cli.command {
         Command::Info(args) => done(cmd::info::run(&args, &limits, &scenes)),

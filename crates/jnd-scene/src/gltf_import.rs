@@ -66,6 +66,7 @@ impl Scene {
         crate::preflight::check_document(path, &gltf.document, options)?;
         let buffers = gltf::import_buffers(&gltf.document, Some(base), gltf.blob.clone())
             .map_err(gltf_err("cannot load a buffer"))?;
+        crate::preflight::check_texture_sizes(path, &gltf.document, &buffers, options)?;
         let images = if gltf.document.textures().next().is_some() {
             gltf::import_images(&gltf.document, Some(base), &buffers).map_err(gltf_err("cannot load an image"))?
         } else {

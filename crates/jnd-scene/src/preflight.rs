@@ -23,10 +23,64 @@ pub const MAX_FILE_BYTES: u64 = 4 << 30;
 pub const MAX_VIEWLESS_COUNT: usize = 1 << 24;
 
 /// How a scene is loaded.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct LoadOptions {
     /// Let URIs name files outside the scene's folder (absolute paths, `..`).
     pub allow_external_paths: bool,
+    /// Refuse textures whose headers declare more pixels than this (2²⁸ by default: a
+    /// decoded texture keeps 16 bytes per pixel).
+    pub max_texture_pixels: u64,
+}
+
+impl Default for LoadOptions {
+    fn default() -> Self {
+        Self { allow_external_paths: false, max_texture_pixels: 1 << 28 }
+    }
+}
+
+/// Refuses, before any is decoded, a texture whose header declares more than
+/// `options.max_texture_pixels`: images in files (by URI) and in buffer views. A data URI
+/// is decoded by the gltf crate unchecked.
+pub fn check_texture_sizes(
+    path: &Path,
+    doc: &gltf::Document,
+    buffers: &[gltf::buffer::Data],
+    options: &LoadOptions,
+) -> Result<(), SceneError> {
+    for image in doc.images() {
+        let what = format!("image {}", image.index());
+        let bad = |reason: String| SceneError::Uri { path: path.to_path_buf(), element: what.clone(), reason };
+        let dimensions = match image.source() {
+            gltf::image::Source::Uri { uri, .. } if !uri.starts_with("data:") => {
+                let file = resolve(path, uri, &what, options)?;
+                image::ImageReader::open(&file)
+                    .and_then(|r| r.with_guessed_format())
+                    .map_err(|e| bad(format!("cannot read {}: {e}", file.display())))?
+                    .into_dimensions()
+            }
+            gltf::image::Source::View { view, .. } => {
+                let start = view.offset();
+                let bytes = buffers
+                    .get(view.buffer().index())
+                    .and_then(|b| b.get(start..start + view.length()))
+                    .ok_or_else(|| bad("its buffer view runs past its buffer".into()))?;
+                image::ImageReader::new(std::io::Cursor::new(bytes))
+                    .with_guessed_format()
+                    .map_err(|e| bad(e.to_string()))?
+                    .into_dimensions()
+            }
+            gltf::image::Source::Uri { .. } => continue,
+        };
+        let (w, h) = dimensions.map_err(|e| bad(format!("not an image jnd reads: {e}")))?;
+        let pixels = u64::from(w) * u64::from(h);
+        if pixels > options.max_texture_pixels {
+            return Err(bad(format!(
+                "a {w} × {h} texture ({pixels} pixels) is larger than --max-pixels {}",
+                options.max_texture_pixels
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// Where a URI of the scene at `scene` points, checked as the module says; `what` names the

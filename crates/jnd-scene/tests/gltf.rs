@@ -259,6 +259,29 @@ fn a_base_colour_texture_multiplies_the_factor() {
     // Vertex 0 samples the left texel, vertex 1 the right one; the factor is 0.5.
     assert!((refl(0.0, 0.0) - 0.5).abs() < 1e-5, "{}", refl(0.0, 0.0));
     assert!((refl(1.0, 0.0) - 0.5 * 0.215_861).abs() < 1e-4, "{}", refl(1.0, 0.0));
+
+    // Its header is read before it is decoded: above the pixel limit it is refused, from a
+    // file and from a buffer view alike.
+    let small = jnd_scene::LoadOptions { max_texture_pixels: 1, ..Default::default() };
+    let err = Scene::load_with(&dir.path().join("tex.gltf"), &small).unwrap_err().to_string();
+    assert!(err.contains("tex.gltf") && err.contains("image 0") && err.contains("2 × 1"), "{err}");
+    let png = std::fs::read(dir.path().join("tex.png")).unwrap();
+    let (buffer, view) = (doc["buffers"].as_array().unwrap().len(), doc["bufferViews"].as_array().unwrap().len());
+    doc["buffers"].as_array_mut().unwrap().push(json!({
+        "byteLength": png.len(),
+        "uri": format!("data:application/octet-stream;base64,{}", base64(&png))
+    }));
+    doc["bufferViews"]
+        .as_array_mut()
+        .unwrap()
+        .push(json!({"buffer": buffer, "byteOffset": 0, "byteLength": png.len()}));
+    doc["images"] = json!([{"bufferView": view, "mimeType": "image/png"}]);
+    let viewed = write(dir.path(), "viewed.gltf", &doc);
+    if let Err(e) = Scene::load(&viewed) {
+        panic!("{e}");
+    }
+    let err = Scene::load_with(&viewed, &small).unwrap_err().to_string();
+    assert!(err.contains("viewed.gltf") && err.contains("image 0") && err.contains("2 × 1"), "{err}");
 }
 
 /// A MERL file of a constant BRDF ρ/π (the format's channel scales undone).
@@ -393,7 +416,8 @@ fn uris_stay_in_the_scene_folder_and_accessors_in_their_buffers() {
     // Allowed out of the folder, a device is still not a file to read.
     let doc = document(&TRI, &[0, 1, 2], json!({}), json!({}), Some("/dev/zero"));
     let path = write(d, "device.gltf", &doc);
-    let err = Scene::load_with(&path, &jnd_scene::LoadOptions { allow_external_paths: true }).unwrap_err();
+    let err = Scene::load_with(&path, &jnd_scene::LoadOptions { allow_external_paths: true, ..Default::default() })
+        .unwrap_err();
     assert!(err.to_string().contains("not a regular file"), "{err}");
 
     // An accessor claiming 10⁹ elements without data, and one running past its view.
