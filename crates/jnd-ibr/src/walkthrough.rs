@@ -460,8 +460,7 @@ impl<'a, T: PixelTracer> Walkthrough<'a, T> {
         let start = Instant::now();
         let camera = &self.cameras[f];
         let s = (f - a) as f32 / (b - a) as f32;
-        let (wa, wb) = (warp(ka, camera), warp(kb, camera));
-        let mut frame = composite(&wa, &wb, s);
+        let mut frame = composite(&warp(ka, camera), &warp(kb, camera), s);
         let velocity = self.velocity(f, &frame.depth);
         let speed = velocity.speed();
         let n = frame.filled.len();

@@ -282,7 +282,7 @@ fn unfold(scene: &Scene, mut ray: Ray, first: Hit, max_depth: u32) -> Option<(f3
         match scene.bvh().closest_hit(&ray) {
             None => return Some((f32::INFINITY, None)),
             Some(next) if is_mirror(&ray, &next) => hit = next,
-            Some(next) if scene.planar_mirrors().is_imaging(next.triangle) => return None,
+            Some(next) if mirrors.is_imaging(next.triangle) => return None,
             Some(end) => return Some((distance + end.distance, Some(end))),
         }
     }
