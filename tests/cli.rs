@@ -147,11 +147,35 @@ fn nan_pixels_are_counted_by_info_and_refused_by_tonemap() {
 
 #[test]
 fn every_subcommand_has_help() {
-    for sub in ["info", "tonemap", "vdp", "aqm", "render", "lux", "walkthrough"] {
+    for sub in SUBCOMMANDS {
         let out = jnd(&[sub, "--help"]);
         assert!(out.status.success());
         assert!(String::from_utf8_lossy(&out.stdout).contains("Usage"));
     }
+}
+
+const SUBCOMMANDS: [&str; 9] = ["info", "tonemap", "vdp", "aqm", "render", "lux", "walkthrough", "completions", "man"];
+
+/// Completions and manual pages come from the parser itself, so they name every flag.
+#[test]
+fn completions_and_manual_pages_cover_every_subcommand() {
+    for shell in ["bash", "zsh", "fish", "elvish", "powershell"] {
+        let o = jnd(&["completions", shell]);
+        assert!(o.status.success(), "{shell}: {}", stderr(&o));
+        let script = String::from_utf8(o.stdout).unwrap();
+        assert!(SUBCOMMANDS.iter().all(|s| script.contains(s)) && script.contains("--target-error"), "{shell}");
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let o = jnd(&["man", "--out-dir", arg(dir.path())]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let lux = std::fs::read_to_string(dir.path().join("jnd-lux.1")).unwrap();
+    assert!(lux.starts_with(".ie") && lux.contains(".TH jnd-lux 1") && lux.contains("\\-\\-points"), "{lux}");
+    for sub in SUBCOMMANDS {
+        assert!(dir.path().join(format!("jnd-{sub}.1")).is_file(), "{sub}");
+    }
+    let top = jnd(&["man"]);
+    assert_eq!(top.stdout, std::fs::read(dir.path().join("jnd.1")).unwrap());
+    assert_eq!(jnd(&["man", "--out-dir", arg(&dir.path().join("jnd.1"))]).status.code(), Some(2));
 }
 
 /// A 128×128 pair in cd/m²: a uniform 40 cd/m² field, and the same with a bright blob.
@@ -506,7 +530,7 @@ fn lux_reads_inverse_square_direct_light_and_refuses_bad_points() {
     }
     std::fs::write(&out, b"keep me").unwrap();
     let cases = [
-        ("header.csv", "x,y,z\n0,0,0\n", "line 1"),
+        ("header.csv", "x,y,z\n0,0,0\n", "no `nx` column"),
         ("field.csv", "x,y,z,nx,ny,nz\n0,-1,0,0,1,0\n0,abc,0,0,1,0\n", "line 3"),
         ("normal.csv", "x,y,z,nx,ny,nz\n0,-1,0,0,0,0\n", "line 2"),
     ];
@@ -520,6 +544,45 @@ fn lux_reads_inverse_square_direct_light_and_refuses_bad_points() {
     let o = jnd(&["lux", arg(&scene), "--points", arg(&points), "-o", arg(&missing), "--photons", "1000"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(!dir.path().join("nowhere").exists());
+}
+
+/// `jnd lux` in a pipeline, as `rtrace` is used: points from standard input, readings to
+/// standard output, the file's own columns and comments kept; `--json` for scripts.
+#[test]
+fn lux_reads_and_writes_standard_streams_and_passes_columns_through() {
+    use std::io::Write as _;
+    let scene = bundled("analytic-cube.gltf");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_jnd"))
+        .args(["lux", arg(&scene), "--points", "-", "-o", "-", "--photons", "100000", "--quiet"])
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    child.stdin.take().unwrap().write_all(b"# floor centre\nname,nz,ny,nx,z,y,x\nmiddle,0,1,0,0,-1,0\n").unwrap();
+    let o = child.wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8(o.stdout).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("name,nz,ny,nx,z,y,x,lux,direct_lux,indirect_lux"));
+    let row: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(&row[..7], ["middle", "0", "1", "0", "0", "-1", "0"]);
+    let direct: f32 = row[8].parse().unwrap();
+    assert!((direct / 100.0 - 1.0).abs() < 0.01, "direct {direct} lx under a 100 cd light 1 m above");
+    assert_eq!(lines.next(), None);
+
+    let dir = tempfile::tempdir().unwrap();
+    let (points, out) = (dir.path().join("p.csv"), dir.path().join("o.csv"));
+    std::fs::write(&points, "x,y,z,nx,ny,nz\n0,-1,0,0,1,0\n0.5,-1,0.5,0,1,0\n").unwrap();
+    let o = jnd(&["lux", arg(&scene), "--points", arg(&points), "-o", arg(&out), "--photons", "100000", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["sensors"], 2);
+    assert_eq!(v["stop_reason"], "photons");
+    let (min, max) = (v["lux_min"].as_f64().unwrap(), v["lux_max"].as_f64().unwrap());
+    assert!(min < max && max > 100.0, "{v}");
+    let o = jnd(&["lux", arg(&scene), "--points", arg(&points), "-o", "-", "--json"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("standard output"));
 }
 
 #[test]
@@ -536,7 +599,7 @@ fn lux_to_a_target_error_states_every_sensors_error_within_it() {
     };
     let o = run("0.01", &["--method", "dept"]);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(stderr(&o).contains("every sensor is within the target"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("(every sensor within the target)"), "{}", stderr(&o));
     let text = std::fs::read_to_string(&out).unwrap();
     let mut lines = text.lines();
     assert_eq!(lines.next(), Some("x,y,z,nx,ny,nz,lux,direct_lux,indirect_lux,lux_error"));

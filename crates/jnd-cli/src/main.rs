@@ -3,10 +3,11 @@
 
 mod cmd;
 mod failure;
+mod sensor_table;
 
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory as _, Parser, Subcommand};
 
 use crate::failure::Failure;
 
@@ -55,6 +56,10 @@ enum Command {
     Render(cmd::render::Args),
     /// Illuminance (lux) at sensor points, direct and indirect.
     Lux(cmd::lux::Args),
+    /// Print a shell completion script for bash, zsh, fish, elvish or PowerShell.
+    Completions(cmd::shell::CompletionArgs),
+    /// Print the manual page (roff), or write one per subcommand into a folder.
+    Man(cmd::shell::ManArgs),
 }
 
 fn main() -> ExitCode {
@@ -76,6 +81,8 @@ fn main() -> ExitCode {
         Command::Walkthrough(args) => done(cmd::walkthrough::run(&args, &scenes)),
         Command::Render(args) => done(cmd::render::run(&args, &scenes)),
         Command::Lux(args) => done(cmd::lux::run(&args, &scenes)),
+        Command::Completions(args) => done(cmd::shell::completions(&args, Cli::command())),
+        Command::Man(args) => done(cmd::shell::man(&args, Cli::command())),
     };
     match outcome {
         Ok(_) if failure::interrupted() => {

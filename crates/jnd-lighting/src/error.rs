@@ -9,12 +9,4 @@ pub enum LightingError {
     /// A schedule in which two methods write the same component.
     #[error("invalid method schedule: {0}")]
     Schedule(String),
-    /// A sensor file that cannot be read as sensors.
-    #[error("line {line}: {reason}")]
-    Points {
-        /// 1-based line number.
-        line: usize,
-        /// What is wrong there.
-        reason: String,
-    },
 }

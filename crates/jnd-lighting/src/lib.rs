@@ -28,7 +28,7 @@ pub use crate::final_pass::{
 pub use crate::hybrid::{Hybrid, HybridConfig};
 pub use crate::lighting_file::{LightingFileError, Provenance};
 pub use crate::mesh::{Estimate, Illuminance, LightingMesh, Split, VertexIlluminance};
-pub use crate::sensors::{Reading, Sensor, SensorSettings, estimates_csv, parse_points, read_sensors, readings_csv};
+pub use crate::sensors::{Reading, Sensor, SensorSettings, read_sensors};
 pub use crate::shr::{Shr, ShrConfig};
 pub use crate::solver::{
     Components, Halt, LightingMethod, Method, Observation, Progress, Solver, SolverConfig, StepReport,

@@ -25,12 +25,10 @@
 //! the validation office it halves the mesh's bias against Radiance (0.25 % → 0.12 % mean),
 //! at a shadow ray per point-like light and a few per area light, for every gather ray.
 //!
-//! Input and output are CSV (the `jnd lux` format in the README): `x,y,z,nx,ny,nz` per
-//! sensor in, the same columns plus `lux,direct_lux,indirect_lux` out (luminance `Y` of the
-//! RGB illuminance), and `lux_error` when the run states its error ([`crate::accuracy`]).
+//! A reading is RGB; [`Reading::lux`] is its luminous part (luminance `Y` of the RGB
+//! illuminance). The `jnd lux` command reads and writes sensors as CSV.
 
 use std::f32::consts::PI;
-use std::fmt::Write as _;
 
 use glam::Vec3;
 use jnd_image::{Rgb, luminance};
@@ -39,12 +37,8 @@ use rand::RngExt;
 use rand_pcg::Pcg64;
 use rayon::prelude::*;
 
-use crate::LightingError;
 use crate::mesh::LightingMesh;
 use crate::shading::{DirectLight, luminance_along};
-
-/// The columns of a sensor file.
-pub const POINTS_HEADER: &str = "x,y,z,nx,ny,nz";
 
 /// A sensor: a position and the unit normal of its sensing surface.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -86,80 +80,6 @@ impl Default for SensorSettings {
     fn default() -> Self {
         Self { area_light_rays: 64, gather_rays: 1024, seed: 0 }
     }
-}
-
-/// Parses a sensor file: the header `x,y,z,nx,ny,nz`, then one sensor per line.
-///
-/// # Errors
-/// [`LightingError::Points`] naming the line when the header is wrong, a field is missing or
-/// not a finite number, or a normal has zero length.
-pub fn parse_points(text: &str) -> Result<Vec<Sensor>, LightingError> {
-    let bad = |line: usize, reason: String| LightingError::Points { line, reason };
-    let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l.trim()));
-    let header = lines.next().map(|(_, l)| l.replace(' ', "")).unwrap_or_default();
-    if header != POINTS_HEADER {
-        return Err(bad(1, format!("the header must be `{POINTS_HEADER}`, found `{header}`")));
-    }
-    let mut sensors = Vec::new();
-    for (number, line) in lines.filter(|(_, l)| !l.is_empty()) {
-        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
-        if fields.len() != 6 {
-            return Err(bad(number, format!("expected 6 fields, found {}", fields.len())));
-        }
-        let mut v = [0.0f32; 6];
-        for (slot, (field, name)) in v.iter_mut().zip(fields.iter().zip(POINTS_HEADER.split(','))) {
-            *slot = field
-                .parse::<f32>()
-                .ok()
-                .filter(|x| x.is_finite())
-                .ok_or_else(|| bad(number, format!("{name} = `{field}` is not a finite number")))?;
-        }
-        let normal = Vec3::new(v[3], v[4], v[5]);
-        let Some(normal) = normal.try_normalize() else {
-            return Err(bad(number, "the normal (nx, ny, nz) has zero length".into()));
-        };
-        sensors.push(Sensor { position: Vec3::new(v[0], v[1], v[2]), normal });
-    }
-    Ok(sensors)
-}
-
-/// The output CSV: the sensor columns plus `lux,direct_lux,indirect_lux`.
-pub fn readings_csv(sensors: &[Sensor], readings: &[Reading]) -> String {
-    csv(sensors, readings, None)
-}
-
-/// The output CSV with each reading's 95 % error: the sensor columns plus
-/// `lux,direct_lux,indirect_lux,lux_error`.
-pub fn estimates_csv(sensors: &[Sensor], estimates: &[crate::SensorEstimate]) -> String {
-    let readings: Vec<Reading> = estimates.iter().map(|e| e.reading).collect();
-    let errors: Vec<f32> = estimates.iter().map(|e| e.lux_error).collect();
-    csv(sensors, &readings, Some(&errors))
-}
-
-fn csv(sensors: &[Sensor], readings: &[Reading], errors: Option<&[f32]>) -> String {
-    let mut out =
-        format!("{POINTS_HEADER},lux,direct_lux,indirect_lux{}\n", if errors.is_some() { ",lux_error" } else { "" });
-    for (i, (s, r)) in sensors.iter().zip(readings).enumerate() {
-        let (p, n) = (s.position, s.normal);
-        let _ = write!(
-            out,
-            "{},{},{},{},{},{},{:.6},{:.6},{:.6}",
-            p.x,
-            p.y,
-            p.z,
-            n.x,
-            n.y,
-            n.z,
-            r.lux(),
-            luminance(r.direct),
-            luminance(r.indirect)
-        );
-        if let Some(e) = errors {
-            let _ = write!(out, ",{:.6}", e[i]);
-        }
-        out.push('\n');
-    }
-    out
 }
 
 /// Reads every sensor: exact direct light, indirect gathered over `mesh`.
@@ -365,19 +285,5 @@ mod tests {
             Vec3::new(-1e3, 1e3, 1.0),
         ];
         assert!((configuration_factor(Vec3::ZERO, Vec3::Z, &big) - 1.0).abs() < 2e-3);
-    }
-
-    #[test]
-    fn a_bad_points_file_names_its_line() {
-        let line = |text: &str| match parse_points(text) {
-            Err(LightingError::Points { line, .. }) => line,
-            other => panic!("{other:?}"),
-        };
-        assert_eq!(line("x,y,z\n1,2,3\n"), 1);
-        assert_eq!(line("x,y,z,nx,ny,nz\n0,0,0,0,1,0\n1,2,three,0,1,0\n"), 3);
-        assert_eq!(line("x,y,z,nx,ny,nz\n0,0,0,0,0,0\n"), 2);
-        assert_eq!(line("x,y,z,nx,ny,nz\n0,0,0,0,1\n"), 2);
-        let ok = parse_points("x, y, z, nx, ny, nz\n\n1,2,3,0,2,0\n").unwrap();
-        assert_eq!(ok, vec![Sensor { position: Vec3::new(1.0, 2.0, 3.0), normal: Vec3::Y }]);
     }
 }

@@ -3,32 +3,41 @@
 //! With `--target-error E`, the run goes on until every sensor's reading is within E
 //! (relative, 95 % confidence) by its own error estimate (replicate solutions; see
 //! `jnd_lighting::accuracy`), and the output gains a `lux_error` column.
+//!
+//! `-` as the points or the output is standard input or output, as Radiance's `rtrace`
+//! reads points and writes values, so `jnd lux` sits in a pipeline.
 
-use std::path::PathBuf;
+use std::io::Read as _;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
 use anyhow::anyhow;
-use std::time::Duration;
+use serde_json::json;
 
-use jnd_lighting::{
-    LightingError, Replicates, SensorSettings, estimates_csv, parse_points, read_sensors, readings_csv,
-};
+use jnd_lighting::{Reading, Replicates, SensorSettings, read_sensors};
 use jnd_scene::Scene;
 
 use super::solve::{PERCEPTUAL_TIME_CAP, SolveArgs, Stop, no_lights};
 use crate::failure::{Failure, usage};
+use crate::sensor_table::SensorTable;
 
 /// Flags of `jnd lux`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// The scene (glTF 2.0, .gltf or .glb).
     pub scene: PathBuf,
-    /// Sensors: CSV with the header `x,y,z,nx,ny,nz` (metres; the sensing surface's normal).
+    /// Sensors: CSV whose header names the columns `x,y,z,nx,ny,nz` (metres; the sensing
+    /// surface's normal) in any order; other columns pass through, `#` starts a comment.
+    /// `-` reads standard input.
     #[arg(long, value_name = "POINTS.csv")]
     pub points: PathBuf,
-    /// Output CSV: the sensor columns plus `lux,direct_lux,indirect_lux` (and `lux_error`
-    /// with --target-error).
+    /// Output CSV: the input's columns plus `lux,direct_lux,indirect_lux` (and `lux_error`
+    /// with --target-error). `-` writes standard output.
     #[arg(short, long, value_name = "OUT.csv")]
     pub output: PathBuf,
+    /// Print a JSON summary on standard output instead of the summary line.
+    #[arg(long)]
+    pub json: bool,
     /// Rays per sensor gathering the indirect light from the mesh.
     #[arg(long, default_value_t = 1024)]
     pub gather_rays: u32,
@@ -57,45 +66,140 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
             "--target-error runs independent replicate solutions: it cannot use --lighting or --save-lighting",
         ));
     }
-    let mut outputs: Vec<(&std::path::Path, &[&str])> = vec![(&args.output, &["csv"])];
+    let (to_stdout, from_stdin) = (is_stdio(&args.output), is_stdio(&args.points));
+    if to_stdout && args.json {
+        return Err(usage("--json and `-o -` would both write standard output: name an output file"));
+    }
+    let mut outputs: Vec<(&Path, &[&str])> = Vec::new();
+    if !to_stdout {
+        outputs.push((&args.output, &["csv"]));
+    }
     if let Some(file) = &args.solve.save_lighting {
         outputs.push((file, &["lighting"]));
     }
-    super::check_outputs(&[&args.scene, &args.points], &outputs)?;
-    let text = std::fs::read_to_string(&args.points)
-        .map_err(|e| Failure::input(anyhow!("{}: cannot read the sensor points: {e}", args.points.display())))?;
-    let sensors = parse_points(&text).map_err(|e| match e {
-        LightingError::Points { .. } => Failure::input(anyhow!("{}: {e}", args.points.display())),
-        other => Failure::input(other),
-    })?;
+    let inputs: Vec<&Path> =
+        [args.scene.as_path(), args.points.as_path()].into_iter().filter(|p| !is_stdio(p)).collect();
+    super::check_outputs(&inputs, &outputs)?;
+    let points = if from_stdin { "standard input".into() } else { args.points.display().to_string() };
+    let mut text = Vec::new();
+    let read = if from_stdin {
+        std::io::stdin().lock().read_to_end(&mut text)
+    } else {
+        std::fs::File::open(&args.points).and_then(|mut f| f.read_to_end(&mut text))
+    };
+    read.map_err(|e| Failure::input(anyhow!("{points}: cannot read the sensor points: {e}")))?;
+    let table = SensorTable::read(text.as_slice()).map_err(|e| Failure::input(anyhow!("{points}: {e:#}")))?;
+    let sensors = &table.sensors;
     let scene = Scene::load_with(&args.scene, scenes)?;
     let settings =
         SensorSettings { area_light_rays: args.area_light_rays, gather_rays: args.gather_rays, seed: args.solve.seed };
-    if let Some(target) = target {
+    let started = Instant::now();
+    let (bytes, summary) = if let Some(target) = target {
         let (mesh, config) = args.solve.mesh_and_config(&scene)?;
         let mut replicates = Replicates::new(&scene, &mesh, config).map_err(|e| no_lights(e, &args.scene))?;
         let time = Duration::from_secs_f64(args.solve.time_limit.unwrap_or(PERCEPTUAL_TIME_CAP));
         let photons = args.solve.photons.unwrap_or(u64::MAX);
-        let run = replicates.run_to_accuracy(&sensors, &settings, target, |n, t| n < photons && t < time);
+        let run = replicates.run_to_accuracy(sensors, &settings, target, |n, t| n < photons && t < time);
         let worst = run
             .estimates
             .iter()
             .map(|e| f64::from(e.lux_error) / f64::from(e.reading.lux()).max(1e-12))
             .fold(0.0f64, f64::max);
-        if !super::quiet() {
-            eprintln!(
-                "{}: {} photons in {:.1} s; the largest sensor error is {:.2} % (95 %)",
-                if run.reached { "every sensor is within the target" } else { "the budget ended before the target" },
-                run.photons,
-                run.elapsed.as_secs_f64(),
-                100.0 * worst
-            );
-        }
-        jnd_image::write_bytes_atomically(&args.output, estimates_csv(&sensors, &run.estimates).as_bytes())?;
-        return Ok(());
+        let readings: Vec<Reading> = run.estimates.iter().map(|e| e.reading).collect();
+        let stop_reason = if run.reached { "every sensor within the target" } else { "budget ended before the target" };
+        let summary = Summary {
+            method: args.solve.method.name().into(),
+            stop_reason,
+            photons: run.photons,
+            photon_seconds: run.elapsed.as_secs_f64(),
+            readings,
+            largest_relative_error: Some(worst),
+        };
+        (table.write_estimates(&run.estimates), summary)
+    } else {
+        let solution = args.solve.solution(&scene, &args.scene, &mut budget, |_, _| Ok(()))?;
+        let readings = read_sensors(&scene, &solution.mesh, sensors, &settings);
+        let summary = Summary {
+            method: solution.method,
+            stop_reason: solution.stop_reason,
+            photons: solution.progress.photons,
+            photon_seconds: solution.progress.elapsed.as_secs_f64(),
+            largest_relative_error: None,
+            readings,
+        };
+        (table.write_readings(&summary.readings), summary)
+    };
+    if to_stdout {
+        super::write_stdout(&bytes)?;
+    } else {
+        jnd_image::write_bytes_atomically(&args.output, &bytes)?;
     }
-    let solution = args.solve.solution(&scene, &args.scene, &mut budget, |_, _| Ok(()))?;
-    let readings = read_sensors(&scene, &solution.mesh, &sensors, &settings);
-    jnd_image::write_bytes_atomically(&args.output, readings_csv(&sensors, &readings).as_bytes())?;
+    let output = if to_stdout { "standard output".into() } else { args.output.display().to_string() };
+    summary.report(args, &output, started.elapsed().as_secs_f64());
     Ok(())
+}
+
+/// `-`, the conventional name of standard input or output.
+fn is_stdio(path: &Path) -> bool {
+    path.as_os_str() == "-"
+}
+
+/// What a run did, for the summary line and `--json`.
+struct Summary {
+    method: String,
+    stop_reason: &'static str,
+    photons: u64,
+    photon_seconds: f64,
+    readings: Vec<Reading>,
+    /// With --target-error: the largest sensor's 95 % error relative to its reading.
+    largest_relative_error: Option<f64>,
+}
+
+impl Summary {
+    fn report(&self, args: &Args, output: &str, seconds: f64) {
+        let lux: Vec<f64> = self.readings.iter().map(|r| f64::from(r.lux())).collect();
+        let min = lux.iter().copied().fold(f64::INFINITY, f64::min);
+        let max = lux.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let mean = lux.iter().sum::<f64>() / lux.len().max(1) as f64;
+        if args.json {
+            let v = json!({
+                "scene": args.scene.display().to_string(),
+                "method": self.method,
+                "seconds": seconds,
+                "photon_seconds": self.photon_seconds,
+                "stop_reason": self.stop_reason,
+                "photons": self.photons,
+                "sensors": lux.len(),
+                "lux_min": if lux.is_empty() { None } else { Some(min) },
+                "lux_mean": if lux.is_empty() { None } else { Some(mean) },
+                "lux_max": if lux.is_empty() { None } else { Some(max) },
+                "target_error": args.solve.target_error,
+                "largest_relative_error": self.largest_relative_error,
+                "seed": args.solve.seed,
+                "output": output,
+            });
+            println!("{v}");
+        } else if !super::quiet() {
+            let error = self
+                .largest_relative_error
+                .map(|e| format!("; the largest sensor error is {:.2} % (95 %)", 100.0 * e))
+                .unwrap_or_default();
+            eprintln!(
+                "{}: {}, {} photons in {:.1} s ({}){error}",
+                args.scene.display(),
+                self.method,
+                self.photons,
+                self.photon_seconds,
+                self.stop_reason
+            );
+            if lux.is_empty() {
+                eprintln!("  wrote {output}: no sensors");
+            } else {
+                eprintln!(
+                    "  wrote {output}: {} sensors, {min:.1} … {max:.1} lx (mean {mean:.1}) in {seconds:.1} s",
+                    lux.len()
+                );
+            }
+        }
+    }
 }

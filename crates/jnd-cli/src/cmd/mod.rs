@@ -110,6 +110,17 @@ pub fn check_outputs(inputs: &[&Path], outputs: &[(&Path, &[&str])]) -> Result<(
     Ok(())
 }
 
+/// Writes a result to standard output. A reader that closed the pipe ends the command
+/// quietly, as the panic hook does for `println!`.
+pub fn write_stdout(bytes: &[u8]) -> Result<(), Failure> {
+    use std::io::Write as _;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(bytes).and_then(|()| out.flush()) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => std::process::exit(0),
+        r => r.map_err(|e| Failure::from(anyhow::anyhow!("standard output: {e}"))),
+    }
+}
+
 /// Refuses scene luminance below zero: no light is negative, and a metric or a tone mapping
 /// would read it as darker than black.
 pub fn refuse_negative(path: &Path, image: &jnd_image::RgbImage) -> Result<(), Failure> {
@@ -131,6 +142,7 @@ pub mod aqm;
 pub mod info;
 pub mod lux;
 pub mod render;
+pub mod shell;
 pub mod solve;
 pub mod tonemap;
 pub mod vdp;
