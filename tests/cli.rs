@@ -339,16 +339,18 @@ fn render_writes_the_layers_and_reports_its_summary() {
     assert!(png.is_file());
     let layers = jnd_image::read_exr_layers(&exr, &jnd_image::ReadLimits::default()).unwrap();
     let names: Vec<&str> = layers.iter().map(|l| l.name.as_str()).collect();
-    assert_eq!(names, ["beauty", "direct", "indirect", "depth", "object_id", "material_id"]);
+    assert_eq!(names, ["beauty", "direct", "indirect", "depth", "object_id", "triangle_id", "material_id"]);
     let [beauty, direct, indirect] = [0, 1, 2].map(|i| layers[i].pixels.to_rgb());
     // beauty = direct + indirect, and interreflection adds a visible share of the light.
     let sum = |img: &RgbImage| img.pixels().iter().map(|p| f64::from(jnd_image::luminance(*p))).sum::<f64>();
     assert!((sum(&beauty) - sum(&direct) - sum(&indirect)).abs() < 1e-3 * sum(&beauty));
     assert!(sum(&indirect) > 0.1 * sum(&beauty), "indirect {} of {}", sum(&indirect), sum(&beauty));
     // The camera sits 0.8 m in front of the open box (0.56 m deep): the back wall is about
-    // 1.36 m away straight ahead (above the blocks), rays past the box's rim see nothing (+∞).
+    // 1.36 m away straight ahead (above the blocks), rays past the box's rim see nothing
+    // (written as 10¹⁰ m, finite for other tools).
     let depth = layers[3].pixels.to_gray();
     let ids = layers[4].pixels.to_gray();
+    let triangles = layers[5].pixels.to_gray();
     let back_wall = depth.pixels()[12 * 48 + 24];
     assert!((back_wall - 1.37).abs() < 0.05, "back wall at {back_wall} m");
     assert!(
@@ -356,8 +358,15 @@ fn render_writes_the_layers_and_reports_its_summary() {
             .pixels()
             .iter()
             .zip(ids.pixels())
-            .all(|(&d, &id)| (d > 0.7 && d < 2.0 && id >= 1.0) || (d.is_infinite() && id == 0.0))
+            .all(|(&d, &id)| (d > 0.7 && d < 2.0 && id >= 1.0) || (d == jnd_image::MISS_DEPTH && id == 0.0))
     );
+    // Object ids name the box's meshes, not its 32 triangles; each triangle lies in one object.
+    let objects: std::collections::BTreeSet<u32> = ids.pixels().iter().map(|&i| i as u32).collect();
+    let mut object_of = std::collections::HashMap::new();
+    for (&t, &o) in triangles.pixels().iter().zip(ids.pixels()) {
+        assert_eq!(*object_of.entry(t as u32).or_insert(o), o, "triangle {t} in two objects");
+    }
+    assert!(object_of.len() > objects.len() && objects.len() >= 4, "{objects:?} for {} triangles", object_of.len());
     // One preview per step of the solver (the hybrid's pilot, then two batches), named by
     // its time.
     let previews: Vec<String> =

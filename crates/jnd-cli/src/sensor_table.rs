@@ -94,7 +94,6 @@ impl SensorTable {
     }
 
     fn write(&self, readings: &[Reading], errors: Option<&[f32]>) -> Vec<u8> {
-        let mut writer = csv::Writer::from_writer(Vec::new());
         let written = if errors.is_some() { &READING_COLUMNS[..] } else { &READING_COLUMNS[..3] };
         let header = self.kept_header.iter().map(String::as_str).chain(written.iter().copied());
         let mut rows = vec![header.map(String::from).collect::<Vec<_>>()];
@@ -108,10 +107,19 @@ impl SensorTable {
             }
             rows.push(row);
         }
+        let mut out = Vec::new();
         for row in rows {
+            // A row starting with `#` would read back as a comment: such a row is quoted.
+            let style = if row.first().is_some_and(|f| f.starts_with('#')) {
+                csv::QuoteStyle::Always
+            } else {
+                csv::QuoteStyle::Necessary
+            };
+            let mut writer = csv::WriterBuilder::new().quote_style(style).from_writer(&mut out);
             writer.write_record(&row).expect("writing CSV into memory cannot fail");
+            writer.flush().expect("flushing CSV into memory cannot fail");
         }
-        writer.into_inner().expect("flushing CSV into memory cannot fail")
+        out
     }
 }
 
@@ -149,6 +157,10 @@ mod tests {
         let again = read(&out).unwrap();
         let twice = String::from_utf8(again.write_readings(&[reading])).unwrap();
         assert_eq!(twice, out);
+        // A sensor named like a comment stays a sensor.
+        let hashed = read("name,x,y,z,nx,ny,nz\n\"#1\",0,0,0,0,1,0\n").unwrap();
+        let written = hashed.write_readings(&[reading]);
+        assert_eq!(read(std::str::from_utf8(&written).unwrap()).unwrap().sensors.len(), 1);
     }
 
     #[test]

@@ -86,16 +86,6 @@ pub enum ImageError {
         /// The layers the file has.
         available: Vec<String>,
     },
-    /// An EXR layer holds channels that are neither RGB nor a single channel.
-    #[error("{}: layer {layer:?} has channels [{}]; jnd reads R, G, B or a single channel", path.display(), channels.join(", "))]
-    UnsupportedChannels {
-        /// The file.
-        path: PathBuf,
-        /// The layer.
-        layer: String,
-        /// Its channel names.
-        channels: Vec<String>,
-    },
     /// Layers to be written in one EXR file must share their size and have distinct names.
     #[error("{}: {reason}", path.display())]
     BadLayers {

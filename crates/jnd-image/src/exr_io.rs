@@ -1,9 +1,18 @@
-//! OpenEXR with named layers (multi-part files), f32 samples, lossless ZIP compression.
+//! OpenEXR with named layers, f32 samples, lossless ZIP compression.
 //!
-//! A layer is either RGB (channels `R`, `G`, `B`) or a single channel (written as `Y`,
-//! read whatever its name). jnd's renderers write `beauty`, `direct`, `indirect`, `depth`
-//! and `object_id` side by side; the VDP writes `probability` beside the two inputs.
-//! Samples are written as f32, so a round trip is bit-exact.
+//! A layer is either RGB (channels `R`, `G`, `B`) or a single channel. jnd writes one part
+//! per layer (`beauty`, `direct`, `indirect`, `depth`, `object_id`…; the VDP's
+//! `probability` beside the two inputs); a single channel is `Y`, except depth, which is `Z`
+//! as compositing tools expect it, with rays that hit nothing at [`MISS_DEPTH`] rather than
+//! +∞ (which no tool can display). Every part states `whiteLuminance` = 1: the values are
+//! cd/m². Samples are written as f32, so a round trip is bit-exact.
+//!
+//! Files other tools write are read by layer too: Mitsuba, pbrt-v4, Blender and Nuke put
+//! several layers in one part as dotted channel groups (`albedo.R`, `depth.Z`,
+//! `ViewLayer.Combined.R`). A layer is a part's name joined with a channel's prefix before
+//! its last dot; within it `R`, `G`, `B` make the colour and every other channel is a
+//! single-channel layer of its own (`depth.Z` alone is `depth`; `A` beside `R,G,B` in an
+//! unnamed part is `A`).
 
 use std::io::Cursor;
 use std::path::Path;
@@ -91,10 +100,31 @@ pub struct LayerInfo {
     pub channels: Vec<String>,
 }
 
+/// The depth written for a ray that hit nothing (m), as Blender writes its background.
+pub const MISS_DEPTH: f32 = 1e10;
+
 /// Writes `layers` into one EXR file at `path`, atomically.
 ///
 /// All layers must have the same size and distinct, non-empty names.
 pub fn write_exr(path: &Path, layers: &[Layer]) -> Result<()> {
+    write(path, layers, None)
+}
+
+/// [`write_exr`] with the render's provenance in the header: `software` (the program and
+/// its version) and `comments`, the `key=value` pairs in the order given, joined by `; `
+/// (one standard attribute, shown by `exrheader` and tev, and the same bytes every run).
+/// Characters outside Latin-1, which EXR text cannot hold, become `?`.
+pub fn write_exr_with_provenance(
+    path: &Path,
+    layers: &[Layer],
+    software: &str,
+    provenance: &[(&str, String)],
+) -> Result<()> {
+    let comments = provenance.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>().join("; ");
+    write(path, layers, Some((software, comments)))
+}
+
+fn write(path: &Path, layers: &[Layer], provenance: Option<(&str, String)>) -> Result<()> {
     let bad = |reason: String| ImageError::BadLayers { path: path.to_path_buf(), reason };
     let Some(first) = layers.first() else { return Err(bad("no layers to write".into())) };
     let (w, h) = (first.pixels.width(), first.pixels.height());
@@ -117,6 +147,11 @@ pub fn write_exr(path: &Path, layers: &[Layer]) -> Result<()> {
             )));
         }
     }
+    let text = |value: &str| {
+        let latin1: String = value.chars().map(|c| if u32::from(c) < 256 { c } else { '?' }).collect();
+        x::Text::new_or_none(latin1).expect("Latin-1 text is EXR text")
+    };
+    let (software, comments) = provenance.map(|(s, c)| (text(s), text(&c))).unzip();
     let exr_layers: Vec<x::Layer<x::AnyChannels<x::FlatSamples>>> = layers
         .iter()
         .map(|l| {
@@ -129,16 +164,19 @@ pub fn write_exr(path: &Path, layers: &[Layer]) -> Result<()> {
                         x::AnyChannel::new("B", plane(2)),
                     ])
                 }
+                LayerPixels::Gray(img) if l.name == "depth" => {
+                    let depth = img.pixels().iter().map(|&d| if d.is_finite() { d } else { MISS_DEPTH }).collect();
+                    x::SmallVec::from_vec(vec![x::AnyChannel::new("Z", x::FlatSamples::F32(depth))])
+                }
                 LayerPixels::Gray(img) => {
                     x::SmallVec::from_vec(vec![x::AnyChannel::new("Y", x::FlatSamples::F32(img.pixels().to_vec()))])
                 }
             };
-            x::Layer::new(
-                (w, h),
-                x::LayerAttributes::named(l.name.as_str()),
-                x::Encoding::SMALL_LOSSLESS,
-                x::AnyChannels::sort(channels),
-            )
+            let mut header = x::LayerAttributes::named(l.name.as_str());
+            header.white_luminance = Some(1.0);
+            header.software_name.clone_from(&software);
+            header.comments.clone_from(&comments);
+            x::Layer::new((w, h), header, x::Encoding::SMALL_LOSSLESS, x::AnyChannels::sort(channels))
         })
         .collect();
     let image = x::Image::from_layers(x::ImageAttributes::new(x::IntegerBounds::from_dimensions((w, h))), exr_layers);
@@ -181,23 +219,65 @@ fn open_exr(path: &Path, limits: &ReadLimits) -> Result<(Vec<u8>, x::MetaData)> 
     Ok((bytes, meta))
 }
 
-fn layer_name(h: &exr::meta::header::Header) -> String {
-    h.own_attributes.layer_name.as_ref().map(ToString::to_string).unwrap_or_default()
+/// The layers in a part: its channels grouped by the prefix before their last dot.
+/// Each entry is a layer name and the indices of its channels (in the part's order): three
+/// for R, G, B, one for a single channel.
+fn layers_of_part(part: &str, channels: &[String]) -> Vec<(String, Vec<usize>)> {
+    let join = |a: &str, b: &str| match (a.is_empty(), b.is_empty()) {
+        (true, _) => b.to_string(),
+        (_, true) => a.to_string(),
+        _ => format!("{a}.{b}"),
+    };
+    let split = |c: &str| match c.rsplit_once('.') {
+        Some((prefix, short)) if !short.is_empty() => (prefix.to_string(), short.to_string()),
+        _ => (String::new(), c.to_string()),
+    };
+    let mut groups: Vec<(String, Vec<(usize, String)>)> = Vec::new();
+    for (i, c) in channels.iter().enumerate() {
+        let (prefix, short) = split(c);
+        match groups.iter_mut().find(|(p, _)| *p == prefix) {
+            Some((_, members)) => members.push((i, short)),
+            None => groups.push((prefix, vec![(i, short)])),
+        }
+    }
+    let mut layers = Vec::new();
+    for (prefix, members) in groups {
+        let group = join(part, &prefix);
+        let find = |n: &str| members.iter().find(|(_, s)| s == n).map(|(i, _)| *i);
+        let colour = match (find("R"), find("G"), find("B")) {
+            (Some(r), Some(g), Some(b)) => Some([r, g, b]),
+            _ => None,
+        };
+        if let Some(rgb) = colour {
+            layers.push((group.clone(), rgb.to_vec()));
+        }
+        let rest: Vec<&(usize, String)> =
+            members.iter().filter(|(i, _)| !colour.is_some_and(|rgb| rgb.contains(i))).collect();
+        match rest.as_slice() {
+            [(i, _)] if colour.is_none() => layers.push((group, vec![*i])),
+            _ => layers.extend(rest.iter().map(|(i, short)| (join(&group, short), vec![*i]))),
+        }
+    }
+    layers
+}
+
+fn part_name(attributes: &x::LayerAttributes) -> String {
+    attributes.layer_name.as_ref().map(ToString::to_string).unwrap_or_default()
 }
 
 /// The layers of an EXR file, from its header only.
 pub fn list_exr_layers(path: &Path) -> Result<Vec<LayerInfo>> {
     let (_, meta) = open_exr(path, &ReadLimits::unlimited())?;
-    Ok(meta
-        .headers
-        .iter()
-        .map(|h| LayerInfo {
-            name: layer_name(h),
-            width: h.layer_size.width(),
-            height: h.layer_size.height(),
-            channels: h.channels.list.iter().map(|c| c.name.to_string()).collect(),
-        })
-        .collect())
+    let mut out = Vec::new();
+    for h in &meta.headers {
+        let names: Vec<String> = h.channels.list.iter().map(|c| c.name.to_string()).collect();
+        for (name, members) in layers_of_part(&part_name(&h.own_attributes), &names) {
+            let mut channels: Vec<String> = members.iter().map(|&i| names[i].clone()).collect();
+            channels.sort();
+            out.push(LayerInfo { name, width: h.layer_size.width(), height: h.layer_size.height(), channels });
+        }
+    }
+    Ok(out)
 }
 
 /// Reads every layer of an EXR file.
@@ -211,38 +291,25 @@ pub fn read_exr_layers(path: &Path, limits: &ReadLimits) -> Result<Vec<Layer>> {
         .all_attributes()
         .from_buffered(Cursor::new(bytes))
         .map_err(|e| corrupt(path, e))?;
-    image
-        .layer_data
-        .iter()
-        .map(|layer| {
-            let name = layer.attributes.layer_name.as_ref().map(ToString::to_string).unwrap_or_default();
-            let (w, h) = (layer.size.width(), layer.size.height());
-            let list = &layer.channel_data.list;
-            let plane = |n: &str| {
-                list.iter()
-                    .find(|c| c.name.to_string() == n)
-                    .map(|c| c.sample_data.values_as_f32().collect::<Vec<f32>>())
-            };
-            let pixels = match (plane("R"), plane("G"), plane("B")) {
-                (Some(r), Some(g), Some(b)) => {
+    let mut out = Vec::new();
+    for part in &image.layer_data {
+        let (w, h) = (part.size.width(), part.size.height());
+        let list = &part.channel_data.list;
+        let names: Vec<String> = list.iter().map(|c| c.name.to_string()).collect();
+        let plane = |i: usize| list[i].sample_data.values_as_f32().collect::<Vec<f32>>();
+        for (name, members) in layers_of_part(&part_name(&part.attributes), &names) {
+            let pixels = match members[..] {
+                [r, g, b] => {
+                    let (r, g, b) = (plane(r), plane(g), plane(b));
                     let px = r.iter().zip(&g).zip(&b).map(|((&r, &g), &b)| [r, g, b]).collect();
                     LayerPixels::Rgb(Image::from_pixels(w, h, px).map_err(|e| corrupt(path, e))?)
                 }
-                _ if list.len() == 1 => {
-                    let px = list[0].sample_data.values_as_f32().collect();
-                    LayerPixels::Gray(Image::from_pixels(w, h, px).map_err(|e| corrupt(path, e))?)
-                }
-                _ => {
-                    return Err(ImageError::UnsupportedChannels {
-                        path: path.to_path_buf(),
-                        layer: name,
-                        channels: list.iter().map(|c| c.name.to_string()).collect(),
-                    });
-                }
+                _ => LayerPixels::Gray(Image::from_pixels(w, h, plane(members[0])).map_err(|e| corrupt(path, e))?),
             };
-            Ok(Layer { name, pixels })
-        })
-        .collect()
+            out.push(Layer { name, pixels });
+        }
+    }
+    Ok(out)
 }
 
 /// Reads one layer: the one named `name`, or the first when `name` is `None`.

@@ -13,7 +13,10 @@ mod tonemap;
 pub use crate::atomic::{output_directory, remove_pending_outputs, write_atomically, write_bytes_atomically};
 pub use crate::display::{DisplayModel, Transfer, srgb_decode, srgb_encode};
 pub use crate::error::{ImageError, Result};
-pub use crate::exr_io::{Layer, LayerInfo, LayerPixels, list_exr_layers, read_exr_layer, read_exr_layers, write_exr};
+pub use crate::exr_io::{
+    Layer, LayerInfo, LayerPixels, MISS_DEPTH, list_exr_layers, read_exr_layer, read_exr_layers, write_exr,
+    write_exr_with_provenance,
+};
 pub use crate::heatmap::{LEGEND_HEIGHT, THRESHOLD_1JND, THRESHOLD_2JND, heat_map, probability_colour};
 pub use crate::image::{
     DisplayImage, FloatPixel, GrayImage, Image, LOG_MEAN_DELTA, LuminanceStats, NonFinite, Rgb, Rgb8, RgbImage,

@@ -56,6 +56,7 @@ fn layers_are_listed_and_found_by_name() {
     assert_eq!((info[0].width, info[0].height), (37, 23));
     assert_eq!(info[0].channels, ["B", "G", "R"]);
     assert_eq!(info[3].channels, ["Y"]);
+    assert_eq!(info[4].channels, ["Z"], "depth is Z, as compositing tools read it");
 
     let depth = read_exr_layer(&path, Some("depth"), &ReadLimits::default()).unwrap();
     assert_eq!(depth.pixels, layers()[4].pixels);
@@ -64,6 +65,68 @@ fn layers_are_listed_and_found_by_name() {
     let err = read_exr_layer(&path, Some("albedo"), &ReadLimits::default()).unwrap_err();
     assert!(matches!(err, ImageError::NoSuchLayer { .. }));
     assert!(err.to_string().contains("beauty, direct"), "{err}");
+}
+
+/// Mitsuba, pbrt-v4, Blender and Nuke write one part whose channels are dotted groups.
+#[test]
+fn dotted_channel_groups_in_one_part_are_read_as_layers() {
+    use exr::prelude::*;
+    let dir = tmp();
+    let path = dir.path().join("mitsuba.exr");
+    let (w, h) = (5, 3);
+    let plane = |v: f32| FlatSamples::F32((0..w * h).map(|i| v + i as f32).collect());
+    let names = ["R", "G", "B", "A", "albedo.R", "albedo.G", "albedo.B", "depth.Z", "normal.X", "normal.Y", "normal.Z"];
+    let channels: Vec<AnyChannel<FlatSamples>> =
+        names.iter().enumerate().map(|(k, n)| AnyChannel::new(*n, plane(100.0 * k as f32))).collect();
+    let layer = exr::image::Layer::new(
+        (w, h),
+        LayerAttributes::default(),
+        Encoding::FAST_LOSSLESS,
+        AnyChannels::sort(SmallVec::from_vec(channels)),
+    );
+    Image::from_layer(layer).write().to_file(&path).unwrap();
+    let read = read_exr_layers(&path, &ReadLimits::default()).unwrap();
+    let found: Vec<(&str, bool)> =
+        read.iter().map(|l| (l.name.as_str(), matches!(l.pixels, LayerPixels::Rgb(_)))).collect();
+    assert_eq!(
+        found,
+        [
+            ("", true),
+            ("A", false),
+            ("albedo", true),
+            ("depth", false),
+            ("normal.X", false),
+            ("normal.Y", false),
+            ("normal.Z", false)
+        ]
+    );
+    let LayerPixels::Rgb(albedo) = &read[2].pixels else { unreachable!() };
+    assert_eq!(albedo[(1, 0)], [401.0, 501.0, 601.0]);
+    let depth = read_exr_layer(&path, Some("depth"), &ReadLimits::default()).unwrap();
+    assert_eq!(depth.pixels.to_gray()[(0, 1)], 705.0);
+    let listed: Vec<String> = list_exr_layers(&path).unwrap().into_iter().map(|l| l.name).collect();
+    assert_eq!(listed, read.iter().map(|l| l.name.clone()).collect::<Vec<_>>());
+}
+
+/// Depth misses are finite (tools cannot show +∞), and the header says what the values
+/// mean and where they came from.
+#[test]
+fn headers_state_white_luminance_and_provenance_and_misses_are_finite() {
+    use exr::prelude::Text;
+    let dir = tmp();
+    let path = dir.path().join("render.exr");
+    let depth = GrayImage::from_fn(2, 1, |x, _| if x == 0 { 2.5 } else { f32::INFINITY });
+    let provenance = [("seed", "7".to_string()), ("method", "ddl+shr → hybrid".to_string())];
+    let layers = [Layer::rgb("beauty", RgbImage::new(2, 1, [1.0; 3])), Layer::gray("depth", depth)];
+    write_exr_with_provenance(&path, &layers, "jnd 0.1.0", &provenance).unwrap();
+    let read = read_exr_layer(&path, Some("depth"), &ReadLimits::default()).unwrap();
+    assert_eq!(read.pixels.to_gray().pixels(), [2.5, MISS_DEPTH]);
+    let meta = exr::meta::MetaData::read_from_file(&path, false).unwrap();
+    for header in &meta.headers {
+        assert_eq!(header.own_attributes.white_luminance, Some(1.0));
+        assert_eq!(header.own_attributes.software_name, Some(Text::from("jnd 0.1.0")));
+        assert_eq!(header.own_attributes.comments, Some(Text::from("seed=7; method=ddl+shr ? hybrid")));
+    }
 }
 
 #[test]

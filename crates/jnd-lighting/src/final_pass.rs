@@ -16,9 +16,10 @@
 //!
 //! Layers: `beauty = direct + indirect`, `direct`, `indirect` (cd/m², RGB), and, from one
 //! ray through each pixel centre, `depth` (metres along the ray, +∞ where it leaves the
-//! scene), `object_id` (the scene triangle's index plus one, 0 for the background; exact
-//! in f32 below 2²⁴ triangles) and `material_id` (the material's index plus one): the item
-//! buffer of image-based rendering. The same centre ray **unfolded** through planar mirrors
+//! scene; written to EXR as a finite [`jnd_image::MISS_DEPTH`]), `object_id` (the object's
+//! index plus one, an object being a mesh instance, 0 for the background), `triangle_id`
+//! (the scene triangle's index plus one; ids are exact in f32 below 2²⁴) and `material_id`
+//! (the material's index plus one): the item buffer of image-based rendering. The same centre ray **unfolded** through planar mirrors
 //! (reflected at each, up to `max_depth` of them, none met more obliquely than
 //! [`UNFOLD_MIN_COSINE`]) gives `unfolded_depth` and
 //! `unfolded_material_id`: on a planar mirror, the distance along the unfolded ray to the
@@ -85,8 +86,10 @@ pub struct Rendering {
     pub indirect: RgbImage,
     /// Distance to the first hit through each pixel centre (m).
     pub depth: GrayImage,
-    /// Scene triangle + 1 at each pixel centre, 0 for none.
+    /// Object (mesh instance) + 1 at each pixel centre, 0 for none.
     pub object_id: GrayImage,
+    /// Scene triangle + 1 at each pixel centre, 0 for none.
+    pub triangle_id: GrayImage,
     /// Material + 1 at each pixel centre, 0 for none.
     pub material_id: GrayImage,
     /// Distance along the centre ray unfolded through planar mirrors to the first surface
@@ -98,7 +101,8 @@ pub struct Rendering {
 }
 
 impl Rendering {
-    /// The EXR layers `beauty`, `direct`, `indirect`, `depth`, `object_id`, `material_id`.
+    /// The EXR layers `beauty`, `direct`, `indirect`, `depth`, `object_id`, `triangle_id`,
+    /// `material_id`.
     pub fn into_layers(self) -> Vec<Layer> {
         vec![
             Layer::rgb("beauty", self.beauty),
@@ -106,6 +110,7 @@ impl Rendering {
             Layer::rgb("indirect", self.indirect),
             Layer::gray("depth", self.depth),
             Layer::gray("object_id", self.object_id),
+            Layer::gray("triangle_id", self.triangle_id),
             Layer::gray("material_id", self.material_id),
         ]
     }
@@ -117,8 +122,10 @@ pub struct Pixel {
     light: Luminance,
     /// Distance to the first hit through the pixel centre (m), +∞ for none.
     pub depth: f32,
-    /// Scene triangle + 1 at the centre, 0 for none.
+    /// Object (mesh instance) + 1 at the centre, 0 for none.
     pub object_id: f32,
+    /// Scene triangle + 1 at the centre, 0 for none.
+    pub triangle_id: f32,
     /// Material + 1 at the centre, 0 for none.
     pub material_id: f32,
     /// Distance along the centre ray unfolded through planar mirrors (m), `depth` where the
@@ -249,7 +256,8 @@ fn centre(
     Pixel {
         light,
         depth,
-        object_id: hit.map_or(0.0, |h| (h.triangle + 1) as f32),
+        object_id: hit.map_or(0.0, |h| (scene.triangles()[h.triangle as usize].object + 1) as f32),
+        triangle_id: hit.map_or(0.0, |h| (h.triangle + 1) as f32),
         material_id,
         unfolded_depth,
         unfolded_material_id,
@@ -335,6 +343,7 @@ fn tiles(
         indirect: layer(&|p| p.light.indirect),
         depth: GrayImage::from_fn(w, h, |x, y| grid[y * w + x].depth),
         object_id: GrayImage::from_fn(w, h, |x, y| grid[y * w + x].object_id),
+        triangle_id: GrayImage::from_fn(w, h, |x, y| grid[y * w + x].triangle_id),
         material_id: GrayImage::from_fn(w, h, |x, y| grid[y * w + x].material_id),
         unfolded_depth: GrayImage::from_fn(w, h, |x, y| grid[y * w + x].unfolded_depth),
         unfolded_material_id: GrayImage::from_fn(w, h, |x, y| grid[y * w + x].unfolded_material_id),

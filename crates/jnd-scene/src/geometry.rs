@@ -18,13 +18,16 @@ pub struct Triangle {
     pub uvs: Option<[Vec2; 3]>,
     /// Index into the scene's materials.
     pub material: u32,
+    /// The object it belongs to: one per mesh instance (a glTF node's mesh), numbered in
+    /// the order the scene is read; 0 for triangles built without one.
+    pub object: u32,
 }
 
 impl Triangle {
     /// A triangle with flat shading normals and no texture coordinates.
     pub fn flat(vertices: [Vec3; 3], material: u32) -> Self {
         let n = (vertices[1] - vertices[0]).cross(vertices[2] - vertices[0]).normalize_or_zero();
-        Self { vertices, normals: [n; 3], uvs: None, material }
+        Self { vertices, normals: [n; 3], uvs: None, material, object: 0 }
     }
 
     /// Unit geometric normal, by the right-hand rule over the corners' order.

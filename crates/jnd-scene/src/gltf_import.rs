@@ -164,6 +164,7 @@ impl Importer<'_> {
         // glTF nodes form a forest: one parent at most, no cycles. A node met twice is its own
         // ancestor (or has two parents), and following it would never end.
         let mut visited = vec![false; doc.nodes().len()];
+        let mut objects = 0u32;
         while let Some((node, parent)) = stack.pop() {
             let node_error = |reason: &str| SceneError::Node {
                 path: self.path.to_path_buf(),
@@ -175,7 +176,8 @@ impl Importer<'_> {
             }
             let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
             if let Some(mesh) = node.mesh() {
-                self.mesh(&mesh, world, default_material, &mut triangles)?;
+                self.mesh(&mesh, world, default_material, objects, &mut triangles)?;
+                objects += 1;
             }
             if let Some(light) = node.light() {
                 lights.push(self.punctual(&light, &node, world)?);
@@ -369,6 +371,7 @@ impl Importer<'_> {
         mesh: &gltf::Mesh<'_>,
         world: Mat4,
         default_material: u32,
+        object: u32,
         out: &mut Vec<Triangle>,
     ) -> Result<(), SceneError> {
         let mesh_name = mesh.name().map_or_else(|| format!("#{}", mesh.index()), String::from);
@@ -426,7 +429,7 @@ impl Importer<'_> {
                     idx.swap(1, 2);
                 }
                 let vertices = idx.map(|i| world.transform_point3(positions[i]));
-                let mut t = Triangle::flat(vertices, material);
+                let mut t = Triangle { object, ..Triangle::flat(vertices, material) };
                 if t.area() == 0.0 {
                     continue;
                 }

@@ -38,9 +38,16 @@ impl Default for LoadOptions {
     }
 }
 
+/// The bytes of a `data:[type];base64,…` URI, the only data URIs glTF allows.
+fn data_uri_bytes(uri: &str) -> Option<Vec<u8>> {
+    use base64::Engine as _;
+    let (header, payload) = uri.strip_prefix("data:")?.split_once(',')?;
+    header.ends_with(";base64").then_some(())?;
+    base64::engine::general_purpose::STANDARD.decode(payload).ok()
+}
+
 /// Refuses, before any is decoded, a texture whose header declares more than
-/// `options.max_texture_pixels`: images in files (by URI) and in buffer views. A data URI
-/// is decoded by the gltf crate unchecked.
+/// `options.max_texture_pixels`: images in files (by URI), in data URIs and in buffer views.
 pub fn check_texture_sizes(
     path: &Path,
     doc: &gltf::Document,
@@ -58,6 +65,13 @@ pub fn check_texture_sizes(
                     .map_err(|e| bad(format!("cannot read {}: {e}", file.display())))?
                     .into_dimensions()
             }
+            gltf::image::Source::Uri { uri, .. } => {
+                let bytes = data_uri_bytes(uri).ok_or_else(|| bad("its data URI is not base64 data".into()))?;
+                image::ImageReader::new(std::io::Cursor::new(bytes))
+                    .with_guessed_format()
+                    .map_err(|e| bad(e.to_string()))?
+                    .into_dimensions()
+            }
             gltf::image::Source::View { view, .. } => {
                 let start = view.offset();
                 let bytes = buffers
@@ -69,7 +83,6 @@ pub fn check_texture_sizes(
                     .map_err(|e| bad(e.to_string()))?
                     .into_dimensions()
             }
-            gltf::image::Source::Uri { .. } => continue,
         };
         let (w, h) = dimensions.map_err(|e| bad(format!("not an image jnd reads: {e}")))?;
         let pixels = u64::from(w) * u64::from(h);

@@ -282,6 +282,13 @@ fn a_base_colour_texture_multiplies_the_factor() {
     }
     let err = Scene::load_with(&viewed, &small).unwrap_err().to_string();
     assert!(err.contains("viewed.gltf") && err.contains("image 0") && err.contains("2 × 1"), "{err}");
+    doc["images"] = json!([{"uri": format!("data:image/png;base64,{}", base64(&png))}]);
+    let inline = write(dir.path(), "inline.gltf", &doc);
+    if let Err(e) = Scene::load(&inline) {
+        panic!("{e}");
+    }
+    let err = Scene::load_with(&inline, &small).unwrap_err().to_string();
+    assert!(err.contains("inline.gltf") && err.contains("image 0") && err.contains("2 × 1"), "{err}");
 }
 
 /// A MERL file of a constant BRDF ρ/π (the format's channel scales undone).

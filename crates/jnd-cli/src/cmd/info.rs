@@ -27,6 +27,9 @@ struct LayerSummary {
     nan: usize,
     infinite: usize,
     first_bad: Option<(usize, usize)>,
+    /// Depth pixels at [`jnd_image::MISS_DEPTH`]: rays that hit nothing, kept out of the
+    /// statistics.
+    misses: usize,
 }
 
 /// Runs `jnd info`.
@@ -67,16 +70,19 @@ pub fn run(args: &Args, limits: &ReadLimits, scenes: &jnd_scene::LoadOptions) ->
             .iter()
             .map(|l| {
                 let s = l.luminance.luminance_stats();
+                let ids = is_id_layer(&l.name);
                 json!({
                     "name": l.name,
                     "channels": l.channels,
                     "min_luminance": s.map(|s| s.min),
                     "max_luminance": s.map(|s| s.max),
-                    "mean_luminance": s.map(|s| s.mean),
-                    "log_mean_luminance": s.map(|s| s.log_mean),
+                    "mean_luminance": s.filter(|_| !ids).map(|s| s.mean),
+                    "log_mean_luminance": s.filter(|_| !ids).map(|s| s.log_mean),
+                    "distinct_ids": ids.then(|| distinct(&l.luminance)),
                     "nan_pixels": l.nan,
                     "infinite_pixels": l.infinite,
                     "first_non_finite": l.first_bad.map(|(x, y)| json!([x, y])),
+                    "misses": l.misses,
                 })
             })
             .collect();
@@ -97,20 +103,56 @@ pub fn run(args: &Args, limits: &ReadLimits, scenes: &jnd_scene::LoadOptions) ->
         // A single channel may hold lux, metres or probabilities: its values are shown unnamed.
         let (quantity, unit) = if l.channels == "RGB" { ("luminance", units.as_str()) } else { ("values", "") };
         match l.luminance.luminance_stats() {
+            Some(s) if is_id_layer(&l.name) => println!(
+                "  {name} [{}]: ids {} to {}, {} distinct (0 is none)",
+                l.channels,
+                readable(s.min.into()),
+                readable(s.max.into()),
+                distinct(&l.luminance)
+            ),
             Some(s) => println!(
-                "  {name} [{}]: {quantity} min {:.4e}, max {:.4e}, mean {:.4e}, log-mean {:.4e} {unit}",
-                l.channels, s.min, s.max, s.mean, s.log_mean
+                "  {name} [{}]: {quantity} min {}, max {}, mean {}, log-mean {} {unit}",
+                l.channels,
+                readable(s.min.into()),
+                readable(s.max.into()),
+                readable(s.mean),
+                readable(s.log_mean)
             ),
             None => println!("  {name} [{}]: no finite pixels", l.channels),
         }
         println!(
-            "    NaN pixels: {}, infinite pixels: {}{}",
+            "    NaN pixels: {}, infinite pixels: {}{}{}",
             l.nan,
             l.infinite,
-            l.first_bad.map(|(x, y)| format!(" (first at x={x}, y={y})")).unwrap_or_default()
+            l.first_bad.map(|(x, y)| format!(" (first at x={x}, y={y})")).unwrap_or_default(),
+            if l.misses > 0 { format!(", rays that hit nothing: {}", l.misses) } else { String::new() }
         );
     }
     Ok(())
+}
+
+/// Item buffers (`object_id`, `material_id`…) hold labels: their mean is meaningless.
+fn is_id_layer(name: &str) -> bool {
+    name == "id" || name.ends_with("_id") || name.ends_with(".id")
+}
+
+fn distinct(ids: &GrayImage) -> usize {
+    ids.pixels().iter().filter(|v| v.is_finite()).map(|v| v.to_bits()).collect::<std::collections::HashSet<_>>().len()
+}
+
+/// A number as a person reads it: four significant digits, in plain notation from 10⁻³ to
+/// 10⁶ (`4.405`, `10091`, `0.0125`), in scientific notation beyond (`1.235e7`).
+pub fn readable(x: f64) -> String {
+    let a = x.abs();
+    if a == 0.0 || !a.is_finite() {
+        return format!("{x}");
+    }
+    if !(1e-3..1e6).contains(&a) {
+        return format!("{x:.3e}");
+    }
+    let decimals = (3 - a.log10().floor() as i32).max(0) as usize;
+    let plain = format!("{x:.decimals$}");
+    if plain.contains('.') { plain.trim_end_matches('0').trim_end_matches('.').to_string() } else { plain }
 }
 
 fn summary(
@@ -119,9 +161,14 @@ fn summary(
     luminance: GrayImage,
     nf: Option<jnd_image::NonFinite>,
 ) -> LayerSummary {
+    let is_depth = name == "depth" || name.ends_with(".depth") || name == "Z";
+    let misses = if is_depth { luminance.pixels().iter().filter(|&&d| d >= jnd_image::MISS_DEPTH).count() } else { 0 };
+    let luminance =
+        if misses > 0 { luminance.map(|d| if d >= jnd_image::MISS_DEPTH { f32::NAN } else { d }) } else { luminance };
     LayerSummary {
         name,
         channels,
+        misses,
         luminance,
         nan: nf.map_or(0, |n| n.nan_pixels),
         infinite: nf.map_or(0, |n| n.infinite_pixels),
@@ -148,6 +195,7 @@ fn scene_info(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failur
     let mut count = [0usize; 5];
     let mut lumens = [0f64; 5];
     let mut lux = 0f64;
+    let mut emitters = std::collections::BTreeSet::new();
     for l in scene.lights() {
         let k = match l {
             Light::Point { .. } => 0,
@@ -156,12 +204,18 @@ fn scene_info(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failur
                 lux += f64::from(jnd_image::luminance(*illuminance));
                 2
             }
-            Light::Area { .. } => 3,
+            Light::Area { triangle, .. } => {
+                let t = &scene.triangles()[*triangle as usize];
+                emitters.insert((t.object, t.material));
+                3
+            }
             Light::Goniometric { .. } => 4,
         };
         count[k] += 1;
         lumens[k] += l.flux().unwrap_or(0.0);
     }
+    // An area light is an emissive object, however many triangles it has.
+    count[3] = emitters.len();
     let b = scene.bounds();
     let cameras: Vec<&str> = scene.cameras().iter().map(|c| c.name.as_str()).collect();
     if args.json {
@@ -211,4 +265,28 @@ fn scene_info(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failur
         b.min.x, b.min.y, b.min.z, b.max.x, b.max.y, b.max.z
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::readable;
+
+    #[test]
+    fn numbers_read_as_a_person_writes_them() {
+        let cases = [
+            (4.4051, "4.405"),
+            (10091.2, "10091"),
+            (0.0125, "0.0125"),
+            (2.0, "2"),
+            (32.0, "32"),
+            (0.65340, "0.6534"),
+            (-1.5, "-1.5"),
+            (0.0, "0"),
+            (12_345_678.0, "1.235e7"),
+            (0.000_2, "2.000e-4"),
+        ];
+        for (x, text) in cases {
+            assert_eq!(readable(x), text, "{x}");
+        }
+    }
 }

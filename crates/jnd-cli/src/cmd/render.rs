@@ -18,7 +18,8 @@ use crate::failure::{Failure, usage};
 pub struct Args {
     /// The scene (glTF 2.0, .gltf or .glb).
     pub scene: PathBuf,
-    /// Output EXR with layers beauty, direct, indirect, depth, object_id, material_id (cd/m², m).
+    /// Output EXR with layers beauty, direct, indirect (cd/m²), depth (m), object_id,
+    /// triangle_id, material_id; the header records the software, method, seed and samples.
     #[arg(short, long, value_name = "OUT.exr")]
     pub output: PathBuf,
     /// Also write the beauty layer tone-mapped for the display (Tumblin–Rushmeier).
@@ -150,7 +151,17 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
         let shown = TumblinRushmeier { display, scene_adaptation: None }.tone_map(&image.beauty);
         jnd_image::write_png(png, &shown)?;
     }
-    jnd_image::write_exr(&args.output, &image.into_layers())?;
+    let provenance = [
+        ("scene", args.scene.display().to_string()),
+        ("method", solution.method.clone()),
+        ("seed", args.solve.seed.to_string()),
+        ("photons", progress.photons.to_string()),
+        ("spp", args.spp.to_string()),
+        ("final_gather", args.final_gather.to_string()),
+        ("stop_reason", stop_reason.to_string()),
+    ];
+    let software = format!("jnd {}", env!("CARGO_PKG_VERSION"));
+    jnd_image::write_exr_with_provenance(&args.output, &image.into_layers(), &software, &provenance)?;
     let seconds = started.elapsed().as_secs_f64();
     let mesh = &solution.mesh;
     if args.json {
