@@ -105,6 +105,15 @@ fn every_bad_input_gets_a_clear_error_and_the_table_is_current() {
             ]),
         },
         Case {
+            what: "a POSITION naming an accessor the file does not have (found by fuzzing)",
+            args: v(&[
+                "info",
+                &cube("position.gltf", &|doc| {
+                    doc["meshes"][0]["primitives"][0]["attributes"]["POSITION"] = serde_json::json!(99)
+                }),
+            ]),
+        },
+        Case {
             what: "`--time-limit 1e300`",
             args: v(&["render", &cornell, "-o", &out("t.exr"), "--time-limit", "1e300"]),
         },

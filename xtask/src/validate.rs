@@ -269,7 +269,7 @@ fn validation_doc(report: &Report<'_>, fit: &modelfest::Fit, aqm_fit: &modelfest
         md,
         "\n## The VDP against ModelFest\n\nPredicted detection thresholds of the ModelFest calibration subset \
          (Watson and Ahumada 2005) against the mean of 16 observers, after one common offset of {:+.2} dB: \
-         RMS error **{:.2} dB** (target ≤ {} dB). See `docs/vdp.md` for the model.\n\n{}",
+         RMS error **{:.2} dB** (target ≤ {} dB). See `docs/algorithms/vdp.md` for the model.\n\n{}",
         fit.offset_db,
         fit.rmse_db,
         modelfest::TARGET_RMSE_DB,
@@ -278,7 +278,7 @@ fn validation_doc(report: &Report<'_>, fit: &modelfest::Fit, aqm_fit: &modelfest
     let _ = write!(
         md,
         "\n## The animation quality metric at rest\n\nThe AQM with every pattern still, on the ModelFest Gabor \
-         patches: RMS error **{:.2} dB** after an offset of {:+.2} dB (target ≤ {} dB). See `docs/walkthroughs.md`.\n\n{}",
+         patches: RMS error **{:.2} dB** after an offset of {:+.2} dB (target ≤ {} dB). See `docs/algorithms/aqm.md`.\n\n{}",
         aqm_fit.rmse_db,
         aqm_fit.offset_db,
         modelfest::TARGET_RMSE_DB,

@@ -2,7 +2,7 @@
 //! as a function of its spatial frequency, orientation and the adaptation luminance.
 //!
 //! - [`CsfModel::Daly`] — Daly (1993), the VDP's own CSF, with the constants of
-//!   published implementations of Daly's model (docs/vdp.md):
+//!   published implementations of Daly's model (docs/algorithms/vdp.md):
 //!   `S(ρ,θ,l,i²,d,e) = P · min(S1(ρ/(r_a r_e r_θ), l, i²), S1(ρ, l, i²))`,
 //!   `S1 = [(3.23 (ρ² i²)^−0.3)^5 + 1]^(−1/5) · A_l ε ρ · exp(−B_l ε ρ) · √(1 + 0.06 exp(B_l ε ρ))`,
 //!   `A_l = 0.801 (1 + 0.7/l)^−0.2`, `B_l = 0.3 (1 + 100/l)^0.15`, `r_a = 0.856 d^0.14`,

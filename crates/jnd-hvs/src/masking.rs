@@ -1,7 +1,7 @@
 //! Visual masking: a contrast in a channel raises the threshold for detecting another
 //! contrast in the same channel and place.
 //!
-//! Daly (1993), step 5 of the VDP (docs/vdp.md): `T_e(m) = (1 + (k1 (k2 |m|)^s)^b)^(1/b)` with
+//! Daly (1993), step 5 of the VDP (docs/algorithms/vdp.md): `T_e(m) = (1 + (k1 (k2 |m|)^s)^b)^(1/b)` with
 //! `k1 = W^(1 − 1/(1−Q))`, `k2 = W^(1/(1−Q))`, W = 6, Q = 0.7, b = 4 (k1 = 0.01529,
 //! k2 = 392.5); m is the mask's normalised (CSF-weighted) contrast in the channel and s the
 //! learning slope (0.65…1). Mask-only masking takes the reference's elevation; mutual masking

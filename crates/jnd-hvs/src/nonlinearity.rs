@@ -1,6 +1,6 @@
 //! The amplitude nonlinearity: the retina's Weber-like compression of luminance.
 //!
-//! Daly (1993), step 1 of the VDP (docs/vdp.md): `R = 100 · L / (L + 12.6 · L_a^0.63)`, with
+//! Daly (1993), step 1 of the VDP (docs/algorithms/vdp.md): `R = 100 · L / (L + 12.6 · L_a^0.63)`, with
 //! `L_a` the luminance the eye is adapted to. Daly's original adapts to the global mean; the
 //! simplest form (Myszkowski's description, 2002 §1.3) lets each pixel adapt to itself, `L_a = L`; the
 //! local variant Myszkowski preferred in dark regions (2002, §1.3.1) adapts to a low-pass of the

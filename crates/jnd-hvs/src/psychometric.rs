@@ -1,6 +1,6 @@
 //! From normalised differences to probabilities of detection, and JND units.
 //!
-//! Daly (1993), steps 6–7 of the VDP (docs/vdp.md): per channel `P_k = 1 − exp(−(|Δ_k| / T_e)^β)`
+//! Daly (1993), steps 6–7 of the VDP (docs/algorithms/vdp.md): per channel `P_k = 1 − exp(−(|Δ_k| / T_e)^β)`
 //! with β = 3.5, probability summation across channels `P = 1 − Π_k (1 − P_k)`, which is
 //! `1 − exp(−Σ_k (|Δ_k|/T_e)^β)`: the VDP accumulates the exponent and takes one `exp`.
 //! Detections combine like independent events, so `JND = ln(1 − P) / ln(1/4)`:

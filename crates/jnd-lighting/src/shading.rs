@@ -62,14 +62,15 @@ impl Interaction {
         let hit = scene.bvh().closest_hit(ray)?;
         let surface = scene.material_of(hit.triangle);
         let (u, v) = hit.barycentrics;
-        let material = surface.at(scene.triangles()[hit.triangle as usize].uv(u, v));
+        let uv = scene.triangles()[hit.triangle as usize].uv(u, v);
+        let material = surface.at(uv);
         let front = ray.direction.dot(hit.geometric_normal) < 0.0;
         let side = if front { 1.0 } else { -1.0 };
         let geometric = side * hit.geometric_normal;
         let outward =
             if hit.shading_normal.dot(hit.geometric_normal) < 0.0 { -hit.shading_normal } else { hit.shading_normal };
         let normal = side * outward;
-        let emission = if front { surface.emission } else { [0.0; 3] };
+        let emission = if front { surface.emission_at(uv) } else { [0.0; 3] };
         Some(Self { hit, material, emission, front, normal, geometric, outward, wo: -ray.direction })
     }
 

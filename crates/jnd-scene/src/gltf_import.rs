@@ -4,12 +4,15 @@
 //! inverse transpose, and mirroring transforms flip the winding so geometric and shading
 //! normals agree. Only triangle primitives are accepted: any other mode is an error naming
 //! the mesh and primitive, because silently dropping geometry would change the light.
-//! A `baseColorTexture` (with its `texCoord` set 0) is sRGB-decoded and multiplies the
-//! base colour factor, as the specification says.
+//! A `baseColorTexture` is sRGB-decoded and multiplies the base colour factor, and an
+//! `emissiveTexture` the emissive factor, as the specification says, each with its
+//! sampler's wrap modes and its KHR_texture_transform ([`crate::texture`]); a texture read
+//! with another set than TEXCOORD_0 is refused, as is an orthographic camera (jnd renders
+//! perspective views), rather than either being silently ignored.
 //!
 //! Extensions: KHR_lights_punctual (candela, lux), KHR_materials_emissive_strength
 //! (luminance = emissiveFactor × strength, cd/m²), KHR_materials_transmission and
-//! KHR_materials_ior (dielectrics), and EXT_lights_ies on nodes:
+//! KHR_materials_ior (dielectrics), KHR_texture_transform, and EXT_lights_ies on nodes:
 //! `{"EXT_lights_ies": {"light": i, "multiplier": m, "color": [r, g, b]}}` with the root's
 //! `{"EXT_lights_ies": {"lights": [{"uri": "profile.ies"}]}}` (paths relative to the file)
 //! or `{"bufferView": v, "mimeType": "application/x-ies-lm-63"}` (a profile inside the
@@ -25,7 +28,8 @@ use glam::{Mat3, Mat4, Quat, Vec2, Vec3};
 use crate::camera_path::{CameraPath, Interpolation, Keyframes, NodeMotion};
 use crate::scene::SurfaceMaterial;
 use crate::{
-    Camera, IesProfile, Light, LoadOptions, Material, Scene, SceneError, Texture, Triangle, light_colour, scale,
+    Camera, IesProfile, Light, LoadOptions, Material, Scene, SceneError, Texture, Triangle, Wrap, light_colour, scale,
+    texture_transform,
 };
 
 /// The largest coordinate accepted (m), after the node transforms: far beyond any building,
@@ -42,6 +46,7 @@ pub const SUPPORTED_EXTENSIONS: &[&str] = &[
     "KHR_materials_emissive_strength",
     "KHR_materials_transmission",
     "KHR_materials_ior",
+    "KHR_texture_transform",
     "EXT_lights_ies",
 ];
 
@@ -61,6 +66,7 @@ impl Scene {
             move |source| SceneError::Gltf { path, what, source }
         };
         let bytes = strip_own_required_extensions(path, bytes)?;
+        check_position_accessors(path, &bytes)?;
         let gltf = gltf::Gltf::from_slice(&bytes).map_err(gltf_err("not a valid glTF 2.0 file"))?;
         let base = path.parent().unwrap_or(Path::new("."));
         crate::preflight::check_document(path, &gltf.document, options)?;
@@ -89,13 +95,9 @@ fn strip_own_required_extensions(path: &Path, bytes: Vec<u8>) -> Result<Vec<u8>,
     }
     // The header (magic, version, length), then chunks of (length, type, data); the JSON
     // chunk comes first.
-    let word = |at: usize| bytes.get(at..at + 4).map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize);
-    let (Some(json_length), Some(kind)) = (word(12), word(16)) else { return Ok(bytes) };
-    let end = 20usize.saturating_add(json_length);
-    if kind != 0x4E4F_534A || end > bytes.len() {
-        return Ok(bytes);
-    }
-    let Some(mut json) = strip_from_json(path, &bytes[20..end])? else { return Ok(bytes) };
+    let Some(chunk) = json_part(&bytes) else { return Ok(bytes) };
+    let end = 20 + chunk.len();
+    let Some(mut json) = strip_from_json(path, chunk)? else { return Ok(bytes) };
     while !json.len().is_multiple_of(4) {
         json.push(b' ');
     }
@@ -109,6 +111,41 @@ fn strip_own_required_extensions(path: &Path, bytes: Vec<u8>) -> Result<Vec<u8>,
     out.extend_from_slice(&json);
     out.extend_from_slice(rest);
     Ok(out)
+}
+
+/// The JSON of a `.gltf`, or the JSON chunk of a `.glb` (glTF 2.0 §4.4).
+fn json_part(bytes: &[u8]) -> Option<&[u8]> {
+    if !bytes.starts_with(b"glTF") {
+        return Some(bytes);
+    }
+    let word = |at: usize| bytes.get(at..at + 4).map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize);
+    let (json_length, kind) = (word(12)?, word(16)?);
+    (kind == 0x4E4F_534A).then(|| bytes.get(20..20usize.saturating_add(json_length))).flatten()
+}
+
+/// Refuses a primitive whose POSITION names an accessor the file does not have: the gltf
+/// crate's validation indexes the accessors with it unchecked (and panics).
+fn check_position_accessors(path: &Path, bytes: &[u8]) -> Result<(), SceneError> {
+    let Some(value) = json_part(bytes).and_then(|j| serde_json::from_slice::<serde_json::Value>(j).ok()) else {
+        return Ok(());
+    };
+    let accessors = value.get("accessors").and_then(|a| a.as_array()).map_or(0, Vec::len);
+    let meshes = value.get("meshes").and_then(|m| m.as_array()).map(Vec::as_slice).unwrap_or_default();
+    for (m, mesh) in meshes.iter().enumerate() {
+        let primitives = mesh.get("primitives").and_then(|p| p.as_array()).map(Vec::as_slice).unwrap_or_default();
+        for (p, primitive) in primitives.iter().enumerate() {
+            let Some(position) = primitive.get("attributes").and_then(|a| a.get("POSITION")) else { continue };
+            if position.as_u64().is_none_or(|i| i >= accessors as u64) {
+                return Err(SceneError::Primitive {
+                    path: path.to_path_buf(),
+                    mesh: mesh.get("name").and_then(|n| n.as_str()).map_or_else(|| format!("#{m}"), String::from),
+                    primitive: p,
+                    reason: format!("POSITION names accessor {position}, but the file has {accessors}"),
+                });
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The glTF JSON `json` with EXT_lights_ies taken out of `extensionsRequired`, after
@@ -145,6 +182,7 @@ impl Importer<'_> {
             material: Material::Lambertian { reflectance: [0.5; 3] },
             emission: [0.0; 3],
             base_colour_texture: None,
+            emissive_texture: None,
         });
         self.ies = self.ies_profiles(doc)?;
 
@@ -184,6 +222,13 @@ impl Importer<'_> {
             }
             if let Some(l) = self.ies_light(&node, world)? {
                 lights.push(l);
+            }
+            if let Some(cam) = node.camera()
+                && let gltf::camera::Projection::Orthographic(_) = cam.projection()
+            {
+                return Err(node_error(
+                    "has an orthographic camera; jnd renders perspective cameras only (remove it or make it perspective)",
+                ));
             }
             if let Some(cam) = node.camera()
                 && let gltf::camera::Projection::Perspective(p) = cam.projection()
@@ -333,14 +378,19 @@ impl Importer<'_> {
             name,
             material,
             emission: scale(m.emissive_factor(), strength),
-            base_colour_texture: pbr.base_color_texture().map(|info| self.texture(&info.texture())).transpose()?,
+            base_colour_texture: pbr.base_color_texture().map(|info| self.texture(&info)).transpose()?,
+            emissive_texture: m.emissive_texture().map(|info| self.texture(&info)).transpose()?,
         })
     }
 
     /// An 8-bit texture image as linear reflectance (16-bit and float images are not read).
     /// A base-colour texture: 8- or 16-bit sRGB; any other format is refused, not dropped.
-    fn texture(&self, texture: &gltf::Texture<'_>) -> Result<Arc<Texture>, SceneError> {
+    /// The texture a material references, with its sampler's wrap modes and its
+    /// KHR_texture_transform. jnd reads one set of texture coordinates, TEXCOORD_0.
+    fn texture(&self, info: &gltf::texture::Info<'_>) -> Result<Arc<Texture>, SceneError> {
         use gltf::image::Format;
+        use gltf::texture::WrappingMode;
+        let texture = info.texture();
         let bad = |reason: String| SceneError::Uri {
             path: self.path.to_path_buf(),
             element: format!("texture {}", texture.index()),
@@ -358,12 +408,27 @@ impl Importer<'_> {
             Format::R16G16B16 => Texture::from_srgb16(w, h, 3, &data.pixels),
             Format::R16G16B16A16 => Texture::from_srgb16(w, h, 4, &data.pixels),
             other => {
-                return Err(bad(format!(
-                    "pixel format {other:?} is not supported as a base colour (8- or 16-bit only)"
-                )));
+                return Err(bad(format!("pixel format {other:?} is not supported as a colour (8- or 16-bit only)")));
             }
         };
-        made.map(Arc::new).ok_or_else(|| bad(format!("its {w} × {h} pixels do not match the image data")))
+        let made = made.ok_or_else(|| bad(format!("its {w} × {h} pixels do not match the image data")))?;
+        let transform = info.texture_transform();
+        let set = transform.as_ref().and_then(|t| t.tex_coord()).unwrap_or(info.tex_coord());
+        if set != 0 {
+            return Err(bad(format!("it is read with TEXCOORD_{set}; jnd reads TEXCOORD_0 only")));
+        }
+        let wrap = |mode: WrappingMode| match mode {
+            WrappingMode::Repeat => Wrap::Repeat,
+            WrappingMode::ClampToEdge => Wrap::ClampToEdge,
+            WrappingMode::MirroredRepeat => Wrap::MirroredRepeat,
+        };
+        let sampler = texture.sampler();
+        let transform =
+            transform.map_or(glam::Affine2::IDENTITY, |t| texture_transform(t.offset(), t.rotation(), t.scale()));
+        if !transform.is_finite() {
+            return Err(bad("its KHR_texture_transform is not finite".into()));
+        }
+        Ok(Arc::new(made.with_sampling([wrap(sampler.wrap_s()), wrap(sampler.wrap_t())], transform)))
     }
 
     fn mesh(

@@ -30,7 +30,7 @@ pub use crate::merl::{MerlBrdf, MerlError};
 pub use crate::mirror_images::{MirrorImage, PlanarMirrors};
 pub use crate::preflight::LoadOptions;
 pub use crate::scene::{Scene, SurfaceMaterial};
-pub use crate::texture::Texture;
+pub use crate::texture::{Texture, Wrap, texture_transform};
 
 /// A colour times a scalar.
 pub(crate) fn scale(c: jnd_image::Rgb, k: f32) -> jnd_image::Rgb {

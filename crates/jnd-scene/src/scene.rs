@@ -18,13 +18,56 @@ pub struct SurfaceMaterial {
     pub emission: Rgb,
     /// Base-colour texture multiplying the material's reflectance, where the file has one.
     pub base_colour_texture: Option<Arc<Texture>>,
+    /// Emissive texture multiplying `emission`, where the file has one.
+    pub emissive_texture: Option<Arc<Texture>>,
 }
 
 impl SurfaceMaterial {
     /// An untextured Lambertian surface of `reflectance`, emitting `emission` (cd/m²; zero
     /// for a surface that only reflects).
     pub fn lambertian(name: impl Into<String>, reflectance: Rgb, emission: Rgb) -> Self {
-        Self { name: name.into(), material: Material::Lambertian { reflectance }, emission, base_colour_texture: None }
+        Self {
+            name: name.into(),
+            material: Material::Lambertian { reflectance },
+            emission,
+            base_colour_texture: None,
+            emissive_texture: None,
+        }
+    }
+
+    /// Emitted luminance (cd/m²) at texture coordinates `uv`: `emission` times the
+    /// emissive texture there (`emission` without a texture or coordinates).
+    pub fn emission_at(&self, uv: Option<Vec2>) -> Rgb {
+        let (Some(tex), Some(uv)) = (&self.emissive_texture, uv) else { return self.emission };
+        let t = tex.sample(uv);
+        std::array::from_fn(|k| self.emission[k] * t[k])
+    }
+
+    /// The mean emitted luminance over `triangle` (cd/m²): what the lighting simulation
+    /// emits from it. With an emissive texture, the mean of 64 stratified samples over the
+    /// triangle's texture coordinates, so its flux is right while the pattern within the
+    /// triangle is seen only where a ray meets it.
+    pub fn mean_emission(&self, triangle: &Triangle) -> Rgb {
+        const N: usize = 8;
+        if self.emissive_texture.is_none() || triangle.uvs.is_none() {
+            return self.emission;
+        }
+        // The centroids of the N² equal sub-triangles, in barycentric coordinates × N.
+        let centroids = (0..N).flat_map(|i| {
+            (0..N - i).flat_map(move |j| {
+                let (i, j) = (i as f32, j as f32);
+                let down = (i + j + 1.0 < N as f32).then_some((i + 2.0 / 3.0, j + 2.0 / 3.0));
+                std::iter::once((i + 1.0 / 3.0, j + 1.0 / 3.0)).chain(down)
+            })
+        });
+        let mut sum = [0.0f64; 3];
+        for (u, v) in centroids {
+            let e = self.emission_at(triangle.uv(u / N as f32, v / N as f32));
+            for k in 0..3 {
+                sum[k] += f64::from(e[k]);
+            }
+        }
+        sum.map(|s| (s / (N * N) as f64) as f32)
     }
 
     /// The material at texture coordinates `uv`: its reflectances multiplied by the
@@ -70,9 +113,9 @@ impl Scene {
         cameras: Vec<Camera>,
     ) -> Self {
         for (i, t) in triangles.iter().enumerate() {
-            let m = &materials[t.material as usize];
-            if luminance(m.emission) > 0.0 {
-                lights.push(Light::Area { triangle: i as u32, vertices: t.vertices, luminance: m.emission });
+            let emission = materials[t.material as usize].mean_emission(t);
+            if luminance(emission) > 0.0 {
+                lights.push(Light::Area { triangle: i as u32, vertices: t.vertices, luminance: emission });
             }
         }
         let bvh = Bvh::build(&triangles);

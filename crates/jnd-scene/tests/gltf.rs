@@ -2,7 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
-use glam::{Quat, Vec3};
+use glam::{Quat, Vec2, Vec3};
 use jnd_scene::{Light, Scene, SceneError};
 use serde_json::{Value, json};
 
@@ -289,6 +289,57 @@ fn a_base_colour_texture_multiplies_the_factor() {
     }
     let err = Scene::load_with(&inline, &small).unwrap_err().to_string();
     assert!(err.contains("inline.gltf") && err.contains("image 0") && err.contains("2 × 1"), "{err}");
+}
+
+/// Samplers' wrap modes and KHR_texture_transform are applied, an emissive texture
+/// multiplies the emission (its area light emits the texture's mean over the triangle), and
+/// what jnd cannot honour (a second UV set, an orthographic camera) is refused by name.
+#[test]
+fn samplers_texture_transforms_and_emissive_textures_are_read() {
+    let dir = tempfile::tempdir().unwrap();
+    // 2 × 1: sRGB 255 (linear 1) on the left, sRGB 128 (linear 0.2159) on the right.
+    let img = jnd_image::Image::from_pixels(2, 1, vec![[255u8; 3], [128u8; 3]]).unwrap();
+    jnd_image::write_png(&dir.path().join("tex.png"), &img).unwrap();
+    let mut doc = document(&TRI, &[0, 1, 2], json!({}), json!({}), None);
+    add_attribute(&mut doc, "TEXCOORD_0", &[0.25, 0.5, 0.75, 0.5, 0.25, 0.5], "VEC2");
+    doc["images"] = json!([{"uri": "tex.png"}]);
+    doc["samplers"] = json!([{"wrapS": 33071, "wrapT": 33648}]);
+    doc["textures"] = json!([{"source": 0, "sampler": 0}]);
+    doc["extensionsUsed"] = json!(["KHR_texture_transform"]);
+    let shifted = json!({"index": 0, "extensions": {"KHR_texture_transform": {"offset": [0.5, 0.0]}}});
+    doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] = shifted;
+    doc["materials"][0]["emissiveTexture"] = json!({"index": 0});
+    doc["materials"][0]["emissiveFactor"] = json!([2.0, 2.0, 2.0]);
+    let scene = Scene::load(&write(dir.path(), "sampled.gltf", &doc)).unwrap();
+    let m = &scene.materials()[scene.triangles()[0].material as usize];
+    let reflectance = |u: f32| match m.at(Some(Vec2::new(u, 0.5))) {
+        jnd_scene::Material::Lambertian { reflectance } => reflectance[0] / 0.5,
+        other => panic!("{other:?}"),
+    };
+    const DARK: f32 = 0.215_861;
+    // Offset ½: u = 0.25 reads the right texel; clamped, u = 1.75 (2.25) stays on it.
+    assert!((reflectance(0.25) - DARK).abs() < 1e-4, "{}", reflectance(0.25));
+    assert!((reflectance(1.75) - DARK).abs() < 1e-4, "{}", reflectance(1.75));
+    assert!((reflectance(-0.25) - 1.0).abs() < 1e-4, "clamped to the left texel: {}", reflectance(-0.25));
+    // The emissive texture has no transform: u = 0.25 is the left texel.
+    assert!((m.emission_at(Some(Vec2::new(0.25, 0.5)))[1] - 2.0).abs() < 1e-5);
+    assert!((m.emission_at(Some(Vec2::new(0.75, 0.5)))[1] - 2.0 * DARK).abs() < 1e-4);
+    // The texture is linear in the first barycentric coordinate, whose mean is ⅓.
+    let Some(Light::Area { luminance, .. }) = scene.lights().first() else { panic!("no area light") };
+    let mean = 2.0 * (1.0 - (1.0 - DARK) / 3.0);
+    assert!((luminance[0] - mean).abs() < 1e-4, "{luminance:?} against {mean}");
+
+    let mut second = doc.clone();
+    second["materials"][0]["emissiveTexture"] = json!({"index": 0, "texCoord": 1});
+    let err = Scene::load(&write(dir.path(), "second.gltf", &second)).unwrap_err().to_string();
+    assert!(err.contains("second.gltf") && err.contains("TEXCOORD_1"), "{err}");
+    let mut ortho = doc;
+    ortho["cameras"] =
+        json!([{"type": "orthographic", "orthographic": {"xmag": 1.0, "ymag": 1.0, "znear": 0.1, "zfar": 10.0}}]);
+    ortho["nodes"].as_array_mut().unwrap().push(json!({"camera": 0, "name": "plan view"}));
+    ortho["scenes"][0]["nodes"].as_array_mut().unwrap().push(json!(1));
+    let err = Scene::load(&write(dir.path(), "ortho.gltf", &ortho)).unwrap_err().to_string();
+    assert!(err.contains("ortho.gltf") && err.contains("plan view") && err.contains("orthographic"), "{err}");
 }
 
 /// A MERL file of a constant BRDF ρ/π (the format's channel scales undone).
