@@ -114,6 +114,26 @@ fn every_bad_input_gets_a_clear_error_and_the_table_is_current() {
             ]),
         },
         Case {
+            what: "the same with a byte that is not UTF-8 in an unknown field (found by fuzzing)",
+            args: v(&["info", &{
+                let path = cube("position-utf8.gltf", &|doc| {
+                    doc["meshes"][0]["primitives"][0]["attributes"]["POSITION"] = serde_json::json!(99);
+                    doc["unknown"] = serde_json::json!("STRAY");
+                });
+                let bytes = std::fs::read(&path).unwrap();
+                let text = String::from_utf8(bytes).unwrap().replace("STRAY", "\u{1}");
+                let mut bytes = text.into_bytes();
+                let at = bytes.iter().position(|&b| b == 1).unwrap();
+                bytes[at] = 0x9f;
+                std::fs::write(&path, bytes).unwrap();
+                path
+            }]),
+        },
+        Case {
+            what: "an image with neither a uri nor a bufferView (found by fuzzing)",
+            args: v(&["info", &cube("image.gltf", &|doc| doc["images"] = serde_json::json!([{"name": "lost"}]))]),
+        },
+        Case {
             what: "`--time-limit 1e300`",
             args: v(&["render", &cornell, "-o", &out("t.exr"), "--time-limit", "1e300"]),
         },

@@ -3,10 +3,13 @@
 //! The content is written to a temporary file in the target's own directory (so the
 //! final rename never crosses file systems), flushed to disk, then renamed over the
 //! target. A run that fails part-way leaves no partial file and never clobbers a good one:
-//! the temporary file (`tempfile`'s `NamedTempFile`, named `.NAME.XXXXXX.tmp`) is removed
-//! when it is dropped, on an error and on a panic alike. A process that is told to stop
-//! at once (a second interrupt) can remove the temporary files still being written with
-//! [`remove_pending_outputs`] before it exits, since no destructor runs then.
+//! the temporary file (`tempfile`'s `NamedTempFile`, named `.NAME.PID.XXXXXX.tmp`) is
+//! removed when it is dropped, on an error and on a panic alike. A process that is told to
+//! stop at once (a second interrupt) can remove the temporary files still being written with
+//! [`remove_pending_outputs`] before it exits, since no destructor runs then. One that is
+//! killed outright (SIGKILL, a power cut) cannot: the next write of the same target removes
+//! the temporary files whose process no longer runs (on Linux, where `/proc` tells; elsewhere
+//! they are left).
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -56,7 +59,8 @@ where
     let dir = output_directory(path)?;
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     let io_err = |source| ImageError::Write { path: path.to_path_buf(), source };
-    let prefix = format!(".{name}.");
+    remove_stale_temporaries(&dir, &name);
+    let prefix = format!(".{name}.{}.", std::process::id());
     let mut builder = tempfile::Builder::new();
     builder.prefix(&prefix).suffix(".tmp");
     // Outputs are readable by everyone and writable by their owner, as files a shell makes
@@ -71,6 +75,28 @@ where
     file.sync_all().map_err(io_err)?;
     tmp.persist(path).map_err(|e| io_err(e.error))?;
     Ok(())
+}
+
+/// Removes `.NAME.PID.*.tmp` files in `dir` left by processes that no longer run.
+fn remove_stale_temporaries(dir: &Path, name: &str) {
+    let Ok(entries) = std::fs::read_dir(dir) else { return };
+    let prefix = format!(".{name}.");
+    for entry in entries.flatten() {
+        let file = entry.file_name();
+        let Some(rest) = file.to_str().and_then(|f| f.strip_prefix(&prefix)).and_then(|r| r.strip_suffix(".tmp"))
+        else {
+            continue;
+        };
+        let Some(pid) = rest.split_once('.').and_then(|(pid, _)| pid.parse::<u32>().ok()) else { continue };
+        if pid != std::process::id() && !process_runs(pid) {
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
+}
+
+/// Whether process `pid` runs; `true` where that cannot be told, so nothing is removed.
+fn process_runs(pid: u32) -> bool {
+    if cfg!(target_os = "linux") { Path::new("/proc").join(pid.to_string()).exists() } else { true }
 }
 
 /// The existing directory `path` is to be written into: what every write checks first, and

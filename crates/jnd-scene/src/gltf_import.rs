@@ -66,7 +66,7 @@ impl Scene {
             move |source| SceneError::Gltf { path, what, source }
         };
         let bytes = strip_own_required_extensions(path, bytes)?;
-        check_position_accessors(path, &bytes)?;
+        check_what_the_gltf_crate_assumes(path, &bytes)?;
         let gltf = gltf::Gltf::from_slice(&bytes).map_err(gltf_err("not a valid glTF 2.0 file"))?;
         let base = path.parent().unwrap_or(Path::new("."));
         crate::preflight::check_document(path, &gltf.document, options)?;
@@ -123,10 +123,19 @@ fn json_part(bytes: &[u8]) -> Option<&[u8]> {
     (kind == 0x4E4F_534A).then(|| bytes.get(20..20usize.saturating_add(json_length))).flatten()
 }
 
-/// Refuses a primitive whose POSITION names an accessor the file does not have: the gltf
-/// crate's validation indexes the accessors with it unchecked (and panics).
-fn check_position_accessors(path: &Path, bytes: &[u8]) -> Result<(), SceneError> {
-    let Some(value) = json_part(bytes).and_then(|j| serde_json::from_slice::<serde_json::Value>(j).ok()) else {
+/// Refuses what the gltf crate assumes without checking (and panics on): a primitive whose
+/// POSITION names an accessor the file does not have (its validation indexes with it), and
+/// an image with neither a `uri` nor a `bufferView`, or a `bufferView` without the
+/// `mimeType` the specification requires with it.
+fn check_what_the_gltf_crate_assumes(path: &Path, bytes: &[u8]) -> Result<(), SceneError> {
+    // The gltf crate skips unknown fields without checking their UTF-8, so a file with a
+    // stray byte there is read here as the crate reads it: lossily.
+    let parse = |j: &[u8]| {
+        serde_json::from_slice::<serde_json::Value>(j)
+            .or_else(|_| serde_json::from_str(&String::from_utf8_lossy(j)))
+            .ok()
+    };
+    let Some(value) = json_part(bytes).and_then(parse) else {
         return Ok(());
     };
     let accessors = value.get("accessors").and_then(|a| a.as_array()).map_or(0, Vec::len);
@@ -144,6 +153,16 @@ fn check_position_accessors(path: &Path, bytes: &[u8]) -> Result<(), SceneError>
                 });
             }
         }
+    }
+    let images = value.get("images").and_then(|i| i.as_array()).map(Vec::as_slice).unwrap_or_default();
+    for (i, image) in images.iter().enumerate() {
+        let has = |key: &str| image.get(key).is_some_and(|v| !v.is_null());
+        let reason = match (has("uri"), has("bufferView"), has("mimeType")) {
+            (false, false, _) => "has neither a uri nor a bufferView",
+            (_, true, false) => "names a bufferView without the mimeType the specification requires with it",
+            _ => continue,
+        };
+        return Err(SceneError::Uri { path: path.to_path_buf(), element: format!("image {i}"), reason: reason.into() });
     }
     Ok(())
 }
