@@ -134,6 +134,20 @@ fn every_bad_input_gets_a_clear_error_and_the_table_is_current() {
             args: v(&["info", &cube("image.gltf", &|doc| doc["images"] = serde_json::json!([{"name": "lost"}]))]),
         },
         Case {
+            what: "a NORMAL accessor of two components (found by replaying the fuzz corpus with debug assertions)",
+            args: v(&[
+                "info",
+                &cube("normal-vec2.gltf", &|doc| {
+                    let normal = doc["meshes"][0]["primitives"][0]["attributes"]["NORMAL"].as_u64().unwrap() as usize;
+                    doc["accessors"][normal]["type"] = serde_json::json!("VEC2");
+                }),
+            ]),
+        },
+        Case {
+            what: "an accessor of no elements (found by replaying the fuzz corpus with debug assertions)",
+            args: v(&["info", &cube("count0.gltf", &|doc| doc["accessors"][1]["count"] = serde_json::json!(0))]),
+        },
+        Case {
             what: "`--time-limit 1e300`",
             args: v(&["render", &cornell, "-o", &out("t.exr"), "--time-limit", "1e300"]),
         },

@@ -167,6 +167,42 @@ fn check_what_the_gltf_crate_assumes(path: &Path, bytes: &[u8]) -> Result<(), Sc
     Ok(())
 }
 
+/// Refuses attributes and indices of a type the specification does not allow for them, with
+/// no elements, or with a stride shorter than an element: the gltf crate's readers assume
+/// all three (a NORMAL of two components would be read with the stride of three).
+fn check_attribute_types(prim: &gltf::Primitive<'_>) -> Result<(), String> {
+    use gltf::accessor::{DataType, Dimensions};
+    use gltf::mesh::Semantic;
+    let expect = |name: &str, accessor: Option<gltf::Accessor<'_>>, dims: Dimensions, types: &[DataType]| {
+        let Some(a) = accessor else { return Ok(()) };
+        if a.dimensions() != dims || !types.contains(&a.data_type()) {
+            return Err(format!(
+                "{name} is {:?} of {:?}; the specification allows {dims:?} of {types:?}",
+                a.dimensions(),
+                a.data_type()
+            ));
+        }
+        if a.count() == 0 {
+            return Err(format!("{name} has no elements (an accessor's count must be at least 1)"));
+        }
+        match a.view().and_then(|v| v.stride()) {
+            Some(stride) if stride < a.size() => {
+                Err(format!("{name}'s byteStride {stride} is shorter than its {}-byte elements", a.size()))
+            }
+            _ => Ok(()),
+        }
+    };
+    expect("POSITION", prim.get(&Semantic::Positions), Dimensions::Vec3, &[DataType::F32])?;
+    expect("NORMAL", prim.get(&Semantic::Normals), Dimensions::Vec3, &[DataType::F32])?;
+    expect(
+        "TEXCOORD_0",
+        prim.get(&Semantic::TexCoords(0)),
+        Dimensions::Vec2,
+        &[DataType::F32, DataType::U8, DataType::U16],
+    )?;
+    expect("indices", prim.indices(), Dimensions::Scalar, &[DataType::U8, DataType::U16, DataType::U32])
+}
+
 /// The glTF JSON `json` with EXT_lights_ies taken out of `extensionsRequired`, after
 /// refusing any requirement jnd cannot honour; `None` when there is nothing to change (or
 /// it is not JSON, which the gltf crate will report).
@@ -471,6 +507,7 @@ impl Importer<'_> {
             if prim.mode() != gltf::mesh::Mode::Triangles {
                 return Err(bad(format!("mode {:?} is not supported (only triangles)", prim.mode())));
             }
+            check_attribute_types(&prim).map_err(bad)?;
             let reader = prim.reader(|b| self.buffers.get(b.index()).map(|d| &d.0[..]));
             let positions: Vec<Vec3> = reader
                 .read_positions()
