@@ -238,15 +238,21 @@ fn a_scene_without_a_camera_gets_one_that_frames_it() {
     assert!(scene.camera(Some("nope")).is_none());
 }
 
-#[test]
-fn a_base_colour_texture_multiplies_the_factor() {
-    let dir = tempfile::tempdir().unwrap();
-    // 2 × 1 texture: sRGB 255 (linear 1) on the left, sRGB 128 (linear 0.2159) on the right.
+/// A triangle with texture coordinates 0.25 … 0.75 across and the image `tex.png` in `dir`:
+/// 2 × 1 texels, sRGB 255 (linear 1) on the left, sRGB 128 (linear 0.2159) on the right.
+fn textured_triangle(dir: &Path) -> Value {
     let img = jnd_image::Image::from_pixels(2, 1, vec![[255u8; 3], [128u8; 3]]).unwrap();
-    jnd_image::write_png(&dir.path().join("tex.png"), &img).unwrap();
+    jnd_image::write_png(&dir.join("tex.png"), &img).unwrap();
     let mut doc = document(&TRI, &[0, 1, 2], json!({}), json!({}), None);
     add_attribute(&mut doc, "TEXCOORD_0", &[0.25, 0.5, 0.75, 0.5, 0.25, 0.5], "VEC2");
     doc["images"] = json!([{"uri": "tex.png"}]);
+    doc
+}
+
+#[test]
+fn a_base_colour_texture_multiplies_the_factor() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut doc = textured_triangle(dir.path());
     doc["textures"] = json!([{"source": 0}]);
     doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] = json!({"index": 0});
     let scene = Scene::load(&write(dir.path(), "tex.gltf", &doc)).unwrap();
@@ -297,12 +303,7 @@ fn a_base_colour_texture_multiplies_the_factor() {
 #[test]
 fn samplers_texture_transforms_and_emissive_textures_are_read() {
     let dir = tempfile::tempdir().unwrap();
-    // 2 × 1: sRGB 255 (linear 1) on the left, sRGB 128 (linear 0.2159) on the right.
-    let img = jnd_image::Image::from_pixels(2, 1, vec![[255u8; 3], [128u8; 3]]).unwrap();
-    jnd_image::write_png(&dir.path().join("tex.png"), &img).unwrap();
-    let mut doc = document(&TRI, &[0, 1, 2], json!({}), json!({}), None);
-    add_attribute(&mut doc, "TEXCOORD_0", &[0.25, 0.5, 0.75, 0.5, 0.25, 0.5], "VEC2");
-    doc["images"] = json!([{"uri": "tex.png"}]);
+    let mut doc = textured_triangle(dir.path());
     doc["samplers"] = json!([{"wrapS": 33071, "wrapT": 33648}]);
     doc["textures"] = json!([{"source": 0, "sampler": 0}]);
     doc["extensionsUsed"] = json!(["KHR_texture_transform"]);
