@@ -75,6 +75,12 @@ impl LearningSlope {
 /// fourth root (b = 4 is fixed), with s = 1 needing no `powf`.
 #[inline(always)]
 pub(crate) fn elevation_fast(m: f32, s: f32, k1_pow_b: f32, k2: f32) -> f32 {
+    elevation_squared(m, s, k1_pow_b, k2).sqrt()
+}
+
+/// The square of [`elevation_fast`]: `√(1 + k1^b (k2 |m|)^(s b))`.
+#[inline(always)]
+pub(crate) fn elevation_squared(m: f32, s: f32, k1_pow_b: f32, k2: f32) -> f32 {
     let x = k2 * m.abs();
     let p = if s == 1.0 {
         let x2 = x * x;
@@ -82,7 +88,7 @@ pub(crate) fn elevation_fast(m: f32, s: f32, k1_pow_b: f32, k2: f32) -> f32 {
     } else {
         x.powf(4.0 * s)
     };
-    (1.0 + k1_pow_b * p).sqrt().sqrt()
+    (1.0 + k1_pow_b * p).sqrt()
 }
 
 #[cfg(test)]

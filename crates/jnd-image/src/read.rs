@@ -207,9 +207,28 @@ fn decode_raw(path: &Path, dec: impl ImageDecoder, limits: &ReadLimits, format: 
     Ok(Image::from_pixels(w as usize, h as usize, px).expect("the decoder returns width × height pixels"))
 }
 
-/// Decodes code values and removes the sRGB transfer function.
+/// Decodes code values and removes the sRGB transfer function. 8- and 16-bit code values
+/// (every PNG and JPEG) go through a table of the transfer function, built once per image,
+/// straight from the decoder's buffer: no `powf` per sample and no intermediate float copy.
 fn decode_display(path: &Path, dec: impl ImageDecoder, limits: &ReadLimits, format: &'static str) -> Result<RgbImage> {
-    Ok(decode_raw(path, dec, limits, format)?.map(|p| p.map(srgb_decode)))
+    let (w, h) = dec.dimensions();
+    limits.check(path, u64::from(w), u64::from(h))?;
+    let img = image::DynamicImage::from_decoder(dec).map_err(|e| ImageError::Corrupt {
+        path: path.to_path_buf(),
+        format,
+        source: Box::new(e),
+    })?;
+    fn through<T: Copy + Into<usize>>(samples: &[T], table: &[f32]) -> Vec<[f32; 3]> {
+        samples.chunks_exact(3).map(|p| [table[p[0].into()], table[p[1].into()], table[p[2].into()]]).collect()
+    }
+    let table =
+        |levels: usize| -> Vec<f32> { (0..levels).map(|i| srgb_decode(i as f32 / (levels - 1) as f32)).collect() };
+    let px = match img.color().bytes_per_pixel() / img.color().channel_count() {
+        1 => through(img.into_rgb8().as_raw(), &table(256)),
+        2 => through(img.into_rgb16().as_raw(), &table(65536)),
+        _ => img.into_rgb32f().pixels().map(|p| p.0.map(srgb_decode)).collect(),
+    };
+    Ok(Image::from_pixels(w as usize, h as usize, px).expect("the decoder returns width × height pixels"))
 }
 
 /// Writes an 8-bit sRGB PNG, atomically.

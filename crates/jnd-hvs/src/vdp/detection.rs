@@ -27,7 +27,7 @@ use super::channels::ChannelSink;
 use super::plan::{BandPlan, Coarse, Level, Plan, Workspace};
 use super::{Contrast, DETECTION_GAIN, VdpConfig};
 use crate::csf::{CsfConditions, CsfModel, CsfTable};
-use crate::masking::{self, Masking, elevation_fast};
+use crate::masking::{self, Masking, elevation_fast, elevation_squared};
 use crate::nonlinearity::{Adaptation, contrast_gain, response, semi_saturation};
 use jnd_image::GrayImage;
 use rayon::prelude::*;
@@ -364,12 +364,17 @@ fn accumulate<const MUTUAL: bool, const POWER: u8>(
         let (c_ref, c_test) = (z.re * g, z.im * g);
         // T_e grows with |m|, so the smaller elevation is that of the smaller contrast.
         let m = if MUTUAL { c_ref.abs().min(c_test.abs()) } else { c_ref };
-        let x = (c_test - c_ref).abs() / elevation_fast(m, slope, k1b, k2);
-        *e += match POWER {
-            1 => x,
-            2 => x * x,
-            3 => x * x * x * x.sqrt(),
-            _ => x.powf(p),
+        let difference = c_test - c_ref;
+        *e += if POWER == 2 {
+            // (ΔC / T_e)² with T_e² = √(1 + k1^b (k2 |m|)^(s b)): one root fewer.
+            difference * difference / elevation_squared(m, slope, k1b, k2)
+        } else {
+            let x = difference.abs() / elevation_fast(m, slope, k1b, k2);
+            match POWER {
+                1 => x,
+                3 => x * x * x * x.sqrt(),
+                _ => x.powf(p),
+            }
         };
     }
 }

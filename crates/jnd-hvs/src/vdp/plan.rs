@@ -10,10 +10,11 @@
 //! - **Filters.** The square roots of the decomposition's filters (a tight frame: a pattern's
 //!   energy is shared among the channels it falls in, so a grating between two bands is as
 //!   visible as one on a band's centre once channels are pooled by energy). The radial part
-//!   of each band is a 1-D table over frequency, the fan (orientation) weights one packed
-//!   table over the full spectrum that every level indexes;
-//!   each channel knows which spectrum rows its filter touches, so the inverse transform skips
-//!   the others.
+//!   of each band is a 1-D table over the squared frequency across the band's support (no
+//!   square root per bin), the fan (orientation) weights one packed table over the full
+//!   spectrum that every level indexes. Each channel knows, for every spectrum row, the span
+//!   of bins its filter touches: the inverse transform skips the rows it does not touch, and
+//!   filling a row visits only its span.
 //! - **Coarse maps.** Smooth per-pixel fields (adaptation luminance, local mean response,
 //!   per-band sensitivity) live on a grid decimated by [`COARSE`] and are sampled bilinearly
 //!   on each level's grid.
@@ -34,9 +35,12 @@ const MARGIN: usize = 32;
 const DECIMATIONS: [usize; 4] = [1, 2, 4, 8];
 /// Smooth maps are kept on a grid decimated by this factor.
 pub(crate) const COARSE: usize = 4;
-/// Entries of a radial filter table (over 0 … √½ cycles/pixel).
+/// Entries of a radial filter table (over the band's support in ρ²).
 const RADIAL_TABLE: usize = 4096;
-const RADIAL_MAX: f32 = std::f32::consts::FRAC_1_SQRT_2 * 1.0001;
+/// The largest ρ² (cycles/pixel, squared) of the full grid: its corners.
+const RHO2_MAX: f64 = 0.5 * 1.0001;
+/// Steps of the scan that finds a band's support.
+const SUPPORT_SCAN: usize = 8192;
 /// Fan weights are stored in 13 bits beside a 3-bit orientation index.
 const FAN_WEIGHT_BITS: u32 = 13;
 const FAN_WEIGHT_SCALE: f32 = ((1 << FAN_WEIGHT_BITS) - 1) as f32;
@@ -83,8 +87,11 @@ pub(crate) struct BandPlan {
     pub index: usize,
     pub band: Band,
     pub level: usize,
+    /// The square root of the radial filter, tabulated over ρ² from `support2.0` in steps of
+    /// `1 / radial_scale`.
     radial: Vec<f32>,
-    /// The squared radii (cycles/pixel of the full grid) outside which `radial` is 0.
+    radial_scale: f32,
+    /// The squared radii (cycles/pixel of the full grid) outside which the filter is 0.
     support2: (f32, f32),
     /// Centre of mass of the radial filter below Nyquist, cycles/pixel.
     pub centre_cycles_per_pixel: f64,
@@ -100,6 +107,9 @@ pub(crate) struct ChannelPlan {
     pub channel: Channel,
     pub band: usize,
     pub rows: Vec<bool>,
+    /// Per row, the signed column frequencies `sy` (bins) between which its non-zero bins
+    /// lie, inclusive; meaningless where `rows` is false.
+    spans: Vec<(i32, i32)>,
 }
 
 /// The buffers of one comparison, kept between runs of one size.
@@ -144,6 +154,8 @@ impl Plan {
             })
             .collect();
         let orientations = decomposition.orientations();
+        // A bin's weight belongs to two distinct fans (see `sqrt_orientation_weight`).
+        debug_assert!(orientations >= 2);
         let fans = fan_table(decomposition, pw, ph);
         let sqrt_fan_weight = (0..=FAN_WEIGHT_SCALE as u32).map(|q| (q as f32 / FAN_WEIGHT_SCALE).sqrt()).collect();
         let bands: Vec<BandPlan> = bands_wanted
@@ -152,19 +164,20 @@ impl Plan {
             .map(|(index, band)| {
                 let d = decimation(band);
                 let level = used.iter().position(|&u| u == d).expect("decimation is in the level list");
+                // The support, with one scan step of margin on each side.
+                let rho_max = RHO2_MAX.sqrt();
+                let scan = |i: usize| rho_max * i as f64 / SUPPORT_SCAN as f64;
+                let nonzero: Vec<bool> =
+                    (0..=SUPPORT_SCAN).map(|i| decomposition.radial(band, scan(i)) > 0.0).collect();
+                let first = nonzero.iter().position(|&n| n).unwrap_or(SUPPORT_SCAN);
+                let last = nonzero.iter().rposition(|&n| n).unwrap_or(0);
+                let (lo, hi) = (scan(first.saturating_sub(1)), scan((last + 1).min(SUPPORT_SCAN)));
+                let (lo2, hi2) = (lo * lo, (hi * hi).max(lo * lo + 1e-12));
+                let step2 = (hi2 - lo2) / (RADIAL_TABLE - 1) as f64;
                 let radial: Vec<f32> = (0..RADIAL_TABLE)
-                    .map(|i| {
-                        let rho = f64::from(RADIAL_MAX) * i as f64 / (RADIAL_TABLE - 1) as f64;
-                        decomposition.radial(band, rho).sqrt() as f32
-                    })
+                    .map(|i| decomposition.radial(band, (lo2 + step2 * i as f64).sqrt()).sqrt() as f32)
                     .collect();
-                let step = RADIAL_MAX / (RADIAL_TABLE - 1) as f32;
-                let first = radial.iter().position(|&r| r > 0.0).unwrap_or(RADIAL_TABLE);
-                let last = radial.iter().rposition(|&r| r > 0.0).unwrap_or(0);
-                // One table step of margin on each side: `radial_at` interpolates.
-                let lo = first.saturating_sub(1) as f32 * step;
-                let hi = if last + 1 >= RADIAL_TABLE { f32::INFINITY } else { (last + 1) as f32 * step };
-                let support2 = (lo * lo, hi * hi);
+                let support2 = (lo2 as f32, hi2 as f32);
                 let (mut moment, mut mass) = (0.0, 0.0);
                 for i in 0..1000 {
                     let rho = 0.5 * (i as f64 + 0.5) / 1000.0;
@@ -182,6 +195,7 @@ impl Plan {
                     band,
                     level,
                     radial,
+                    radial_scale: (1.0 / step2) as f32,
                     support2,
                     centre_cycles_per_pixel: moment / mass,
                     phase_uncertainty_sigma: sigma,
@@ -207,9 +221,12 @@ impl Plan {
         plan
     }
 
-    /// Which spectrum rows each channel touches: one pass per band over its level's bins.
+    /// Which bins of each spectrum row each channel touches: one pass per band over its
+    /// level's bins, keeping per row and orientation the span of signed column frequencies
+    /// with a non-zero weight (the baseband counts as orientation 0).
     fn channel_plans(&self, decomposition: Decomposition) -> Vec<ChannelPlan> {
-        let masks: Vec<Vec<u8>> = self
+        const EMPTY: (i32, i32) = (i32::MAX, i32::MIN);
+        let spans: Vec<Vec<Vec<(i32, i32)>>> = self
             .bands
             .iter()
             .map(|b| {
@@ -219,24 +236,30 @@ impl Plan {
                     .into_par_iter()
                     .map(|kx| {
                         let fx2 = self.fx2(level, kx);
-                        let mut mask = 0u8;
+                        let mut spans = vec![EMPTY; self.orientations];
+                        let mut widen = |l: usize, sy: i32| {
+                            let s = &mut spans[l];
+                            *s = (s.0.min(sy), s.1.max(sy));
+                        };
                         for ky in 0..qh {
                             let Some(src) = self.source(level, kx, ky) else { continue };
-                            if b.radial_at((fx2 + level.fy2[ky]).sqrt()) == 0.0 {
+                            if b.radial_at2(fx2 + level.fy2[ky]) == 0.0 {
                                 continue;
                             }
+                            let sy = signed(ky, qh) as i32;
                             if b.band == Band::Base {
-                                return 1;
+                                widen(0, sy);
+                                continue;
                             }
                             let (lo, w) = self.fan(src);
                             if w > 0.0 {
-                                mask |= 1 << lo;
+                                widen(lo, sy);
                             }
                             if w < 1.0 {
-                                mask |= 1 << ((lo + 1) % self.orientations);
+                                widen((lo + 1) % self.orientations, sy);
                             }
                         }
-                        mask
+                        spans
                     })
                     .collect()
             })
@@ -246,9 +269,10 @@ impl Plan {
             .into_iter()
             .map(|channel| {
                 let band = self.bands.iter().position(|b| b.band == channel.band).expect("every band is planned");
-                let bit = 1u8 << channel.orientation.unwrap_or(0);
-                let rows = masks[band].iter().map(|m| m & bit != 0).collect();
-                ChannelPlan { channel, band, rows }
+                let l = channel.orientation.unwrap_or(0);
+                let spans: Vec<(i32, i32)> = spans[band].iter().map(|row| row[l]).collect();
+                let rows = spans.iter().map(|&(lo, hi)| lo <= hi).collect();
+                ChannelPlan { channel, band, rows, spans }
             })
             .collect()
     }
@@ -279,20 +303,21 @@ impl Plan {
         (usize::from(packed >> FAN_WEIGHT_BITS), f32::from(packed & ((1 << FAN_WEIGHT_BITS) - 1)) / FAN_WEIGHT_SCALE)
     }
 
-    /// The square root of the orientation weight of full-spectrum bin `src` for the
-    /// channel of fan `own` (whose upper neighbour in the bin's pair is fan `below`).
-    #[inline]
-    fn sqrt_orientation_weight(&self, src: usize, own: usize, below: usize) -> f32 {
-        let packed = self.fans[src];
-        let (lo, q) = (usize::from(packed >> FAN_WEIGHT_BITS), usize::from(packed & ((1 << FAN_WEIGHT_BITS) - 1)));
-        let top = FAN_WEIGHT_SCALE as usize;
-        if lo == own {
-            self.sqrt_fan_weight[q] + if lo == below { self.sqrt_fan_weight[top - q] } else { 0.0 }
+    /// The square root of the orientation weight of a bin whose packed fan pair is `packed`,
+    /// for the channel of fan `own` (whose lower neighbour is fan `below`: the bins where
+    /// `own` is the upper fan of the pair have `below` as their lower one).
+    #[inline(always)]
+    fn sqrt_orientation_weight(&self, packed: u16, own: u16, below: u16) -> f32 {
+        let (lo, q) = (packed >> FAN_WEIGHT_BITS, packed & ((1 << FAN_WEIGHT_BITS) - 1));
+        let top = FAN_WEIGHT_SCALE as u16;
+        let q = if lo == own {
+            q
         } else if lo == below {
-            self.sqrt_fan_weight[top - q]
+            top - q
         } else {
-            0.0
-        }
+            0
+        };
+        self.sqrt_fan_weight[usize::from(q)]
     }
 
     /// Writes row kx (all ky) of the channel's filtered spectrum on its level's grid: the
@@ -303,33 +328,49 @@ impl Plan {
     pub fn fill_row(&self, channel: &ChannelPlan, kx: usize, out: &mut [Complex32], spectrum: &[Complex32]) {
         let band = &self.bands[channel.band];
         let level = &self.levels[band.level];
-        let fx2 = self.fx2(level, kx);
-        // Fan l is the lower fan of its own bins and the upper fan of fan l − 1's.
-        let fans = channel.channel.orientation.map(|l| (l, (l + self.orientations - 1) % self.orientations));
-        let (lo2, hi2) = band.support2;
-        // The full spectrum's column of this row, and where the level's Nyquist bins lie
-        // (left empty).
-        let (qw, qh) = (level.fft.width, level.fft.height);
-        let sx = signed(kx, qw);
-        if level.d > 1 && 2 * sx.unsigned_abs() >= qw {
+        let (lo, hi) = channel.spans[kx];
+        if lo > hi {
             out.fill(Complex32::default());
             return;
         }
-        let column = sx.rem_euclid(self.pw as isize) as usize * self.ph;
-        for ((ky, o), &fy2) in out.iter_mut().enumerate().zip(&level.fy2) {
-            let rho2 = fx2 + fy2;
-            // Most bins of a level lie outside its band's annulus.
-            if rho2 < lo2 || rho2 > hi2 || (level.d > 1 && 2 * ky == qh) {
-                *o = Complex32::default();
+        let fx2 = self.fx2(level, kx);
+        let (qw, qh) = (level.fft.width, level.fft.height);
+        // The full spectrum's column of this row (a row with a non-empty span is never a
+        // decimated level's Nyquist row, and the span never reaches its Nyquist column).
+        let column = signed(kx, qw).rem_euclid(self.pw as isize) as usize * self.ph;
+        // Non-negative frequencies sit at the start of both columns, negative ones at the end;
+        // the bins outside the span are zeroed, in order.
+        let halves = [(lo.max(0), hi), (lo, hi.min(-1))];
+        let mut zeroed = 0;
+        for (a, b) in halves {
+            if a > b {
                 continue;
             }
-            let src = column + if 2 * ky < qh { ky } else { self.ph + ky - qh };
-            let mut weight = band.radial_at(rho2.sqrt());
-            if let Some((own, below)) = fans {
-                weight *= self.sqrt_orientation_weight(src, own, below);
+            let (a, n) = (a as isize, (b - a + 1) as usize);
+            let (ky, src) = (a.rem_euclid(qh as isize) as usize, column + a.rem_euclid(self.ph as isize) as usize);
+            out[zeroed..ky].fill(Complex32::default());
+            zeroed = ky + n;
+            let out = &mut out[ky..ky + n];
+            let fy2 = &level.fy2[ky..ky + n];
+            let values = &spectrum[src..src + n];
+            match channel.channel.orientation {
+                Some(l) => {
+                    // Fan l is the lower fan of its own bins and the upper fan of fan l − 1's.
+                    let (own, below) = (l as u16, ((l + self.orientations - 1) % self.orientations) as u16);
+                    let fans = &self.fans[src..src + n];
+                    for (((o, &f), &v), &packed) in out.iter_mut().zip(fy2).zip(values).zip(fans) {
+                        let weight = band.radial_at2(fx2 + f) * self.sqrt_orientation_weight(packed, own, below);
+                        *o = v * weight;
+                    }
+                }
+                None => {
+                    for ((o, &f), &v) in out.iter_mut().zip(fy2).zip(values) {
+                        *o = v * band.radial_at2(fx2 + f);
+                    }
+                }
             }
-            *o = spectrum[src] * weight;
         }
+        out[zeroed..].fill(Complex32::default());
     }
 
     pub fn take_workspace(&self) -> Workspace {
@@ -417,25 +458,41 @@ impl Plan {
 }
 
 impl BandPlan {
-    /// The radial filter at ρ cycles/pixel (of the full grid).
-    #[inline]
-    fn radial_at(&self, rho: f32) -> f32 {
-        let x = (rho * ((RADIAL_TABLE - 1) as f32 / RADIAL_MAX)).min((RADIAL_TABLE - 1) as f32);
+    /// The square root of the radial filter at ρ² (cycles/pixel of the full grid, squared);
+    /// 0 outside the band's support.
+    #[inline(always)]
+    fn radial_at2(&self, rho2: f32) -> f32 {
+        let (lo2, hi2) = self.support2;
+        if !(lo2..=hi2).contains(&rho2) {
+            return 0.0;
+        }
+        let x = ((rho2 - lo2) * self.radial_scale).min((RADIAL_TABLE - 1) as f32);
         let i = (x as usize).min(RADIAL_TABLE - 2);
         let t = x - i as f32;
         self.radial[i] + t * (self.radial[i + 1] - self.radial[i])
     }
 }
 
-/// The packed orientation pair of every full-spectrum bin (transposed layout).
+/// The packed orientation pair of every full-spectrum bin (transposed layout). Fans are
+/// taken modulo 180°, so bin −f has the pair of bin f: the columns of negative kx are copied
+/// from their mirror images, which halves the arc tangents and makes the fans exactly even
+/// (what lets one inverse transform carry both images) away from the Nyquist column.
 fn fan_table(decomposition: Decomposition, pw: usize, ph: usize) -> Vec<u16> {
     let mut fans = vec![0u16; pw * ph];
-    fans.par_chunks_mut(ph).enumerate().for_each(|(kx, col)| {
-        let fx = signed(kx, pw) as f64 / pw as f64;
+    let (direct, mirrored) = fans.split_at_mut((pw / 2 + 1) * ph);
+    direct.par_chunks_mut(ph).enumerate().for_each(|(kx, col)| {
+        let fx = signed(kx, pw) as f32 / pw as f32;
         for (ky, f) in col.iter_mut().enumerate() {
-            let fy = signed(ky, ph) as f64 / ph as f64;
-            let (lo, w) = decomposition.orientation_pair(fy.atan2(fx));
+            let fy = signed(ky, ph) as f32 / ph as f32;
+            let (lo, w) = decomposition.orientation_pair(f64::from(fy.atan2(fx)));
             *f = ((lo as u16) << FAN_WEIGHT_BITS) | (w as f32 * FAN_WEIGHT_SCALE).round() as u16;
+        }
+    });
+    let direct = &*direct;
+    mirrored.par_chunks_mut(ph).enumerate().for_each(|(i, col)| {
+        let source = &direct[(pw - (pw / 2 + 1 + i)) * ph..][..ph];
+        for (ky, f) in col.iter_mut().enumerate() {
+            *f = source[(ph - ky) % ph];
         }
     });
     fans
@@ -468,28 +525,39 @@ impl Coarse {
         gaussian_blur(&mut self.values, self.width, self.height, coarse_sigma, Edges::Clamp);
     }
 
-    /// Bilinear samples of row `y` of a level's grid, columns `x0..x0 + out.len()`.
-    #[inline]
+    /// Bilinear samples of row `y` of a level's grid, columns `x0..x0 + out.len()`. The two
+    /// coarse rows are blended once per coarse cell; the samples between two cell centres
+    /// (a run of four at full resolution) then share their end points, so the inner loop
+    /// reads only the interpolation weights.
     pub fn sample_row(&self, level: &Level, y: usize, x0: usize, out: &mut [f32]) {
         let (xs, ys) = (&level.axis_x, &level.axis_y);
         let row = |v: u32| &self.values[v as usize * self.width..][..self.width];
         let (r0, r1, tv) = (row(ys.i0[y]), row(ys.i1[y]), ys.t[y]);
-        for (k, o) in out.iter_mut().enumerate() {
-            let (a, b, tu) = (xs.i0[x0 + k] as usize, xs.i1[x0 + k] as usize, xs.t[x0 + k]);
-            let top = r0[a] + tu * (r0[b] - r0[a]);
-            let bottom = r1[a] + tu * (r1[b] - r1[a]);
-            *o = top + tv * (bottom - top);
+        let blend = |u: usize| r0[u] + tv * (r1[u] - r0[u]);
+        let end = x0 + out.len();
+        let (first, last) = (xs.i0[x0] as usize, xs.i0[end - 1] as usize);
+        let mut left = blend(first);
+        for u in first..=last {
+            let right = blend((u + 1).min(self.width - 1));
+            let (a, b) = (xs.run_start[u].max(x0 as u32) as usize, xs.run_start[u + 1].min(end as u32) as usize);
+            for (o, &t) in out[a - x0..b - x0].iter_mut().zip(&xs.t[a..b]) {
+                *o = left + t * (right - left);
+            }
+            left = right;
         }
     }
 }
 
 /// Bilinear interpolation along one axis of a coarse map: for each sample, the two coarse
 /// cells and the weight of the second. Coarse cell u is centred on `COARSE · u + (COARSE − 1)/2`.
+/// `run_start[u]` is the first sample whose first cell is u or later (`n` past the last), so
+/// the samples between the centres of cells u and u + 1 are `run_start[u]..run_start[u + 1]`.
 #[derive(Debug)]
 pub(crate) struct Axis {
     i0: Vec<u32>,
     i1: Vec<u32>,
     t: Vec<f32>,
+    run_start: Vec<u32>,
 }
 
 impl Axis {
@@ -503,6 +571,7 @@ impl Axis {
             i1.push((a + 1).min(coarse_len - 1) as u32);
             t.push((f - a as f64).min(1.0) as f32);
         }
-        Self { i0, i1, t }
+        let run_start = (0..=coarse_len).map(|u| i0.partition_point(|&a| (a as usize) < u) as u32).collect();
+        Self { i0, i1, t, run_start }
     }
 }

@@ -58,6 +58,12 @@ pub(crate) struct Pooled {
 
 /// Pools the per-pixel exponents `exponent` (`Σ_k |ΔC_k/T_e,k|^β`, image-sized) in place
 /// into the probability map.
+///
+/// The aperture is at least a few pixels wide (σ_a = 1° is 16 pixels at 16 pixels/degree), so
+/// `Q` is smooth: it is pooled on a grid decimated by up to 8 that keeps σ_a at 4 cells or
+/// more (box averages first, the Gaussian narrowed by their own spread), where `P` is
+/// evaluated, and sampled back bilinearly. Against pooling at full resolution this changes
+/// `P` by under 1 % and saves a blur, a power and an exponential per pixel.
 pub(crate) fn pool(
     mut exponent: Vec<f32>,
     reference: &GrayImage,
@@ -68,11 +74,12 @@ pub(crate) fn pool(
     let (w, h) = (reference.width(), reference.height());
     let q = (pooling.exponent / pooling.channel_exponent) as f32;
     // d^β_s = e^(β_s/β), zero where the inputs agree.
+    let power = |e: f32| if q == 1.5 { e * e.sqrt() } else { e.powf(q) };
     exponent.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
         let (r, t) = (reference.row(y), test.row(y));
         for ((e, &a), &b) in row.iter_mut().zip(r).zip(t) {
             let identical = (a - b).abs() <= IDENTICAL * a.abs().max(b.abs()).max(1.0);
-            *e = if identical || *e <= 0.0 { 0.0 } else { e.powf(q) };
+            *e = if identical || *e <= 0.0 { 0.0 } else { power(*e) };
         }
     });
     let aperture_px = pooling.aperture_sigma_deg * ppd;
@@ -83,11 +90,58 @@ pub(crate) fn pool(
     let whole = rows.iter().sum::<f64>() * pixel_share;
     let pooled_jnd = whole.powf(1.0 / pooling.exponent);
     let detection_probability = 1.0 - (-pooled_jnd.powf(BETA)).exp();
-    if aperture_px > 0.0 {
-        gaussian_blur(&mut exponent, w, h, aperture_px, Edges::Zero);
-    }
     let back = (BETA / pooling.exponent) as f32;
-    exponent.par_iter_mut().for_each(|v| *v = if *v > 0.0 { 1.0 - (-v.powf(back)).exp() } else { 0.0 });
+    let probability = |v: f32| if v > 0.0 { 1.0 - (-v.powf(back)).exp() } else { 0.0 };
+    if aperture_px > 0.0 {
+        let f = ((aperture_px / 4.0) as usize).clamp(1, 8);
+        let (cw, ch) = (w.div_ceil(f), h.div_ceil(f));
+        let mut coarse = box_average(&exponent, w, f, cw, ch);
+        let coarse_sigma = (aperture_px * aperture_px - ((f * f) as f64 - 1.0) / 12.0).sqrt() / f as f64;
+        gaussian_blur(&mut coarse, cw, ch, coarse_sigma, Edges::Zero);
+        coarse.par_iter_mut().for_each(|v| *v = probability(*v));
+        upsample(&coarse, cw, ch, f, &mut exponent, w);
+    } else {
+        exponent.par_iter_mut().for_each(|v| *v = probability(*v));
+    }
     let probability = GrayImage::from_pixels(w, h, exponent).expect("the exponent map is image-sized");
     Pooled { probability, detection_probability, pooled_jnd }
+}
+
+/// Means of `f × f` boxes of a `width`-wide image (pixels beyond its edge count as zero).
+fn box_average(image: &[f32], width: usize, f: usize, cw: usize, ch: usize) -> Vec<f32> {
+    let mut coarse = vec![0f32; cw * ch];
+    let inv = 1.0 / (f * f) as f32;
+    coarse.par_chunks_mut(cw).enumerate().for_each(|(v, out)| {
+        for line in image.chunks_exact(width).skip(v * f).take(f) {
+            for (o, cell) in out.iter_mut().zip(line.chunks(f)) {
+                *o += cell.iter().sum::<f32>();
+            }
+        }
+        out.iter_mut().for_each(|o| *o *= inv);
+    });
+    coarse
+}
+
+/// Bilinear samples of a coarse map (cell u centred on pixel `f · u + (f − 1)/2`, held at
+/// the edges) into the `width`-wide image `out`.
+fn upsample(coarse: &[f32], cw: usize, ch: usize, f: usize, out: &mut [f32], width: usize) {
+    let axis = |x: usize, n: usize| {
+        let c = ((x as f32 - (f as f32 - 1.0) / 2.0) / f as f32).clamp(0.0, (n - 1) as f32);
+        let a = (c as usize).min(n - 1);
+        (a, (a + 1).min(n - 1), c - a as f32)
+    };
+    let xs: Vec<(usize, usize, f32)> = (0..width).map(|x| axis(x, cw)).collect();
+    out.par_chunks_mut(width).enumerate().for_each_init(
+        || vec![0f32; cw],
+        |line, (y, row)| {
+            let (v0, v1, tv) = axis(y, ch);
+            let (r0, r1) = (&coarse[v0 * cw..][..cw], &coarse[v1 * cw..][..cw]);
+            for ((l, &a), &b) in line.iter_mut().zip(r0).zip(r1) {
+                *l = a + tv * (b - a);
+            }
+            for (o, &(a, b, t)) in row.iter_mut().zip(&xs) {
+                *o = line[a] + t * (line[b] - line[a]);
+            }
+        },
+    );
 }
