@@ -28,6 +28,7 @@ use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 
 use jnd_image::{GrayImage, NonFinite, THRESHOLD_1JND, THRESHOLD_2JND};
+use rayon::prelude::*;
 use rustfft::num_complex::Complex32;
 
 use self::plan::Plan;
@@ -289,8 +290,12 @@ impl Vdp {
 /// The mean luminance of a pair (negatives as 0, at least 10⁻³ cd/m²), where the CSF is
 /// evaluated.
 pub(crate) fn mean_luminance(reference: &GrayImage, test: &GrayImage) -> f64 {
-    let mean =
-        |img: &GrayImage| img.pixels().iter().map(|&l| f64::from(l.max(0.0))).sum::<f64>() / img.pixels().len() as f64;
+    // Row sums in parallel, added in row order: the same bits at any thread count.
+    let mean = |img: &GrayImage| {
+        let rows: Vec<f64> =
+            img.pixels().par_chunks(img.width()).map(|row| row.iter().map(|&l| f64::from(l.max(0.0))).sum()).collect();
+        rows.iter().sum::<f64>() / img.pixels().len() as f64
+    };
     (0.5 * (mean(reference) + mean(test))).max(1e-3)
 }
 
@@ -299,16 +304,32 @@ pub(crate) fn output(pooled: pooling::Pooled, ppd: f64, mean_luminance: f64) -> 
     let probability = pooled.probability;
     let (w, h) = (probability.width(), probability.height());
     let n = (w * h) as f64;
-    let share = |t: f32| 100.0 * probability.pixels().iter().filter(|&&p| p > t).count() as f64 / n;
+    // Counts above the three levels and the maximum, in one parallel pass.
+    let (above, max) = probability
+        .pixels()
+        .par_chunks(w)
+        .map(|row| {
+            let mut above = [0usize; 3];
+            let mut max = 0f32;
+            for &p in row {
+                for (count, t) in above.iter_mut().zip([THRESHOLD_1JND, THRESHOLD_2JND, 0.95]) {
+                    *count += usize::from(p > t);
+                }
+                max = max.max(p);
+            }
+            (above, max)
+        })
+        .reduce(|| ([0; 3], 0.0), |(a, m), (b, n)| ([a[0] + b[0], a[1] + b[1], a[2] + b[2]], m.max(n)));
+    let share = |count: usize| 100.0 * count as f64 / n;
     let summary = VdpSummary {
         width: w,
         height: h,
         pixels_per_degree: ppd,
         adaptation_luminance: mean_luminance,
-        percent_above_threshold: share(THRESHOLD_1JND),
-        percent_above_2jnd: share(THRESHOLD_2JND),
-        percent_above_95: share(0.95),
-        max_probability: f64::from(probability.pixels().iter().copied().fold(0.0, f32::max)),
+        percent_above_threshold: share(above[0]),
+        percent_above_2jnd: share(above[1]),
+        percent_above_95: share(above[2]),
+        max_probability: f64::from(max),
         detection_probability: pooled.detection_probability,
         pooled_jnd: pooled.pooled_jnd,
     };
@@ -326,7 +347,10 @@ pub(crate) fn validate(reference: &GrayImage, test: &GrayImage) -> Result<(), Vd
         if img.is_empty() {
             return Err(VdpError::Empty(which));
         }
-        if let Some(report) = img.non_finite() {
+        // The report counts and locates; find out in parallel first whether one is needed.
+        if !img.pixels().par_iter().all(|l| l.is_finite())
+            && let Some(report) = img.non_finite()
+        {
             return Err(VdpError::NonFinite { image: which, report });
         }
     }

@@ -35,8 +35,9 @@ const MARGIN: usize = 32;
 const DECIMATIONS: [usize; 4] = [1, 2, 4, 8];
 /// Smooth maps are kept on a grid decimated by this factor.
 pub(crate) const COARSE: usize = 4;
-/// Entries of a radial filter table (over the band's support in ρ²).
-const RADIAL_TABLE: usize = 4096;
+/// Entries of a radial filter table (over the band's support in ρ²), read without
+/// interpolation: the largest error is under 10⁻⁴ of the filter.
+const RADIAL_TABLE: usize = 16384;
 /// The largest ρ² (cycles/pixel, squared) of the full grid: its corners.
 const RHO2_MAX: f64 = 0.5 * 1.0001;
 /// Steps of the scan that finds a band's support.
@@ -87,8 +88,8 @@ pub(crate) struct BandPlan {
     pub index: usize,
     pub band: Band,
     pub level: usize,
-    /// The square root of the radial filter, tabulated over ρ² from `support2.0` in steps of
-    /// `1 / radial_scale`.
+    /// The square root of the radial filter at the centres of `RADIAL_TABLE` equal steps of
+    /// ρ² (`1 / radial_scale` wide) from `support2.0`.
     radial: Vec<f32>,
     radial_scale: f32,
     /// The squared radii (cycles/pixel of the full grid) outside which the filter is 0.
@@ -164,18 +165,31 @@ impl Plan {
             .map(|(index, band)| {
                 let d = decimation(band);
                 let level = used.iter().position(|&u| u == d).expect("decimation is in the level list");
-                // The support, with one scan step of margin on each side.
+                // The support: scanned, then its edges bisected, so that no table cell
+                // straddles an edge (the cortex baseband steps down to 0 at its edge).
                 let rho_max = RHO2_MAX.sqrt();
                 let scan = |i: usize| rho_max * i as f64 / SUPPORT_SCAN as f64;
-                let nonzero: Vec<bool> =
-                    (0..=SUPPORT_SCAN).map(|i| decomposition.radial(band, scan(i)) > 0.0).collect();
-                let first = nonzero.iter().position(|&n| n).unwrap_or(SUPPORT_SCAN);
-                let last = nonzero.iter().rposition(|&n| n).unwrap_or(0);
-                let (lo, hi) = (scan(first.saturating_sub(1)), scan((last + 1).min(SUPPORT_SCAN)));
+                let nonzero = |rho: f64| decomposition.radial(band, rho) > 0.0;
+                let flags: Vec<bool> = (0..=SUPPORT_SCAN).map(|i| nonzero(scan(i))).collect();
+                let first = flags.iter().position(|&n| n).unwrap_or(SUPPORT_SCAN);
+                let last = flags.iter().rposition(|&n| n).unwrap_or(0);
+                let edge = |mut inside: f64, mut outside: f64| {
+                    for _ in 0..60 {
+                        let mid = 0.5 * (inside + outside);
+                        if nonzero(mid) {
+                            inside = mid;
+                        } else {
+                            outside = mid;
+                        }
+                    }
+                    inside
+                };
+                let lo = if first == 0 { 0.0 } else { edge(scan(first), scan(first - 1)) };
+                let hi = if last == SUPPORT_SCAN { rho_max } else { edge(scan(last), scan(last + 1)) };
                 let (lo2, hi2) = (lo * lo, (hi * hi).max(lo * lo + 1e-12));
-                let step2 = (hi2 - lo2) / (RADIAL_TABLE - 1) as f64;
+                let step2 = (hi2 - lo2) / RADIAL_TABLE as f64;
                 let radial: Vec<f32> = (0..RADIAL_TABLE)
-                    .map(|i| decomposition.radial(band, (lo2 + step2 * i as f64).sqrt()).sqrt() as f32)
+                    .map(|i| decomposition.radial(band, (lo2 + step2 * (i as f64 + 0.5)).sqrt()).sqrt() as f32)
                     .collect();
                 let support2 = (lo2 as f32, hi2 as f32);
                 let (mut moment, mut mass) = (0.0, 0.0);
@@ -466,10 +480,7 @@ impl BandPlan {
         if !(lo2..=hi2).contains(&rho2) {
             return 0.0;
         }
-        let x = ((rho2 - lo2) * self.radial_scale).min((RADIAL_TABLE - 1) as f32);
-        let i = (x as usize).min(RADIAL_TABLE - 2);
-        let t = x - i as f32;
-        self.radial[i] + t * (self.radial[i + 1] - self.radial[i])
+        self.radial[(((rho2 - lo2) * self.radial_scale) as usize).min(RADIAL_TABLE - 1)]
     }
 }
 
@@ -526,38 +537,65 @@ impl Coarse {
     }
 
     /// Bilinear samples of row `y` of a level's grid, columns `x0..x0 + out.len()`. The two
-    /// coarse rows are blended once per coarse cell; the samples between two cell centres
-    /// (a run of four at full resolution) then share their end points, so the inner loop
-    /// reads only the interpolation weights.
+    /// coarse rows are blended once per coarse cell. At full resolution the samples between
+    /// the centres of cells u and u + 1 are the four from `COARSE · u + 2`, at fixed weights:
+    /// they are written four at a time; the rest (other levels, the clamped edges)
+    /// interpolate the blended cells per sample.
     pub fn sample_row(&self, level: &Level, y: usize, x0: usize, out: &mut [f32]) {
+        const PIECE: usize = 256;
+        const QUARTER: [f32; COARSE] = [0.125, 0.375, 0.625, 0.875];
         let (xs, ys) = (&level.axis_x, &level.axis_y);
         let row = |v: u32| &self.values[v as usize * self.width..][..self.width];
         let (r0, r1, tv) = (row(ys.i0[y]), row(ys.i1[y]), ys.t[y]);
-        let blend = |u: usize| r0[u] + tv * (r1[u] - r0[u]);
-        let end = x0 + out.len();
-        let (first, last) = (xs.i0[x0] as usize, xs.i0[end - 1] as usize);
-        let mut left = blend(first);
-        for u in first..=last {
-            let right = blend((u + 1).min(self.width - 1));
-            let (a, b) = (xs.run_start[u].max(x0 as u32) as usize, xs.run_start[u + 1].min(end as u32) as usize);
-            for (o, &t) in out[a - x0..b - x0].iter_mut().zip(&xs.t[a..b]) {
-                *o = left + t * (right - left);
+        // A level is decimated by at most 8, so a piece spans at most 2 · PIECE + 2 cells.
+        let mut line = [0f32; 2 * PIECE + 2];
+        for (start, out) in (x0..x0 + out.len()).step_by(PIECE).zip(out.chunks_mut(PIECE)) {
+            let (i0, i1, t) = (&xs.i0[start..][..out.len()], &xs.i1[start..][..out.len()], &xs.t[start..][..out.len()]);
+            let (first, last) = (i0[0] as usize, i1[out.len() - 1] as usize);
+            let line = &mut line[..=last - first];
+            for ((l, &a), &b) in line.iter_mut().zip(&r0[first..=last]).zip(&r1[first..=last]) {
+                *l = a + tv * (b - a);
             }
-            left = right;
+            let n = out.len();
+            let mut k = 0;
+            if level.d == 1 {
+                // Cell u's run starts at the first sample past its centre.
+                const OFFSET: usize = COARSE / 2;
+                let regular = start.max(OFFSET);
+                let regular = regular + (COARSE - (regular - OFFSET) % COARSE) % COARSE;
+                let skip = (regular - start).min(n);
+                let u = (regular - OFFSET) / COARSE;
+                let whole = ((n - skip) / COARSE).min((self.width - 1).saturating_sub(u));
+                for k in 0..skip {
+                    let (a, b) = (line[i0[k] as usize - first], line[i1[k] as usize - first]);
+                    out[k] = a + t[k] * (b - a);
+                }
+                if whole > 0 {
+                    let cells = &line[u - first..=u - first + whole];
+                    let runs = out[skip..skip + whole * COARSE].chunks_exact_mut(COARSE);
+                    for (o, pair) in runs.zip(cells.windows(2)) {
+                        for (o, w) in o.iter_mut().zip(QUARTER) {
+                            *o = pair[0] + w * (pair[1] - pair[0]);
+                        }
+                    }
+                }
+                k = skip + whole * COARSE;
+            }
+            for k in k..n {
+                let (a, b) = (line[i0[k] as usize - first], line[i1[k] as usize - first]);
+                out[k] = a + t[k] * (b - a);
+            }
         }
     }
 }
 
 /// Bilinear interpolation along one axis of a coarse map: for each sample, the two coarse
 /// cells and the weight of the second. Coarse cell u is centred on `COARSE · u + (COARSE − 1)/2`.
-/// `run_start[u]` is the first sample whose first cell is u or later (`n` past the last), so
-/// the samples between the centres of cells u and u + 1 are `run_start[u]..run_start[u + 1]`.
 #[derive(Debug)]
 pub(crate) struct Axis {
     i0: Vec<u32>,
     i1: Vec<u32>,
     t: Vec<f32>,
-    run_start: Vec<u32>,
 }
 
 impl Axis {
@@ -571,7 +609,102 @@ impl Axis {
             i1.push((a + 1).min(coarse_len - 1) as u32);
             t.push((f - a as f64).min(1.0) as f32);
         }
-        let run_start = (0..=coarse_len).map(|u| i0.partition_point(|&a| (a as usize) < u) as u32).collect();
-        Self { i0, i1, t, run_start }
+        Self { i0, i1, t }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn coarse_rows_sample_as_the_bilinear_interpolation_of_the_cell_centres() {
+        let plan = Plan::new(Decomposition::Cortex, 300, 190);
+        let (cw, ch) = (plan.pw / COARSE, plan.ph / COARSE);
+        let values = (0..cw * ch).map(|i| ((i * 7919) % 1013) as f32 / 101.3).collect();
+        let coarse = Coarse { width: cw, height: ch, values };
+        // Cell u is centred on sample (COARSE · u + (COARSE − 1)/2) · / d of a level decimated by d.
+        let at = |level: &Level, x: usize, y: usize| {
+            let centre = |k: usize, n: usize| {
+                let f =
+                    (((k * level.d) as f64 - (COARSE as f64 - 1.0) / 2.0) / COARSE as f64).clamp(0.0, (n - 1) as f64);
+                let a = f.floor() as usize;
+                (a, (a + 1).min(n - 1), f - a as f64)
+            };
+            let ((u0, u1, tu), (v0, v1, tv)) = (centre(x, cw), centre(y, ch));
+            let v = |u: usize, v: usize| f64::from(coarse.values[v * cw + u]);
+            let top = v(u0, v0) + tu * (v(u1, v0) - v(u0, v0));
+            let bottom = v(u0, v1) + tu * (v(u1, v1) - v(u0, v1));
+            top + tv * (bottom - top)
+        };
+        for level in &plan.levels {
+            let (qw, qh) = (level.fft.width, level.fft.height);
+            for (x0, len) in [(0, qw), (1, qw - 1), (3, 5), (qw / 3, qw / 2), (qw - 7, 7)] {
+                for y in [0, 1, qh / 2, qh - 1] {
+                    let mut out = vec![0f32; len];
+                    coarse.sample_row(level, y, x0, &mut out);
+                    for (k, &o) in out.iter().enumerate() {
+                        let expected = at(level, x0 + k, y);
+                        assert!(
+                            (f64::from(o) - expected).abs() < 1e-4,
+                            "d = {}, x = {}, y = {y}: {o} vs {expected}",
+                            level.d,
+                            x0 + k
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn every_channel_filter_is_even_and_the_bank_is_a_tight_frame() {
+        let plan = Plan::new(Decomposition::Cortex, 120, 90);
+        let (pw, ph) = (plan.pw, plan.ph);
+        // One spectrum of ones through every channel: Σ_k |filter_k|² over the full grid.
+        let spectrum = vec![Complex32::new(1.0, 0.0); pw * ph];
+        let mut energy = vec![0f64; pw * ph];
+        for cp in &plan.channels {
+            let band = &plan.bands[cp.band];
+            let level = &plan.levels[band.level];
+            let (qw, qh) = (level.fft.width, level.fft.height);
+            let mut row = vec![Complex32::default(); qh];
+            let mut filter = vec![0f32; qw * qh];
+            for kx in 0..qw {
+                if cp.rows[kx] {
+                    plan.fill_row(cp, kx, &mut row, &spectrum);
+                    for (ky, z) in row.iter().enumerate() {
+                        filter[kx * qh + ky] = z.re;
+                    }
+                }
+            }
+            for kx in 1..qw {
+                for ky in 1..qh {
+                    if 2 * kx != qw && 2 * ky != qh {
+                        let mirrored = filter[(qw - kx) * qh + (qh - ky)];
+                        assert_eq!(filter[kx * qh + ky], mirrored, "{:?} at ({kx}, {ky})", cp.channel);
+                    }
+                }
+            }
+            for kx in 0..qw {
+                for ky in 0..qh {
+                    let (sx, sy) = (signed(kx, qw), signed(ky, qh));
+                    let src = sx.rem_euclid(pw as isize) as usize * ph + sy.rem_euclid(ph as isize) as usize;
+                    energy[src] += f64::from(filter[kx * qh + ky]).powi(2);
+                }
+            }
+        }
+        for (i, &e) in energy.iter().enumerate() {
+            let (kx, ky) = (i / ph, i % ph);
+            // Bins a decimated level leaves empty (its Nyquist row and column) are excluded.
+            let (fx, fy) = (signed(kx, pw) as f64 / pw as f64, signed(ky, ph) as f64 / ph as f64);
+            // The cortex baseband steps from 0.011 to 0 at 1/24 cycles/pixel, which the
+            // tables smooth over one step.
+            let near_step = (fx.hypot(fy) - 1.0 / 24.0).abs() < 5e-4;
+            if fx.abs().max(fy.abs()) < 0.45 {
+                let tolerance = if near_step { 1e-2 } else { 2e-3 };
+                assert!((e - 1.0).abs() < tolerance, "Σ|H_k|² = {e} at ({fx:.3}, {fy:.3})");
+            }
+        }
     }
 }
