@@ -31,6 +31,8 @@ impl std::fmt::Debug for Fft2 {
 
 /// Rows per parallel task: enough to amortise scheduling.
 const ROWS_PER_TASK: usize = 8;
+/// Blocks of gathered rows a task of the inverse transform runs at least.
+const TASK_BLOCKS: usize = 4;
 /// Transpose block edge.
 const BLOCK: usize = 32;
 
@@ -98,7 +100,8 @@ impl Fft2 {
         );
         let data = &*data;
         let row_fft = &*self.row_inverse;
-        out.par_chunks_mut(out_width * GATHER).enumerate().for_each_init(
+        // Whole runs of blocks per task, so few tasks hold a line buffer at once.
+        out.par_chunks_mut(out_width * GATHER).enumerate().with_min_len(TASK_BLOCKS).for_each_init(
             || (vec![Complex32::default(); w * GATHER], vec![Complex32::default(); row_fft.get_inplace_scratch_len()]),
             |(lines, scratch), (block, out_block)| {
                 let y0 = first_row + block * GATHER;

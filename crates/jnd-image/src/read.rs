@@ -149,6 +149,37 @@ pub fn read_image(path: &Path, limits: &ReadLimits) -> Result<DecodedImage> {
     read_image_layer(path, None, limits)
 }
 
+/// Reads an image as the luminance it stands for (cd/m²): PNG and JPEG through `display`,
+/// decoded straight to luminance with no colour image in between (what a metric that needs
+/// only luminance reads); EXR (its first layer) and Radiance HDR as stored.
+pub fn read_luminance(path: &Path, limits: &ReadLimits, display: &DisplayModel) -> Result<GrayImage> {
+    match Format::from_path(path) {
+        Some(format @ (Format::Png | Format::Jpeg)) => {
+            let bytes = read_file_of_format(path, format)?;
+            let img = decode_display_codes(path, &bytes, format, limits)?;
+            let (w, h) = (img.width() as usize, img.height() as usize);
+            let shown = |r: f32, g: f32, b: f32| display.luminance_of_linear(crate::luminance([r, g, b]));
+            fn through<T: Copy + Into<usize>>(
+                samples: &[T],
+                table: &[f32],
+                shown: impl Fn(f32, f32, f32) -> f32,
+            ) -> Vec<f32> {
+                samples
+                    .chunks_exact(3)
+                    .map(|p| shown(table[p[0].into()], table[p[1].into()], table[p[2].into()]))
+                    .collect()
+            }
+            let pixels = match code_bits(&img) {
+                8 => through(img.into_rgb8().as_raw(), &transfer_table(256), shown),
+                16 => through(img.into_rgb16().as_raw(), &transfer_table(65536), shown),
+                _ => img.into_rgb32f().pixels().map(|p| p.0.map(srgb_decode)).map(|[r, g, b]| shown(r, g, b)).collect(),
+            };
+            Ok(Image::from_pixels(w, h, pixels).expect("the decoder returns width × height pixels"))
+        }
+        _ => Ok(read_image(path, limits)?.luminance(display)),
+    }
+}
+
 /// Reads an image; for EXR the layer named `layer` (the first when `None`).
 pub fn read_image_layer(path: &Path, layer: Option<&str>, limits: &ReadLimits) -> Result<DecodedImage> {
     let format = Format::from_path(path).ok_or_else(|| ImageError::UnknownExtension { path: path.to_path_buf() })?;
@@ -156,6 +187,40 @@ pub fn read_image_layer(path: &Path, layer: Option<&str>, limits: &ReadLimits) -
         let layer = crate::read_exr_layer(path, layer, limits)?;
         return Ok(DecodedImage { rgb: layer.pixels.to_rgb(), encoding: PixelEncoding::SceneLinear, format });
     }
+    let bytes = read_file_of_format(path, format)?;
+    match format {
+        Format::Png | Format::Jpeg => {
+            let img = decode_display_codes(path, &bytes, format, limits)?;
+            let (w, h) = (img.width() as usize, img.height() as usize);
+            fn through<T: Copy + Into<usize>>(samples: &[T], table: &[f32]) -> Vec<[f32; 3]> {
+                samples.chunks_exact(3).map(|p| [table[p[0].into()], table[p[1].into()], table[p[2].into()]]).collect()
+            }
+            let px = match code_bits(&img) {
+                8 => through(img.into_rgb8().as_raw(), &transfer_table(256)),
+                16 => through(img.into_rgb16().as_raw(), &transfer_table(65536)),
+                _ => img.into_rgb32f().pixels().map(|p| p.0.map(srgb_decode)).collect(),
+            };
+            let rgb = Image::from_pixels(w, h, px).expect("the decoder returns width × height pixels");
+            Ok(DecodedImage { rgb, encoding: PixelEncoding::DisplayLinear, format })
+        }
+        Format::RadianceHdr => {
+            let corrupt = |e: image::ImageError| ImageError::Corrupt {
+                path: path.to_path_buf(),
+                format: "Radiance HDR",
+                source: Box::new(e),
+            };
+            let dec = image::codecs::hdr::HdrDecoder::new(Cursor::new(&bytes)).map_err(corrupt)?;
+            let exposure = dec.metadata().exposure.filter(|e| e.is_finite() && *e > 0.0).unwrap_or(1.0);
+            let scale = RADIANCE_EFFICACY / exposure;
+            let raw = decode_raw(path, dec, limits, "Radiance HDR")?;
+            Ok(DecodedImage { rgb: raw.map(|p| p.map(|c| c * scale)), encoding: PixelEncoding::SceneLinear, format })
+        }
+        Format::Exr => unreachable!("EXR is read above"),
+    }
+}
+
+/// The bytes of `path`, refused when they are not of `format`.
+fn read_file_of_format(path: &Path, format: Format) -> Result<Vec<u8>> {
     let bytes = read_file_bytes(path)?;
     let found = sniff(&bytes);
     if found != Some(format) {
@@ -165,35 +230,36 @@ pub fn read_image_layer(path: &Path, layer: Option<&str>, limits: &ReadLimits) -
             found: found.map(Format::name),
         });
     }
-    let corrupt = |format: &'static str| {
-        move |e: image::ImageError| ImageError::Corrupt { path: path.to_path_buf(), format, source: Box::new(e) }
+    Ok(bytes)
+}
+
+/// The code values of a PNG or JPEG, its size checked against `limits` first.
+fn decode_display_codes(path: &Path, bytes: &[u8], format: Format, limits: &ReadLimits) -> Result<image::DynamicImage> {
+    let corrupt = |e: image::ImageError| ImageError::Corrupt {
+        path: path.to_path_buf(),
+        format: format.label(),
+        source: Box::new(e),
+    };
+    let checked = |dec: Box<dyn ImageDecoder + '_>| {
+        let (w, h) = dec.dimensions();
+        limits.check(path, u64::from(w), u64::from(h))?;
+        image::DynamicImage::from_decoder(dec).map_err(corrupt)
     };
     match format {
-        Format::Png => {
-            let dec = image::codecs::png::PngDecoder::new(Cursor::new(&bytes)).map_err(corrupt("PNG"))?;
-            decode_display(path, dec, limits, "PNG").map(|rgb| DecodedImage {
-                rgb,
-                encoding: PixelEncoding::DisplayLinear,
-                format,
-            })
-        }
-        Format::Jpeg => {
-            let dec = image::codecs::jpeg::JpegDecoder::new(Cursor::new(&bytes)).map_err(corrupt("JPEG"))?;
-            decode_display(path, dec, limits, "JPEG").map(|rgb| DecodedImage {
-                rgb,
-                encoding: PixelEncoding::DisplayLinear,
-                format,
-            })
-        }
-        Format::RadianceHdr => {
-            let dec = image::codecs::hdr::HdrDecoder::new(Cursor::new(&bytes)).map_err(corrupt("Radiance HDR"))?;
-            let exposure = dec.metadata().exposure.filter(|e| e.is_finite() && *e > 0.0).unwrap_or(1.0);
-            let scale = RADIANCE_EFFICACY / exposure;
-            let raw = decode_raw(path, dec, limits, "Radiance HDR")?;
-            Ok(DecodedImage { rgb: raw.map(|p| p.map(|c| c * scale)), encoding: PixelEncoding::SceneLinear, format })
-        }
-        Format::Exr => unreachable!("EXR is read above"),
+        Format::Png => checked(Box::new(image::codecs::png::PngDecoder::new(Cursor::new(bytes)).map_err(corrupt)?)),
+        _ => checked(Box::new(image::codecs::jpeg::JpegDecoder::new(Cursor::new(bytes)).map_err(corrupt)?)),
     }
+}
+
+/// Bits per code value of a decoded display image: 8, 16, or 32 for float.
+fn code_bits(img: &image::DynamicImage) -> u16 {
+    8 * u16::from(img.color().bytes_per_pixel() / img.color().channel_count())
+}
+
+/// sRGB decoding of every code value of `levels` (256 or 65536), the transfer function
+/// evaluated once per image instead of once per sample.
+fn transfer_table(levels: usize) -> Vec<f32> {
+    (0..levels).map(|i| srgb_decode(i as f32 / (levels - 1) as f32)).collect()
 }
 
 /// Decodes to linear RGB f32 without any transfer function.
@@ -204,30 +270,6 @@ fn decode_raw(path: &Path, dec: impl ImageDecoder, limits: &ReadLimits, format: 
         .map_err(|e| ImageError::Corrupt { path: path.to_path_buf(), format, source: Box::new(e) })?
         .into_rgb32f();
     let px = img.pixels().map(|p| p.0).collect();
-    Ok(Image::from_pixels(w as usize, h as usize, px).expect("the decoder returns width × height pixels"))
-}
-
-/// Decodes code values and removes the sRGB transfer function. 8- and 16-bit code values
-/// (every PNG and JPEG) go through a table of the transfer function, built once per image,
-/// straight from the decoder's buffer: no `powf` per sample and no intermediate float copy.
-fn decode_display(path: &Path, dec: impl ImageDecoder, limits: &ReadLimits, format: &'static str) -> Result<RgbImage> {
-    let (w, h) = dec.dimensions();
-    limits.check(path, u64::from(w), u64::from(h))?;
-    let img = image::DynamicImage::from_decoder(dec).map_err(|e| ImageError::Corrupt {
-        path: path.to_path_buf(),
-        format,
-        source: Box::new(e),
-    })?;
-    fn through<T: Copy + Into<usize>>(samples: &[T], table: &[f32]) -> Vec<[f32; 3]> {
-        samples.chunks_exact(3).map(|p| [table[p[0].into()], table[p[1].into()], table[p[2].into()]]).collect()
-    }
-    let table =
-        |levels: usize| -> Vec<f32> { (0..levels).map(|i| srgb_decode(i as f32 / (levels - 1) as f32)).collect() };
-    let px = match img.color().bytes_per_pixel() / img.color().channel_count() {
-        1 => through(img.into_rgb8().as_raw(), &table(256)),
-        2 => through(img.into_rgb16().as_raw(), &table(65536)),
-        _ => img.into_rgb32f().pixels().map(|p| p.0.map(srgb_decode)).collect(),
-    };
     Ok(Image::from_pixels(w as usize, h as usize, px).expect("the decoder returns width × height pixels"))
 }
 

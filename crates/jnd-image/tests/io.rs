@@ -158,6 +158,41 @@ fn png_code_values_decode_through_srgb_and_the_display_model() {
 }
 
 #[test]
+fn display_images_read_as_luminance_agree_with_their_colour_reading_for_every_bit_depth() {
+    let dir = tmp();
+    let (w, h) = (7u32, 5u32);
+    let code = |i: u32, scale: u32| (i * 2_654_435_761 % scale) as u16;
+    let files = [
+        ("rgb8.png", image::ExtendedColorType::Rgb8),
+        ("grey8.png", image::ExtendedColorType::L8),
+        ("rgba8.png", image::ExtendedColorType::Rgba8),
+        ("rgb16.png", image::ExtendedColorType::Rgb16),
+        ("grey16.png", image::ExtendedColorType::L16),
+    ];
+    let d = DisplayModel::default();
+    for (name, color) in files {
+        let samples = (w * h) as usize * usize::from(color.channel_count());
+        let bytes: Vec<u8> = if color.bits_per_pixel() / u16::from(color.channel_count()) == 16 {
+            (0..samples as u32).flat_map(|i| code(i, 65536).to_ne_bytes()).collect()
+        } else {
+            (0..samples as u32).map(|i| code(i, 256) as u8).collect()
+        };
+        let path = dir.path().join(name);
+        image::save_buffer(&path, &bytes, w, h, color).unwrap();
+        let direct = read_luminance(&path, &ReadLimits::default(), &d).unwrap();
+        let via_colour = read_image(&path, &ReadLimits::default()).unwrap().luminance(&d);
+        assert_eq!(direct, via_colour, "{name}");
+        // A grey pixel shows its code value through sRGB and the display, at full depth
+        // (16-bit codes read as 8-bit would be off by up to 0.4 %).
+        if name.starts_with("grey") {
+            let max = if name == "grey16.png" { 65535.0 } else { 255.0 };
+            let expected = d.luminance_of_linear(srgb_decode(f32::from(code(1, max as u32 + 1)) / max));
+            assert!((direct[(1, 0)] / expected - 1.0).abs() < 1e-5, "{name}: {} vs {expected}", direct[(1, 0)]);
+        }
+    }
+}
+
+#[test]
 fn radiance_hdr_is_read_in_candela_per_square_metre() {
     let dir = tmp();
     let path = dir.path().join("flat.hdr");

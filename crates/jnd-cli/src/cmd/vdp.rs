@@ -191,6 +191,10 @@ impl ComparisonArgs {
         viewing: &ViewingConditions,
         limits: &ReadLimits,
     ) -> Result<(GrayImage, PixelEncoding), Failure> {
+        // Code values are finite and non-negative: a display image goes straight to luminance.
+        if matches!(jnd_image::Format::from_path(path), Some(jnd_image::Format::Png | jnd_image::Format::Jpeg)) {
+            return Ok((jnd_image::read_luminance(path, limits, &viewing.display())?, PixelEncoding::DisplayLinear));
+        }
         let decoded = jnd_image::read_image_layer(path, self.layer.as_deref(), limits)?;
         if let Some(report) = decoded.rgb.non_finite() {
             return Err(ImageError::NonFinite { path: path.to_path_buf(), report }.into());

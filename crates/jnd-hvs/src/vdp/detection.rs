@@ -105,7 +105,8 @@ pub(crate) fn prepare(
             spectrum.par_iter_mut().for_each(|z| *z = Complex32::new(response(z.re, s), response(z.im, s)));
         }
         Adaptation::Local => {
-            let semi = Coarse { values: adaptation.values.iter().map(|&l| semi_saturation(l)).collect(), ..adaptation };
+            let semi =
+                Coarse { values: adaptation.values.par_iter().map(|&l| semi_saturation(l)).collect(), ..adaptation };
             spectrum.par_chunks_mut(plan.pw).enumerate().for_each_init(
                 || vec![0f32; plan.pw],
                 |s_row, (y, row)| {
@@ -133,7 +134,7 @@ pub(crate) fn prepare(
     // `G / (g · M)` once per coarse cell; with local adaptation each band adds its ratio.
     let base: Vec<f64> = adaptation
         .values
-        .iter()
+        .par_iter()
         .zip(&mean_response.values)
         .map(|(&la, &m)| {
             let gain = match config.adaptation {
@@ -143,6 +144,8 @@ pub(crate) fn prepare(
             f64::from(DETECTION_GAIN) / (gain * f64::from(m.max(floor)))
         })
         .collect();
+    // Each band's ratio is a table over log₁₀ L_a, taken once per cell.
+    let log_adaptation: Vec<f32> = adaptation.values.par_iter().map(|&la| la.max(1e-30).log10()).collect();
     let normalisers = plan
         .bands
         .iter()
@@ -150,7 +153,10 @@ pub(crate) fn prepare(
             let values = if config.adaptation == Adaptation::Local {
                 let rho_cpd = band.centre_cycles_per_pixel * ppd;
                 let ratio = luminance_ratio(config.csf, rho_cpd, &conditions(mean_luminance));
-                base.iter().zip(&adaptation.values).map(|(&b, &la)| (b * ratio.at(f64::from(la))) as f32).collect()
+                base.par_iter()
+                    .zip(&log_adaptation)
+                    .map(|(&b, &log_la)| (b * ratio.at_log10(f64::from(log_la))) as f32)
+                    .collect()
             } else {
                 base.iter().map(|&b| b as f32).collect()
             };
@@ -215,9 +221,13 @@ impl LogTable {
 
     /// The table at `x` (> 0).
     pub fn at(&self, x: f64) -> f64 {
+        self.at_log10(x.max(1e-30).log10())
+    }
+
+    /// The table at `10^log_x`.
+    pub fn at_log10(&self, log_x: f64) -> f64 {
         let steps = self.values.len() - 1;
-        let u = ((x.max(1e-30).log10() - self.log_min) / (self.log_max - self.log_min) * steps as f64)
-            .clamp(0.0, steps as f64);
+        let u = ((log_x - self.log_min) / (self.log_max - self.log_min) * steps as f64).clamp(0.0, steps as f64);
         let i = (u as usize).min(steps - 1);
         let t = u - i as f64;
         self.values[i] * (1.0 - t) + self.values[i + 1] * t

@@ -60,8 +60,9 @@ pub(crate) struct Plan {
     pub levels: Vec<Level>,
     pub bands: Vec<BandPlan>,
     pub channels: Vec<ChannelPlan>,
-    /// Orientation pair of every bin of the full spectrum (transposed layout): fan index in
-    /// the top 3 bits, the weight of that fan in the low 13 (the next fan has `1 − w`).
+    /// Orientation pair of every bin of the full spectrum's columns kx ≤ pw/2 (transposed
+    /// layout; bin −f has the pair of bin f): fan index in the top 3 bits, the weight of that
+    /// fan in the low 13 (the next fan has `1 − w`).
     fans: Vec<u16>,
     /// `√(w)` for every stored fan weight `w`, so the orientation weights cost a lookup.
     sqrt_fan_weight: Vec<f32>,
@@ -313,7 +314,12 @@ impl Plan {
 
     /// Orientation pair of full-spectrum bin `src`: the lower fan and its weight.
     fn fan(&self, src: usize) -> (usize, f32) {
-        let packed = self.fans[src];
+        let (column, ky) = (src / self.ph, src % self.ph);
+        let packed = if column <= self.pw / 2 {
+            self.fans[src]
+        } else {
+            self.fans[(self.pw - column) * self.ph + (self.ph - ky) % self.ph]
+        };
         (usize::from(packed >> FAN_WEIGHT_BITS), f32::from(packed & ((1 << FAN_WEIGHT_BITS) - 1)) / FAN_WEIGHT_SCALE)
     }
 
@@ -371,10 +377,29 @@ impl Plan {
                 Some(l) => {
                     // Fan l is the lower fan of its own bins and the upper fan of fan l − 1's.
                     let (own, below) = (l as u16, ((l + self.orientations - 1) % self.orientations) as u16);
-                    let fans = &self.fans[src..src + n];
-                    for (((o, &f), &v), &packed) in out.iter_mut().zip(fy2).zip(values).zip(fans) {
-                        let weight = band.radial_at2(fx2 + f) * self.sqrt_orientation_weight(packed, own, below);
-                        *o = v * weight;
+                    let weight = |f: f32, packed: u16| {
+                        band.radial_at2(fx2 + f) * self.sqrt_orientation_weight(packed, own, below)
+                    };
+                    let (c, k0) = (src / self.ph, src % self.ph);
+                    if c <= self.pw / 2 {
+                        let fans = &self.fans[src..src + n];
+                        for (((o, &f), &v), &packed) in out.iter_mut().zip(fy2).zip(values).zip(fans) {
+                            *o = v * weight(f, packed);
+                        }
+                    } else {
+                        // Column −c, read backwards from ky = −k0 (bin 0 stays bin 0).
+                        let mirror = (self.pw - c) * self.ph;
+                        let skip = usize::from(k0 == 0);
+                        if skip == 1 {
+                            out[0] = values[0] * weight(fy2[0], self.fans[mirror]);
+                        }
+                        let from = k0 + skip;
+                        let fans = self.fans[mirror + self.ph + 1 - (k0 + n)..mirror + self.ph + 1 - from].iter().rev();
+                        for (((o, &f), &v), &packed) in
+                            out[skip..].iter_mut().zip(&fy2[skip..]).zip(&values[skip..]).zip(fans)
+                        {
+                            *o = v * weight(f, packed);
+                        }
                     }
                 }
                 None => {
@@ -484,26 +509,18 @@ impl BandPlan {
     }
 }
 
-/// The packed orientation pair of every full-spectrum bin (transposed layout). Fans are
-/// taken modulo 180°, so bin −f has the pair of bin f: the columns of negative kx are copied
-/// from their mirror images, which halves the arc tangents and makes the fans exactly even
-/// (what lets one inverse transform carry both images) away from the Nyquist column.
+/// The packed orientation pair of the full spectrum's columns kx ≤ pw/2 (transposed layout).
+/// Fans are taken modulo 180°, so bin −f has the pair of bin f: the columns of negative kx
+/// are read from their mirror images, which halves the table and makes the fans exactly
+/// even (what lets one inverse transform carry both images) away from the Nyquist column.
 fn fan_table(decomposition: Decomposition, pw: usize, ph: usize) -> Vec<u16> {
-    let mut fans = vec![0u16; pw * ph];
-    let (direct, mirrored) = fans.split_at_mut((pw / 2 + 1) * ph);
-    direct.par_chunks_mut(ph).enumerate().for_each(|(kx, col)| {
+    let mut fans = vec![0u16; (pw / 2 + 1) * ph];
+    fans.par_chunks_mut(ph).enumerate().for_each(|(kx, col)| {
         let fx = signed(kx, pw) as f32 / pw as f32;
         for (ky, f) in col.iter_mut().enumerate() {
             let fy = signed(ky, ph) as f32 / ph as f32;
             let (lo, w) = decomposition.orientation_pair(f64::from(fy.atan2(fx)));
             *f = ((lo as u16) << FAN_WEIGHT_BITS) | (w as f32 * FAN_WEIGHT_SCALE).round() as u16;
-        }
-    });
-    let direct = &*direct;
-    mirrored.par_chunks_mut(ph).enumerate().for_each(|(i, col)| {
-        let source = &direct[(pw - (pw / 2 + 1 + i)) * ph..][..ph];
-        for (ky, f) in col.iter_mut().enumerate() {
-            *f = source[(ph - ky) % ph];
         }
     });
     fans
