@@ -161,7 +161,7 @@ fn png_code_values_decode_through_srgb_and_the_display_model() {
 fn display_images_read_as_luminance_agree_with_their_colour_reading_for_every_bit_depth() {
     let dir = tmp();
     let (w, h) = (7u32, 5u32);
-    let code = |i: u32, scale: u32| (i * 2_654_435_761 % scale) as u16;
+    let code = |i: u32, scale: u32| (i.wrapping_mul(2_654_435_761) % scale) as u16;
     let files = [
         ("rgb8.png", image::ExtendedColorType::Rgb8),
         ("grey8.png", image::ExtendedColorType::L8),
