@@ -377,6 +377,30 @@ fn render_writes_the_layers_and_reports_its_summary() {
 }
 
 #[test]
+fn a_black_render_warns_why_and_the_summary_says_what_stopped_it() {
+    let dir = tempfile::tempdir().unwrap();
+    // Blender's exporter by default writes no lamps and no camera: the default camera frames
+    // the closed room from outside, where no light reaches.
+    let room = Path::new(env!("CARGO_MANIFEST_DIR")).join("../jnd-scene/tests/data/blender/room-defaults.glb");
+    let exr = dir.path().join("room.exr");
+    let args = ["--photons", "20000", "--width", "24", "--height", "24", "--spp", "1"];
+    let out = jnd(&[&["render", arg(&room), "-o", arg(&exr)], &args[..]].concat());
+    assert!(out.status.success(), "{}", stderr(&out));
+    let err = stderr(&out);
+    assert!(err.contains("warning:") && err.contains("the image is black"), "{err}");
+    assert!(err.contains("default camera") && err.contains("export_cameras"), "{err}");
+
+    let png = dir.path().join("cornell.png");
+    let out =
+        jnd(&[&["render", arg(&bundled("cornell-box.gltf")), "-o", arg(&exr), "--png", arg(&png)], &args[..]].concat());
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(!stderr(&out).contains("warning"), "{}", stderr(&out));
+    let summary = String::from_utf8_lossy(&out.stdout);
+    assert!(summary.contains("stopped when the photon budget was spent"), "{summary}");
+    assert!(summary.contains(arg(&png)), "the summary names the PNG it wrote: {summary}");
+}
+
+#[test]
 fn the_same_seed_gives_the_same_bytes_at_one_and_two_threads() {
     let dir = tempfile::tempdir().unwrap();
     let (one, two) = (dir.path().join("one.exr"), dir.path().join("two.exr"));

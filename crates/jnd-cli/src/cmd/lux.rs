@@ -190,7 +190,7 @@ impl Summary {
                 self.method,
                 self.photons,
                 self.photon_seconds,
-                self.stop_reason
+                super::solve::stop_in_words(self.stop_reason)
             );
             if lux.is_empty() {
                 eprintln!("  wrote {output}: no sensors");

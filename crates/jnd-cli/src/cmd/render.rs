@@ -5,9 +5,9 @@ use std::time::Instant;
 
 use anyhow::anyhow;
 use indicatif::ProgressStyle;
-use jnd_image::{ToneMap, TumblinRushmeier};
-use jnd_lighting::{RenderSettings, render_preview, render_with_progress};
-use jnd_scene::Scene;
+use jnd_image::{ToneMap, TumblinRushmeier, luminance};
+use jnd_lighting::{RenderSettings, Rendering, render_preview, render_with_progress};
+use jnd_scene::{Camera, Scene};
 use serde_json::json;
 
 use super::solve::{self, SolveArgs};
@@ -147,6 +147,9 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
         bar.set_position(done as u64);
     });
     bar.finish_and_clear();
+    if let Some(cause) = black_image_cause(&scene, &camera, &image) {
+        eprintln!("warning: {}: the image is black: {cause}", args.scene.display());
+    }
     if let Some(png) = &args.png {
         let shown = TumblinRushmeier { display, scene_adaptation: None }.tone_map(&image.beauty);
         jnd_image::write_png(png, &shown)?;
@@ -198,13 +201,33 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
             solution.method,
             progress.photons,
             progress.elapsed.as_secs_f64(),
-            stop_reason,
+            solve::stop_in_words(stop_reason),
             100.0 * progress.indirect_relative_error,
             mesh.vertices().len()
         );
-        println!("  wrote {} ({width}×{height}, {} spp) in {seconds:.1} s", args.output.display(), args.spp);
+        let png = args.png.as_ref().map(|p| format!(" and {}", p.display())).unwrap_or_default();
+        println!("  wrote {}{png} ({width}×{height}, {} spp) in {seconds:.1} s", args.output.display(), args.spp);
     }
     Ok(())
+}
+
+/// Why a rendering came out black, in words a user can act on; `None` when any pixel is lit.
+fn black_image_cause(scene: &Scene, camera: &Camera, image: &Rendering) -> Option<String> {
+    if image.beauty.pixels().iter().any(|&p| luminance(p) > 0.0) {
+        return None;
+    }
+    let from = if camera.name == "default" {
+        "the default camera (the file has none; Blender writes its cameras only with export_cameras)".to_string()
+    } else {
+        format!("camera `{}`", camera.name)
+    };
+    Some(if scene.lights().is_empty() {
+        "the scene has no lights (Blender writes its lamps only with export_lights; see docs/blender.md)".into()
+    } else if image.material_id.pixels().iter().all(|&m| m == 0.0) {
+        format!("{from} sees no surface")
+    } else {
+        format!("{from} sees only surfaces no light reaches, such as the outside of a closed room")
+    })
 }
 
 /// JSON has no infinity: an error not yet estimated is `null`.

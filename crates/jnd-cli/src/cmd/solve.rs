@@ -112,6 +112,21 @@ pub struct Solution {
     pub method: String,
 }
 
+/// What stopped a run, in words for the summary line (`--json` keeps the short name).
+pub fn stop_in_words(reason: &str) -> &str {
+    match reason {
+        "photons" => "stopped when the photon budget was spent",
+        "time" => "stopped at the time limit",
+        "energy" => "stopped when the indirect light reached its target error",
+        "perceptual" => "stopped when further work would make no visible difference",
+        "complete" => "stopped when every method had finished",
+        "observer" => "stopped by its observer",
+        "loaded" => "lighting loaded from the file",
+        "interrupted" => "interrupted",
+        words => words,
+    }
+}
+
 /// The longest time limit accepted (s): a year.
 const MAX_TIME_LIMIT: f64 = 3.2e7;
 
