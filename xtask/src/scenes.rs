@@ -393,6 +393,8 @@ pub fn analytic_cube(dir: &Path) -> Result<()> {
     }
     w.mesh("cube walls", &tris, walls);
     w.point_light("isotropic 100 cd", [0.0, 0.0, 0.0], 100.0);
+    // Inside: from outside the walls show their backs, which a one-sided mesh leaves black.
+    w.camera("inside", [0.3, -0.2, 0.9], yaw_then_pitch(15.0, 10.0), 1.4);
     w.write(dir, "analytic-cube", GENERATOR)
 }
 
@@ -443,6 +445,7 @@ pub fn sphere(dir: &Path) -> Result<()> {
     let m = w.lambertian("sphere rho 0.5", [0.5; 3], None);
     w.mesh("sphere", &sphere_patch(PI, (0.0, 2.0 * PI), 2 * QUARTER, 4 * QUARTER), m);
     w.point_light("isotropic 100 cd", [0.0, 0.0, 0.0], 100.0);
+    w.camera("inside", [0.0, 0.0, 0.7], [0.0, 0.0, 0.0, 1.0], 1.4);
     w.write(dir, "sphere", GENERATOR)
 }
 
@@ -461,6 +464,7 @@ pub fn mirror_hemisphere(dir: &Path) -> Result<()> {
         .collect();
     w.mesh("mirror y=0", &fan(&rim, [0.0, 1.0, 0.0]), mirror);
     w.point_light("isotropic 100 cd", [0.0, 0.3, 0.0], 100.0);
+    w.camera("inside", [0.0, 0.6, 0.75], yaw_then_pitch(0.0, -25.0), 1.4);
     w.write(dir, "mirror-hemisphere", GENERATOR)
 }
 
@@ -486,6 +490,7 @@ pub fn mirror_quarter_sphere(dir: &Path) -> Result<()> {
         .collect();
     w.mesh("mirror x=0", &fan(&wall_rim, [1.0, 0.5, 0.0]), mirror);
     w.point_light("isotropic 100 cd", [0.3, 0.3, 0.0], 100.0);
+    w.camera("inside", [0.5, 0.4, 0.5], yaw_then_pitch(24.0, -5.0), 1.4);
     w.write(dir, "mirror-quarter-sphere", GENERATOR)
 }
 
