@@ -220,7 +220,7 @@ pub fn all_cases() -> Vec<Case> {
             checks: "Area-mean indirect illuminance of each of the Cornell box's 16 surfaces with `--method ddl+shr`, on the default mesh.",
             reference: "DEPT on the same mesh, 16.8 M photons: the flux its IDEPT buckets received on each surface over its area, unfiltered (computed in the run).",
             tolerance: within(0.02, 0.05),
-            line: Some("surface"),
+            line: Some("surface (index among the box's 16)"),
             compute: cornell_shr,
         },
         Case {

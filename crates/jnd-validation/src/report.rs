@@ -348,7 +348,13 @@ fn converged_plot(path: &Path, c: &crate::converged::Study) -> PlotResult {
         .x_label_area_size(40)
         .y_label_area_size(48)
         .build_cartesian_2d((0.7 * t0.max(1e-3)..1.3 * t1.max(1e-3)).log_scale(), j0..10.0)?;
-    chart.configure_mesh().x_desc("seconds").y_desc("ColorVideoVDP JOD").draw()?;
+    chart
+        .configure_mesh()
+        .x_label_formatter(&log_label)
+        .y_label_formatter(&number_label)
+        .x_desc("time (s)")
+        .y_desc("ColorVideoVDP quality (JOD; 10: no visible difference)")
+        .draw()?;
     for (name, points, colour) in [("jnd", &c.jnd, BLUE), ("Mitsuba 3", &c.mitsuba, RED)] {
         let xy: Vec<(f64, f64)> = points.iter().map(|p| (p.seconds, p.jod)).collect();
         chart
@@ -430,7 +436,13 @@ fn convergence_plot(path: &Path, scene: &str, curves: &[&crate::convergence::Cur
         .x_label_area_size(40)
         .y_label_area_size(48)
         .build_cartesian_2d((0.2f64..t1).log_scale(), 0.0..100.0)?;
-    chart.configure_mesh().x_desc("solver time (s)").y_desc("% of pixels > 1 JND").draw()?;
+    chart
+        .configure_mesh()
+        .x_label_formatter(&log_label)
+        .y_label_formatter(&number_label)
+        .x_desc("solver time (s)")
+        .y_desc("pixels with P > 0.75 (%)")
+        .draw()?;
     for (c, colour) in curves.iter().zip([BLUE, RED, GREEN, MAGENTA].iter().cycle()) {
         let points: Vec<(f64, f64)> = c.points.iter().map(|p| (p.seconds, p.percent_above_threshold)).collect();
         chart
@@ -590,21 +602,33 @@ fn noise_plot(path: &Path, study: &NoiseStudy) -> PlotResult {
     let spp_range = (0.7f64..400.0).log_scale();
     let colours = [BLUE, RED, GREEN, MAGENTA];
     let mut share = ChartBuilder::on(&left)
-        .caption("pixels above one JND", ("sans-serif", 16))
+        .caption("Pixels visibly different from the reference", ("sans-serif", 16))
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(48)
         .build_cartesian_2d(spp_range.clone(), 0.0..100.0)?;
-    share.configure_mesh().x_desc("samples per pixel").y_desc("% of pixels").draw()?;
+    share
+        .configure_mesh()
+        .x_label_formatter(&log_label)
+        .y_label_formatter(&number_label)
+        .x_desc("samples per pixel")
+        .y_desc("pixels with P > 0.75 (%)")
+        .draw()?;
     let jnds = study.viewings.iter().flat_map(|v| v.rows.iter().map(|r| r.pooled_jnd)).filter(|j| *j > 0.0);
     let (lo, hi) = jnds.fold((f64::INFINITY, 0.0f64), |(a, b), j| (a.min(j), b.max(j)));
     let mut pooled = ChartBuilder::on(&right)
-        .caption("pooled difference", ("sans-serif", 16))
+        .caption("The image's pooled difference", ("sans-serif", 16))
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(56)
         .build_cartesian_2d(spp_range, ((0.5 * lo).min(0.5)..(2.0 * hi).max(2.0)).log_scale())?;
-    pooled.configure_mesh().x_desc("samples per pixel").y_desc("JND").draw()?;
+    pooled
+        .configure_mesh()
+        .x_label_formatter(&log_label)
+        .y_label_formatter(&log_label)
+        .x_desc("samples per pixel")
+        .y_desc("pooled difference (JND)")
+        .draw()?;
     for (v, colour) in study.viewings.iter().zip(colours.iter().cycle()) {
         let label = format!("{:.1} ppd", v.pixels_per_degree);
         let points: Vec<(f64, f64)> = v.rows.iter().map(|r| (f64::from(r.spp), r.percent_above_threshold)).collect();
@@ -628,6 +652,28 @@ fn noise_plot(path: &Path, study: &NoiseStudy) -> PlotResult {
 
 type PlotResult = Result<(), Box<dyn std::error::Error>>;
 
+/// An axis value as a person writes it: integers without a decimal point (`1000`, not
+/// `1000.0`), other values with the digits they need (`0.25`, `9.6`).
+fn number_label(v: &f64) -> String {
+    if (v - v.round()).abs() <= 1e-9 * v.abs().max(1.0) {
+        format!("{:.0}", v.round())
+    } else {
+        let text = format!("{v:.3}");
+        text.trim_end_matches('0').trim_end_matches('.').to_owned()
+    }
+}
+
+/// A logarithmic axis's label: at 1, 2 and 5 times a power of ten, and nothing at the other
+/// key points, which plotters places at every multiple and whose labels would overlap.
+fn log_label(v: &f64) -> String {
+    if *v <= 0.0 {
+        return String::new();
+    }
+    let mantissa = v / 10f64.powf(v.log10().floor());
+    let nice = [1.0, 2.0, 5.0, 10.0].iter().any(|m| (mantissa - m).abs() < 1e-6 * m);
+    if nice { number_label(v) } else { String::new() }
+}
+
 fn modelfest_plot(path: &Path, fit: &crate::modelfest::Fit) -> PlotResult {
     let root = SVGBackend::new(path, (520, 520)).into_drawing_area();
     root.fill(&WHITE)?;
@@ -638,7 +684,13 @@ fn modelfest_plot(path: &Path, fit: &crate::modelfest::Fit) -> PlotResult {
         .x_label_area_size(40)
         .y_label_area_size(50)
         .build_cartesian_2d(lo..hi, lo..hi)?;
-    chart.configure_mesh().x_desc("measured threshold (dB)").y_desc("predicted threshold (dB)").draw()?;
+    chart
+        .configure_mesh()
+        .x_label_formatter(&number_label)
+        .y_label_formatter(&number_label)
+        .x_desc("measured threshold (dB of contrast)")
+        .y_desc("predicted threshold (dB of contrast)")
+        .draw()?;
     chart.draw_series(LineSeries::new([(lo, lo), (hi, hi)], BLACK.mix(0.4)))?;
     for r in &fit.rows {
         let (x, y) = (r.stimulus.measured_db, r.predicted_db - fit.offset_db);
@@ -667,7 +719,13 @@ fn line_plot(path: &Path, r: &CaseResult) -> PlotResult {
         .x_label_area_size(40)
         .y_label_area_size(64)
         .build_cartesian_2d((x0 - pad)..(x1 + pad), 0.0..y1.max(1e-9))?;
-    chart.configure_mesh().x_desc(r.line.clone().unwrap_or_default()).y_desc("illuminance (lx)").draw()?;
+    chart
+        .configure_mesh()
+        .x_label_formatter(&number_label)
+        .y_label_formatter(&number_label)
+        .x_desc(r.line.clone().unwrap_or_default())
+        .y_desc("illuminance (lx)")
+        .draw()?;
     chart
         .draw_series(LineSeries::new(r.points.iter().map(|p| (p.x, p.reference)), BLACK.stroke_width(2)))?
         .label("reference")
@@ -696,7 +754,12 @@ fn histogram(path: &Path, errors_percent: &[f64]) -> PlotResult {
         .x_label_area_size(40)
         .y_label_area_size(48)
         .build_cartesian_2d(0.0..(bins as f64 * 0.5), 0u32..(top + 1))?;
-    chart.configure_mesh().x_desc("relative error (%), last bin ≥ 10 %").y_desc("points").draw()?;
+    chart
+        .configure_mesh()
+        .x_label_formatter(&number_label)
+        .x_desc("relative error (%), last bin ≥ 10 %")
+        .y_desc("points")
+        .draw()?;
     chart.draw_series(counts.iter().enumerate().map(|(i, &c)| {
         let x = i as f64 * 0.5;
         Rectangle::new([(x + 0.03, 0), (x + 0.47, c)], BLUE.mix(0.6).filled())
@@ -716,7 +779,13 @@ fn study_plot(path: &Path, rows: &[StudyRow]) -> PlotResult {
         .x_label_area_size(40)
         .y_label_area_size(56)
         .build_cartesian_2d((n0 * 0.7..n1 * 1.4).log_scale(), 0.0..top.max(1e-6))?;
-    chart.configure_mesh().x_desc("elements").y_desc("relative error (%)").draw()?;
+    chart
+        .configure_mesh()
+        .x_label_formatter(&log_label)
+        .y_label_formatter(&number_label)
+        .x_desc("mesh elements")
+        .y_desc("relative error (%)")
+        .draw()?;
     for (name, colour, pick) in [
         ("mean", BLUE, (|r: &StudyRow| r.mean_relative_error) as fn(&StudyRow) -> f64),
         ("max", RED, |r| r.max_relative_error),

@@ -32,6 +32,11 @@ fn synthetic(name: &str, pairs: &[(f64, f64)], tolerance: Tolerance) -> Outcome 
     })
 }
 
+/// The texts of an SVG's `<text>` elements.
+fn labels(svg: &str) -> Vec<String> {
+    svg.split("</text>").filter_map(|t| t.rsplit_once('>')).map(|(_, l)| l.trim().to_owned()).collect()
+}
+
 #[test]
 fn the_report_tables_read_back_as_written() {
     let dir = tempfile::tempdir().unwrap();
@@ -77,7 +82,14 @@ fn the_report_tables_read_back_as_written() {
         let text = std::fs::read_to_string(dir.path().join(svg)).unwrap();
         assert!(text.contains("<svg") && text.trim_end().ends_with("</svg>"), "{svg}");
         assert!(md.contains(svg), "the report links {svg}");
+        // Axis labels as a person writes numbers: no `1000.0`.
+        assert!(labels(&text).iter().all(|l| !l.ends_with(".0")), "{svg}: {:?}", labels(&text));
     }
+    // The log axis of element counts (70 … 560) is labelled at 1, 2 and 5 times a power of
+    // ten only: plotters' other key points (300, 400) would crowd the labels together.
+    let elements = labels(&std::fs::read_to_string(dir.path().join("discretisation.svg")).unwrap());
+    assert!(["100", "200", "500"].iter().all(|l| elements.contains(&l.to_string())), "{elements:?}");
+    assert!(!elements.contains(&"300".to_string()) && !elements.contains(&"400".to_string()), "{elements:?}");
     assert!(md.contains("| 0.25 | 400 | 1000 | 5.00 % | 10.00 % |"));
 }
 
