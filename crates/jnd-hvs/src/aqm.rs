@@ -6,7 +6,7 @@
 //!
 //! Its framework is the static predictor of R. Eriksson, B. Andrén and K. Brunnström
 //! ("Modelling the perception of digital images: a performance study", Proc. SPIE 3299,
-//! 1998), whose stages it shares with the [`Vdp`](crate::Vdp):
+//! 1998), whose stages it shares with the [`Vdp`]:
 //!
 //! 1. the amplitude nonlinearity adapted to the frame's mean luminance L̄ (the display's
 //!    levels);

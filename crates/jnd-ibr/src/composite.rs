@@ -3,7 +3,7 @@
 //! techniques", 2002, §2.3.1, step 5a).
 //!
 //! Where both warps cover a pixel, the nearer surface wins; on the same surface (distances
-//! within [`SAME_SURFACE`](crate::warp::SAME_SURFACE)) the two are blended with weights
+//! within [`SAME_SURFACE`]) the two are blended with weights
 //! `1 − s` and `s`, s the frame's position between the keyframes, so the frame nearer a
 //! keyframe takes more of it and the sequence does not jump. Where only one warp covers a
 //! pixel it is taken, unless the other warp has a silhouette in front of it there (an empty

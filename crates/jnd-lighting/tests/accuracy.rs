@@ -1,17 +1,28 @@
 //! Time to accuracy: replicate solutions state an error that covers the true one.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use glam::Vec3;
 use jnd_lighting::{LightingMesh, Method, Replicates, Sensor, SensorSettings, SolverConfig};
 use jnd_scene::Scene;
+
+/// A scene bundled with the workspace, or `None` (and a note) when this crate is built from
+/// its package alone, which does not carry the workspace's scenes: the test is then skipped.
+fn workspace_scene(name: &str) -> Option<PathBuf> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes").join(name);
+    let found = path.exists();
+    if !found {
+        eprintln!("skipped: {} is not here (the crate is built outside its workspace)", path.display());
+    }
+    found.then_some(path)
+}
 
 #[test]
 fn the_stated_error_covers_the_true_error_in_a_diffuse_sphere() {
     // Inside a diffuse sphere (R = 1 m, ρ = 0.5, 100 cd at the centre) every wall point has
     // E_d = 100 lux and E_i = Φ ρ / (4π R² (1 − ρ)) = 100 lux, so its luminance is
     // ρ · 200 / π and a sensor anywhere inside, facing anywhere, gathers E_i = 100 lux.
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scenes/sphere.gltf");
+    let Some(path) = workspace_scene("sphere.gltf") else { return };
     let scene = Scene::load(&path).unwrap();
     let sensors: Vec<Sensor> = [
         (Vec3::new(0.3, -0.2, 0.1), Vec3::Y),

@@ -1,7 +1,7 @@
 //! Physics of the lighting mesh and DEPT against analytic answers (docs/validation.md).
 
 use std::f32::consts::PI;
-use std::path::PathBuf;
+use std::path::Path;
 
 use glam::Vec3;
 use jnd_image::luminance;
@@ -10,9 +10,15 @@ use jnd_lighting::sensors::direct_illuminance;
 use jnd_lighting::{Dept, DeptConfig, LightingMesh, Sensor, SensorSettings, read_sensors};
 use jnd_scene::{Light, Scene, SurfaceMaterial, axis_aligned_box};
 
-fn bundled(name: &str) -> Scene {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scenes").join(name);
-    Scene::load(&path).unwrap()
+/// A scene bundled with the workspace, or `None` (and a note) when this crate is built from
+/// its package alone, which does not carry the workspace's scenes: the test is then skipped.
+fn bundled(name: &str) -> Option<Scene> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes").join(name);
+    if !path.exists() {
+        eprintln!("skipped: {} is not here (the crate is built outside its workspace)", path.display());
+        return None;
+    }
+    Some(Scene::load(&path).unwrap())
 }
 
 fn lambertian(rho: f32, emission: f32) -> SurfaceMaterial {
@@ -120,7 +126,7 @@ fn the_final_gather_neither_loses_nor_double_counts_light_in_a_furnace() {
 
 #[test]
 fn analytic_cube_direct_is_inverse_square_and_the_mean_balances_energy() {
-    let scene = bundled("analytic-cube.gltf");
+    let Some(scene) = bundled("analytic-cube.gltf") else { return };
     let intensity = 100.0f32;
     for s in wall_points(20) {
         let d = s.position.length();
@@ -140,7 +146,7 @@ fn analytic_cube_direct_is_inverse_square_and_the_mean_balances_energy() {
 #[test]
 fn sphere_indirect_is_uniform() {
     // ρΦ / (4πR² (1 − ρ)) = 0.5 · 400π / (4π · 0.5) = 100 lux.
-    let scene = bundled("sphere.gltf");
+    let Some(scene) = bundled("sphere.gltf") else { return };
     let expected = 100.0f32;
     let (_, mesh) = solve(&scene, 0.1, 2_000_000, Some(smooth_filter(0.01, 0.6, 0.1)));
     let mesh = &mesh;
@@ -189,7 +195,7 @@ fn grey_walls_absorb_what_the_light_emits() {
 
 #[test]
 fn the_solution_does_not_depend_on_the_number_of_threads() {
-    let scene = bundled("cornell-box.gltf");
+    let Some(scene) = bundled("cornell-box.gltf") else { return };
     let run = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         pool.install(|| {
@@ -203,19 +209,19 @@ fn the_solution_does_not_depend_on_the_number_of_threads() {
 /// A solver schedule on the Cornell box (coarse mesh, small batches) run on `threads`
 /// threads until `batches` photon batches: its element count and vertex values.
 fn scheduled(
+    scene: &Scene,
     method: jnd_lighting::Method,
     batches: u64,
     threads: usize,
 ) -> (usize, Vec<jnd_lighting::VertexIlluminance>) {
     use jnd_lighting::{PhotonBudget, Solver, SolverConfig};
-    let scene = bundled("cornell-box.gltf");
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     pool.install(|| {
-        let mesh = LightingMesh::build(&scene, 0.1);
+        let mesh = LightingMesh::build(scene, 0.1);
         let mut config = SolverConfig::for_mesh(method, &mesh, 5);
         config.dept.photons_per_batch = 4096;
         config.ddl.max_level = 2;
-        let mut solver = Solver::new(&scene, mesh, config).unwrap();
+        let mut solver = Solver::new(scene, mesh, config).unwrap();
         solver.run::<()>(&mut PhotonBudget(batches * 4096), |_, _| std::ops::ControlFlow::Continue(())).unwrap();
         let mesh = solver.into_mesh();
         (mesh.leaves().count(), mesh.illuminance().to_vec())
@@ -224,23 +230,25 @@ fn scheduled(
 
 #[test]
 fn the_ddl_idept_solution_does_not_depend_on_the_number_of_threads() {
-    let one = scheduled(jnd_lighting::Method::DdlIdept, 6, 1);
+    let Some(scene) = bundled("cornell-box.gltf") else { return };
+    let one = scheduled(&scene, jnd_lighting::Method::DdlIdept, 6, 1);
     assert!(one.0 > 500, "{} elements", one.0);
-    assert_eq!(one, scheduled(jnd_lighting::Method::DdlIdept, 6, 2));
+    assert_eq!(one, scheduled(&scene, jnd_lighting::Method::DdlIdept, 6, 2));
 }
 
 /// The hybrid schedule is driven by work, not the clock: the same bits at any thread count;
 /// and by the end DDL owns the direct component (exact: no variance at any vertex).
 #[test]
 fn the_hybrid_solution_does_not_depend_on_the_number_of_threads() {
-    let one = scheduled(jnd_lighting::Method::Hybrid, 40, 1);
+    let Some(scene) = bundled("cornell-box.gltf") else { return };
+    let one = scheduled(&scene, jnd_lighting::Method::Hybrid, 40, 1);
     assert!(one.1.iter().all(|s| s.direct.variance == 0.0), "DDL owns the direct light by the end");
-    assert_eq!(one, scheduled(jnd_lighting::Method::Hybrid, 40, 2));
+    assert_eq!(one, scheduled(&scene, jnd_lighting::Method::Hybrid, 40, 2));
 }
 
 #[test]
 fn a_pixel_traced_alone_has_the_bits_it_has_in_the_whole_image() {
-    let scene = bundled("cornell-box.gltf");
+    let Some(scene) = bundled("cornell-box.gltf") else { return };
     let (_, mesh) = solve(&scene, 0.1, 20_000, None);
     let camera = scene.camera(None).unwrap();
     let settings = jnd_lighting::RenderSettings {
@@ -265,7 +273,7 @@ fn a_pixel_traced_alone_has_the_bits_it_has_in_the_whole_image() {
 #[test]
 fn a_saved_solution_loads_as_the_same_mesh_and_renders_the_same_bits() {
     use jnd_lighting::{PhotonBudget, Provenance, Solver, SolverConfig};
-    let scene = bundled("cornell-box.gltf");
+    let Some(scene) = bundled("cornell-box.gltf") else { return };
     let mesh = LightingMesh::build(&scene, 0.1);
     let mut config = SolverConfig::for_mesh(jnd_lighting::Method::DdlIdept, &mesh, 5);
     config.dept.photons_per_batch = 4096;
@@ -305,9 +313,9 @@ fn a_saved_solution_loads_as_the_same_mesh_and_renders_the_same_bits() {
     std::fs::write(&damaged, &bytes).unwrap();
     let err = LightingMesh::load(&scene, &damaged).unwrap_err().to_string();
     assert!(err.contains("damaged.lighting") && err.contains("checksum"), "{err}");
-    let err = LightingMesh::load(&bundled("sphere.gltf"), &path).unwrap_err().to_string();
+    let err = LightingMesh::load(&bundled("sphere.gltf").unwrap(), &path).unwrap_err().to_string();
     assert!(err.contains("another scene"), "{err}");
-    let bin = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scenes/cornell-box.bin");
+    let bin = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/cornell-box.bin");
     let err = LightingMesh::load(&scene, &bin).unwrap_err().to_string();
     assert!(err.contains("JNDLIGHT"), "{err}");
 }
@@ -316,8 +324,9 @@ fn a_saved_solution_loads_as_the_same_mesh_and_renders_the_same_bits() {
 /// no variance anywhere.
 #[test]
 fn the_ddl_shr_solution_does_not_depend_on_the_number_of_threads() {
-    let one = scheduled(jnd_lighting::Method::DdlShr, 1 << 40, 1);
+    let Some(scene) = bundled("cornell-box.gltf") else { return };
+    let one = scheduled(&scene, jnd_lighting::Method::DdlShr, 1 << 40, 1);
     assert!(one.1.iter().all(|s| s.direct.variance == 0.0 && s.indirect.variance == 0.0));
     assert!(one.1.iter().any(|s| s.indirect.lux[0] > 0.0));
-    assert_eq!(one, scheduled(jnd_lighting::Method::DdlShr, 1 << 40, 2));
+    assert_eq!(one, scheduled(&scene, jnd_lighting::Method::DdlShr, 1 << 40, 2));
 }

@@ -35,6 +35,14 @@ pub enum SceneError {
         #[source]
         source: gltf::Error,
     },
+    /// A binary glTF (GLB) container is malformed.
+    #[error("{}: GLB container: {reason}", path.display())]
+    Container {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        reason: String,
+    },
     /// `extensionsRequired` names an extension jnd cannot honour.
     #[error("{}: extensionsRequired lists {extension:?}, which jnd does not support", path.display())]
     UnsupportedExtension {

@@ -123,11 +123,22 @@ fn json_part(bytes: &[u8]) -> Option<&[u8]> {
     (kind == 0x4E4F_534A).then(|| bytes.get(20..20usize.saturating_add(json_length))).flatten()
 }
 
-/// Refuses what the gltf crate assumes without checking (and panics on): a primitive whose
-/// POSITION names an accessor the file does not have (its validation indexes with it), and
-/// an image with neither a `uri` nor a `bufferView`, or a `bufferView` without the
-/// `mimeType` the specification requires with it.
+/// Refuses what the gltf crate assumes without checking (and panics on): a GLB header whose
+/// length is shorter than the header itself (it subtracts the header's 12 bytes), a
+/// primitive whose POSITION names an accessor the file does not have (its validation indexes
+/// with it), and an image with neither a `uri` nor a `bufferView`, or a `bufferView` without
+/// the `mimeType` the specification requires with it.
 fn check_what_the_gltf_crate_assumes(path: &Path, bytes: &[u8]) -> Result<(), SceneError> {
+    // glTF 2.0 §4.4.2: magic, version, then the length of the whole file, header included.
+    if let Some(length) = bytes.strip_prefix(b"glTF").and_then(|rest| rest.get(4..8)) {
+        let length = u32::from_le_bytes([length[0], length[1], length[2], length[3]]);
+        if length < 12 {
+            return Err(SceneError::Container {
+                path: path.to_path_buf(),
+                reason: format!("the header gives the file a length of {length} bytes, less than its own 12"),
+            });
+        }
+    }
     // The gltf crate skips unknown fields without checking their UTF-8, so a file with a
     // stray byte there is read here as the crate reads it: lossily.
     let parse = |j: &[u8]| {

@@ -6,6 +6,17 @@ use glam::{Quat, Vec2, Vec3};
 use jnd_scene::{Light, Scene, SceneError};
 use serde_json::{Value, json};
 
+/// A scene bundled with the workspace, or `None` (and a note) when this crate is built from
+/// its package alone, which does not carry the workspace's scenes: the test is then skipped.
+fn workspace_scene(name: &str) -> Option<PathBuf> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes").join(name);
+    let found = path.exists();
+    if !found {
+        eprintln!("skipped: {} is not here (the crate is built outside its workspace)", path.display());
+    }
+    found.then_some(path)
+}
+
 fn base64(data: &[u8]) -> String {
     const T: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
     let mut s = String::new();
@@ -375,7 +386,7 @@ fn a_merl_file_named_in_extras_becomes_a_measured_material() {
 
 #[test]
 fn the_bundled_walkthrough_moves_its_camera_through_the_keys() {
-    let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scenes/walkthrough.gltf");
+    let Some(path) = workspace_scene("walkthrough.gltf") else { return };
     let scene = Scene::load(&path).unwrap();
     let walk = scene.camera_path(None).expect("an animated camera");
     assert_eq!(walk.frame_count(25.0), 201);

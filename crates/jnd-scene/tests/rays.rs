@@ -1,10 +1,21 @@
 //! Ray queries against hand-computed answers.
 
 use glam::{Vec3, vec3};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use jnd_scene::{Bvh, Ray, Scene, axis_aligned_box};
 use rand::{RngExt, SeedableRng};
+
+/// A scene bundled with the workspace, or `None` (and a note) when this crate is built from
+/// its package alone, which does not carry the workspace's scenes: the test is then skipped.
+fn workspace_scene(name: &str) -> Option<PathBuf> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes").join(name);
+    let found = path.exists();
+    if !found {
+        eprintln!("skipped: {} is not here (the crate is built outside its workspace)", path.display());
+    }
+    found.then_some(path)
+}
 
 /// The analytic cube: 2 m on a side, centred at the origin, walls facing in.
 fn cube() -> (Vec<jnd_scene::Triangle>, Bvh) {
@@ -93,7 +104,7 @@ fn batch_queries_agree_with_single_ones() {
 
 #[test]
 fn the_bundled_analytic_cube_is_hit_where_its_walls_are() {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/analytic-cube.gltf");
+    let Some(path) = workspace_scene("analytic-cube.gltf") else { return };
     let scene = jnd_scene::Scene::load(&path).unwrap();
     let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(21);
     for _ in 0..1000 {
@@ -110,7 +121,8 @@ fn the_bundled_analytic_cube_is_hit_where_its_walls_are() {
 fn rays_along_shared_facet_edges_still_hit() {
     // The bundled sphere's facets meet along the meridian φ = 0 (z = 0, x > 0): rays from the
     // centre straight down that seam must find the surface at R = 1 m.
-    let scene = Scene::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/sphere.gltf")).unwrap();
+    let Some(path) = workspace_scene("sphere.gltf") else { return };
+    let scene = Scene::load(&path).unwrap();
     for k in 1..48 {
         let theta = std::f32::consts::PI * k as f32 / 48.0;
         let d = Vec3::new(theta.sin(), theta.cos(), 0.0);

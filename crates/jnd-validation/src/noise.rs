@@ -302,12 +302,12 @@ mod tests {
     /// with every doubling of samples, and the share of pixels above threshold never rises.
     #[test]
     fn the_vdp_falls_with_samples_per_pixel_on_a_rendering_series() {
-        let effort = Effort {
-            quick: true,
-            scenes: std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes"),
-            seed: 1,
-            merl: None,
-        };
+        let scenes = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes");
+        if !scenes.exists() {
+            eprintln!("skipped: {} is not here (the crate is built outside its workspace)", scenes.display());
+            return;
+        }
+        let effort = Effort { quick: true, scenes, seed: 1, merl: None };
         let series = render_series(&effort, 64, &[1, 4, 16, 64], 1024).unwrap();
         let study = study(&series, &[], &[15.8]).unwrap();
         let rows = &study.viewings[0].rows;

@@ -1,10 +1,21 @@
 //! The report written into a temporary directory and read back, and the cases that need no
 //! photon tracing run end to end.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use jnd_validation::report::{Report, parse_results_table, write_report};
 use jnd_validation::{CaseResult, Effort, Outcome, PointResult, StudyRow, Summary, Tolerance, all_cases};
+
+/// A scene bundled with the workspace, or `None` (and a note) when this crate is built from
+/// its package alone, which does not carry the workspace's scenes: the test is then skipped.
+fn workspace_scene(name: &str) -> Option<PathBuf> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes").join(name);
+    let found = path.exists();
+    if !found {
+        eprintln!("skipped: {} is not here (the crate is built outside its workspace)", path.display());
+    }
+    found.then_some(path)
+}
 
 fn synthetic(name: &str, pairs: &[(f64, f64)], tolerance: Tolerance) -> Outcome {
     let points: Vec<PointResult> = pairs
@@ -95,12 +106,8 @@ fn the_report_tables_read_back_as_written() {
 
 #[test]
 fn the_exact_direct_cases_pass() {
-    let effort = Effort {
-        quick: true,
-        scenes: PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scenes"),
-        seed: 1,
-        merl: None,
-    };
+    let Some(scenes) = workspace_scene("") else { return };
+    let effort = Effort { quick: true, scenes, seed: 1, merl: None };
     for case in all_cases().into_iter().filter(|c| ["cube-direct", "rectangle-source", "kdks"].contains(&c.name)) {
         match case.run(&effort).unwrap() {
             Outcome::Ran(r) => {

@@ -110,6 +110,7 @@ pub fn run(args: &Args, limits: &ReadLimits) -> Result<ExitCode, Failure> {
     c.write_maps(&viewing, pair, &out)?;
     let s = &out.summary;
     let seconds = started.elapsed().as_secs_f64();
+    c.note_viewing(s);
     if c.json {
         let mut v = c.summary_json(s, seconds);
         v["velocity"] = json!(velocity_file.display().to_string());

@@ -265,6 +265,28 @@ impl ComparisonArgs {
         })
     }
 
+    /// A note on stderr when the viewing conditions put the image's pixels where vision
+    /// cannot judge them: below 8 pixels per degree the finest pattern an image holds (half
+    /// the pixel rate) is coarser than the 4 cycles/degree where contrast sensitivity peaks;
+    /// above 240 it is beyond the eye's resolution limit of about 60 cycles/degree.
+    pub fn note_viewing(&self, s: &VdpSummary) {
+        let ppd = s.pixels_per_degree;
+        let why = if ppd < 8.0 {
+            "each pixel spans more than 7.5 arcmin, so the image holds nothing finer than 4 cycles/degree, where the \
+             eye is most sensitive"
+        } else if ppd > 240.0 {
+            "its finest patterns are beyond the eye's resolution of about 60 cycles/degree"
+        } else {
+            return;
+        };
+        if !super::quiet() {
+            eprintln!(
+                "note: the image is seen at {ppd:.1} pixels/degree: {why}; check --viewing-distance and \
+                 --display-diagonal, or give --ppd"
+            );
+        }
+    }
+
     /// The summary lines every metric prints.
     pub fn print_summary(&self, s: &VdpSummary, tonemap: &str, seconds: f64) {
         if super::quiet() {
@@ -391,6 +413,7 @@ pub fn run(args: &Args, limits: &ReadLimits) -> Result<ExitCode, Failure> {
     c.write_maps(&config.viewing, pair, &out)?;
     let s = &out.summary;
     let seconds = started.elapsed().as_secs_f64();
+    c.note_viewing(s);
     if c.json {
         let mut v = c.summary_json(s, seconds);
         v["config"] = json!({

@@ -7,12 +7,12 @@
 //! pixel the probability that an observer looking there sees a difference. Three stages,
 //! each a module:
 //!
-//! 1. [`plan`] — per image size: padding, decimated FFT grids, the decomposition's filters.
-//! 2. [`detection`] and [`channels`] — the amplitude nonlinearity with the chosen
+//! 1. `plan` — per image size: padding, decimated FFT grids, the decomposition's filters.
+//! 2. `detection` and `channels` — the amplitude nonlinearity with the chosen
 //!    [`Adaptation`]; the CSF on the spectrum; per channel ([`Decomposition`]) one inverse
 //!    FFT, normalised contrast, threshold elevation by masking ([`Masking`]) and the
 //!    psychometric exponent `Σ_k |ΔC_k / T_e,k|^3.5`, summed over channels.
-//! 3. [`pooling`] — Minkowski pooling over an aperture in visual degrees: the map and the
+//! 3. `pooling` — Minkowski pooling over an aperture in visual degrees: the map and the
 //!    image's detection probability.
 //!
 //! Cost is bound by FFTs. Both images travel through one complex FFT (reference in the real

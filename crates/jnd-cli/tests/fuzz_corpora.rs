@@ -2,11 +2,12 @@
 //! crashes fixed among them) replayed through the same readers as the fuzz targets, in
 //! every test run: what once panicked, hung or blew up memory must now end in a value or an
 //! error. The long coverage-guided runs are `cargo fuzz run -s none TARGET` (`fuzz/README.md`).
+#![cfg(jnd_workspace)]
 
 use std::path::{Path, PathBuf};
 
 #[allow(dead_code)]
-#[path = "../crates/jnd-cli/src/sensor_table.rs"]
+#[path = "../src/sensor_table.rs"]
 mod sensor_table;
 
 fn corpus(target: &str) -> Vec<PathBuf> {

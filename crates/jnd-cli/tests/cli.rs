@@ -1,4 +1,5 @@
 //! End-to-end tests of the `jnd` command: the built binary run on files the tests write.
+#![cfg(jnd_workspace)]
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -232,6 +233,10 @@ fn vdp_json_agrees_with_its_maps() {
     let text = jnd(&["vdp", arg(&a), arg(&b)]);
     assert!(text.status.success());
     assert!(String::from_utf8_lossy(&text.stdout).contains("1 JND"));
+    // 7.9 pixels/degree cannot show the 4 cpd where the eye is most sensitive: a note says so.
+    assert!(stderr(&text).contains("note: the image is seen at 7.9 pixels/degree"), "{}", stderr(&text));
+    let at_40 = jnd(&["vdp", arg(&a), arg(&b), "--ppd", "40"]);
+    assert!(at_40.status.success() && !stderr(&at_40).contains("note"), "{}", stderr(&at_40));
 }
 
 #[test]
