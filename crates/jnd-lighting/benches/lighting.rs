@@ -1,11 +1,14 @@
 //! Photon tracing and final-pass throughput on the bundled Cornell box and furnished room:
 //! photons per second (a whole batch: emission, tracing, bucketing and the vertex update)
-//! and camera samples per second (direct light by shadow rays, indirect from the mesh).
+//! and camera samples per second (direct light by shadow rays, indirect from the mesh);
+//! and what a run costs before its first photon on the furnished room and the theatre: the
+//! lighting mesh and every vertex's neighbourhood for density estimation.
 
 use std::path::PathBuf;
 use std::time::Duration;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use jnd_lighting::density::Neighbourhoods;
 use jnd_lighting::{Dept, DeptConfig, LightingMesh, RenderSettings, render};
 use jnd_scene::Scene;
 
@@ -48,5 +51,19 @@ fn bench(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, bench);
+fn setup(c: &mut Criterion) {
+    for name in ["point-room.gltf", "theater.gltf"] {
+        let scene = scene(name);
+        let element_size = LightingMesh::default_element_size(&scene);
+        let mesh = LightingMesh::build(&scene, element_size);
+        let radius = DeptConfig::for_mesh(&mesh, 1).filter.max_radius;
+        let mut group = c.benchmark_group(format!("setup/{name}"));
+        group.sample_size(10).measurement_time(Duration::from_secs(8));
+        group.bench_function("mesh", |b| b.iter(|| LightingMesh::build(&scene, element_size)));
+        group.bench_function("neighbourhoods", |b| b.iter(|| Neighbourhoods::new(&mesh, radius)));
+        group.finish();
+    }
+}
+
+criterion_group!(benches, bench, setup);
 criterion_main!(benches);

@@ -71,18 +71,22 @@ pub struct Buckets<'a> {
 pub struct Neighbourhoods {
     near: Vec<Vec<(u32, f32)>>,
     radius: f32,
-    grid: HashMap<[i32; 3], Vec<(u32, Vec3)>>,
+    grid: CentroidGrid,
 }
+
+/// Uniform elements' ids and centroids by surface and grid cell: a vertex only ever looks
+/// at its own surface's.
+type CentroidGrid = HashMap<(u32, [i32; 3]), Vec<(u32, Vec3)>>;
 
 impl Neighbourhoods {
     /// Finds the neighbours within `radius` of every vertex of `mesh`.
     pub fn new(mesh: &LightingMesh, radius: f32) -> Self {
         let cell = radius.max(1e-6);
-        let mut grid: HashMap<[i32; 3], Vec<(u32, Vec3)>> = HashMap::new();
+        let mut grid = CentroidGrid::new();
         for (id, e) in mesh.elements().iter().enumerate() {
             if e.parent.is_none() {
                 let c = mesh.centroid(id as u32);
-                grid.entry(cell_of(c, cell)).or_default().push((id as u32, c));
+                grid.entry((e.surface, cell_of(c, cell))).or_default().push((id as u32, c));
             }
         }
         let mut n = Self { near: Vec::new(), radius: cell, grid };
@@ -103,7 +107,8 @@ impl Neighbourhoods {
     /// Finds the neighbours of the vertices `mesh` has beyond those already known.
     pub fn extend(&mut self, mesh: &LightingMesh) {
         let (radius, grid) = (self.radius, &self.grid);
-        let elements = mesh.elements();
+        // A little wide, so that rounding never drops a centroid `distance < radius` keeps.
+        let radius_squared = radius * radius * (1.0 + 4.0 * f32::EPSILON);
         let added: Vec<Vec<(u32, f32)>> = mesh.vertices()[self.near.len()..]
             .par_iter()
             .map(|v| {
@@ -112,18 +117,23 @@ impl Neighbourhoods {
                 for dx in -1..=1 {
                     for dy in -1..=1 {
                         for dz in -1..=1 {
-                            let Some(list) = grid.get(&[x + dx, y + dy, z + dz]) else { continue };
+                            let Some(list) = grid.get(&(v.surface, [x + dx, y + dy, z + dz])) else { continue };
                             for &(id, c) in list {
-                                let d = c.distance(v.position);
-                                if d < radius && elements[id as usize].surface == v.surface {
-                                    found.push((id, d));
+                                // No root for the centroids that are clearly out.
+                                if c.distance_squared(v.position) < radius_squared {
+                                    let d = c.distance(v.position);
+                                    if d < radius {
+                                        found.push((id, d));
+                                    }
                                 }
                             }
                         }
                     }
                 }
-                // Distinct ids make the order total: an unstable sort gives the same order.
-                found.sort_unstable_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
+                // Nearest first, ties by id: distinct ids make the order total, so an
+                // unstable sort gives the same order. Distances are never negative, so
+                // their bits order as they do.
+                found.sort_unstable_by_key(|&(id, d)| (u64::from(d.to_bits()) << 32) | u64::from(id));
                 found.shrink_to_fit();
                 found
             })
