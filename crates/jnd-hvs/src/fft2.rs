@@ -2,7 +2,7 @@
 //!
 //! The forward transform is a batch of row FFTs, a cache-blocked transpose, and a second
 //! batch of row FFTs; the spectrum is kept **transposed** (index `kx · height + ky`). The
-//! inverse runs the column transforms in place on that layout and then gathers eight spatial
+//! inverse runs the column transforms in place on that layout and then gathers sixteen spatial
 //! rows at a time straight from it, so no second transpose is written. Rows and transposes run in parallel;
 //! each value is computed by exactly one task, so results do not depend on the thread count.
 //! Transforms are unnormalised.
@@ -64,9 +64,11 @@ impl Fft2 {
     /// Transposed spectrum → spatial (row-major), fused with the work before and after so
     /// each row is touched while it is in cache. `prepare(kx, row)` writes spectrum row kx
     /// (fixed kx, all ky) into `data` for the rows flagged in `rows`; the others are zero and
-    /// skipped. Then blocks of eight spatial rows of `first_row..first_row + out.len() / out_width`
-    /// are gathered straight from the column transforms (eight consecutive values of each
-    /// column are one cache line, so no full transpose is written), transformed, and handed to
+    /// skipped. Then blocks of sixteen spatial rows of `first_row..first_row + out.len() / out_width`
+    /// are gathered straight from the column transforms (sixteen consecutive values of each
+    /// column are two cache lines of one page, so no full transpose is written and each page
+    /// of a column is visited half as often as with one line: at 1080p the columns are 9 KB
+    /// apart and every visit misses the TLB), transformed, and handed to
     /// `finish(y, row, out_row)` with the matching `out_width`-long row of `out`. Rows outside
     /// that range (a padding margin) are never transformed.
     #[allow(clippy::too_many_arguments)]
@@ -80,7 +82,7 @@ impl Fft2 {
         first_row: usize,
         finish: impl Fn(usize, &[Complex32], &mut [T]) + Sync,
     ) {
-        const GATHER: usize = 8;
+        const GATHER: usize = 16;
         let (w, h) = (self.width, self.height);
         let data = &mut data[..w * h];
         let column = &*self.column_inverse;
