@@ -64,7 +64,7 @@ impl Fft2 {
     /// Transposed spectrum → spatial (row-major), fused with the work before and after so
     /// each row is touched while it is in cache. `prepare(kx, row)` writes spectrum row kx
     /// (fixed kx, all ky) into `data` for the rows flagged in `rows`; the others are zero and
-    /// skipped. Then blocks of sixteen spatial rows of `first_row..first_row + out.len() / out_width`
+    /// skipped (their part of `data` is left as it was). Then blocks of sixteen spatial rows of `first_row..first_row + out.len() / out_width`
     /// are gathered straight from the column transforms (sixteen consecutive values of each
     /// column are two cache lines of one page, so no full transpose is written and each page
     /// of a column is visited half as often as with one line: at 1080p the columns are 9 KB
@@ -91,11 +91,11 @@ impl Fft2 {
             |scratch, (chunk, block)| {
                 for (i, row) in block.chunks_exact_mut(h).enumerate() {
                     let kx = chunk * ROWS_PER_TASK + i;
+                    // An unflagged row is zero, and stays zero through its transform: it is
+                    // neither written nor read, the gather below puts the zeros in.
                     if rows[kx] {
                         prepare(kx, row);
                         column.process_with_scratch(row, scratch);
-                    } else {
-                        row.fill(Complex32::default());
                     }
                 }
             },
@@ -108,7 +108,8 @@ impl Fft2 {
             |(lines, scratch), (block, out_block)| {
                 let y0 = first_row + block * GATHER;
                 let ny = out_block.len() / out_width;
-                for kx in 0..w {
+                lines[..ny * w].fill(Complex32::default());
+                for kx in (0..w).filter(|&kx| rows[kx]) {
                     let column = &data[kx * h + y0..][..ny];
                     for (k, &v) in column.iter().enumerate() {
                         lines[k * w + kx] = v;
