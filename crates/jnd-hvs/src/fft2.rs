@@ -64,13 +64,14 @@ impl Fft2 {
     /// Transposed spectrum → spatial (row-major), fused with the work before and after so
     /// each row is touched while it is in cache. `prepare(kx, row)` writes spectrum row kx
     /// (fixed kx, all ky) into `data` for the rows flagged in `rows`; the others are zero and
-    /// skipped (their part of `data` is left as it was). Then blocks of sixteen spatial rows of `first_row..first_row + out.len() / out_width`
-    /// are gathered straight from the column transforms (sixteen consecutive values of each
-    /// column are two cache lines of one page, so no full transpose is written and each page
-    /// of a column is visited half as often as with one line: at 1080p the columns are 9 KB
-    /// apart and every visit misses the TLB), transformed, and handed to
-    /// `finish(y, row, out_row)` with the matching `out_width`-long row of `out`. Rows outside
-    /// that range (a padding margin) are never transformed.
+    /// skipped (their part of `data` is left as it was). Then blocks of sixteen spatial rows
+    /// of `first_row..first_row + out.len() / out_width` are gathered straight from the
+    /// flagged column transforms (sixteen consecutive values of a column are two cache lines
+    /// of one page, so no full transpose is written and each page of a column is visited half
+    /// as often as with one line: at 1080p the columns are 9 KB apart and every visit misses
+    /// the TLB), transformed, and handed to `finish(y, row, out_row)` with the matching
+    /// `out_width`-long row of `out`. Rows outside that range (a padding margin) are never
+    /// transformed.
     #[allow(clippy::too_many_arguments)]
     pub fn inverse_fused<T: Send>(
         &self,
