@@ -157,24 +157,7 @@ pub fn read_luminance(path: &Path, limits: &ReadLimits, display: &DisplayModel) 
         Some(format @ (Format::Png | Format::Jpeg)) => {
             let bytes = read_file_of_format(path, format)?;
             let img = decode_display_codes(path, &bytes, format, limits)?;
-            let (w, h) = (img.width() as usize, img.height() as usize);
-            let shown = |r: f32, g: f32, b: f32| display.luminance_of_linear(crate::luminance([r, g, b]));
-            fn through<T: Copy + Into<usize>>(
-                samples: &[T],
-                table: &[f32],
-                shown: impl Fn(f32, f32, f32) -> f32,
-            ) -> Vec<f32> {
-                samples
-                    .chunks_exact(3)
-                    .map(|p| shown(table[p[0].into()], table[p[1].into()], table[p[2].into()]))
-                    .collect()
-            }
-            let pixels = match code_bits(&img) {
-                8 => through(img.into_rgb8().as_raw(), &transfer_table(256), shown),
-                16 => through(img.into_rgb16().as_raw(), &transfer_table(65536), shown),
-                _ => img.into_rgb32f().pixels().map(|p| p.0.map(srgb_decode)).map(|[r, g, b]| shown(r, g, b)).collect(),
-            };
-            Ok(Image::from_pixels(w, h, pixels).expect("the decoder returns width × height pixels"))
+            Ok(display_linear(img, |rgb| display.luminance_of_linear(crate::luminance(rgb))))
         }
         _ => Ok(read_image(path, limits)?.luminance(display)),
     }
@@ -191,17 +174,7 @@ pub fn read_image_layer(path: &Path, layer: Option<&str>, limits: &ReadLimits) -
     match format {
         Format::Png | Format::Jpeg => {
             let img = decode_display_codes(path, &bytes, format, limits)?;
-            let (w, h) = (img.width() as usize, img.height() as usize);
-            fn through<T: Copy + Into<usize>>(samples: &[T], table: &[f32]) -> Vec<[f32; 3]> {
-                samples.chunks_exact(3).map(|p| [table[p[0].into()], table[p[1].into()], table[p[2].into()]]).collect()
-            }
-            let px = match code_bits(&img) {
-                8 => through(img.into_rgb8().as_raw(), &transfer_table(256)),
-                16 => through(img.into_rgb16().as_raw(), &transfer_table(65536)),
-                _ => img.into_rgb32f().pixels().map(|p| p.0.map(srgb_decode)).collect(),
-            };
-            let rgb = Image::from_pixels(w, h, px).expect("the decoder returns width × height pixels");
-            Ok(DecodedImage { rgb, encoding: PixelEncoding::DisplayLinear, format })
+            Ok(DecodedImage { rgb: display_linear(img, |rgb| rgb), encoding: PixelEncoding::DisplayLinear, format })
         }
         Format::RadianceHdr => {
             let corrupt = |e: image::ImageError| ImageError::Corrupt {
@@ -249,6 +222,21 @@ fn decode_display_codes(path: &Path, bytes: &[u8], format: Format, limits: &Read
         Format::Png => checked(Box::new(image::codecs::png::PngDecoder::new(Cursor::new(bytes)).map_err(corrupt)?)),
         _ => checked(Box::new(image::codecs::jpeg::JpegDecoder::new(Cursor::new(bytes)).map_err(corrupt)?)),
     }
+}
+
+/// Every pixel of a decoded PNG or JPEG as linear RGB, through `each`: 8- and 16-bit code
+/// values are decoded by a table of the sRGB curve (no `powf` per sample).
+fn display_linear<P: Copy>(img: image::DynamicImage, each: impl Fn([f32; 3]) -> P) -> Image<P> {
+    fn through<T: Copy + Into<usize>, P>(samples: &[T], table: &[f32], each: impl Fn([f32; 3]) -> P) -> Vec<P> {
+        samples.chunks_exact(3).map(|p| each([table[p[0].into()], table[p[1].into()], table[p[2].into()]])).collect()
+    }
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    let pixels = match code_bits(&img) {
+        8 => through(img.into_rgb8().as_raw(), &transfer_table(256), each),
+        16 => through(img.into_rgb16().as_raw(), &transfer_table(65536), each),
+        _ => img.into_rgb32f().pixels().map(|p| each(p.0.map(srgb_decode))).collect(),
+    };
+    Image::from_pixels(w, h, pixels).expect("the decoder returns width × height pixels")
 }
 
 /// Bits per code value of a decoded display image: 8, 16, or 32 for float.
