@@ -1,21 +1,11 @@
 //! Time to accuracy: replicate solutions state an error that covers the true one.
 
-use std::path::{Path, PathBuf};
-
 use glam::Vec3;
 use jnd_lighting::{LightingMesh, Method, Replicates, Sensor, SensorSettings, SolverConfig};
 use jnd_scene::Scene;
 
-/// A scene bundled with the workspace, or `None` (and a note) when this crate is built from
-/// its package alone, which does not carry the workspace's scenes: the test is then skipped.
-fn workspace_scene(name: &str) -> Option<PathBuf> {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes").join(name);
-    let found = path.exists();
-    if !found {
-        eprintln!("skipped: {} is not here (the crate is built outside its workspace)", path.display());
-    }
-    found.then_some(path)
-}
+mod common;
+use common::workspace_scene;
 
 #[test]
 fn the_stated_error_covers_the_true_error_in_a_diffuse_sphere() {

@@ -1,7 +1,6 @@
 //! Physics of the lighting mesh and DEPT against analytic answers (docs/validation.md).
 
 use std::f32::consts::PI;
-use std::path::Path;
 
 use glam::Vec3;
 use jnd_image::luminance;
@@ -10,15 +9,11 @@ use jnd_lighting::sensors::direct_illuminance;
 use jnd_lighting::{Dept, DeptConfig, LightingMesh, Sensor, SensorSettings, read_sensors};
 use jnd_scene::{Light, Scene, SurfaceMaterial, axis_aligned_box};
 
-/// A scene bundled with the workspace, or `None` (and a note) when this crate is built from
-/// its package alone, which does not carry the workspace's scenes: the test is then skipped.
+mod common;
+
+/// A bundled scene, or `None` when the crate is built outside its workspace.
 fn bundled(name: &str) -> Option<Scene> {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes").join(name);
-    if !path.exists() {
-        eprintln!("skipped: {} is not here (the crate is built outside its workspace)", path.display());
-        return None;
-    }
-    Some(Scene::load(&path).unwrap())
+    common::workspace_scene(name).map(|path| Scene::load(&path).unwrap())
 }
 
 fn lambertian(rho: f32, emission: f32) -> SurfaceMaterial {
@@ -315,7 +310,7 @@ fn a_saved_solution_loads_as_the_same_mesh_and_renders_the_same_bits() {
     assert!(err.contains("damaged.lighting") && err.contains("checksum"), "{err}");
     let err = LightingMesh::load(&bundled("sphere.gltf").unwrap(), &path).unwrap_err().to_string();
     assert!(err.contains("another scene"), "{err}");
-    let bin = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/cornell-box.bin");
+    let bin = common::workspace_scene("cornell-box.bin").unwrap();
     let err = LightingMesh::load(&scene, &bin).unwrap_err().to_string();
     assert!(err.contains("JNDLIGHT"), "{err}");
 }

@@ -6,16 +6,8 @@ use glam::{Quat, Vec2, Vec3};
 use jnd_scene::{Light, Scene, SceneError};
 use serde_json::{Value, json};
 
-/// A scene bundled with the workspace, or `None` (and a note) when this crate is built from
-/// its package alone, which does not carry the workspace's scenes: the test is then skipped.
-fn workspace_scene(name: &str) -> Option<PathBuf> {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes").join(name);
-    let found = path.exists();
-    if !found {
-        eprintln!("skipped: {} is not here (the crate is built outside its workspace)", path.display());
-    }
-    found.then_some(path)
-}
+mod common;
+use common::workspace_scene;
 
 fn base64(data: &[u8]) -> String {
     const T: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";

@@ -1,21 +1,12 @@
 //! Ray queries against hand-computed answers.
 
 use glam::{Vec3, vec3};
-use std::path::{Path, PathBuf};
 
 use jnd_scene::{Bvh, Ray, Scene, axis_aligned_box};
 use rand::{RngExt, SeedableRng};
 
-/// A scene bundled with the workspace, or `None` (and a note) when this crate is built from
-/// its package alone, which does not carry the workspace's scenes: the test is then skipped.
-fn workspace_scene(name: &str) -> Option<PathBuf> {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes").join(name);
-    let found = path.exists();
-    if !found {
-        eprintln!("skipped: {} is not here (the crate is built outside its workspace)", path.display());
-    }
-    found.then_some(path)
-}
+mod common;
+use common::workspace_scene;
 
 /// The analytic cube: 2 m on a side, centred at the origin, walls facing in.
 fn cube() -> (Vec<jnd_scene::Triangle>, Bvh) {
