@@ -281,6 +281,16 @@ fn bundled(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes").join(name)
 }
 
+/// The bundled analytic cube, its 100 cd light set to `intensity`, written into `dir` as
+/// `name` beside a copy of its buffer.
+fn cube_with_intensity(dir: &Path, name: &str, intensity: &str) -> PathBuf {
+    let path = dir.join(name);
+    let text = std::fs::read_to_string(bundled("analytic-cube.gltf")).unwrap();
+    std::fs::write(&path, text.replace("\"intensity\": 100.0", &format!("\"intensity\": {intensity}"))).unwrap();
+    std::fs::copy(bundled("analytic-cube.bin"), dir.join("analytic-cube.bin")).unwrap();
+    path
+}
+
 #[test]
 fn info_summarises_a_scene() {
     let out = jnd(&["info", bundled("analytic-cube.gltf").to_str().unwrap(), "--json"]);
@@ -448,10 +458,7 @@ fn render_refuses_what_it_cannot_do() {
         &out,
     );
     // A scene whose only light has zero intensity.
-    let dark = dir.path().join("dark.gltf");
-    let text = std::fs::read_to_string(bundled("analytic-cube.gltf")).unwrap();
-    std::fs::write(&dark, text.replace("\"intensity\": 100.0", "\"intensity\": 0.0")).unwrap();
-    std::fs::copy(bundled("analytic-cube.bin"), dir.path().join("analytic-cube.bin")).unwrap();
+    let dark = cube_with_intensity(dir.path(), "dark.gltf", "0.0");
     assert_refused(&["render", arg(&dark), "-o", arg(&out), "--photons", "1000"], "no light sources", &out);
     // A missing output directory: refused before any work, nothing written.
     let missing = dir.path().join("no/such/dir/out.exr");
@@ -879,10 +886,7 @@ fn negative_luminance_and_impossible_exposures_are_refused() {
         &png,
     );
     // A light far brighter than any real one.
-    let scene = dir.path().join("blinding.gltf");
-    let text = std::fs::read_to_string(bundled("analytic-cube.gltf")).unwrap();
-    std::fs::write(&scene, text.replace("\"intensity\": 100.0", "\"intensity\": 1e38")).unwrap();
-    std::fs::copy(bundled("analytic-cube.bin"), dir.path().join("analytic-cube.bin")).unwrap();
+    let scene = cube_with_intensity(dir.path(), "blinding.gltf", "1e38");
     let out = dir.path().join("o.exr");
     assert_refused(&["render", arg(&scene), "-o", arg(&out), "--photons", "1000"], "beyond any real source", &out);
 }
