@@ -118,9 +118,13 @@ fn json_part(bytes: &[u8]) -> Option<&[u8]> {
     if !bytes.starts_with(b"glTF") {
         return Some(bytes);
     }
-    let word = |at: usize| bytes.get(at..at + 4).map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize);
-    let (json_length, kind) = (word(12)?, word(16)?);
+    let (json_length, kind) = (glb_word(bytes, 12)? as usize, glb_word(bytes, 16)?);
     (kind == 0x4E4F_534A).then(|| bytes.get(20..20usize.saturating_add(json_length))).flatten()
+}
+
+/// The little-endian 32-bit word at byte `at` of a GLB, if the file is that long.
+fn glb_word(bytes: &[u8], at: usize) -> Option<u32> {
+    bytes.get(at..at + 4).map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
 }
 
 /// Refuses what the gltf crate assumes without checking (and panics on): a GLB header whose
@@ -130,14 +134,11 @@ fn json_part(bytes: &[u8]) -> Option<&[u8]> {
 /// the `mimeType` the specification requires with it.
 fn check_what_the_gltf_crate_assumes(path: &Path, bytes: &[u8]) -> Result<(), SceneError> {
     // glTF 2.0 §4.4.2: magic, version, then the length of the whole file, header included.
-    if let Some(length) = bytes.strip_prefix(b"glTF").and_then(|rest| rest.get(4..8)) {
-        let length = u32::from_le_bytes([length[0], length[1], length[2], length[3]]);
-        if length < 12 {
-            return Err(SceneError::Container {
-                path: path.to_path_buf(),
-                reason: format!("the header gives the file a length of {length} bytes, less than its own 12"),
-            });
-        }
+    if let Some(length) = glb_word(bytes, 8).filter(|&l| l < 12 && bytes.starts_with(b"glTF")) {
+        return Err(SceneError::Container {
+            path: path.to_path_buf(),
+            reason: format!("the header gives the file a length of {length} bytes, less than its own 12"),
+        });
     }
     // The gltf crate skips unknown fields without checking their UTF-8, so a file with a
     // stray byte there is read here as the crate reads it: lossily.
