@@ -216,7 +216,7 @@ fn black_image_cause(scene: &Scene, camera: &Camera, image: &Rendering) -> Optio
     if image.beauty.pixels().iter().any(|&p| luminance(p) > 0.0) {
         return None;
     }
-    let from = if camera.name == "default" {
+    let from = if scene.cameras().is_empty() {
         "the default camera (the file has none; Blender writes its cameras only with export_cameras)".to_string()
     } else {
         format!("camera `{}`", camera.name)
