@@ -135,14 +135,14 @@ pub fn run(root: &Path, args: &[String]) -> Result<()> {
 }
 
 /// Budget doublings of jnd's converged-image curve.
-const CONVERGED_STEPS: u32 = 7;
+const CONVERGED_STEPS: u32 = 8;
 
 /// jnd's Cornell box against Mitsuba 3's, time to quality for both.
 fn converged_study(effort: &Effort) -> Result<converged::Study> {
     let started = Instant::now();
     let judge = converged::Judge::new(converged::reference()?, &crate::peers::Flip, &crate::peers::ColorVideoVdp);
     let study = converged::study(effort, &judge, CONVERGED_STEPS)?;
-    for p in study.jnd.iter().chain([&study.mesh_only]) {
+    for p in study.jnd.iter().chain([&study.gathered]) {
         println!(
             "{:<22} {:>8.2} s  FLIP {:.4}  JOD {:.3}  VDP {:5.2} %  ({})",
             "converged", p.seconds, p.flip, p.jod, p.vdp_percent, p.label
@@ -153,7 +153,7 @@ fn converged_study(effort: &Effort) -> Result<converged::Study> {
         "converged",
         if study.passes() { "pass" } else { "FAIL" },
         converged::QUALITY_JOD,
-        study.speedup().map_or("–".to_owned(), |s| format!("{s:.1}×")),
+        study.speedup().map_or("–".to_owned(), |s| s.to_string()),
         started.elapsed().as_secs_f64()
     );
     Ok(study)

@@ -9,9 +9,35 @@
 //! Var E(v) = Σ_e w_e² Var Φ_e / (Σ_e w_e A_e)²
 //! ```
 //!
-//! with `Φ_e` the flux in element `e`'s bucket, `A_e` its area and `d_e` the distance from
-//! `v` to its centroid. The ratio form is exact for uniform illuminance whatever the element
-//! sizes, and at the border of a surface (where the kernel is cut off) it does not darken.
+//! with `Φ_e` the flux in element `e`'s bucket, `A_e` the area of it light can reach (see
+//! the mesh's exposed share: the floor under a block is not counted) and `d_e` the distance
+//! from `v` to its centroid. The ratio form is exact for uniform illuminance whatever the
+//! element sizes, and at the border of a surface (where the kernel is cut off) it does not
+//! darken.
+//!
+//! **Boundary correction.** Where the support is cut off — at a surface's edge, or where an
+//! object stands on it — a kernel average is the illuminance at the support's centroid, not
+//! at the vertex: under a gradient, the bright lines along a room's concave edges and the
+//! bands where furniture meets the floor. For indirect light the filter therefore fits a
+//! plane there instead, `E(x) ≈ a + b·(x − v)` in the tangent plane, by weighted least
+//! squares: local linear density estimation (Walter, Hubbard, Shirley & Greenberg, "Global
+//! illumination using local linear density estimation", *ACM TOG* 16(3), 1997; Hastie &
+//! Loader, "Local regression: automatic kernel carpentry", *Statistical Science* 8(2), 1993),
+//! whose bias at a boundary is of the same order as inside:
+//!
+//! ```text
+//! minimise Σ_e w_e A_e (Φ_e / A_e − a − b·u_e)²,    E(v) = a = Σ_e ℓ_e Φ_e,
+//! ℓ_e = w_e (1 − g·u_e) / (S₀ − g·S₁),    g = (S₂ + λ I)⁻¹ S₁,
+//! ```
+//!
+//! with `u_e` the centroid's offset in the tangent plane and `S₀, S₁, S₂` the zeroth, first
+//! and second moments of `w_e A_e` over it; `Var E(v) = Σ_e ℓ_e² Var Φ_e`. A symmetric
+//! support has `S₁ = 0` and gives the kernel average, so the plane is fitted only where an
+//! edge lies within `r`. A one-sided support weighs its far side negatively and is noisier;
+//! its radius grows until the fit has at least half the effective photons
+//! `(Σ ℓ N)² / Σ ℓ² N` of the kernel average. Direct light keeps the kernel average: its
+//! shadow edges and inverse-square peaks curve too sharply within a kernel for a plane,
+//! and the final pass recomputes it anyway.
 //!
 //! The radius trades noise for blur and shrinks as photons accumulate, as in the original:
 //! it is the distance within which the buckets hold `K = 1/ε²` photons for a target relative
@@ -25,7 +51,17 @@ use glam::Vec3;
 use jnd_image::Rgb;
 use rayon::prelude::*;
 
-use crate::mesh::{Estimate, LightingMesh};
+use crate::mesh::{Estimate, LightingMesh, MeshVertex};
+
+/// The ridge of the local-linear fit, relative to the largest variance of the support's
+/// centroids about their mean.
+const RIDGE: f64 = 0.01;
+
+/// How much a plane's support widens at a time until it holds enough photons.
+const RADIUS_STEP: f32 = 1.25;
+
+/// The share of the kernel average's effective photons a plane must have.
+const PLANE_PHOTON_SHARE: f64 = 0.5;
 
 /// The filter's parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -50,6 +86,17 @@ impl DensityFilter {
     }
 }
 
+/// What the filter fits to the buckets around a vertex.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Fit {
+    /// A constant: the kernel average, for direct light, whose shadow edges and
+    /// inverse-square peaks curve too sharply within the kernel for a plane to follow.
+    Level,
+    /// A plane, where the support is cut off by the surface's edge or a contact: the
+    /// boundary-corrected estimate, for indirect light, smooth at the kernel's scale.
+    Plane,
+}
+
 /// The buckets of one kind of photon (direct or indirect), per element.
 #[derive(Debug, Clone, Copy)]
 pub struct Buckets<'a> {
@@ -70,6 +117,11 @@ pub struct Buckets<'a> {
 #[derive(Debug, Clone)]
 pub struct Neighbourhoods {
     near: Vec<Vec<(u32, f32)>>,
+    /// Per vertex, the distance to the nearest centroid of an element at its surface's
+    /// edge (or partly covered); +∞ when none is within the radius.
+    edge_distance: Vec<f32>,
+    /// Per element: at its surface's edge or partly covered.
+    at_edge: Vec<bool>,
     radius: f32,
     grid: CentroidGrid,
 }
@@ -89,7 +141,7 @@ impl Neighbourhoods {
                 grid.entry((e.surface, cell_of(c, cell))).or_default().push((id as u32, c));
             }
         }
-        let mut n = Self { near: Vec::new(), radius: cell, grid };
+        let mut n = Self { near: Vec::new(), edge_distance: Vec::new(), at_edge: at_edge(mesh), radius: cell, grid };
         n.extend(mesh);
         n
     }
@@ -106,10 +158,10 @@ impl Neighbourhoods {
 
     /// Finds the neighbours of the vertices `mesh` has beyond those already known.
     pub fn extend(&mut self, mesh: &LightingMesh) {
-        let (radius, grid) = (self.radius, &self.grid);
+        let (radius, grid, at_edge) = (self.radius, &self.grid, &self.at_edge);
         // A little wide, so that rounding never drops a centroid `distance < radius` keeps.
         let radius_squared = radius * radius * (1.0 + 4.0 * f32::EPSILON);
-        let added: Vec<Vec<(u32, f32)>> = mesh.vertices()[self.near.len()..]
+        let added: Vec<(Vec<(u32, f32)>, f32)> = mesh.vertices()[self.near.len()..]
             .par_iter()
             .map(|v| {
                 let [x, y, z] = cell_of(v.position, radius);
@@ -135,68 +187,253 @@ impl Neighbourhoods {
                 // their bits order as they do.
                 found.sort_unstable_by_key(|&(id, d)| (u64::from(d.to_bits()) << 32) | u64::from(id));
                 found.shrink_to_fit();
-                found
+                let edge = found.iter().find(|&&(id, _)| at_edge[id as usize]).map_or(f32::INFINITY, |&(_, d)| d);
+                (found, edge)
             })
             .collect();
-        self.near.extend(added);
+        for (near, edge) in added {
+            self.near.push(near);
+            self.edge_distance.push(edge);
+        }
     }
 
     /// The filtered estimate at every vertex, from `buckets` per element (leaves and the
     /// elements split above them alike; their sums go to the uniform element they descend
     /// from).
-    pub fn estimate(&self, mesh: &LightingMesh, buckets: Buckets<'_>, filter: &DensityFilter) -> Vec<Estimate> {
+    pub fn estimate(
+        &self,
+        mesh: &LightingMesh,
+        buckets: Buckets<'_>,
+        filter: &DensityFilter,
+        fit: Fit,
+    ) -> Vec<Estimate> {
         let elements = mesh.elements();
-        let (mut flux, mut photons, mut variance) =
-            (buckets.flux.to_vec(), buckets.photons.to_vec(), buckets.variance.to_vec());
+        let mut cells: Vec<Cell> = (0..elements.len())
+            .map(|e| Cell {
+                centroid: mesh.centroid(e as u32),
+                exposed_area: elements[e].area * elements[e].exposed,
+                flux: buckets.flux[e],
+                variance: buckets.variance[e],
+                photons: buckets.photons[e],
+            })
+            .collect();
         // Children come after their parents: adding from the last element back carries every
         // leaf's sums up to its uniform element.
         for e in (0..elements.len()).rev() {
             if let Some(p) = elements[e].parent {
-                let p = p as usize;
+                let (p, child) = (p as usize, cells[e]);
                 for k in 0..3 {
-                    flux[p][k] += flux[e][k];
+                    cells[p].flux[k] += child.flux[k];
                 }
-                photons[p] += photons[e];
-                variance[p] += variance[e];
+                cells[p].photons += child.photons;
+                cells[p].variance += child.variance;
             }
         }
-        let buckets = Buckets { flux: &flux, photons: &photons, variance: &variance };
         let wanted = filter.photons_wanted();
         self.near
             .par_iter()
-            .map(|near| {
-                let mut count = 0.0;
-                let mut radius = filter.max_radius;
-                for &(id, d) in near {
-                    count += buckets.photons[id as usize] as f64;
-                    if count >= wanted {
-                        radius = 1.25 * d;
-                        break;
+            .zip(&self.edge_distance)
+            .zip(mesh.vertices())
+            .map(|((near, &edge_distance), vertex)| {
+                let radius_for = |wanted: f64| {
+                    let mut count = 0.0;
+                    for &(id, d) in near {
+                        count += cells[id as usize].photons as f64;
+                        if count >= wanted {
+                            return (1.25 * d).clamp(filter.min_radius, filter.max_radius);
+                        }
                     }
+                    filter.max_radius
+                };
+                let mut radius = radius_for(wanted);
+                if fit == Fit::Level || radius <= edge_distance {
+                    return ratio(&cells, near, radius);
                 }
-                let radius = radius.clamp(filter.min_radius, filter.max_radius);
-                let (mut flux, mut area, mut var, mut photons) = ([0.0f64; 3], 0.0f64, 0.0f64, 0u64);
-                for &(id, d) in near.iter().take_while(|&&(_, d)| d < radius) {
-                    let w = f64::from(1.0 - (d / radius).powi(2));
-                    let e = id as usize;
-                    for (f, b) in flux.iter_mut().zip(buckets.flux[e]) {
-                        *f += w * b;
-                    }
-                    area += w * f64::from(mesh.elements()[e].area);
-                    var += w * w * buckets.variance[e];
-                    photons += buckets.photons[e];
+                // The plane widens its support until its noise is at most √2 times the
+                // kernel average's: any wider, and the curvature it cannot follow shows
+                // more than the noise it saves.
+                let (mut estimate, [mut photons, wanted]) = local_linear(&cells, vertex, near, radius);
+                while photons < PLANE_PHOTON_SHARE * wanted && radius < filter.max_radius {
+                    radius = (radius * RADIUS_STEP).min(filter.max_radius);
+                    (estimate, [photons, _]) = local_linear(&cells, vertex, near, radius);
                 }
-                if area <= 0.0 {
-                    return Estimate::default();
-                }
-                let lux: Rgb = flux.map(|f| (f / area) as f32);
-                Estimate { lux, samples: photons, variance: (var / (area * area)) as f32 }
+                estimate
             })
             .collect()
     }
 }
 
+/// What the filter reads of one uniform element, its split descendants' sums included: one
+/// cache line.
+#[derive(Debug, Clone, Copy)]
+struct Cell {
+    centroid: Vec3,
+    exposed_area: f32,
+    flux: [f64; 3],
+    variance: f64,
+    photons: u64,
+}
+
+/// Which uniform elements lie at the edge of their surface (an edge no other uniform element
+/// of it shares) or are partly covered.
+fn at_edge(mesh: &LightingMesh) -> Vec<bool> {
+    let elements = mesh.elements();
+    let mut edges: HashMap<(u32, u32), u32> = HashMap::new();
+    let edges_of = |v: [u32; 3]| [(v[0], v[1]), (v[1], v[2]), (v[2], v[0])].map(|(a, b)| (a.min(b), a.max(b)));
+    for e in elements.iter().filter(|e| e.parent.is_none()) {
+        for edge in edges_of(e.vertices) {
+            *edges.entry(edge).or_default() += 1;
+        }
+    }
+    elements
+        .iter()
+        .map(|e| e.parent.is_none() && (e.exposed < 1.0 || edges_of(e.vertices).iter().any(|edge| edges[edge] == 1)))
+        .collect()
+}
+
+/// The ratio estimate from the `cells` of `near` within `radius`: the local-linear fit's
+/// value where the support is symmetric (no surface edge within it).
+fn ratio(cells: &[Cell], near: &[(u32, f32)], radius: f32) -> Estimate {
+    let (mut flux, mut area, mut variance, mut photons) = ([0.0f64; 3], 0.0f64, 0.0f64, 0u64);
+    for &(id, d) in near.iter().take_while(|&&(_, d)| d < radius) {
+        let cell = &cells[id as usize];
+        let w = f64::from(1.0 - (d / radius).powi(2));
+        for k in 0..3 {
+            flux[k] += w * cell.flux[k];
+        }
+        area += w * f64::from(cell.exposed_area);
+        variance += w * w * cell.variance;
+        photons += cell.photons;
+    }
+    if area <= 0.0 {
+        return Estimate::default();
+    }
+    Estimate { lux: flux.map(|f| (f / area) as f32), samples: photons, variance: (variance / (area * area)) as f32 }
+}
+
+/// The local-linear fit at `vertex` of the `cells` of `near` within `radius`, and the
+/// effective numbers of photons behind it and behind the kernel average over the same
+/// support, `(Σ ℓ N)² / Σ ℓ² N` for the fit's weights ℓ and the elements' photon counts N:
+/// a plane fitted to a one-sided support weighs the far side negatively and needs more
+/// photons for the same noise.
+fn local_linear(cells: &[Cell], vertex: &MeshVertex, near: &[(u32, f32)], radius: f32) -> (Estimate, [f64; 2]) {
+    let tangent = vertex.normal.any_orthonormal_vector();
+    let bitangent = vertex.normal.cross(tangent);
+    // Moments of the weighted exposed area (s), flux (f), variance (v) and photon counts
+    // (p, and q with the squared weights) over the offsets u (in radii) in the tangent
+    // plane.
+    let (mut s0, mut s1, mut s2) = (0.0f64, [0.0f64; 2], [0.0f64; 3]);
+    let (mut f0, mut f1) = ([0.0f64; 3], [[0.0f64; 2]; 3]);
+    let (mut v0, mut v1, mut v2) = (0.0f64, [0.0f64; 2], [0.0f64; 3]);
+    let (mut p0, mut p1) = (0.0f64, [0.0f64; 2]);
+    let (mut q0, mut q1, mut q2) = (0.0f64, [0.0f64; 2], [0.0f64; 3]);
+    let mut photons = 0u64;
+    for &(id, d) in near.iter().take_while(|&&(_, d)| d < radius) {
+        let cell = &cells[id as usize];
+        let offset = (cell.centroid - vertex.position) / radius;
+        let u = [f64::from(offset.dot(tangent)), f64::from(offset.dot(bitangent))];
+        let uu = [u[0] * u[0], u[0] * u[1], u[1] * u[1]];
+        let w = f64::from(1.0 - (d / radius).powi(2));
+        let a = w * f64::from(cell.exposed_area);
+        s0 += a;
+        let v = w * w * cell.variance;
+        v0 += v;
+        let n = cell.photons as f64;
+        let (p, q) = (w * n, w * w * n);
+        p0 += p;
+        q0 += q;
+        for i in 0..2 {
+            s1[i] += a * u[i];
+            v1[i] += v * u[i];
+            p1[i] += p * u[i];
+            q1[i] += q * u[i];
+        }
+        for i in 0..3 {
+            s2[i] += a * uu[i];
+            v2[i] += v * uu[i];
+            q2[i] += q * uu[i];
+        }
+        for k in 0..3 {
+            let f = w * cell.flux[k];
+            f0[k] += f;
+            f1[k][0] += f * u[0];
+            f1[k][1] += f * u[1];
+        }
+        photons += cell.photons;
+    }
+    if s0 <= 0.0 {
+        return (Estimate::default(), [0.0; 2]);
+    }
+    // `g = (S₂ + λ I)⁻¹ S₁`. The ridge λ, a small share of the support's largest spread
+    // about its mean, shrinks a gradient across a direction the support hardly spans (a
+    // strip one element wide) towards zero instead of fitting it to noise, and leaves a
+    // well-spanned support (a corner's quarter disc) nearly unbiased.
+    let (c00, c01, c11) =
+        (s2[0] / s0 - (s1[0] / s0).powi(2), s2[1] / s0 - s1[0] * s1[1] / (s0 * s0), s2[2] / s0 - (s1[1] / s0).powi(2));
+    let spread = (c00 + c11) / 2.0 + (((c00 - c11) / 2.0).powi(2) + c01 * c01).sqrt();
+    let ridge = RIDGE * spread * s0;
+    let (m00, m01, m11) = (s2[0] + ridge, s2[1], s2[2] + ridge);
+    let det = m00 * m11 - m01 * m01;
+    if det <= 0.0 {
+        return (Estimate::default(), [0.0; 2]);
+    }
+    let g = [(m11 * s1[0] - m01 * s1[1]) / det, (m00 * s1[1] - m01 * s1[0]) / det];
+    let denominator = s0 - (g[0] * s1[0] + g[1] * s1[1]);
+    if denominator <= 0.0 {
+        return (Estimate::default(), [0.0; 2]);
+    }
+    let lux: Rgb =
+        std::array::from_fn(|k| ((f0[k] - (g[0] * f1[k][0] + g[1] * f1[k][1])) / denominator).max(0.0) as f32);
+    // Σ ℓ² X with the fit's weights ℓ = w (1 − g·u) / D, from the moments of w² X.
+    let squared = |m0: f64, m1: [f64; 2], m2: [f64; 3]| {
+        let quadratic = g[0] * g[0] * m2[0] + 2.0 * g[0] * g[1] * m2[1] + g[1] * g[1] * m2[2];
+        (m0 - 2.0 * (g[0] * m1[0] + g[1] * m1[1]) + quadratic).max(0.0)
+    };
+    let variance = squared(v0, v1, v2) / (denominator * denominator);
+    let plane_photons = (p0 - (g[0] * p1[0] + g[1] * p1[1])).powi(2) / squared(q0, q1, q2).max(f64::MIN_POSITIVE);
+    let level_photons = p0 * p0 / q0.max(f64::MIN_POSITIVE);
+    (Estimate { lux, samples: photons, variance: variance as f32 }, [plane_photons, level_photons])
+}
+
 /// The grid cell of side `cell` holding `p`.
 fn cell_of(p: Vec3, cell: f32) -> [i32; 3] {
     (p / cell).floor().as_ivec3().to_array()
+}
+
+#[cfg(test)]
+mod tests {
+    use glam::Vec3;
+    use jnd_scene::{Scene, SurfaceMaterial, Triangle};
+
+    use super::*;
+
+    /// A linear illuminance field is reproduced at every vertex of a square, its edges and
+    /// corners included, where a kernel average would be off by the gradient times the
+    /// distance from the vertex to the centroid of its one-sided support (about 12 % at a
+    /// corner here).
+    #[test]
+    fn a_linear_field_is_estimated_exactly_up_to_the_edges_and_corners() {
+        let c = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]].map(|[x, z]| Vec3::new(x, 0.0, z));
+        let triangles = vec![Triangle::flat([c[0], c[2], c[1]], 0), Triangle::flat([c[0], c[3], c[2]], 0)];
+        let grey = SurfaceMaterial::lambertian("grey", [0.5; 3], [0.0; 3]);
+        let mesh = LightingMesh::build(&Scene::new(triangles, vec![grey], Vec::new(), Vec::new()), 0.05);
+        let lux = |p: Vec3| 100.0 + 400.0 * f64::from(p.x) + 150.0 * f64::from(p.z);
+        let flux: Vec<[f64; 3]> = (0..mesh.elements().len())
+            .map(|e| [lux(mesh.centroid(e as u32)) * f64::from(mesh.elements()[e].area); 3])
+            .collect();
+        let photons = vec![1_000_000; flux.len()];
+        let variance = vec![0.0; flux.len()];
+        let filter = DensityFilter::for_element_size(0.05);
+        let estimate = Neighbourhoods::new(&mesh, filter.max_radius).estimate(
+            &mesh,
+            Buckets { flux: &flux, photons: &photons, variance: &variance },
+            &filter,
+            Fit::Plane,
+        );
+        for (v, e) in mesh.vertices().iter().zip(&estimate) {
+            let exact = lux(v.position);
+            let relative = (f64::from(e.lux[0]) - exact).abs() / exact;
+            assert!(relative < 0.01, "at {}: {} lux for {exact}", v.position, e.lux[0]);
+        }
+    }
 }

@@ -33,7 +33,7 @@ use rand_pcg::Pcg64;
 use rayon::prelude::*;
 
 use crate::LightingError;
-use crate::density::{Buckets, DensityFilter, Neighbourhoods};
+use crate::density::{Buckets, DensityFilter, Fit, Neighbourhoods};
 use crate::mesh::{LightingMesh, Split};
 use crate::solver::{Components, LightingMethod, StepReport};
 
@@ -382,16 +382,17 @@ impl<'s> Dept<'s> {
             Arc::make_mut(&mut self.neighbourhoods).extend(mesh);
         }
         let filter = &self.config.filter;
-        let estimate = |a: &Accumulator, batches: u64| {
+        let estimate = |a: &Accumulator, batches: u64, fit: Fit| {
             let (mean, variance) = a.mean_and_variance(batches);
             self.neighbourhoods.estimate(
                 mesh,
                 Buckets { flux: &mean, photons: &a.photons, variance: &variance },
                 filter,
+                fit,
             )
         };
-        let direct = self.writes.direct.then(|| estimate(&self.direct, self.batches));
-        let indirect = estimate(&self.indirect, self.batches);
+        let direct = self.writes.direct.then(|| estimate(&self.direct, self.batches, Fit::Level));
+        let indirect = estimate(&self.indirect, self.batches, Fit::Plane);
         self.errors = indirect_error(mesh, &indirect);
         let values = mesh.illuminance_mut();
         if let Some(direct) = direct {

@@ -8,6 +8,7 @@ pub mod ddl;
 pub mod density;
 pub mod dept;
 mod error;
+mod exposure;
 pub mod final_pass;
 pub mod hybrid;
 pub mod lighting_file;

@@ -34,6 +34,7 @@ use std::collections::HashMap;
 use glam::{DVec3, Vec2, Vec3};
 use jnd_image::Rgb;
 use jnd_scene::Scene;
+use rayon::prelude::*;
 
 /// Faces whose normals differ by more than this do not share vertices (degrees).
 pub const CREASE_ANGLE_DEG: f32 = 30.0;
@@ -100,6 +101,10 @@ pub struct Element {
     pub corners: [Vec2; 3],
     /// Area (m²).
     pub area: f32,
+    /// The share of its area light can reach (0, ¼, ½, ¾ or 1): less than 1 where an object
+    /// rests on it or a lamp or mirror is mounted flush with it. Split elements keep their
+    /// parent's.
+    pub exposed: f32,
     /// The surface it belongs to.
     pub surface: u32,
     /// Its four children once split.
@@ -215,6 +220,7 @@ impl LightingMesh {
                     triangle: t as u32,
                     corners,
                     area,
+                    exposed: 1.0,
                     surface: 0,
                     children: None,
                     parent: None,
@@ -233,6 +239,14 @@ impl LightingMesh {
                 }
             }
         }
+        elements.par_iter_mut().for_each(|e| {
+            let corners = e.vertices.map(|v| vertices[v as usize].position);
+            e.exposed = crate::exposure::exposed_share(
+                scene,
+                corners,
+                scene.triangles()[e.triangle as usize].geometric_normal(),
+            );
+        });
         let mut mesh = Self {
             illuminance: vec![VertexIlluminance::default(); vertices.len()],
             vertices,
@@ -419,6 +433,7 @@ impl LightingMesh {
                 triangle: e.triangle,
                 corners,
                 area,
+                exposed: e.exposed,
                 surface: e.surface,
                 children: None,
                 parent: Some(element),

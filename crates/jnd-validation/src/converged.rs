@@ -4,8 +4,9 @@
 //! The reference is Mitsuba 3's (`scalar_rgb`, path tracer without a depth limit,
 //! multijitter sampler, box filter, 4096 spp, 256 × 256, the glTF's own camera matched pixel
 //! for pixel; `data/cornell-mitsuba-4096.exr`, written by
-//! `data/cornell-mitsuba/make_cornell_reference.py`). jnd renders with DEPT and a final
-//! gather, its photons and samples doubling together; every image is shown through the
+//! `data/cornell-mitsuba/make_cornell_reference.py`). jnd renders with DEPT, the indirect
+//! light read from its mesh, photons and samples doubling together (and once more with a
+//! final gather at the longest budget); every image is shown through the
 //! Tumblin–Rushmeier operator with the reference's adaptation and judged against the
 //! reference by FLIP, ColorVideoVDP and jnd's VDP, at the image's default viewing. Mitsuba's
 //! own curve, at 1 … 1024 spp timed on the same machine, was judged the same way once
@@ -57,10 +58,10 @@ pub struct Point {
 /// The study.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Study {
-    /// jnd's curve, budgets doubling.
+    /// jnd's curve, budgets doubling, indirect light from the mesh.
     pub jnd: Vec<Point>,
-    /// jnd's longest budget without the final gather: the mesh's bias as it was.
-    pub mesh_only: Point,
+    /// jnd's longest budget with a final gather of [`GATHER_RAYS`] rays per sample.
+    pub gathered: Point,
     /// Mitsuba's curve.
     pub mitsuba: Vec<Point>,
 }
@@ -76,15 +77,46 @@ impl Study {
         self.jnd.last()
     }
 
-    /// Mitsuba's time to [`QUALITY_JOD`] over jnd's.
-    pub fn speedup(&self) -> Option<f64> {
-        Some(Self::time_to(&self.mitsuba, QUALITY_JOD)? / Self::time_to(&self.jnd, QUALITY_JOD)?)
+    /// Mitsuba's time to [`QUALITY_JOD`] over jnd's; `None` when jnd never gets there.
+    pub fn speedup(&self) -> Option<Speedup> {
+        let jnd = Self::time_to(&self.jnd, QUALITY_JOD)?;
+        Some(match Self::time_to(&self.mitsuba, QUALITY_JOD) {
+            Some(mitsuba) => Speedup::Measured(mitsuba / jnd),
+            None => Speedup::AtLeast(self.mitsuba.iter().map(|p| p.seconds).fold(0.0, f64::max) / jnd),
+        })
     }
 
     /// Whether every target holds.
     pub fn passes(&self) -> bool {
         self.converged().is_some_and(|p| p.flip <= TARGET_FLIP && p.jod >= TARGET_JOD)
-            && self.speedup().is_some_and(|s| s >= MIN_SPEEDUP)
+            && self.speedup().is_some_and(|s| s.lower_bound() >= MIN_SPEEDUP)
+    }
+}
+
+/// How much sooner jnd reaches [`QUALITY_JOD`] than Mitsuba.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Speedup {
+    /// Both reach it: the ratio of their times.
+    Measured(f64),
+    /// Mitsuba does not within its curve: its longest time over jnd's, a lower bound.
+    AtLeast(f64),
+}
+
+impl Speedup {
+    /// The ratio, or its lower bound.
+    pub fn lower_bound(self) -> f64 {
+        match self {
+            Self::Measured(r) | Self::AtLeast(r) => r,
+        }
+    }
+}
+
+impl std::fmt::Display for Speedup {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Measured(r) => write!(f, "{r:.1}×"),
+            Self::AtLeast(r) => write!(f, "at least {r:.1}× (Mitsuba does not reach it within its curve)"),
+        }
     }
 }
 
@@ -198,18 +230,18 @@ fn jnd_image(
 }
 
 /// Runs the study: jnd at budgets doubling `steps` times from 2¹⁷ photons and 4 spp, and
-/// once at the longest without the final gather.
+/// once at the longest with the final gather.
 pub fn study(effort: &Effort, judge: &Judge<'_>, steps: u32) -> Result<Study, ValidationError> {
     let scene = load(effort, "cornell-box.gltf")?;
     let budget = |k: u32| ((1u64 << 17) << k, 4u32 << k);
     let mut jnd = Vec::new();
     for k in 0..steps {
         let (photons, spp) = budget(k);
-        let (image, seconds) = jnd_image(&scene, effort.seed, photons, spp, GATHER_RAYS)?;
-        jnd.push(judge.point(format!("{photons} photons, {spp} spp, gather {GATHER_RAYS}"), seconds, &image)?);
+        let (image, seconds) = jnd_image(&scene, effort.seed, photons, spp, 0)?;
+        jnd.push(judge.point(format!("{photons} photons, {spp} spp"), seconds, &image)?);
     }
     let (photons, spp) = budget(steps.saturating_sub(1));
-    let (image, seconds) = jnd_image(&scene, effort.seed, photons, spp, 0)?;
-    let mesh_only = judge.point(format!("{photons} photons, {spp} spp, no gather"), seconds, &image)?;
-    Ok(Study { jnd, mesh_only, mitsuba: mitsuba_curve()? })
+    let (image, seconds) = jnd_image(&scene, effort.seed, photons, spp, GATHER_RAYS)?;
+    let gathered = judge.point(format!("{photons} photons, {spp} spp, gather {GATHER_RAYS}"), seconds, &image)?;
+    Ok(Study { jnd, gathered, mitsuba: mitsuba_curve()? })
 }

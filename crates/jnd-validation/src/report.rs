@@ -297,8 +297,9 @@ pub fn converged_section(c: &crate::converged::Study) -> String {
     let mut md = format!(
         "The Cornell box, {0}² pixels, against Mitsuba 3's path-traced 4096 spp (scalar_rgb, multijitter, the glTF's \
          camera pixel for pixel), every image as displayed (Tumblin–Rushmeier, the reference's adaptation) at the \
-         image's default viewing. jnd: DEPT and a final gather of {1} rays per sample, photons and samples doubling; \
-         its time is lighting plus final pass. Mitsuba: its render time at each spp on the same machine.\n\n\
+         image's default viewing. jnd: DEPT, the indirect light read from its mesh (boundary-corrected at edges and \
+         contacts), photons and samples doubling, and once with a final gather of {1} rays per sample; its time is \
+         lighting plus final pass. Mitsuba: its render time at each spp on the same machine.\n\n\
          | renderer | budget | seconds | FLIP (mean) | JOD | VDP % > 1 JND |\n|---|---|---:|---:|---:|---:|\n",
         crate::converged::IMAGE_SIZE,
         crate::converged::GATHER_RAYS
@@ -313,7 +314,7 @@ pub fn converged_section(c: &crate::converged::Study) -> String {
     for p in &c.jnd {
         row("jnd", p);
     }
-    row("jnd, mesh only", &c.mesh_only);
+    row("jnd, final gather", &c.gathered);
     for p in &c.mitsuba {
         row("Mitsuba 3", p);
     }
@@ -321,16 +322,16 @@ pub fn converged_section(c: &crate::converged::Study) -> String {
     let converged = c.converged();
     let _ = write!(
         md,
-        "\nAt its longest budget jnd has FLIP {} (target at convergence ≤ {TARGET_FLIP}) and JOD {} (target ≥ {TARGET_JOD}); without the \
-         gather, FLIP {:.4} and JOD {:.3}. Time to JOD ≥ {QUALITY_JOD}: jnd {}, Mitsuba {}; ratio {} (target ≥ \
+        "\nAt its longest budget jnd has FLIP {} (target at convergence ≤ {TARGET_FLIP}) and JOD {} (target ≥ {TARGET_JOD}); with the \
+         final gather, FLIP {:.4} and JOD {:.3}. Time to JOD ≥ {QUALITY_JOD}: jnd {}, Mitsuba {}; ratio {} (target ≥ \
          {MIN_SPEEDUP}). **{}**\n\n",
         converged.map_or("–".to_owned(), |p| format!("{:.4}", p.flip)),
         converged.map_or("–".to_owned(), |p| format!("{:.3}", p.jod)),
-        c.mesh_only.flip,
-        c.mesh_only.jod,
+        c.gathered.flip,
+        c.gathered.jod,
         time(Study::time_to(&c.jnd, QUALITY_JOD)),
         time(Study::time_to(&c.mitsuba, QUALITY_JOD)),
-        c.speedup().map_or("–".to_owned(), |s| format!("{s:.1}×")),
+        c.speedup().map_or("–".to_owned(), |s| s.to_string()),
         if c.passes() { "pass" } else { "FAIL" }
     );
     md
