@@ -27,6 +27,11 @@
 //! a fine element meets a coarse one. A vertex is free once every element along its edge is
 //! split.
 //!
+//! Each element knows the share of its area light can reach ([`Element::exposed`]), probed
+//! once when the mesh is built: less than 1 under an object resting on it or behind a lamp
+//! or mirror mounted flush with it, so that density estimation counts only the area photons
+//! can land on.
+//!
 //! A Lambertian point of reflectance ρ under illuminance E has luminance `ρ E / π`.
 
 use std::collections::HashMap;
