@@ -3,8 +3,9 @@
 //!
 //! Every pixel takes `spp` camera rays, stratified over a `⌈√spp⌉`-wide grid of its area
 //! and jittered inside each cell. At a diffuse or glossy hit the **direct** light is
-//! recomputed for that sample with shadow rays (a fresh point on each area light, so soft
-//! shadows converge with the samples), weighted by the BRDF,
+//! recomputed for that sample with shadow rays (a fresh point on each area light, the
+//! points stratified over the pixel's samples on the same grid, shuffled, so soft shadows
+//! converge with the samples), weighted by the BRDF,
 //! `L_d = Σ_lights f(ω_o, ω_l) E⊥_l cos θ_l`: one ray per light up to 16 lights, and 16 lights
 //! drawn by their unoccluded contribution beyond that. The **indirect** light is read from the mesh,
 //! `L_i = ρ_d E_i / π`, the mesh's indirect illuminance interpolated at the hit. Mirrors and
@@ -198,13 +199,25 @@ fn traced_pixel(
         0 => DirectLight::Sampled,
         rays => DirectLight::Gathered { rays, near: GATHER_NEAR_ELEMENTS * mesh.element_size() },
     };
+    // The points on the lights are stratified over the same grid, its cells shuffled so that
+    // they are not tied to where in the pixel the sample is (Shirley, "Discrepancy as a
+    // quality measure for sample distributions", 1991; pbrt's stratified sampler).
+    let mut light_cells: Vec<u32> = (0..columns * rows).collect();
+    for i in (1..light_cells.len()).rev() {
+        light_cells.swap(i, rng.random_range(0..=i));
+    }
     let mut sum = Luminance::default();
     for s in 0..spp {
         let (cx, cy) = (s % columns, s / columns);
         let px = x as f32 + (cx as f32 + rng.random::<f32>()) / columns as f32;
         let py = y as f32 + (cy as f32 + rng.random::<f32>()) / rows as f32;
         let ray = camera.ray(px, py, w, h);
-        let seen = luminance_along(scene, mesh, &ray, settings.max_depth, true, shading, rng);
+        let cell = light_cells[s as usize];
+        let light_sample = [
+            ((cell % columns) as f32 + rng.random::<f32>()) / columns as f32,
+            ((cell / columns) as f32 + rng.random::<f32>()) / rows as f32,
+        ];
+        let seen = luminance_along(scene, mesh, &ray, settings.max_depth, true, shading, Some(light_sample), rng);
         sum.add_weighted(seen, [1.0; 3]);
     }
     let mut light = Luminance::default();
@@ -216,7 +229,7 @@ fn traced_pixel(
 pub fn render_preview(scene: &Scene, mesh: &LightingMesh, camera: &Camera, width: usize, height: usize) -> Rendering {
     tiles(width, height, 0, &|_, _| {}, |x, y, rng| {
         let ray = camera.ray(x as f32 + 0.5, y as f32 + 0.5, width, height);
-        let light = luminance_along(scene, mesh, &ray, 4, true, DirectLight::FromMesh, rng);
+        let light = luminance_along(scene, mesh, &ray, 4, true, DirectLight::FromMesh, None, rng);
         centre(scene, camera, (x, y), (width, height), light, 4)
     })
 }

@@ -248,7 +248,7 @@ pub(crate) fn gathered_indirect(
                 ((i as f32 + rng.random::<f32>()) / side as f32, (j as f32 + rng.random::<f32>()) / side as f32);
             let d = jnd_scene::sampling::cosine_hemisphere(sensor.normal, r1, r2);
             let ray = Ray::new(origin, d);
-            let seen = luminance_along(scene, mesh, &ray, 8, false, DirectLight::Exact, rng).total();
+            let seen = luminance_along(scene, mesh, &ray, 8, false, DirectLight::Exact, None, rng).total();
             for k in 0..3 {
                 sum[k] += f64::from(seen[k]);
             }

@@ -129,7 +129,10 @@ pub(crate) enum DirectLight {
 /// bounce), direct light from the mesh or by shadow rays, `ρ E_i / π` from the mesh, and
 /// specular and glossy reflections followed up to `depth` more bounces. What a glossy ray
 /// brings back is indirect; with sampled direct light it leaves out the emitters it hits,
-/// which light sampling has counted.
+/// which light sampling has counted. `light_sample`, when given, is the point in the unit
+/// square that picks where on each area light the first diffuse or glossy hit's shadow
+/// rays go (a stratified sample of the pixel's); otherwise they are drawn from `rng`.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn luminance_along(
     scene: &Scene,
     mesh: &LightingMesh,
@@ -137,13 +140,15 @@ pub(crate) fn luminance_along(
     depth: u32,
     emission: bool,
     direct: DirectLight,
+    light_sample: Option<[f32; 2]>,
     rng: &mut impl Rng,
 ) -> Luminance {
     let Some(it) = Interaction::find(scene, ray) else { return Luminance::default() };
-    shade(scene, mesh, &it, depth, emission, direct, rng)
+    shade(scene, mesh, &it, depth, emission, direct, light_sample, rng)
 }
 
 /// [`luminance_along`] from the hit `it` on.
+#[allow(clippy::too_many_arguments)]
 fn shade(
     scene: &Scene,
     mesh: &LightingMesh,
@@ -151,6 +156,7 @@ fn shade(
     depth: u32,
     emission: bool,
     direct: DirectLight,
+    light_sample: Option<[f32; 2]>,
     rng: &mut impl Rng,
 ) -> Luminance {
     let lambertian_front = it.front && matches!(it.material, jnd_scene::Material::Lambertian { .. });
@@ -163,14 +169,15 @@ fn shade(
         if depth > 0
             && let Some(s) = it.material.sample(it.wo, it.outward, [rng.random(), rng.random(), rng.random()])
         {
-            let seen = luminance_along(scene, mesh, &it.spawn(scene, s.direction), depth - 1, true, direct, rng);
+            let ray = it.spawn(scene, s.direction);
+            let seen = luminance_along(scene, mesh, &ray, depth - 1, true, direct, light_sample, rng);
             out.add_weighted(seen, s.weight);
         }
         return out;
     }
     match direct {
         DirectLight::Sampled | DirectLight::Gathered { .. } => {
-            let d = direct_luminance(scene, it, rng);
+            let d = direct_luminance(scene, it, light_sample, rng);
             for k in 0..3 {
                 out.direct[k] += d[k];
             }
@@ -217,7 +224,8 @@ fn shade(
         let ray = it.spawn(scene, d);
         // A glossy ray's own hit reads the mesh: one gather per camera sample is enough.
         let onward = if matches!(direct, DirectLight::Gathered { .. }) { DirectLight::Sampled } else { direct };
-        let seen = luminance_along(scene, mesh, &ray, depth - 1, direct == DirectLight::FromMesh, onward, rng).total();
+        let seen =
+            luminance_along(scene, mesh, &ray, depth - 1, direct == DirectLight::FromMesh, onward, None, rng).total();
         for k in 0..3 {
             out.indirect[k] += w[k] * seen[k];
         }
@@ -244,7 +252,7 @@ fn final_gather(scene: &Scene, mesh: &LightingMesh, it: &Interaction, rays: u32,
         }
         let Some(hit) = Interaction::find(scene, &it.spawn(scene, d)) else { continue };
         let shading = if hit.hit.distance < near { DirectLight::Sampled } else { DirectLight::FromMesh };
-        let seen = shade(scene, mesh, &hit, 4, false, shading, rng).total();
+        let seen = shade(scene, mesh, &hit, 4, false, shading, None, rng).total();
         for k in 0..3 {
             sum[k] += seen[k];
         }
@@ -272,7 +280,7 @@ enum Target {
 /// [`SHADOW_RAYS_PER_SAMPLE`] of them drawn with probability proportional to their
 /// unoccluded contribution `w_j`, each visible one adding its contribution divided by
 /// `K p_j`: unbiased, and exact but for visibility when the occlusion is uniform.
-fn direct_luminance(scene: &Scene, it: &Interaction, rng: &mut impl Rng) -> Rgb {
+fn direct_luminance(scene: &Scene, it: &Interaction, light_sample: Option<[f32; 2]>, rng: &mut impl Rng) -> Rgb {
     let p = it.hit.point;
     let lights = scene.lights();
     let mirrors = scene.planar_mirrors();
@@ -290,7 +298,7 @@ fn direct_luminance(scene: &Scene, it: &Interaction, rng: &mut impl Rng) -> Rgb 
         }
     };
     for (j, light) in lights.iter().enumerate() {
-        let s = light.sample_towards(p, [rng.random(), rng.random()]);
+        let s = light.sample_towards(p, light_sample.unwrap_or_else(|| [rng.random(), rng.random()]));
         consider(Target::Light(j, s), s.direction, s.illuminance);
         mirrors.images(scene, p, light, |image| consider(Target::Image(image), image.direction, image.illuminance));
     }
@@ -385,7 +393,7 @@ mod tests {
         assert!(hidden > 3 && hidden < 30, "{hidden} lights hidden");
         let mut rng = Pcg64::new(7, 1);
         let n = 4000;
-        let mean: f32 = (0..n).map(|_| direct_luminance(&scene, &it, &mut rng)[1]).sum::<f32>() / n as f32;
+        let mean: f32 = (0..n).map(|_| direct_luminance(&scene, &it, None, &mut rng)[1]).sum::<f32>() / n as f32;
         assert!((mean / exact - 1.0).abs() < 0.02, "{mean} vs {exact}");
     }
 }

@@ -325,3 +325,46 @@ fn the_ddl_shr_solution_does_not_depend_on_the_number_of_threads() {
     assert!(one.1.iter().any(|s| s.indirect.lux[0] > 0.0));
     assert_eq!(one, scheduled(&scene, jnd_lighting::Method::DdlShr, 1 << 40, 2));
 }
+
+/// Stratified points on an area light: a floor seen from straight above under a square
+/// lamp, rendered twice with different seeds, differs at 16 spp by well under a sixteenth
+/// of what it differs by at 1 spp (the variance of independent samples falls as 1/N;
+/// stratified ones, for the smooth integrand an unoccluded lamp gives, faster).
+#[test]
+fn points_on_area_lights_are_stratified_over_a_pixels_samples() {
+    let quad = |y: f32, half: f32, material: u32, down: bool| {
+        let c = [[-half, -half], [half, -half], [half, half], [-half, half]].map(|[x, z]| Vec3::new(x, y, z));
+        let t = [[c[0], c[2], c[1]], [c[0], c[3], c[2]]];
+        t.map(|v| jnd_scene::Triangle::flat(if down { [v[0], v[2], v[1]] } else { v }, material))
+    };
+    let mut triangles = quad(0.0, 5.0, 0, false).to_vec();
+    triangles.extend(quad(1.0, 0.5, 1, true));
+    let scene = Scene::new(triangles, vec![lambertian(0.5, 0.0), lambertian(0.0, 1000.0)], Vec::new(), Vec::new());
+    let mesh = LightingMesh::build(&scene, 1.0);
+    let camera = jnd_scene::Camera {
+        name: "above".into(),
+        position: Vec3::new(0.0, 0.9, 0.0),
+        forward: Vec3::NEG_Y,
+        up: Vec3::Z,
+        vertical_fov: 1.0,
+        aspect_ratio: None,
+    };
+    let variance = |spp: u32| {
+        let render = |seed: u64| {
+            let settings = jnd_lighting::RenderSettings {
+                width: 24,
+                height: 24,
+                samples_per_pixel: spp,
+                seed,
+                max_depth: 1,
+                final_gather_rays: 0,
+            };
+            jnd_lighting::render(&scene, &mesh, &camera, &settings).direct.luminance()
+        };
+        let (a, b) = (render(1), render(2));
+        a.pixels().iter().zip(b.pixels()).map(|(x, y)| f64::from(x - y).powi(2) / 2.0).sum::<f64>()
+            / a.pixels().len() as f64
+    };
+    let (one, sixteen) = (variance(1), variance(16));
+    assert!(sixteen < 0.5 * one / 16.0, "variance {sixteen} at 16 spp, {one} at 1 spp");
+}
