@@ -235,25 +235,23 @@ impl Neighbourhoods {
             .zip(&self.edge_distance)
             .zip(mesh.vertices())
             .map(|((near, &edge_distance), vertex)| {
-                let radius_for = |wanted: f64| {
-                    let mut count = 0.0;
-                    for &(id, d) in near {
-                        count += cells[id as usize].photons as f64;
-                        if count >= wanted {
-                            return (1.25 * d).clamp(filter.min_radius, filter.max_radius);
-                        }
+                let mut count = 0.0;
+                let mut radius = filter.max_radius;
+                for &(id, d) in near {
+                    count += cells[id as usize].photons as f64;
+                    if count >= wanted {
+                        radius = (1.25 * d).clamp(filter.min_radius, filter.max_radius);
+                        break;
                     }
-                    filter.max_radius
-                };
-                let mut radius = radius_for(wanted);
+                }
                 if fit == Fit::Level || radius <= edge_distance {
                     return ratio(&cells, near, radius);
                 }
                 // The plane widens its support until its noise is at most √2 times the
                 // kernel average's: any wider, and the curvature it cannot follow shows
                 // more than the noise it saves.
-                let (mut estimate, [mut photons, wanted]) = local_linear(&cells, vertex, near, radius);
-                while photons < PLANE_PHOTON_SHARE * wanted && radius < filter.max_radius {
+                let (mut estimate, [mut photons, level_photons]) = local_linear(&cells, vertex, near, radius);
+                while photons < PLANE_PHOTON_SHARE * level_photons && radius < filter.max_radius {
                     radius = (radius * RADIUS_STEP).min(filter.max_radius);
                     (estimate, [photons, _]) = local_linear(&cells, vertex, near, radius);
                 }
