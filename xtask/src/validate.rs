@@ -159,14 +159,14 @@ fn converged_study(effort: &Effort) -> Result<converged::Study> {
     Ok(study)
 }
 
-/// Judges Mitsuba 3's renders at 1 … 1024 spp (`mitsuba-spp-N.exr` and `mitsuba-times.csv`,
+/// Judges Mitsuba 3's renders at 1 … 2048 spp (`mitsuba-spp-N.exr` and `mitsuba-times.csv`,
 /// `spp,seconds`, in `dir`) against the reference once, into `data/mitsuba-cornell.csv`.
 pub fn mitsuba_scores(root: &Path, dir: &Path) -> Result<()> {
     let judge = converged::Judge::new(converged::reference()?, &crate::peers::Flip, &crate::peers::ColorVideoVdp);
     let times = std::fs::read_to_string(dir.join("mitsuba-times.csv"))
         .with_context(|| format!("reading {}", dir.join("mitsuba-times.csv").display()))?;
     let mut out = String::from(
-        "# Mitsuba 3 (scalar_rgb, path, multijitter, box filter) on the bundled Cornell box, 256 x 256, at 1 ... 1024 spp:\n\
+        "# Mitsuba 3 (scalar_rgb, path, multijitter, box filter) on the bundled Cornell box, 256 x 256, at 1 ... 2048 spp:\n\
          # its render time on the jnd development machine (2 cores) and its images judged against the 4096-spp\n\
          # reference as jnd's validation judges its own (Tumblin-Rushmeier with the reference's adaptation, FLIP mean,\n\
          # ColorVideoVDP JOD, jnd's VDP percent of pixels above 1 JND). Written by `cargo xtask mitsuba-scores`.\n\

@@ -9,7 +9,7 @@
 //! final gather at the longest budget); every image is shown through the
 //! Tumblin–Rushmeier operator with the reference's adaptation and judged against the
 //! reference by FLIP, ColorVideoVDP and jnd's VDP, at the image's default viewing. Mitsuba's
-//! own curve, at 1 … 1024 spp timed on the same machine, was judged the same way once
+//! own curve, at 1 … 2048 spp timed on the same machine, was judged the same way once
 //! (`data/mitsuba-cornell.csv`, by `cargo xtask mitsuba-scores`).
 //!
 //! The targets: at jnd's longest budget FLIP ≤ [`TARGET_FLIP`] and JOD ≥ [`TARGET_JOD`], and

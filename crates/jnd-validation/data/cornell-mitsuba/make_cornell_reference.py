@@ -27,7 +27,7 @@ every convention is explicit:
 
 Usage
   python3 make_cornell_reference.py                 # cornell-mitsuba-4096.exr (seed 1)
-  python3 make_cornell_reference.py --sweep         # mitsuba-spp-N.exr, N = 1 .. 1024
+  python3 make_cornell_reference.py --sweep         # mitsuba-spp-N.exr, N = 1 .. 2048
                                                     # (seed 2), mitsuba-times.csv
   python3 make_cornell_reference.py --compare jnd.exr   # alignment / mean radiance check
 Options: --spp, --seed, --threads, --scene, --out, --width, --height.
@@ -55,7 +55,7 @@ mi.set_variant("scalar_rgb")
 HERE = os.path.dirname(os.path.abspath(__file__))
 REFERENCE_SEED = 1
 SWEEP_SEED = 2
-SWEEP_SPP = [2**k for k in range(11)]  # 1, 2, 4, ..., 1024
+SWEEP_SPP = [2**k for k in range(12)]  # 1, 2, 4, ..., 2048
 
 # ---------------------------------------------------------------------------------------
 # Small 4x4 matrix helpers (row-major lists of lists)
@@ -593,7 +593,7 @@ def main():
     ap.add_argument("--seed", type=int, default=None)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--out", default=None)
-    ap.add_argument("--sweep", action="store_true", help="time-to-quality sweep, spp 1 .. 1024")
+    ap.add_argument("--sweep", action="store_true", help="time-to-quality sweep, spp 1 .. 2048")
     ap.add_argument("--no-wait", action="store_true", help="sweep without waiting for a quiet machine")
     ap.add_argument("--compare", metavar="JND_EXR", help="compare the reference with jnd's image")
     args = ap.parse_args()
