@@ -122,6 +122,9 @@ pub struct Neighbourhoods {
     edge_distance: Vec<f32>,
     /// Per element: at its surface's edge or partly covered.
     at_edge: Vec<bool>,
+    /// Per element of the uniform mesh, its centroid and exposed area (m²): what a vertex's
+    /// fit reads of it besides its buckets.
+    support: Vec<(Vec3, f32)>,
     radius: f32,
     grid: CentroidGrid,
 }
@@ -135,13 +138,16 @@ impl Neighbourhoods {
     pub fn new(mesh: &LightingMesh, radius: f32) -> Self {
         let cell = radius.max(1e-6);
         let mut grid = CentroidGrid::new();
+        let mut support = vec![(Vec3::ZERO, 0.0); mesh.elements().len()];
         for (id, e) in mesh.elements().iter().enumerate() {
             if e.parent.is_none() {
                 let c = mesh.centroid(id as u32);
                 grid.entry((e.surface, cell_of(c, cell))).or_default().push((id as u32, c));
+                support[id] = (c, e.area * e.exposed);
             }
         }
-        let mut n = Self { near: Vec::new(), edge_distance: Vec::new(), at_edge: at_edge(mesh), radius: cell, grid };
+        let mut n =
+            Self { near: Vec::new(), edge_distance: Vec::new(), at_edge: at_edge(mesh), support, radius: cell, grid };
         n.extend(mesh);
         n
     }
@@ -208,10 +214,12 @@ impl Neighbourhoods {
         fit: Fit,
     ) -> Vec<Estimate> {
         let elements = mesh.elements();
+        // Elements split off after the neighbourhoods were found are never in a support; only
+        // their sums matter.
         let mut cells: Vec<Cell> = (0..elements.len())
             .map(|e| Cell {
-                centroid: mesh.centroid(e as u32),
-                exposed_area: elements[e].area * elements[e].exposed,
+                centroid: self.support.get(e).map_or(Vec3::ZERO, |s| s.0),
+                exposed_area: self.support.get(e).map_or(0.0, |s| s.1),
                 flux: buckets.flux[e],
                 variance: buckets.variance[e],
                 photons: buckets.photons[e],

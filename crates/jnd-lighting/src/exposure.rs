@@ -29,30 +29,36 @@ pub(crate) fn exposed_share(scene: &Scene, corners: [Vec3; 3], normal: Vec3) -> 
     let [a, b, c] = corners;
     let (ab, bc, ca) = ((a + b) / 2.0, (b + c) / 2.0, (c + a) / 2.0);
     let points = [(a + ab + ca) / 3.0, (b + ab + bc) / 3.0, (c + bc + ca) / 3.0, (ab + bc + ca) / 3.0];
-    points.iter().filter(|&&p| !covered(scene, p, normal)).count() as f32 / 4.0
+    let (first, confirming) = probes(normal);
+    points.iter().filter(|&&p| !covered(scene, p, normal, first, &confirming)).count() as f32 / 4.0
 }
 
-/// `true` when every ray from `point` into the hemisphere of `normal` meets the back of a
-/// surface.
-fn covered(scene: &Scene, point: Vec3, normal: Vec3) -> bool {
+/// The probe along `normal` and the confirming ones round it. All are off the axes and
+/// diagonals, so that no probe runs exactly along an edge of an axis-aligned scene, where a
+/// ray can slip between two triangles.
+fn probes(normal: Vec3) -> (Vec3, Vec<Vec3>) {
+    let t = normal.any_orthonormal_vector();
+    let b = normal.cross(t);
+    let confirming = PROBE_ELEVATIONS
+        .iter()
+        .flat_map(|&elevation| {
+            (0..8).map(move |k| {
+                let azimuth = 0.37 + k as f32 * std::f32::consts::FRAC_PI_4;
+                elevation.cos() * (azimuth.cos() * t + azimuth.sin() * b) + elevation.sin() * normal
+            })
+        })
+        .collect();
+    ((normal + 0.011 * t + 0.007 * b).normalize(), confirming)
+}
+
+/// `true` when every probe from `point` (on a surface facing `normal`) meets the back of a
+/// surface: `first`, which settles almost every point, then the `confirming` ones.
+fn covered(scene: &Scene, point: Vec3, normal: Vec3, first: Vec3, confirming: &[Vec3]) -> bool {
     let origin = point + scene.bvh().epsilon() * normal;
     let meets_back = |direction: Vec3| {
         scene.bvh().closest_hit(&Ray::new(origin, direction)).is_some_and(|h| h.geometric_normal.dot(direction) > 0.0)
     };
-    let t = normal.any_orthonormal_vector();
-    let b = normal.cross(t);
-    // Off the axes and diagonals, so that no probe runs exactly along an edge of an
-    // axis-aligned scene, where a ray can slip between two triangles.
-    if !meets_back((normal + 0.011 * t + 0.007 * b).normalize()) {
-        return false;
-    }
-    PROBE_ELEVATIONS.iter().all(|&elevation| {
-        (0..8).all(|k| {
-            let azimuth = 0.37 + k as f32 * std::f32::consts::FRAC_PI_4;
-            let horizontal = azimuth.cos() * t + azimuth.sin() * b;
-            meets_back(elevation.cos() * horizontal + elevation.sin() * normal)
-        })
-    })
+    meets_back(first) && confirming.iter().all(|&d| meets_back(d))
 }
 
 #[cfg(test)]
