@@ -16,6 +16,8 @@
 //!   scaled so that its peak equals Daly's peak sensitivity at 100 cd/m² (171.8), since the
 //!   original is normalised to 1.
 
+use rayon::prelude::*;
+
 /// Which CSF the VDP uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum CsfModel {
@@ -128,7 +130,9 @@ impl CsfTable {
             _ => max_rho,
         };
         let step = reach / (TABLE_SIZE - 2) as f64;
+        // Each entry on its own: the same bits at any thread count.
         let values = (0..TABLE_SIZE)
+            .into_par_iter()
             .map(|i| {
                 let rho = i as f64 * step;
                 let s = match model {

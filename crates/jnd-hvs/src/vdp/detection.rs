@@ -26,7 +26,7 @@ use rustfft::num_complex::Complex32;
 use super::channels::ChannelSink;
 use super::plan::{BandPlan, Coarse, Level, Plan, Workspace};
 use super::{Contrast, DETECTION_GAIN, VdpConfig};
-use crate::csf::{CsfConditions, CsfModel, CsfTable};
+use crate::csf::{CsfConditions, CsfTable};
 use crate::masking::{self, Masking, elevation_fast, elevation_squared};
 use crate::nonlinearity::{Adaptation, contrast_gain, response, semi_saturation};
 use jnd_image::GrayImage;
@@ -77,10 +77,10 @@ pub(crate) fn prepare(
     config: &VdpConfig,
     plan: &Plan,
     ws: &mut Workspace,
-    reference: &GrayImage,
-    test: &GrayImage,
+    (reference, test): (&GrayImage, &GrayImage),
     ppd: f64,
     mean_luminance: f64,
+    band_sensitivities: &[LogTable],
 ) -> Detection {
     let spectrum = &mut ws.spectrum;
     plan.pad_pair(reference, test, spectrum);
@@ -152,10 +152,11 @@ pub(crate) fn prepare(
         .map(|band| {
             let values = if config.adaptation == Adaptation::Local {
                 let rho_cpd = band.centre_cycles_per_pixel * ppd;
-                let ratio = luminance_ratio(config.csf, rho_cpd, &conditions(mean_luminance));
+                let at_mean = config.csf.sensitivity(rho_cpd, 0.0, &conditions(mean_luminance)).max(1e-12);
+                let sensitivity = &band_sensitivities[band.index];
                 base.par_iter()
                     .zip(&log_adaptation)
-                    .map(|(&b, &log_la)| (b * ratio.at_log10(f64::from(log_la))) as f32)
+                    .map(|(&b, &log_la)| (b * (sensitivity.at_log10(f64::from(log_la)) / at_mean)) as f32)
                     .collect()
             } else {
                 base.iter().map(|&b| b as f32).collect()
@@ -193,18 +194,41 @@ pub(crate) fn csf_weighted_spectrum(
     level0.fft.forward(&mut ws.spectrum, &mut ws.channel);
     let table = CsfTable::new(config.csf, csf_conditions(config, mean_luminance), 0.75 * ppd);
     let norm = 1.0 / (plan.pw * plan.ph) as f32;
-    ws.spectrum.par_chunks_mut(plan.ph).enumerate().for_each(|(kx, col)| {
-        let fx2 = plan.fx2(level0, kx);
-        for (z, &fy2) in col.iter_mut().zip(&level0.fy2) {
-            let rho2 = fx2 + fy2;
-            let cos4 = if rho2 > 0.0 { 1.0 - 8.0 * fx2 * fy2 / (rho2 * rho2) } else { 1.0 };
-            *z *= table.sensitivity_f32(rho2.sqrt() * ppd as f32, cos4) * norm;
-        }
-    });
+    let (pw, ph) = (plan.pw, plan.ph);
+    // The weight is even in fx and in fy (it depends on fx², fy²): spectrum columns kx and
+    // pw − kx share it, and so do bins ky and ph − ky, so each weight is evaluated once for
+    // four bins. Both sizes are even.
+    let mut columns: Vec<&mut [Complex32]> = ws.spectrum.chunks_mut(ph).collect();
+    let mut mirrors = columns.split_off(pw / 2 + 1).into_iter().rev();
+    let pairs: Vec<ColumnPair<'_>> = columns
+        .into_iter()
+        .enumerate()
+        .map(|(kx, column)| (kx, column, if kx == 0 || kx == pw / 2 { None } else { mirrors.next() }))
+        .collect();
+    pairs.into_par_iter().for_each_init(
+        || vec![0f32; ph / 2 + 1],
+        |weights, (kx, column, mirror)| {
+            let fx2 = plan.fx2(level0, kx);
+            for (w, &fy2) in weights.iter_mut().zip(&level0.fy2) {
+                let rho2 = fx2 + fy2;
+                let cos4 = if rho2 > 0.0 { 1.0 - 8.0 * fx2 * fy2 / (rho2 * rho2) } else { 1.0 };
+                *w = table.sensitivity_f32(rho2.sqrt() * ppd as f32, cos4) * norm;
+            }
+            for column in std::iter::once(column).chain(mirror) {
+                let (low, high) = column.split_at_mut(ph / 2 + 1);
+                low.iter_mut().zip(weights.iter()).for_each(|(z, &w)| *z *= w);
+                high.iter_mut().zip(weights[1..ph / 2].iter().rev()).for_each(|(z, &w)| *z *= w);
+            }
+        },
+    );
 }
 
+/// A spectrum column, its index and its mirror column (none for columns 0 and pw/2).
+type ColumnPair<'a> = (usize, &'a mut [Complex32], Option<&'a mut [Complex32]>);
+
 /// A positive function tabulated over log₁₀ of its argument, interpolated linearly and held
-/// at the ends: the per-band sensitivity ratios, evaluated once per coarse cell.
+/// at the ends: the per-band sensitivities, evaluated once per coarse cell.
+#[derive(Debug)]
 pub(crate) struct LogTable {
     log_min: f64,
     log_max: f64,
@@ -234,12 +258,17 @@ impl LogTable {
     }
 }
 
-/// `S(ρ_k; L_a) / S(ρ_k; L̄)` for one band over L_a from 10⁻⁴ to 10⁶ cd/m².
-fn luminance_ratio(csf: CsfModel, rho_cpd: f64, at_mean: &CsfConditions) -> LogTable {
-    let reference = csf.sensitivity(rho_cpd, 0.0, at_mean).max(1e-12);
-    LogTable::new(-4.0, 6.0, 500, |l| {
-        csf.sensitivity(rho_cpd, 0.0, &CsfConditions { adaptation_luminance: l, ..*at_mean }) / reference
-    })
+/// `S(ρ_k; L_a)` of every band of `plan` at its centre frequency, over L_a from 10⁻⁴ to
+/// 10⁶ cd/m²: the numerators of the bands' ratios. They depend on the size only through the
+/// pixels per degree `ppd`, so a [`super::Vdp`] keeps them per size.
+pub(crate) fn band_sensitivities(config: &VdpConfig, plan: &Plan, ppd: f64) -> Vec<LogTable> {
+    plan.bands
+        .par_iter()
+        .map(|band| {
+            let rho_cpd = band.centre_cycles_per_pixel * ppd;
+            LogTable::new(-4.0, 6.0, 500, |l| config.csf.sensitivity(rho_cpd, 0.0, &csf_conditions(config, l)))
+        })
+        .collect()
 }
 
 impl ChannelSink for Detection {

@@ -31,6 +31,7 @@ use jnd_image::{GrayImage, NonFinite, THRESHOLD_1JND, THRESHOLD_2JND};
 use rayon::prelude::*;
 use rustfft::num_complex::Complex32;
 
+use self::detection::LogTable;
 use self::plan::Plan;
 pub use self::pooling::Pooling;
 use crate::csf::CsfModel;
@@ -209,13 +210,18 @@ pub struct VdpOutput {
 #[derive(Debug)]
 pub struct Vdp {
     config: VdpConfig,
-    plans: Mutex<HashMap<(usize, usize), Arc<Plan>>>,
+    plans: PerSize<Plan>,
+    /// The bands' sensitivities over adaptation luminance (local adaptation only).
+    band_sensitivities: PerSize<Vec<LogTable>>,
 }
+
+/// What is kept per image size.
+type PerSize<T> = Mutex<HashMap<(usize, usize), Arc<T>>>;
 
 impl Vdp {
     /// A VDP with `config`.
     pub fn new(config: VdpConfig) -> Self {
-        Self { config, plans: Mutex::new(HashMap::new()) }
+        Self { config, plans: Mutex::new(HashMap::new()), band_sensitivities: Mutex::new(HashMap::new()) }
     }
 
     /// The configuration.
@@ -276,8 +282,18 @@ impl Vdp {
         let ppd = self.config.viewing.pixels_per_degree(w, h);
         let mean_luminance = mean_luminance(reference, test);
 
+        let sensitivities = if self.config.adaptation == Adaptation::Local {
+            let mut tables = self.band_sensitivities.lock().unwrap_or_else(|e| e.into_inner());
+            tables
+                .entry((w, h))
+                .or_insert_with(|| Arc::new(detection::band_sensitivities(&self.config, &plan, ppd)))
+                .clone()
+        } else {
+            Arc::default()
+        };
         let mut ws = plan.take_workspace();
-        let sink = detection::prepare(&self.config, &plan, &mut ws, reference, test, ppd, mean_luminance);
+        let sink =
+            detection::prepare(&self.config, &plan, &mut ws, (reference, test), ppd, mean_luminance, &sensitivities);
         let mut exponent = vec![0f32; w * h];
         channels::run_channels(&plan, &mut ws, &mut exponent, &sink);
         plan.return_workspace(ws);
