@@ -110,9 +110,14 @@ pub(crate) struct ChannelPlan {
     pub band: usize,
     pub rows: Vec<bool>,
     /// Per row, the signed column frequencies `sy` (bins) between which its non-zero bins
-    /// lie, inclusive; meaningless where `rows` is false.
-    spans: Vec<(i32, i32)>,
+    /// lie, inclusive: among the non-negative ones, then among the negative ones (a fan
+    /// across the fy axis and the hole of an annulus leave a gap around sy = 0). Empty spans
+    /// have `lo > hi`.
+    spans: Vec<RowSpans>,
 }
+
+/// A row's spans of signed column frequencies (inclusive): non-negative, then negative.
+type RowSpans = [(i32, i32); 2];
 
 /// The buffers of one comparison, kept between runs of one size.
 #[derive(Debug)]
@@ -237,11 +242,11 @@ impl Plan {
     }
 
     /// Which bins of each spectrum row each channel touches: one pass per band over its
-    /// level's bins, keeping per row and orientation the span of signed column frequencies
-    /// with a non-zero weight (the baseband counts as orientation 0).
+    /// level's bins, keeping per row, orientation and sign the span of signed column
+    /// frequencies with a non-zero weight (the baseband counts as orientation 0).
     fn channel_plans(&self, decomposition: Decomposition) -> Vec<ChannelPlan> {
         const EMPTY: (i32, i32) = (i32::MAX, i32::MIN);
-        let spans: Vec<Vec<Vec<(i32, i32)>>> = self
+        let spans: Vec<Vec<Vec<RowSpans>>> = self
             .bands
             .iter()
             .map(|b| {
@@ -251,9 +256,9 @@ impl Plan {
                     .into_par_iter()
                     .map(|kx| {
                         let fx2 = self.fx2(level, kx);
-                        let mut spans = vec![EMPTY; self.orientations];
+                        let mut spans = vec![[EMPTY; 2]; self.orientations];
                         let mut widen = |l: usize, sy: i32| {
-                            let s = &mut spans[l];
+                            let s = &mut spans[l][usize::from(sy < 0)];
                             *s = (s.0.min(sy), s.1.max(sy));
                         };
                         for ky in 0..qh {
@@ -285,8 +290,8 @@ impl Plan {
             .map(|channel| {
                 let band = self.bands.iter().position(|b| b.band == channel.band).expect("every band is planned");
                 let l = channel.orientation.unwrap_or(0);
-                let spans: Vec<(i32, i32)> = spans[band].iter().map(|row| row[l]).collect();
-                let rows = spans.iter().map(|&(lo, hi)| lo <= hi).collect();
+                let spans: Vec<RowSpans> = spans[band].iter().map(|row| row[l]).collect();
+                let rows = spans.iter().map(|halves| halves.iter().any(|&(lo, hi)| lo <= hi)).collect();
                 ChannelPlan { channel, band, rows, spans }
             })
             .collect()
@@ -348,8 +353,8 @@ impl Plan {
     pub fn fill_row(&self, channel: &ChannelPlan, kx: usize, out: &mut [Complex32], spectrum: &[Complex32]) {
         let band = &self.bands[channel.band];
         let level = &self.levels[band.level];
-        let (lo, hi) = channel.spans[kx];
-        if lo > hi {
+        let halves = channel.spans[kx];
+        if halves.iter().all(|&(lo, hi)| lo > hi) {
             out.fill(Complex32::default());
             return;
         }
@@ -359,8 +364,7 @@ impl Plan {
         // decimated level's Nyquist row, and the span never reaches its Nyquist column).
         let column = signed(kx, qw).rem_euclid(self.pw as isize) as usize * self.ph;
         // Non-negative frequencies sit at the start of both columns, negative ones at the end;
-        // the bins outside the span are zeroed, in order.
-        let halves = [(lo.max(0), hi), (lo, hi.min(-1))];
+        // the bins outside the spans are zeroed, in order.
         let mut zeroed = 0;
         for (a, b) in halves {
             if a > b {
