@@ -261,22 +261,26 @@ impl Plan {
                             let s = &mut spans[l][usize::from(sy < 0)];
                             *s = (s.0.min(sy), s.1.max(sy));
                         };
-                        for ky in 0..qh {
-                            let Some(src) = self.source(level, kx, ky) else { continue };
+                        let Some(column) = self.source_column(level, kx) else { return spans };
+                        for ky in self.support_rows(b, level, fx2) {
                             if b.radial_at2(fx2 + level.fy2[ky]) == 0.0 {
                                 continue;
                             }
+                            let Some(ky_full) = self.source_row(level, ky) else { continue };
                             let sy = signed(ky, qh) as i32;
                             if b.band == Band::Base {
                                 widen(0, sy);
                                 continue;
                             }
-                            let (lo, w) = self.fan(src);
-                            if w > 0.0 {
+                            let packed = self.packed_fan(column, ky_full);
+                            let (lo, q) =
+                                (usize::from(packed >> FAN_WEIGHT_BITS), packed & ((1 << FAN_WEIGHT_BITS) - 1));
+                            // The lower fan has weight q / SCALE, the upper one the rest.
+                            if q > 0 {
                                 widen(lo, sy);
                             }
-                            if w < 1.0 {
-                                widen((lo + 1) % self.orientations, sy);
+                            if q < FAN_WEIGHT_SCALE as u16 {
+                                widen(if lo + 1 == self.orientations { 0 } else { lo + 1 }, sy);
                             }
                         }
                         spans
@@ -302,30 +306,42 @@ impl Plan {
         (signed(kx, level.fft.width) as f32 / self.pw as f32).powi(2)
     }
 
-    /// The full-spectrum bin (transposed layout) of bin (kx, ky) of `level`; `None` for the
-    /// decimated grid's Nyquist bins, which are left empty.
-    #[inline]
-    fn source(&self, level: &Level, kx: usize, ky: usize) -> Option<usize> {
-        if level.d == 1 {
-            return Some(kx * self.ph + ky);
-        }
-        let (qw, qh) = (level.fft.width, level.fft.height);
-        let (sx, sy) = (signed(kx, qw), signed(ky, qh));
-        if 2 * sx.unsigned_abs() >= qw || 2 * sy.unsigned_abs() >= qh {
-            return None;
-        }
-        Some(sx.rem_euclid(self.pw as isize) as usize * self.ph + sy.rem_euclid(self.ph as isize) as usize)
+    /// The column bins ky of `level` whose radius may fall within `band`'s support on the row
+    /// at `fx2`: the signed frequencies whose |sy| lies between the support's edges, one bin
+    /// wider on each side for rounding (the caller tests each bin).
+    fn support_rows(&self, band: &BandPlan, level: &Level, fx2: f32) -> impl Iterator<Item = usize> {
+        let qh = level.fft.height;
+        let (lo2, hi2) = band.support2;
+        let edge = |r2: f32| (r2.max(0.0).sqrt() * self.ph as f32) as usize;
+        let (inner, outer) = if hi2 < fx2 { (1, 0) } else { (edge(lo2 - fx2).saturating_sub(1), edge(hi2 - fx2) + 1) };
+        // Non-negative sy = ky up to qh/2; negative sy = ky − qh from ky = qh/2 + 1.
+        let positive = inner..=outer.min(qh / 2);
+        let negative = (qh - outer.min(qh - qh / 2 - 1))..=(qh - inner.max(1));
+        positive.chain(negative.filter(move |_| outer >= 1))
     }
 
-    /// Orientation pair of full-spectrum bin `src`: the lower fan and its weight.
-    fn fan(&self, src: usize) -> (usize, f32) {
-        let (column, ky) = (src / self.ph, src % self.ph);
-        let packed = if column <= self.pw / 2 {
-            self.fans[src]
+    /// The full spectrum's column (kx) of row kx of `level`; `None` for a decimated grid's
+    /// Nyquist row, which is left empty.
+    #[inline]
+    fn source_column(&self, level: &Level, kx: usize) -> Option<usize> {
+        source_bin(kx, level.fft.width, self.pw, level.d)
+    }
+
+    /// The full spectrum's row (ky) of column bin ky of `level`; `None` for a decimated
+    /// grid's Nyquist bin, which is left empty.
+    #[inline]
+    fn source_row(&self, level: &Level, ky: usize) -> Option<usize> {
+        source_bin(ky, level.fft.height, self.ph, level.d)
+    }
+
+    /// The packed orientation pair (see `fans`) of the full spectrum's bin (column, ky).
+    #[inline]
+    fn packed_fan(&self, column: usize, ky: usize) -> u16 {
+        if column <= self.pw / 2 {
+            self.fans[column * self.ph + ky]
         } else {
-            self.fans[(self.pw - column) * self.ph + (self.ph - ky) % self.ph]
-        };
-        (usize::from(packed >> FAN_WEIGHT_BITS), f32::from(packed & ((1 << FAN_WEIGHT_BITS) - 1)) / FAN_WEIGHT_SCALE)
+            self.fans[(self.pw - column) * self.ph + if ky == 0 { 0 } else { self.ph - ky }]
+        }
     }
 
     /// The square root of the orientation weight of a bin whose packed fan pair is `packed`,
@@ -519,15 +535,35 @@ impl BandPlan {
 /// even (what lets one inverse transform carry both images) away from the Nyquist column.
 fn fan_table(decomposition: Decomposition, pw: usize, ph: usize) -> Vec<u16> {
     let mut fans = vec![0u16; (pw / 2 + 1) * ph];
+    let last = decomposition.orientations() as u16 - 1;
+    let top = FAN_WEIGHT_SCALE as u16;
     fans.par_chunks_mut(ph).enumerate().for_each(|(kx, col)| {
         let fx = signed(kx, pw) as f32 / pw as f32;
-        for (ky, f) in col.iter_mut().enumerate() {
-            let fy = signed(ky, ph) as f32 / ph as f32;
+        let (low, high) = col.split_at_mut(ph / 2 + 1);
+        for (ky, f) in low.iter_mut().enumerate() {
+            let fy = ky as f32 / ph as f32;
             let (lo, w) = decomposition.orientation_pair(f64::from(fy.atan2(fx)));
             *f = ((lo as u16) << FAN_WEIGHT_BITS) | (w as f32 * FAN_WEIGHT_SCALE).round() as u16;
         }
+        // Bin −fy is bin fy reflected in the fx axis, which takes fan l to fan n − l: the
+        // pair (lo, w) becomes (n − 1 − lo, 1 − w), exactly.
+        for (f, &m) in high.iter_mut().zip(low[1..ph / 2].iter().rev()) {
+            let (lo, q) = (m >> FAN_WEIGHT_BITS, m & top);
+            *f = ((last - lo) << FAN_WEIGHT_BITS) | (top - q);
+        }
     });
     fans
+}
+
+/// The bin of a full grid of `n` that bin `k` of the same axis decimated by `d` (to `q` bins)
+/// stands for: the same signed frequency. `None` for the decimated axis's Nyquist bin.
+#[inline]
+fn source_bin(k: usize, q: usize, n: usize, d: usize) -> Option<usize> {
+    if d == 1 {
+        return Some(k);
+    }
+    let s = signed(k, q);
+    (2 * s.unsigned_abs() < q).then(|| s.rem_euclid(n as isize) as usize)
 }
 
 fn mirror(i: isize, n: usize) -> usize {
@@ -725,6 +761,24 @@ mod tests {
             if fx.abs().max(fy.abs()) < 0.45 {
                 let tolerance = if near_step { 1e-2 } else { 2e-3 };
                 assert!((e - 1.0).abs() < tolerance, "Σ|H_k|² = {e} at ({fx:.3}, {fy:.3})");
+            }
+        }
+    }
+    #[test]
+    fn support_rows_hold_every_non_zero_bin_of_a_band() {
+        for (w, h) in [(300, 190), (37, 53), (1920, 1080)] {
+            let plan = Plan::new(Decomposition::Cortex, w, h);
+            for b in &plan.bands {
+                let level = &plan.levels[b.level];
+                let (qw, qh) = (level.fft.width, level.fft.height);
+                for kx in 0..qw {
+                    let fx2 = plan.fx2(level, kx);
+                    let rows: Vec<usize> = plan.support_rows(b, level, fx2).collect();
+                    assert!(rows.iter().all(|&ky| ky < qh));
+                    for ky in (0..qh).filter(|&ky| b.radial_at2(fx2 + level.fy2[ky]) != 0.0) {
+                        assert!(rows.contains(&ky), "{w}×{h}, {:?}, kx = {kx}, ky = {ky}", b.band);
+                    }
+                }
             }
         }
     }
