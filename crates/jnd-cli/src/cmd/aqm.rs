@@ -91,7 +91,7 @@ pub fn run(args: &Args, limits: &ReadLimits) -> Result<ExitCode, Failure> {
             names.join(" or ")
         )));
     };
-    let pair = c.load(&viewing, limits)?;
+    let pair = c.load(&viewing, limits, |_, _| ())?;
     if !velocity.x.same_size(&pair.reference) {
         return Err(Failure::input(anyhow!(
             "{}: the velocity layer is {}×{}, the frames {}×{}",

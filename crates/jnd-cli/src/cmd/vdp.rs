@@ -163,10 +163,26 @@ impl ComparisonArgs {
         Ok(viewing)
     }
 
-    /// Reads both images and shows them on the display of `viewing`.
-    pub fn load(&self, viewing: &ViewingConditions, limits: &ReadLimits) -> Result<DisplayedPair, Failure> {
-        let (reference, ref_encoding) = self.luminance(&self.reference, viewing, limits)?;
-        let (test, test_encoding) = self.luminance(&self.test, viewing, limits)?;
+    /// Reads both images and shows them on the display of `viewing`. `sized(width, height)`
+    /// runs once the reference is read, while the test may still be decoding.
+    pub fn load(
+        &self,
+        viewing: &ViewingConditions,
+        limits: &ReadLimits,
+        sized: impl Fn(usize, usize) + Sync,
+    ) -> Result<DisplayedPair, Failure> {
+        // Decoding is serial within an image: the two are read at once.
+        let (reference, test) = rayon::join(
+            || {
+                let read = self.luminance(&self.reference, viewing, limits);
+                if let Ok((image, _)) = &read {
+                    sized(image.width(), image.height());
+                }
+                read
+            },
+            || self.luminance(&self.test, viewing, limits),
+        );
+        let ((reference, ref_encoding), (test, test_encoding)) = (reference?, test?);
         let scene_referred = ref_encoding == PixelEncoding::SceneLinear && test_encoding == PixelEncoding::SceneLinear;
         let display = viewing.display();
         let (reference, test) = match (scene_referred, self.tonemap) {
@@ -407,8 +423,10 @@ pub fn run(args: &Args, limits: &ReadLimits) -> Result<ExitCode, Failure> {
     let started = Instant::now();
     let config = args.config()?;
     let c = &args.comparison;
-    let pair = c.load(&config.viewing, limits)?;
-    let out = Vdp::new(config).compare(&pair.reference, &pair.test).map_err(|e| c.failure(e))?;
+    let vdp = Vdp::new(config);
+    // The metric plans for the size while the test image is still being decoded.
+    let pair = c.load(&config.viewing, limits, |w, h| vdp.prepare(w, h))?;
+    let out = vdp.compare(&pair.reference, &pair.test).map_err(|e| c.failure(e))?;
     let tonemap = pair.tonemap.clone();
     c.write_maps(&config.viewing, pair, &out)?;
     let s = &out.summary;

@@ -237,6 +237,30 @@ impl Vdp {
             .clone()
     }
 
+    /// Makes what comparisons of `width × height` images need before their pixels (FFT
+    /// plans, filter and sensitivity tables), which the first comparison of a size otherwise
+    /// makes itself: a caller that learns the size before its images are ready (a command
+    /// still decoding them) can overlap the two.
+    pub fn prepare(&self, width: usize, height: usize) {
+        if width > 0 && height > 0 && self.config.viewing.validate().is_ok() {
+            let plan = self.plan(width, height);
+            self.band_sensitivities(&plan, self.config.viewing.pixels_per_degree(width, height));
+        }
+    }
+
+    /// The bands' sensitivities over adaptation luminance for `plan`'s size (empty unless
+    /// adaptation is local).
+    fn band_sensitivities(&self, plan: &Plan, ppd: f64) -> Arc<Vec<LogTable>> {
+        if self.config.adaptation != Adaptation::Local {
+            return Arc::default();
+        }
+        let mut tables = self.band_sensitivities.lock().unwrap_or_else(|e| e.into_inner());
+        let tables = tables
+            .entry((plan.width, plan.height))
+            .or_insert_with(|| Arc::new(detection::band_sensitivities(&self.config, plan, ppd)));
+        tables.clone()
+    }
+
     /// Runs only the Fourier transforms a comparison of `width × height` images performs
     /// (the forward transform and every channel's inverse, on the same grids, skipping the
     /// same empty rows), on scratch data: the floor against which the VDP's own work is
@@ -282,15 +306,7 @@ impl Vdp {
         let ppd = self.config.viewing.pixels_per_degree(w, h);
         let mean_luminance = mean_luminance(reference, test);
 
-        let sensitivities = if self.config.adaptation == Adaptation::Local {
-            let mut tables = self.band_sensitivities.lock().unwrap_or_else(|e| e.into_inner());
-            tables
-                .entry((w, h))
-                .or_insert_with(|| Arc::new(detection::band_sensitivities(&self.config, &plan, ppd)))
-                .clone()
-        } else {
-            Arc::default()
-        };
+        let sensitivities = self.band_sensitivities(&plan, ppd);
         let mut ws = plan.take_workspace();
         let sink =
             detection::prepare(&self.config, &plan, &mut ws, (reference, test), ppd, mean_luminance, &sensitivities);
