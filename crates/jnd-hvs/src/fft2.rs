@@ -29,6 +29,9 @@ impl std::fmt::Debug for Fft2 {
     }
 }
 
+/// A spectrum row kx ≤ width/2 and its mirror row width − kx, where flagged.
+type RowPair<'a> = (usize, Option<&'a mut [Complex32]>, Option<&'a mut [Complex32]>);
+
 /// Rows per parallel task: enough to amortise scheduling.
 const ROWS_PER_TASK: usize = 8;
 /// Blocks of gathered rows a task of the inverse transform runs at least.
@@ -62,9 +65,11 @@ impl Fft2 {
     }
 
     /// Transposed spectrum → spatial (row-major), fused with the work before and after so
-    /// each row is touched while it is in cache. `prepare(kx, row)` writes spectrum row kx
-    /// (fixed kx, all ky) into `data` for the rows flagged in `rows`; the others are zero and
-    /// skipped (their part of `data` is left as it was). Then blocks of sixteen spatial rows
+    /// each row is touched while it is in cache. Spectrum rows (fixed kx, all ky) are written
+    /// into `data` in mirrored pairs, for filters that weigh bins f and −f alike:
+    /// `prepare(kx, row, mirror)` for kx ≤ width/2 writes row kx and row width − kx (`None`
+    /// where it is row kx itself or not flagged); only the rows flagged in `rows` are handed
+    /// over, the others are zero and skipped (their part of `data` is left as it was). Then blocks of sixteen spatial rows
     /// of `first_row..first_row + out.len() / out_width` are gathered straight from the
     /// flagged column transforms (sixteen consecutive values of a column are two cache lines
     /// of one page, so no full transpose is written and each page of a column is visited half
@@ -77,7 +82,7 @@ impl Fft2 {
         &self,
         data: &mut [Complex32],
         rows: &[bool],
-        prepare: impl Fn(usize, &mut [Complex32]) + Sync,
+        prepare: impl Fn(usize, Option<&mut [Complex32]>, Option<&mut [Complex32]>) + Sync,
         out: &mut [T],
         out_width: usize,
         first_row: usize,
@@ -87,17 +92,25 @@ impl Fft2 {
         let (w, h) = (self.width, self.height);
         let data = &mut data[..w * h];
         let column = &*self.column_inverse;
-        data.par_chunks_mut(h * ROWS_PER_TASK).enumerate().for_each_init(
+        let (low, high) = data.split_at_mut((w / 2 + 1) * h);
+        let mut mirrors = high.chunks_exact_mut(h).rev();
+        // An unflagged row is zero, and stays zero through its transform: it is neither
+        // written nor read, the gather below puts the zeros in.
+        let pairs: Vec<RowPair<'_>> = low
+            .chunks_exact_mut(h)
+            .enumerate()
+            .map(|(kx, row)| {
+                let mirror = if kx == 0 || 2 * kx == w { None } else { mirrors.next() };
+                (kx, rows[kx].then_some(row), mirror.filter(|_| rows[w - kx]))
+            })
+            .filter(|(_, row, mirror)| row.is_some() || mirror.is_some())
+            .collect();
+        pairs.into_par_iter().with_min_len(ROWS_PER_TASK / 2).for_each_init(
             || vec![Complex32::default(); column.get_inplace_scratch_len()],
-            |scratch, (chunk, block)| {
-                for (i, row) in block.chunks_exact_mut(h).enumerate() {
-                    let kx = chunk * ROWS_PER_TASK + i;
-                    // An unflagged row is zero, and stays zero through its transform: it is
-                    // neither written nor read, the gather below puts the zeros in.
-                    if rows[kx] {
-                        prepare(kx, row);
-                        column.process_with_scratch(row, scratch);
-                    }
+            |scratch, (kx, mut row, mut mirror)| {
+                prepare(kx, row.as_deref_mut(), mirror.as_deref_mut());
+                for row in row.into_iter().chain(mirror) {
+                    column.process_with_scratch(row, scratch);
                 }
             },
         );
@@ -207,7 +220,10 @@ mod tests {
         f.inverse_fused(
             &mut data,
             &vec![true; w],
-            |kx, row| row.copy_from_slice(&spectrum[kx * h..][..h]),
+            |kx, row, mirror| {
+                row.into_iter().for_each(|r| r.copy_from_slice(&spectrum[kx * h..][..h]));
+                mirror.into_iter().for_each(|m| m.copy_from_slice(&spectrum[(w - kx) * h..][..h]));
+            },
             &mut re,
             w,
             0,
@@ -242,7 +258,10 @@ mod tests {
         f.inverse_fused(
             &mut data,
             &flags,
-            |k, row| row.copy_from_slice(&spectrum[k * h..][..h]),
+            |k, row, mirror| {
+                row.into_iter().for_each(|r| r.copy_from_slice(&spectrum[k * h..][..h]));
+                mirror.into_iter().for_each(|m| m.copy_from_slice(&spectrum[(w - k) * h..][..h]));
+            },
             &mut im,
             w,
             0,

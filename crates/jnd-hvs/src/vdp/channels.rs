@@ -67,7 +67,9 @@ pub(crate) fn run_channels(plan: &Plan, ws: &mut Workspace, image_exponent: &mut
         let band = &plan.bands[cp.band];
         let level = &plan.levels[band.level];
         let (qw, qh) = (level.fft.width, level.fft.height);
-        let prepare = |kx: usize, row: &mut [Complex32]| plan.fill_row(cp, kx, row, spectrum);
+        let prepare = |kx, row: Option<&mut [Complex32]>, mirror: Option<&mut [Complex32]>| {
+            plan.fill_rows(cp, kx, row, mirror, spectrum)
+        };
         // Level 0 writes only the image's rows and columns; a decimated level its whole grid,
         // upsampled afterwards.
         let (out, out_width, x0, y0): (&mut [f32], usize, usize, usize) = if band.level == 0 {

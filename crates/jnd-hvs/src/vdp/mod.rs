@@ -279,7 +279,7 @@ impl Vdp {
             } else {
                 (&mut sink[..level.fft.len()], level.fft.width, 0)
             };
-            level.fft.inverse_fused(&mut ws.channel, &cp.rows, |_, _| {}, out, out_width, first, |_, _, _| {});
+            level.fft.inverse_fused(&mut ws.channel, &cp.rows, |_, _, _| {}, out, out_width, first, |_, _, _| {});
         }
         plan.return_workspace(ws);
     }

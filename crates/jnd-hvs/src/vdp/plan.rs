@@ -116,6 +116,11 @@ pub(crate) struct ChannelPlan {
     spans: Vec<RowSpans>,
 }
 
+thread_local! {
+    /// A row's filter weights while its mirror row is filled.
+    static WEIGHTS: std::cell::RefCell<Vec<f32>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
 /// A row's spans of signed column frequencies (inclusive): non-negative, then negative.
 type RowSpans = [(i32, i32); 2];
 
@@ -361,26 +366,104 @@ impl Plan {
         self.sqrt_fan_weight[usize::from(q)]
     }
 
-    /// Writes row kx (all ky) of the channel's filtered spectrum on its level's grid: the
-    /// spectrum times the square root of the radial filter and of the orientation weight,
-    /// which is `w` where fan `l` is the bin's lower fan and `1 − w` where it is the upper
-    /// one. The decomposition's filters add up to one; their square roots make a tight frame,
-    /// whose channels' energies add up to the image's.
-    pub fn fill_row(&self, channel: &ChannelPlan, kx: usize, out: &mut [Complex32], spectrum: &[Complex32]) {
+    /// Writes rows kx (`row`) and qw − kx (`mirror`) of the channel's filtered spectrum on
+    /// its level's grid, for kx ≤ qw/2: the spectrum times the square root of the radial
+    /// filter and of the orientation weight, which is `w` where fan `l` is the bin's lower fan
+    /// and `1 − w` where it is the upper one. The decomposition's filters add up to one; their
+    /// square roots make a tight frame, whose channels' energies add up to the image's. The
+    /// filters are even (bin −f has the weight of bin f), so the mirror row takes row kx's
+    /// weights, reversed: each weight is evaluated once for two bins.
+    pub fn fill_rows(
+        &self,
+        channel: &ChannelPlan,
+        kx: usize,
+        row: Option<&mut [Complex32]>,
+        mirror: Option<&mut [Complex32]>,
+        spectrum: &[Complex32],
+    ) {
+        let level = &self.levels[self.bands[channel.band].level];
+        let (qw, qh) = (level.fft.width, level.fft.height);
+        debug_assert!(2 * kx <= qw);
+        // The full spectrum's column of a row (a row with a non-empty span is never a
+        // decimated level's Nyquist row, and the span never reaches its Nyquist column).
+        let column = |kx: usize| signed(kx, qw).rem_euclid(self.pw as isize) as usize * self.ph;
+        WEIGHTS.with_borrow_mut(|weights| {
+            if weights.len() < qh {
+                weights.resize(qh, 0.0);
+            }
+            self.row_weights(channel, kx, weights);
+            if let Some(row) = row {
+                self.each_span(channel.spans[kx], column(kx), qh, row, |ky, src, out| {
+                    let values = &spectrum[src..src + out.len()];
+                    for ((o, &v), &w) in out.iter_mut().zip(values).zip(&weights[ky..]) {
+                        *o = v * w;
+                    }
+                });
+            }
+            if let Some(mirror) = mirror {
+                // Bin ky of row qw − kx has the weight of bin (qh − ky) mod qh of row kx.
+                self.each_span(channel.spans[qw - kx], column(qw - kx), qh, mirror, |ky, src, out| {
+                    let values = &spectrum[src..src + out.len()];
+                    let skip = usize::from(ky == 0);
+                    if skip == 1 {
+                        out[0] = values[0] * weights[0];
+                    }
+                    let from = ky + skip;
+                    let reversed = weights[qh + 1 - (ky + out.len())..qh + 1 - from].iter().rev();
+                    for ((o, &v), &w) in out[skip..].iter_mut().zip(&values[skip..]).zip(reversed) {
+                        *o = v * w;
+                    }
+                });
+            }
+        });
+    }
+
+    /// The channel's weights at the bins of row kx ≤ qw/2 that its spans cover, into
+    /// `weights[ky]`; the others are left as they were.
+    fn row_weights(&self, channel: &ChannelPlan, kx: usize, weights: &mut [f32]) {
         let band = &self.bands[channel.band];
         let level = &self.levels[band.level];
-        let halves = channel.spans[kx];
-        if halves.iter().all(|&(lo, hi)| lo > hi) {
-            out.fill(Complex32::default());
-            return;
-        }
-        let fx2 = self.fx2(level, kx);
         let (qw, qh) = (level.fft.width, level.fft.height);
-        // The full spectrum's column of this row (a row with a non-empty span is never a
-        // decimated level's Nyquist row, and the span never reaches its Nyquist column).
+        let fx2 = self.fx2(level, kx);
+        // Row kx ≤ qw/2 lies in the full spectrum's columns ≤ pw/2, which the fan table holds.
         let column = signed(kx, qw).rem_euclid(self.pw as isize) as usize * self.ph;
-        // Non-negative frequencies sit at the start of both columns, negative ones at the end;
-        // the bins outside the spans are zeroed, in order.
+        for (a, b) in channel.spans[kx] {
+            if a > b {
+                continue;
+            }
+            let (a, n) = (a as isize, (b - a + 1) as usize);
+            let (ky, src) = (a.rem_euclid(qh as isize) as usize, column + a.rem_euclid(self.ph as isize) as usize);
+            let (weights, fy2) = (&mut weights[ky..ky + n], &level.fy2[ky..ky + n]);
+            match channel.channel.orientation {
+                Some(l) => {
+                    // Fan l is the lower fan of its own bins and the upper fan of fan l − 1's.
+                    let (own, below) = (l as u16, ((l + self.orientations - 1) % self.orientations) as u16);
+                    let fans = &self.fans[src..src + n];
+                    for ((w, &f), &packed) in weights.iter_mut().zip(fy2).zip(fans) {
+                        *w = band.radial_at2(fx2 + f) * self.sqrt_orientation_weight(packed, own, below);
+                    }
+                }
+                None => {
+                    for (w, &f) in weights.iter_mut().zip(fy2) {
+                        *w = band.radial_at2(fx2 + f);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Zeroes `out` (a row of a level's grid whose full-spectrum column starts at `column`)
+    /// outside the spans `halves`, and hands each span to `fill(ky, src, bins)`: its first
+    /// bin on the level's grid, its first in the full spectrum, and its part of `out`.
+    /// Non-negative frequencies sit at the start of both columns, negative ones at the end.
+    fn each_span(
+        &self,
+        halves: RowSpans,
+        column: usize,
+        qh: usize,
+        out: &mut [Complex32],
+        mut fill: impl FnMut(usize, usize, &mut [Complex32]),
+    ) {
         let mut zeroed = 0;
         for (a, b) in halves {
             if a > b {
@@ -390,44 +473,7 @@ impl Plan {
             let (ky, src) = (a.rem_euclid(qh as isize) as usize, column + a.rem_euclid(self.ph as isize) as usize);
             out[zeroed..ky].fill(Complex32::default());
             zeroed = ky + n;
-            let out = &mut out[ky..ky + n];
-            let fy2 = &level.fy2[ky..ky + n];
-            let values = &spectrum[src..src + n];
-            match channel.channel.orientation {
-                Some(l) => {
-                    // Fan l is the lower fan of its own bins and the upper fan of fan l − 1's.
-                    let (own, below) = (l as u16, ((l + self.orientations - 1) % self.orientations) as u16);
-                    let weight = |f: f32, packed: u16| {
-                        band.radial_at2(fx2 + f) * self.sqrt_orientation_weight(packed, own, below)
-                    };
-                    let (c, k0) = (src / self.ph, src % self.ph);
-                    if c <= self.pw / 2 {
-                        let fans = &self.fans[src..src + n];
-                        for (((o, &f), &v), &packed) in out.iter_mut().zip(fy2).zip(values).zip(fans) {
-                            *o = v * weight(f, packed);
-                        }
-                    } else {
-                        // Column −c, read backwards from ky = −k0 (bin 0 stays bin 0).
-                        let mirror = (self.pw - c) * self.ph;
-                        let skip = usize::from(k0 == 0);
-                        if skip == 1 {
-                            out[0] = values[0] * weight(fy2[0], self.fans[mirror]);
-                        }
-                        let from = k0 + skip;
-                        let fans = self.fans[mirror + self.ph + 1 - (k0 + n)..mirror + self.ph + 1 - from].iter().rev();
-                        for (((o, &f), &v), &packed) in
-                            out[skip..].iter_mut().zip(&fy2[skip..]).zip(&values[skip..]).zip(fans)
-                        {
-                            *o = v * weight(f, packed);
-                        }
-                    }
-                }
-                None => {
-                    for ((o, &f), &v) in out.iter_mut().zip(fy2).zip(values) {
-                        *o = v * band.radial_at2(fx2 + f);
-                    }
-                }
-            }
+            fill(ky, src, &mut out[ky..ky + n]);
         }
         out[zeroed..].fill(Complex32::default());
     }
@@ -727,11 +773,16 @@ mod tests {
             let (qw, qh) = (level.fft.width, level.fft.height);
             let mut row = vec![Complex32::default(); qh];
             let mut filter = vec![0f32; qw * qh];
-            for kx in 0..qw {
-                if cp.rows[kx] {
-                    plan.fill_row(cp, kx, &mut row, &spectrum);
-                    for (ky, z) in row.iter().enumerate() {
-                        filter[kx * qh + ky] = z.re;
+            let mut mirror = vec![Complex32::default(); qh];
+            for kx in 0..=qw / 2 {
+                let mirrored = kx != 0 && 2 * kx != qw;
+                plan.fill_rows(cp, kx, Some(&mut row), mirrored.then_some(&mut mirror[..]), &spectrum);
+                for (ky, z) in row.iter().enumerate() {
+                    filter[kx * qh + ky] = z.re;
+                }
+                if mirrored {
+                    for (ky, z) in mirror.iter().enumerate() {
+                        filter[(qw - kx) * qh + ky] = z.re;
                     }
                 }
             }
