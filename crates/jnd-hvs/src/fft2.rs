@@ -116,13 +116,23 @@ impl Fft2 {
         );
         let data = &*data;
         let row_fft = &*self.row_inverse;
+        // The unflagged columns, in runs: only they are zeroed in the gathered lines.
+        let mut gaps: Vec<std::ops::Range<usize>> = Vec::new();
+        for kx in (0..w).filter(|&kx| !rows[kx]) {
+            match gaps.last_mut() {
+                Some(gap) if gap.end == kx => gap.end += 1,
+                _ => gaps.push(kx..kx + 1),
+            }
+        }
         // Whole runs of blocks per task, so few tasks hold a line buffer at once.
         out.par_chunks_mut(out_width * GATHER).enumerate().with_min_len(TASK_BLOCKS).for_each_init(
             || (vec![Complex32::default(); w * GATHER], vec![Complex32::default(); row_fft.get_inplace_scratch_len()]),
             |(lines, scratch), (block, out_block)| {
                 let y0 = first_row + block * GATHER;
                 let ny = out_block.len() / out_width;
-                lines[..ny * w].fill(Complex32::default());
+                for line in lines[..ny * w].chunks_exact_mut(w) {
+                    gaps.iter().for_each(|gap| line[gap.clone()].fill(Complex32::default()));
+                }
                 for kx in (0..w).filter(|&kx| rows[kx]) {
                     let column = &data[kx * h + y0..][..ny];
                     for (k, &v) in column.iter().enumerate() {

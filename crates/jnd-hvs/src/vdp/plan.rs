@@ -493,12 +493,22 @@ impl Plan {
 
     /// Both images on the padded grid, mirrored into the margins, negatives clamped to 0.
     pub fn pad_pair(&self, reference: &GrayImage, test: &GrayImage, out: &mut [Complex32]) {
+        let (mx, w) = (self.mx, self.width);
+        let source = |x: usize| mirror(x as isize - mx as isize, w);
+        let (left, right): (Vec<usize>, Vec<usize>) =
+            ((0..mx).map(source).collect(), (mx + w..self.pw).map(source).collect());
         out.par_chunks_mut(self.pw).enumerate().for_each(|(y, row)| {
             let sy = mirror(y as isize - self.my as isize, self.height);
             let (r, t) = (reference.row(sy), test.row(sy));
-            for (x, z) in row.iter_mut().enumerate() {
-                let sx = mirror(x as isize - self.mx as isize, self.width);
-                *z = Complex32::new(r[sx].max(0.0), t[sx].max(0.0));
+            let pair = |sx: usize| Complex32::new(r[sx].max(0.0), t[sx].max(0.0));
+            // The image's own columns in one run, the margins through their mirrored columns.
+            let (margin, rest) = row.split_at_mut(mx);
+            let (image, right_margin) = rest.split_at_mut(w);
+            for (z, x) in image.iter_mut().zip(0..) {
+                *z = pair(x);
+            }
+            for (z, &sx) in margin.iter_mut().zip(&left).chain(right_margin.iter_mut().zip(&right)) {
+                *z = pair(sx);
             }
         });
     }
