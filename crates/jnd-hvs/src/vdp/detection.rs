@@ -38,6 +38,11 @@ use rayon::prelude::*;
 /// term), so the CSF is taken at its large-field limit.
 const CSF_FIELD_DEG2: f64 = f64::INFINITY;
 
+thread_local! {
+    /// A piece of a row of a band's normaliser.
+    static NORMALISER: std::cell::RefCell<Vec<f32>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
 /// The VDP's sink: per-band normalisers on the coarse grid and the masking rule.
 pub(crate) struct Detection {
     /// The factor from band value to normalised contrast (`G · ratio_k / (g · M)` for the
@@ -286,34 +291,37 @@ impl ChannelSink for Detection {
         let slope = self.slopes[band.index];
         let (k1b, k2) = (self.k1b, self.k2);
         let values = &line[x0..x0 + out.len()];
-        // Row by row, the normaliser is sampled into a stack buffer in pieces.
+        // Row by row, the normaliser is sampled in pieces into a buffer kept per thread (a
+        // zeroed one per call would cost more than the sampling).
         const PIECE: usize = 256;
-        let mut g = [0f32; PIECE];
         let p = self.channel_exponent;
-        for (start, (vals, outs)) in values.chunks(PIECE).zip(out.chunks_mut(PIECE)).enumerate() {
-            let g = &mut g[..vals.len()];
-            norm.sample_row(level, y, x0 + start * PIECE, g);
-            // Monomorphised on the masking rule, a unit slope and the common exponents.
-            macro_rules! run {
-                ($mutual:literal, $power:literal) => {
-                    if slope == 1.0 {
-                        accumulate::<$mutual, $power>(vals, g, outs, 1.0, k1b, k2, p)
-                    } else {
-                        accumulate::<$mutual, $power>(vals, g, outs, slope, k1b, k2, p)
-                    }
-                };
+        NORMALISER.with_borrow_mut(|g| {
+            g.resize(PIECE, 0.0);
+            for (start, (vals, outs)) in values.chunks(PIECE).zip(out.chunks_mut(PIECE)).enumerate() {
+                let g = &mut g[..vals.len()];
+                norm.sample_row(level, y, x0 + start * PIECE, g);
+                // Monomorphised on the masking rule, a unit slope and the common exponents.
+                macro_rules! run {
+                    ($mutual:literal, $power:literal) => {
+                        if slope == 1.0 {
+                            accumulate::<$mutual, $power>(vals, g, outs, 1.0, k1b, k2, p)
+                        } else {
+                            accumulate::<$mutual, $power>(vals, g, outs, slope, k1b, k2, p)
+                        }
+                    };
+                }
+                match (self.mutual, Power::of(p)) {
+                    (true, Power::One) => run!(true, 1),
+                    (true, Power::Two) => run!(true, 2),
+                    (true, Power::ThreeAndAHalf) => run!(true, 3),
+                    (true, Power::Other) => run!(true, 0),
+                    (false, Power::One) => run!(false, 1),
+                    (false, Power::Two) => run!(false, 2),
+                    (false, Power::ThreeAndAHalf) => run!(false, 3),
+                    (false, Power::Other) => run!(false, 0),
+                }
             }
-            match (self.mutual, Power::of(p)) {
-                (true, Power::One) => run!(true, 1),
-                (true, Power::Two) => run!(true, 2),
-                (true, Power::ThreeAndAHalf) => run!(true, 3),
-                (true, Power::Other) => run!(true, 0),
-                (false, Power::One) => run!(false, 1),
-                (false, Power::Two) => run!(false, 2),
-                (false, Power::ThreeAndAHalf) => run!(false, 3),
-                (false, Power::Other) => run!(false, 0),
-            }
-        }
+        });
     }
 
     fn needs_whole_band(&self) -> bool {

@@ -119,6 +119,8 @@ pub(crate) struct ChannelPlan {
 thread_local! {
     /// A row's filter weights while its mirror row is filled.
     static WEIGHTS: std::cell::RefCell<Vec<f32>> = const { std::cell::RefCell::new(Vec::new()) };
+    /// A coarse map's two rows blended, while a level's row is sampled from them.
+    static BLENDED: std::cell::RefCell<Vec<f32>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
 /// A row's spans of signed column frequencies (inclusive): non-negative, then negative.
@@ -660,45 +662,49 @@ impl Coarse {
         let (xs, ys) = (&level.axis_x, &level.axis_y);
         let row = |v: u32| &self.values[v as usize * self.width..][..self.width];
         let (r0, r1, tv) = (row(ys.i0[y]), row(ys.i1[y]), ys.t[y]);
-        // A level is decimated by at most 8, so a piece spans at most 2 · PIECE + 2 cells.
-        let mut line = [0f32; 2 * PIECE + 2];
-        for (start, out) in (x0..x0 + out.len()).step_by(PIECE).zip(out.chunks_mut(PIECE)) {
-            let (i0, i1, t) = (&xs.i0[start..][..out.len()], &xs.i1[start..][..out.len()], &xs.t[start..][..out.len()]);
-            let (first, last) = (i0[0] as usize, i1[out.len() - 1] as usize);
-            let line = &mut line[..=last - first];
-            for ((l, &a), &b) in line.iter_mut().zip(&r0[first..=last]).zip(&r1[first..=last]) {
-                *l = a + tv * (b - a);
-            }
-            let n = out.len();
-            let mut k = 0;
-            if level.d == 1 {
-                // Cell u's run starts at the first sample past its centre.
-                const OFFSET: usize = COARSE / 2;
-                let regular = start.max(OFFSET);
-                let regular = regular + (COARSE - (regular - OFFSET) % COARSE) % COARSE;
-                let skip = (regular - start).min(n);
-                let u = (regular - OFFSET) / COARSE;
-                let whole = ((n - skip) / COARSE).min((self.width - 1).saturating_sub(u));
-                for k in 0..skip {
+        // A level is decimated by at most 8, so a piece spans at most 2 · PIECE + 2 cells;
+        // the buffer is kept per thread, since zeroing one per call costs more than sampling.
+        BLENDED.with_borrow_mut(|line| {
+            line.resize(2 * PIECE + 2, 0.0);
+            for (start, out) in (x0..x0 + out.len()).step_by(PIECE).zip(out.chunks_mut(PIECE)) {
+                let (i0, i1, t) =
+                    (&xs.i0[start..][..out.len()], &xs.i1[start..][..out.len()], &xs.t[start..][..out.len()]);
+                let (first, last) = (i0[0] as usize, i1[out.len() - 1] as usize);
+                let line = &mut line[..=last - first];
+                for ((l, &a), &b) in line.iter_mut().zip(&r0[first..=last]).zip(&r1[first..=last]) {
+                    *l = a + tv * (b - a);
+                }
+                let n = out.len();
+                let mut k = 0;
+                if level.d == 1 {
+                    // Cell u's run starts at the first sample past its centre.
+                    const OFFSET: usize = COARSE / 2;
+                    let regular = start.max(OFFSET);
+                    let regular = regular + (COARSE - (regular - OFFSET) % COARSE) % COARSE;
+                    let skip = (regular - start).min(n);
+                    let u = (regular - OFFSET) / COARSE;
+                    let whole = ((n - skip) / COARSE).min((self.width - 1).saturating_sub(u));
+                    for k in 0..skip {
+                        let (a, b) = (line[i0[k] as usize - first], line[i1[k] as usize - first]);
+                        out[k] = a + t[k] * (b - a);
+                    }
+                    if whole > 0 {
+                        let cells = &line[u - first..=u - first + whole];
+                        let runs = out[skip..skip + whole * COARSE].chunks_exact_mut(COARSE);
+                        for (o, pair) in runs.zip(cells.windows(2)) {
+                            for (o, w) in o.iter_mut().zip(QUARTER) {
+                                *o = pair[0] + w * (pair[1] - pair[0]);
+                            }
+                        }
+                    }
+                    k = skip + whole * COARSE;
+                }
+                for k in k..n {
                     let (a, b) = (line[i0[k] as usize - first], line[i1[k] as usize - first]);
                     out[k] = a + t[k] * (b - a);
                 }
-                if whole > 0 {
-                    let cells = &line[u - first..=u - first + whole];
-                    let runs = out[skip..skip + whole * COARSE].chunks_exact_mut(COARSE);
-                    for (o, pair) in runs.zip(cells.windows(2)) {
-                        for (o, w) in o.iter_mut().zip(QUARTER) {
-                            *o = pair[0] + w * (pair[1] - pair[0]);
-                        }
-                    }
-                }
-                k = skip + whole * COARSE;
             }
-            for k in k..n {
-                let (a, b) = (line[i0[k] as usize - first], line[i1[k] as usize - first]);
-                out[k] = a + t[k] * (b - a);
-            }
-        }
+        });
     }
 }
 
