@@ -29,8 +29,8 @@ impl std::fmt::Debug for Fft2 {
     }
 }
 
-/// A spectrum row kx ≤ width/2 and its mirror row width − kx, where flagged.
-type RowPair<'a> = (usize, Option<&'a mut [Complex32]>, Option<&'a mut [Complex32]>);
+/// Of transform g, a spectrum row kx ≤ width/2 and its mirror row width − kx, where flagged.
+type RowPair<'a> = (usize, usize, Option<&'a mut [Complex32]>, Option<&'a mut [Complex32]>);
 
 /// Rows per parallel task: enough to amortise scheduling.
 const ROWS_PER_TASK: usize = 8;
@@ -64,86 +64,96 @@ impl Fft2 {
         std::mem::swap(data, spare);
     }
 
-    /// Transposed spectrum → spatial (row-major), fused with the work before and after so
-    /// each row is touched while it is in cache. Spectrum rows (fixed kx, all ky) are written
-    /// into `data` in mirrored pairs, for filters that weigh bins f and −f alike:
-    /// `prepare(kx, row, mirror)` for kx ≤ width/2 writes row kx and row width − kx (`None`
-    /// where it is row kx itself or not flagged); only the rows flagged in `rows` are handed
-    /// over, the others are zero and skipped (their part of `data` is left as it was). Then blocks of sixteen spatial rows
-    /// of `first_row..first_row + out.len() / out_width` are gathered straight from the
-    /// flagged column transforms (sixteen consecutive values of a column are two cache lines
-    /// of one page, so no full transpose is written and each page of a column is visited half
-    /// as often as with one line: at 1080p the columns are 9 KB apart and every visit misses
-    /// the TLB), transformed, and handed to `finish(y, row, out_row)` with the matching
-    /// `out_width`-long row of `out`. Rows outside that range (a padding margin) are never
-    /// transformed.
+    /// Transposed spectra → spatial (row-major), `G` at a time, fused with the work before
+    /// and after so each row is touched while it is in cache. Spectrum rows (fixed kx, all
+    /// ky) are written into `data[g]` in mirrored pairs, for filters that weigh bins f and −f
+    /// alike: `prepare(g, kx, row, mirror)` for kx ≤ width/2 writes row kx and row width − kx
+    /// (`None` where it is row kx itself or not flagged); only the rows flagged in `rows[g]`
+    /// are handed over, the others are zero and skipped (their part of `data[g]` is left as
+    /// it was). Then blocks of sixteen spatial rows of `first_row..first_row + out.len() /
+    /// out_width` are gathered straight from the flagged column transforms (sixteen
+    /// consecutive values of a column are two cache lines of one page, so no full transpose
+    /// is written and each page of a column is visited half as often as with one line: at
+    /// 1080p the columns are 9 KB apart and every visit misses the TLB), transformed, and
+    /// handed to `finish(y, rows, out_row)`, the `G` transforms' row y with the matching
+    /// `out_width`-long row of `out`, which is thus read and written once for all `G`. Rows
+    /// outside that range (a padding margin) are never transformed.
     #[allow(clippy::too_many_arguments)]
-    pub fn inverse_fused<T: Send>(
+    pub fn inverse_fused<T: Send, const G: usize>(
         &self,
-        data: &mut [Complex32],
-        rows: &[bool],
-        prepare: impl Fn(usize, Option<&mut [Complex32]>, Option<&mut [Complex32]>) + Sync,
+        mut data: [&mut [Complex32]; G],
+        rows: [&[bool]; G],
+        prepare: impl Fn(usize, usize, Option<&mut [Complex32]>, Option<&mut [Complex32]>) + Sync,
         out: &mut [T],
         out_width: usize,
         first_row: usize,
-        finish: impl Fn(usize, &[Complex32], &mut [T]) + Sync,
+        finish: impl Fn(usize, [&[Complex32]; G], &mut [T]) + Sync,
     ) {
         const GATHER: usize = 16;
         let (w, h) = (self.width, self.height);
-        let data = &mut data[..w * h];
         let column = &*self.column_inverse;
-        let (low, high) = data.split_at_mut((w / 2 + 1) * h);
-        let mut mirrors = high.chunks_exact_mut(h).rev();
         // An unflagged row is zero, and stays zero through its transform: it is neither
         // written nor read, the gather below puts the zeros in.
-        let pairs: Vec<RowPair<'_>> = low
-            .chunks_exact_mut(h)
-            .enumerate()
-            .map(|(kx, row)| {
+        let mut pairs: Vec<RowPair<'_>> = Vec::new();
+        for (g, (data, rows)) in data.iter_mut().zip(rows).enumerate() {
+            let (low, high) = data[..w * h].split_at_mut((w / 2 + 1) * h);
+            let mut mirrors = high.chunks_exact_mut(h).rev();
+            pairs.extend(low.chunks_exact_mut(h).enumerate().filter_map(|(kx, row)| {
                 let mirror = if kx == 0 || 2 * kx == w { None } else { mirrors.next() };
-                (kx, rows[kx].then_some(row), mirror.filter(|_| rows[w - kx]))
-            })
-            .filter(|(_, row, mirror)| row.is_some() || mirror.is_some())
-            .collect();
+                let (row, mirror) = (rows[kx].then_some(row), mirror.filter(|_| rows[w - kx]));
+                (row.is_some() || mirror.is_some()).then_some((g, kx, row, mirror))
+            }));
+        }
         pairs.into_par_iter().with_min_len(ROWS_PER_TASK / 2).for_each_init(
             || vec![Complex32::default(); column.get_inplace_scratch_len()],
-            |scratch, (kx, mut row, mut mirror)| {
-                prepare(kx, row.as_deref_mut(), mirror.as_deref_mut());
+            |scratch, (g, kx, mut row, mut mirror)| {
+                prepare(g, kx, row.as_deref_mut(), mirror.as_deref_mut());
                 for row in row.into_iter().chain(mirror) {
                     column.process_with_scratch(row, scratch);
                 }
             },
         );
-        let data = &*data;
+        let data_of: [&[Complex32]; G] = std::array::from_fn(|g| &data[g][..w * h]);
         let row_fft = &*self.row_inverse;
         // The unflagged columns, in runs: only they are zeroed in the gathered lines.
-        let mut gaps: Vec<std::ops::Range<usize>> = Vec::new();
-        for kx in (0..w).filter(|&kx| !rows[kx]) {
-            match gaps.last_mut() {
-                Some(gap) if gap.end == kx => gap.end += 1,
-                _ => gaps.push(kx..kx + 1),
+        let gaps: [Vec<std::ops::Range<usize>>; G] = std::array::from_fn(|g| {
+            let mut gaps: Vec<std::ops::Range<usize>> = Vec::new();
+            for kx in (0..w).filter(|&kx| !rows[g][kx]) {
+                match gaps.last_mut() {
+                    Some(gap) if gap.end == kx => gap.end += 1,
+                    _ => gaps.push(kx..kx + 1),
+                }
             }
-        }
+            gaps
+        });
+        let lines_len = w * GATHER;
         // Whole runs of blocks per task, so few tasks hold a line buffer at once.
         out.par_chunks_mut(out_width * GATHER).enumerate().with_min_len(TASK_BLOCKS).for_each_init(
-            || (vec![Complex32::default(); w * GATHER], vec![Complex32::default(); row_fft.get_inplace_scratch_len()]),
+            || {
+                (
+                    vec![Complex32::default(); G * lines_len],
+                    vec![Complex32::default(); row_fft.get_inplace_scratch_len()],
+                )
+            },
             |(lines, scratch), (block, out_block)| {
                 let y0 = first_row + block * GATHER;
                 let ny = out_block.len() / out_width;
-                for line in lines[..ny * w].chunks_exact_mut(w) {
-                    gaps.iter().for_each(|gap| line[gap.clone()].fill(Complex32::default()));
-                }
-                for kx in (0..w).filter(|&kx| rows[kx]) {
-                    let column = &data[kx * h + y0..][..ny];
-                    for (k, &v) in column.iter().enumerate() {
-                        lines[k * w + kx] = v;
+                for (g, lines) in lines.chunks_exact_mut(lines_len).enumerate() {
+                    for line in lines[..ny * w].chunks_exact_mut(w) {
+                        gaps[g].iter().for_each(|gap| line[gap.clone()].fill(Complex32::default()));
+                    }
+                    for kx in (0..w).filter(|&kx| rows[g][kx]) {
+                        let column = &data_of[g][kx * h + y0..][..ny];
+                        for (k, &v) in column.iter().enumerate() {
+                            lines[k * w + kx] = v;
+                        }
                     }
                 }
-                for (k, (line, out_row)) in
-                    lines[..ny * w].chunks_exact_mut(w).zip(out_block.chunks_exact_mut(out_width)).enumerate()
-                {
-                    row_fft.process_with_scratch(line, scratch);
-                    finish(y0 + k, line, out_row);
+                for (k, out_row) in out_block.chunks_exact_mut(out_width).enumerate() {
+                    for g in 0..G {
+                        row_fft.process_with_scratch(&mut lines[g * lines_len + k * w..][..w], scratch);
+                    }
+                    finish(y0 + k, std::array::from_fn(|g| &lines[g * lines_len + k * w..][..w]), out_row);
                 }
             },
         );
@@ -228,16 +238,16 @@ mod tests {
         let spectrum = data.clone();
         let mut re = vec![0f32; w * h];
         f.inverse_fused(
-            &mut data,
-            &vec![true; w],
-            |kx, row, mirror| {
+            [&mut data],
+            [&vec![true; w]],
+            |_, kx, row, mirror| {
                 row.into_iter().for_each(|r| r.copy_from_slice(&spectrum[kx * h..][..h]));
                 mirror.into_iter().for_each(|m| m.copy_from_slice(&spectrum[(w - kx) * h..][..h]));
             },
             &mut re,
             w,
             0,
-            |_, row, out| out.iter_mut().zip(row).for_each(|(o, z)| *o = z.re),
+            |_, [row], out| out.iter_mut().zip(row).for_each(|(o, z)| *o = z.re),
         );
         for (a, b) in orig.iter().zip(&re) {
             assert!((a.re * (w * h) as f32 - b).abs() < 1e-2);
@@ -266,19 +276,56 @@ mod tests {
         let spectrum = data.clone();
         let mut im = vec![0f32; w * h];
         f.inverse_fused(
-            &mut data,
-            &flags,
-            |k, row, mirror| {
+            [&mut data],
+            [&flags],
+            |_, k, row, mirror| {
                 row.into_iter().for_each(|r| r.copy_from_slice(&spectrum[k * h..][..h]));
                 mirror.into_iter().for_each(|m| m.copy_from_slice(&spectrum[(w - k) * h..][..h]));
             },
             &mut im,
             w,
             0,
-            |_, row, out| out.iter_mut().zip(row).for_each(|(o, z)| *o = z.im),
+            |_, [row], out| out.iter_mut().zip(row).for_each(|(o, z)| *o = z.im),
         );
         for (a, b) in wave.iter().zip(&im) {
             assert!((a.im * (w * h) as f32 - b).abs() < 1e-2);
+        }
+    }
+
+    #[test]
+    fn two_transforms_at_once_equal_each_alone() {
+        let (w, h) = (24, 18);
+        let mut planner = FftPlanner::new();
+        let f = Fft2::new(&mut planner, w, h);
+        let spectra: [Vec<Complex32>; 2] = std::array::from_fn(|g| {
+            (0..w * h).map(|i| Complex32::new(((i * (3 + g)) % 11) as f32, ((i * 7) % (5 + g)) as f32)).collect()
+        });
+        // Different rows flagged in each, kept mirror-symmetric as the VDP's are.
+        let flags: [Vec<bool>; 2] = std::array::from_fn(|g| (0..w).map(|kx| kx.min(w - kx) % (2 + g) != 1).collect());
+        let prepare = |g: usize, kx: usize, row: Option<&mut [Complex32]>, mirror: Option<&mut [Complex32]>| {
+            row.into_iter().for_each(|r| r.copy_from_slice(&spectra[g][kx * h..][..h]));
+            mirror.into_iter().for_each(|m| m.copy_from_slice(&spectra[g][(w - kx) * h..][..h]));
+        };
+        let alone: Vec<Vec<Complex32>> = (0..2)
+            .map(|g| {
+                let (mut data, mut out) = (vec![Complex32::default(); w * h], vec![Complex32::default(); w * h]);
+                let one = |_: usize, kx, row: Option<&mut [Complex32]>, mirror: Option<&mut [Complex32]>| {
+                    prepare(g, kx, row, mirror)
+                };
+                f.inverse_fused([&mut data], [&flags[g]], one, &mut out, w, 0, |_, [row], o| o.copy_from_slice(row));
+                out
+            })
+            .collect();
+        let (mut a, mut b) = (vec![Complex32::default(); w * h], vec![Complex32::default(); w * h]);
+        let mut both = vec![[Complex32::default(); 2]; w * h];
+        f.inverse_fused([&mut a, &mut b], [&flags[0], &flags[1]], prepare, &mut both, w, 0, |_, [x, y], o| {
+            for ((o, &x), &y) in o.iter_mut().zip(x).zip(y) {
+                *o = [x, y];
+            }
+        });
+        for (i, pair) in both.iter().enumerate() {
+            assert_eq!(pair[0], alone[0][i]);
+            assert_eq!(pair[1], alone[1][i]);
         }
     }
 

@@ -55,21 +55,23 @@ pub(crate) trait ChannelSink: Sync {
 }
 
 /// Runs every channel of `plan` through `sink`, leaving the summed exponent of the image
-/// region in `image_exponent` (`width × height`, zeroed here).
+/// region in `image_exponent` (`width × height`, zeroed here). Where the plan pairs
+/// channels ([`Plan::pairs_channels`]), two orientations of one band are transformed
+/// together, so each row of exponents is read and written once for both; the sum per pixel
+/// runs in channel order either way, so the result does not depend on it.
 pub(crate) fn run_channels(plan: &Plan, ws: &mut Workspace, image_exponent: &mut [f32], sink: &impl ChannelSink) {
     image_exponent.fill(0.0);
     ws.coarse_exponent.iter_mut().for_each(|e| e.fill(0.0));
-    let Workspace { spectrum, channel, coarse_exponent } = ws;
+    let Workspace { spectrum, channel, second_channel, coarse_exponent } = ws;
     let whole = sink.needs_whole_band();
     let mut band_values: Vec<Complex32> =
         if whole { vec![Complex32::default(); plan.pw * plan.ph] } else { Vec::new() };
-    for (c, cp) in plan.channels.iter().enumerate() {
+    for group in channel_groups(plan, plan.pairs_channels() && !whole) {
+        let c = group.start;
+        let cp = &plan.channels[c];
         let band = &plan.bands[cp.band];
         let level = &plan.levels[band.level];
         let (qw, qh) = (level.fft.width, level.fft.height);
-        let prepare = |kx, row: Option<&mut [Complex32]>, mirror: Option<&mut [Complex32]>| {
-            plan.fill_rows(cp, kx, row, mirror, spectrum)
-        };
         // Level 0 writes only the image's rows and columns; a decimated level its whole grid,
         // upsampled afterwards.
         let (out, out_width, x0, y0): (&mut [f32], usize, usize, usize) = if band.level == 0 {
@@ -77,12 +79,24 @@ pub(crate) fn run_channels(plan: &Plan, ws: &mut Workspace, image_exponent: &mut
         } else {
             (&mut coarse_exponent[band.level - 1], qw, 0, 0)
         };
+        let prepare = |g: usize, kx, row: Option<&mut [Complex32]>, mirror: Option<&mut [Complex32]>| {
+            plan.fill_rows(&plan.channels[c + g], kx, row, mirror, spectrum)
+        };
         if whole {
             let values = &mut band_values[..qw * qh];
-            level.fft.inverse_fused(channel, &cp.rows, prepare, values, qw, 0, |_, row, o| o.copy_from_slice(row));
+            level.fft.inverse_fused([&mut channel[..]], [&cp.rows], prepare, values, qw, 0, |_, [row], o| {
+                o.copy_from_slice(row)
+            });
             sink.accumulate_band(c, band, level, values, (x0, y0), out, out_width);
+        } else if group.len() == 2 {
+            let rows = [&cp.rows[..], &plan.channels[c + 1].rows[..]];
+            let buffers = [&mut channel[..], &mut second_channel[..]];
+            level.fft.inverse_fused(buffers, rows, prepare, out, out_width, y0, |y, [first, second], o| {
+                sink.accumulate_row(c, band, level, y, first, x0, o);
+                sink.accumulate_row(c + 1, band, level, y, second, x0, o);
+            });
         } else {
-            level.fft.inverse_fused(channel, &cp.rows, prepare, out, out_width, y0, |y, row, o| {
+            level.fft.inverse_fused([&mut channel[..]], [&cp.rows], prepare, out, out_width, y0, |y, [row], o| {
                 sink.accumulate_row(c, band, level, y, row, x0, o)
             });
         }
@@ -90,6 +104,21 @@ pub(crate) fn run_channels(plan: &Plan, ws: &mut Workspace, image_exponent: &mut
     for (level, e) in plan.levels.iter().skip(1).zip(coarse_exponent.iter()) {
         upsample_add(e, level, image_exponent, plan);
     }
+}
+
+/// The plan's channels in the groups that are transformed together: pairs of consecutive
+/// channels of one band where `pairs`, else one at a time.
+pub(crate) fn channel_groups(plan: &Plan, pairs: bool) -> impl Iterator<Item = std::ops::Range<usize>> + '_ {
+    let mut next = 0;
+    std::iter::from_fn(move || {
+        let c = next;
+        let channels = &plan.channels;
+        (c < channels.len()).then(|| {
+            let paired = pairs && channels.get(c + 1).is_some_and(|n| n.band == channels[c].band);
+            next = c + 1 + usize::from(paired);
+            c..next
+        })
+    })
 }
 
 /// Adds the bilinear (periodic) upsampling of a level's exponents to the image region.

@@ -271,15 +271,22 @@ impl Vdp {
         ws.spectrum.iter_mut().for_each(|z| *z = Complex32::new(1.0, 0.5));
         plan.levels[0].fft.forward(&mut ws.spectrum, &mut ws.channel);
         let mut sink = vec![0f32; plan.pw * plan.ph];
-        for cp in &plan.channels {
-            let band = &plan.bands[cp.band];
-            let level = &plan.levels[band.level];
-            let (out, out_width, first) = if band.level == 0 {
+        for group in channels::channel_groups(&plan, plan.pairs_channels()) {
+            let cp = &plan.channels[group.start];
+            let level = &plan.levels[plan.bands[cp.band].level];
+            let (out, out_width, first) = if level.d == 1 {
                 (&mut sink[..width * height], width, plan.my)
             } else {
                 (&mut sink[..level.fft.len()], level.fft.width, 0)
             };
-            level.fft.inverse_fused(&mut ws.channel, &cp.rows, |_, _, _| {}, out, out_width, first, |_, _, _| {});
+            let none = |_, _, _: Option<&mut [Complex32]>, _: Option<&mut [Complex32]>| {};
+            if group.len() == 2 {
+                let buffers = [&mut ws.channel[..], &mut ws.second_channel[..]];
+                let rows = [&cp.rows[..], &plan.channels[group.start + 1].rows[..]];
+                level.fft.inverse_fused(buffers, rows, none, out, out_width, first, |_, _, _| {});
+            } else {
+                level.fft.inverse_fused([&mut ws.channel[..]], [&cp.rows], none, out, out_width, first, |_, _, _| {});
+            }
         }
         plan.return_workspace(ws);
     }

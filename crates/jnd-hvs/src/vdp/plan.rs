@@ -33,6 +33,9 @@ use jnd_image::GrayImage;
 /// Margin of mirrored pixels around the image (and the FFT grid's divisibility).
 const MARGIN: usize = 32;
 const DECIMATIONS: [usize; 4] = [1, 2, 4, 8];
+/// The largest padded grid (bins) whose channels are transformed in pairs: 8 MiB of second
+/// channel buffer, about a 1000 × 1000 image.
+const PAIRED_BINS: usize = 1 << 20;
 /// Smooth maps are kept on a grid decimated by this factor.
 pub(crate) const COARSE: usize = 4;
 /// Entries of a radial filter table (over the band's support in ρ²), read without
@@ -133,6 +136,8 @@ pub(crate) struct Workspace {
     pub spectrum: Vec<Complex32>,
     /// One channel's transform; every level uses a prefix of it.
     pub channel: Vec<Complex32>,
+    /// The second channel's transform where the plan pairs channels, else empty.
+    pub second_channel: Vec<Complex32>,
     /// Detection exponents of the decimated levels (level 0 writes the image directly).
     pub coarse_exponent: Vec<Vec<f32>>,
 }
@@ -480,11 +485,23 @@ impl Plan {
         out[zeroed..].fill(Complex32::default());
     }
 
+    /// Whether channels are transformed two at a time: where the second channel buffer this
+    /// takes is small ([`PAIRED_BINS`]), so that it costs less than reading and writing the
+    /// exponents once more per channel; larger images keep to one buffer, for memory.
+    pub fn pairs_channels(&self) -> bool {
+        self.pw * self.ph <= PAIRED_BINS
+    }
+
     pub fn take_workspace(&self) -> Workspace {
         let kept = self.workspace.lock().unwrap_or_else(|e| e.into_inner()).take();
         kept.unwrap_or_else(|| Workspace {
             spectrum: vec![Complex32::default(); self.pw * self.ph],
             channel: vec![Complex32::default(); self.pw * self.ph],
+            second_channel: if self.pairs_channels() {
+                vec![Complex32::default(); self.pw * self.ph]
+            } else {
+                Vec::new()
+            },
             coarse_exponent: self.levels.iter().skip(1).map(|l| vec![0.0; l.fft.len()]).collect(),
         })
     }
