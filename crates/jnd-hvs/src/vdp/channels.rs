@@ -16,17 +16,18 @@ use super::plan::{BandPlan, Level, Plan, Workspace};
 
 /// What a metric does with each channel's band values.
 pub(crate) trait ChannelSink: Sync {
-    /// Adds the detection exponent of `line[x0..x0 + out.len()]` — row `y` of the level's
-    /// grid of channel `channel` (an index into the plan's channels), the reference's band
-    /// value in the real part and the test's in the imaginary part — to `out`.
+    /// Adds the detection exponents of `lines[k][x0..x0 + out.len()]` — row `y` of the
+    /// level's grid of channel `first + k` (an index into the plan's channels; all of
+    /// `band`), the reference's band value in the real part and the test's in the imaginary
+    /// part — to `out`, channel by channel in that order.
     #[allow(clippy::too_many_arguments)]
-    fn accumulate_row(
+    fn accumulate_rows(
         &self,
-        channel: usize,
+        first: usize,
         band: &BandPlan,
         level: &Level,
         y: usize,
-        line: &[Complex32],
+        lines: &[&[Complex32]],
         x0: usize,
         out: &mut [f32],
     );
@@ -91,13 +92,12 @@ pub(crate) fn run_channels(plan: &Plan, ws: &mut Workspace, image_exponent: &mut
         } else if group.len() == 2 {
             let rows = [&cp.rows[..], &plan.channels[c + 1].rows[..]];
             let buffers = [&mut channel[..], &mut second_channel[..]];
-            level.fft.inverse_fused(buffers, rows, prepare, out, out_width, y0, |y, [first, second], o| {
-                sink.accumulate_row(c, band, level, y, first, x0, o);
-                sink.accumulate_row(c + 1, band, level, y, second, x0, o);
+            level.fft.inverse_fused(buffers, rows, prepare, out, out_width, y0, |y, lines, o| {
+                sink.accumulate_rows(c, band, level, y, &lines, x0, o)
             });
         } else {
             level.fft.inverse_fused([&mut channel[..]], [&cp.rows], prepare, out, out_width, y0, |y, [row], o| {
-                sink.accumulate_row(c, band, level, y, row, x0, o)
+                sink.accumulate_rows(c, band, level, y, &[row], x0, o)
             });
         }
     }

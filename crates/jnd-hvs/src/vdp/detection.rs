@@ -277,48 +277,56 @@ pub(crate) fn band_sensitivities(config: &VdpConfig, plan: &Plan, ppd: f64) -> V
 }
 
 impl ChannelSink for Detection {
-    fn accumulate_row(
+    fn accumulate_rows(
         &self,
-        channel: usize,
+        first: usize,
         band: &BandPlan,
         level: &Level,
         y: usize,
-        line: &[Complex32],
+        lines: &[&[Complex32]],
         x0: usize,
         out: &mut [f32],
     ) {
-        let norm = &self.normalisers[self.normaliser_of_channel[channel]];
         let slope = self.slopes[band.index];
         let (k1b, k2) = (self.k1b, self.k2);
-        let values = &line[x0..x0 + out.len()];
         // Row by row, the normaliser is sampled in pieces into a buffer kept per thread (a
-        // zeroed one per call would cost more than the sampling).
+        // zeroed one per call would cost more than the sampling), once for the channels that
+        // share it; each piece of `out` takes every channel's exponents while in cache.
         const PIECE: usize = 256;
         let p = self.channel_exponent;
         NORMALISER.with_borrow_mut(|g| {
             g.resize(PIECE, 0.0);
-            for (start, (vals, outs)) in values.chunks(PIECE).zip(out.chunks_mut(PIECE)).enumerate() {
-                let g = &mut g[..vals.len()];
-                norm.sample_row(level, y, x0 + start * PIECE, g);
-                // Monomorphised on the masking rule, a unit slope and the common exponents.
-                macro_rules! run {
-                    ($mutual:literal, $power:literal) => {
-                        if slope == 1.0 {
-                            accumulate::<$mutual, $power>(vals, g, outs, 1.0, k1b, k2, p)
-                        } else {
-                            accumulate::<$mutual, $power>(vals, g, outs, slope, k1b, k2, p)
-                        }
-                    };
-                }
-                match (self.mutual, Power::of(p)) {
-                    (true, Power::One) => run!(true, 1),
-                    (true, Power::Two) => run!(true, 2),
-                    (true, Power::ThreeAndAHalf) => run!(true, 3),
-                    (true, Power::Other) => run!(true, 0),
-                    (false, Power::One) => run!(false, 1),
-                    (false, Power::Two) => run!(false, 2),
-                    (false, Power::ThreeAndAHalf) => run!(false, 3),
-                    (false, Power::Other) => run!(false, 0),
+            for (start, outs) in out.chunks_mut(PIECE).enumerate() {
+                let from = x0 + start * PIECE;
+                let g = &mut g[..outs.len()];
+                let mut sampled = None;
+                for (k, line) in lines.iter().enumerate() {
+                    let normaliser = self.normaliser_of_channel[first + k];
+                    if sampled != Some(normaliser) {
+                        self.normalisers[normaliser].sample_row(level, y, from, g);
+                        sampled = Some(normaliser);
+                    }
+                    let vals = &line[from..from + outs.len()];
+                    // Monomorphised on the masking rule, a unit slope and the common exponents.
+                    macro_rules! run {
+                        ($mutual:literal, $power:literal) => {
+                            if slope == 1.0 {
+                                accumulate::<$mutual, $power>(vals, g, outs, 1.0, k1b, k2, p)
+                            } else {
+                                accumulate::<$mutual, $power>(vals, g, outs, slope, k1b, k2, p)
+                            }
+                        };
+                    }
+                    match (self.mutual, Power::of(p)) {
+                        (true, Power::One) => run!(true, 1),
+                        (true, Power::Two) => run!(true, 2),
+                        (true, Power::ThreeAndAHalf) => run!(true, 3),
+                        (true, Power::Other) => run!(true, 0),
+                        (false, Power::One) => run!(false, 1),
+                        (false, Power::Two) => run!(false, 2),
+                        (false, Power::ThreeAndAHalf) => run!(false, 3),
+                        (false, Power::Other) => run!(false, 0),
+                    }
                 }
             }
         });
