@@ -9,7 +9,7 @@ mod common;
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use jnd_hvs::{Aqm, AqmConfig, ImageVelocity, Vdp, VdpConfig};
-use jnd_image::{DisplayModel, GrayImage};
+use jnd_image::GrayImage;
 
 const SIZES: [(usize, usize, &str); 2] = [(512, 512, "512x512"), (1920, 1080, "1920x1080")];
 
@@ -17,12 +17,6 @@ fn pair(w: usize, h: usize) -> (GrayImage, GrayImage) {
     let reference = common::interior(w, h);
     let test = common::with_noise(&reference, 0.02, 42);
     (reference, test)
-}
-
-/// Display code values in [0, 1], three channels, as the peers take them.
-fn srgb(img: &GrayImage) -> Vec<f32> {
-    let d = DisplayModel::default();
-    img.pixels().iter().flat_map(|&l| [d.code_value(l); 3]).collect()
 }
 
 fn bench(c: &mut Criterion) {
@@ -42,7 +36,7 @@ fn bench(c: &mut Criterion) {
             b.iter(|| aqm.compare(&reference, &test, &velocity).unwrap())
         });
 
-        let (r, t) = (srgb(&reference), srgb(&test));
+        let (r, t) = (common::display_codes(&reference), common::display_codes(&test));
         let flip_ref = flip_rs::RgbImage::new(w, h, r.clone()).unwrap();
         let flip_test = flip_rs::RgbImage::new(w, h, t.clone()).unwrap();
         let ppd = jnd_hvs::ViewingConditions::default().pixels_per_degree(w, h) as f32;

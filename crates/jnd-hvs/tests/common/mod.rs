@@ -2,7 +2,7 @@
 
 #![allow(dead_code)]
 
-use jnd_image::GrayImage;
+use jnd_image::{DisplayModel, GrayImage};
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 
@@ -92,4 +92,11 @@ pub fn with_blotches(image: &GrayImage, sigma: f64, blur_px: f64, seed: u64) -> 
     let field = blur(&blur(&white, true), false);
     let sd = (field.pixels().iter().map(|v| v * v).sum::<f64>() / (w * h) as f64).sqrt();
     GrayImage::from_fn(w, h, |x, y| (f64::from(image[(x, y)]) * (1.0 + sigma * field[(x, y)] / sd)).max(0.0) as f32)
+}
+
+/// Display code values in [0, 1] of `image` (cd/m²) on the default display, three channels
+/// per pixel, as the peer metrics (flip-rs, colorvideovdp) take them.
+pub fn display_codes(image: &GrayImage) -> Vec<f32> {
+    let display = DisplayModel::default();
+    image.pixels().iter().flat_map(|&l| [display.code_value(l); 3]).collect()
 }
