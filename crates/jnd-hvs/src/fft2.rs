@@ -75,7 +75,7 @@ impl Fft2 {
     /// consecutive values of a column are two cache lines of one page, so no full transpose
     /// is written and each page of a column is visited half as often as with one line: at
     /// 1080p the columns are 9 KB apart and every visit misses the TLB), transformed, and
-    /// handed to `finish(y, rows, out_row)`, the `G` transforms' row y with the matching
+    /// handed to `finish(y, lines, out_row)`: the `G` transforms' row y and the matching
     /// `out_width`-long row of `out`, which is thus read and written once for all `G`. Rows
     /// outside that range (a padding margin) are never transformed.
     #[allow(clippy::too_many_arguments)]

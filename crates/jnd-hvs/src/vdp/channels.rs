@@ -57,7 +57,7 @@ pub(crate) trait ChannelSink: Sync {
 
 /// Runs every channel of `plan` through `sink`, leaving the summed exponent of the image
 /// region in `image_exponent` (`width × height`, zeroed here). Where the plan pairs
-/// channels ([`Plan::pairs_channels`]), two orientations of one band are transformed
+/// channels ([`Plan::pairs`]), two orientations of one band are transformed
 /// together, so each row of exponents is read and written once for both; the sum per pixel
 /// runs in channel order either way, so the result does not depend on it.
 pub(crate) fn run_channels(plan: &Plan, ws: &mut Workspace, image_exponent: &mut [f32], sink: &impl ChannelSink) {
@@ -67,7 +67,7 @@ pub(crate) fn run_channels(plan: &Plan, ws: &mut Workspace, image_exponent: &mut
     let whole = sink.needs_whole_band();
     let mut band_values: Vec<Complex32> =
         if whole { vec![Complex32::default(); plan.pw * plan.ph] } else { Vec::new() };
-    for group in channel_groups(plan, plan.pairs_channels() && !whole) {
+    for group in channel_groups(plan, plan.pairs && !whole) {
         let c = group.start;
         let cp = &plan.channels[c];
         let band = &plan.bands[cp.band];

@@ -271,7 +271,7 @@ impl Vdp {
         ws.spectrum.iter_mut().for_each(|z| *z = Complex32::new(1.0, 0.5));
         plan.levels[0].fft.forward(&mut ws.spectrum, &mut ws.channel);
         let mut sink = vec![0f32; plan.pw * plan.ph];
-        for group in channels::channel_groups(&plan, plan.pairs_channels()) {
+        for group in channels::channel_groups(&plan, plan.pairs) {
             let cp = &plan.channels[group.start];
             let level = &plan.levels[plan.bands[cp.band].level];
             let (out, out_width, first) = if level.d == 1 {
@@ -394,4 +394,39 @@ pub(crate) fn validate(reference: &GrayImage, test: &GrayImage) -> Result<(), Vd
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn channels_in_pairs_or_alone_and_a_plan_made_ahead_give_the_same_bits() {
+        let (w, h) = (120, 90);
+        let reference = GrayImage::from_fn(w, h, |x, y| 30.0 + 10.0 * (x as f32 * 0.3).sin() * (y as f32 * 0.2).cos());
+        let test = GrayImage::from_fn(w, h, |x, y| {
+            reference.row(y)[x] * (1.0 + 0.01 * (((x * 31 + y * 17) % 13) as f32 / 6.0 - 1.0))
+        });
+        let config = VdpConfig::default();
+        let paired = Vdp::new(config).compare(&reference, &test).unwrap();
+        let alone = Vdp::new(config);
+        let mut plan = Plan::new(config.decomposition, w, h);
+        assert!(plan.pairs, "a small grid pairs its channels");
+        plan.pairs = false;
+        alone.plans.lock().unwrap().insert((w, h), Arc::new(plan));
+        let ahead = Vdp::new(config);
+        ahead.prepare(w, h);
+        assert!(paired.summary.pooled_jnd > 0.1, "{}", paired.summary.pooled_jnd);
+        for other in [alone.compare(&reference, &test).unwrap(), ahead.compare(&reference, &test).unwrap()] {
+            assert_eq!(other.summary, paired.summary);
+            assert!(
+                other
+                    .probability
+                    .pixels()
+                    .iter()
+                    .zip(paired.probability.pixels())
+                    .all(|(a, b)| a.to_bits() == b.to_bits())
+            );
+        }
+    }
 }

@@ -11,10 +11,12 @@
 //!   energy is shared among the channels it falls in, so a grating between two bands is as
 //!   visible as one on a band's centre once channels are pooled by energy). The radial part
 //!   of each band is a 1-D table over the squared frequency across the band's support (no
-//!   square root per bin), the fan (orientation) weights one packed table over the full
-//!   spectrum that every level indexes. Each channel knows, for every spectrum row, the span
-//!   of bins its filter touches: the inverse transform skips the rows it does not touch, and
-//!   filling a row visits only its span.
+//!   square root per bin), the fan (orientation) weights one packed table over half the
+//!   spectrum that every level indexes (computed for fy ≥ 0, reflected for fy < 0). Each
+//!   channel knows, for every spectrum row and sign of the column frequency, the span of
+//!   bins its filter touches: the inverse transform skips the rows it does not touch, and
+//!   filling a row visits only its spans. The filters are even, so rows kx and −kx are
+//!   filled together from one evaluation of the weights.
 //! - **Coarse maps.** Smooth per-pixel fields (adaptation luminance, local mean response,
 //!   per-band sensitivity) live on a grid decimated by [`COARSE`] and are sampled bilinearly
 //!   on each level's grid.
@@ -70,6 +72,10 @@ pub(crate) struct Plan {
     /// `√(w)` for every stored fan weight `w`, so the orientation weights cost a lookup.
     sqrt_fan_weight: Vec<f32>,
     orientations: usize,
+    /// Whether channels are transformed two at a time: where the second channel buffer this
+    /// takes is small ([`PAIRED_BINS`]), so that it costs less than reading and writing the
+    /// exponents once more per channel; larger images keep to one buffer, for memory.
+    pub pairs: bool,
     workspace: Mutex<Option<Workspace>>,
 }
 
@@ -247,6 +253,7 @@ impl Plan {
             fans,
             sqrt_fan_weight,
             orientations,
+            pairs: pw * ph <= PAIRED_BINS,
             workspace: Mutex::new(None),
         };
         plan.channels = plan.channel_plans(decomposition);
@@ -485,23 +492,12 @@ impl Plan {
         out[zeroed..].fill(Complex32::default());
     }
 
-    /// Whether channels are transformed two at a time: where the second channel buffer this
-    /// takes is small ([`PAIRED_BINS`]), so that it costs less than reading and writing the
-    /// exponents once more per channel; larger images keep to one buffer, for memory.
-    pub fn pairs_channels(&self) -> bool {
-        self.pw * self.ph <= PAIRED_BINS
-    }
-
     pub fn take_workspace(&self) -> Workspace {
         let kept = self.workspace.lock().unwrap_or_else(|e| e.into_inner()).take();
         kept.unwrap_or_else(|| Workspace {
             spectrum: vec![Complex32::default(); self.pw * self.ph],
             channel: vec![Complex32::default(); self.pw * self.ph],
-            second_channel: if self.pairs_channels() {
-                vec![Complex32::default(); self.pw * self.ph]
-            } else {
-                Vec::new()
-            },
+            second_channel: if self.pairs { vec![Complex32::default(); self.pw * self.ph] } else { Vec::new() },
             coarse_exponent: self.levels.iter().skip(1).map(|l| vec![0.0; l.fft.len()]).collect(),
         })
     }
