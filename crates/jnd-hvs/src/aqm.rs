@@ -38,6 +38,8 @@
 //! follows; a pattern the eye pursues is seen nearly as if it were still; a fast one
 //! blurs. Output: the VDP's probability map and summary (percent of pixels above 1 JND).
 
+use std::sync::Arc;
+
 use jnd_image::GrayImage;
 use rayon::prelude::*;
 use rustfft::num_complex::Complex32;
@@ -49,7 +51,7 @@ use crate::nonlinearity::{Adaptation, contrast_gain, response, semi_saturation};
 use crate::spatiovelocity::{EyeMovements, KellyDaly};
 use crate::vdp::detection::{self, Detection, LogTable};
 use crate::vdp::plan::Coarse;
-use crate::vdp::{self, DETECTION_GAIN, Pooling, Vdp, VdpConfig, VdpError, VdpOutput};
+use crate::vdp::{self, DETECTION_GAIN, PerSize, Pooling, Vdp, VdpConfig, VdpError, VdpOutput};
 use crate::viewing::ViewingConditions;
 
 /// The image velocity of every pixel, degrees of visual angle per second (x right, y down).
@@ -131,12 +133,14 @@ impl AqmConfig {
 pub struct Aqm {
     config: AqmConfig,
     stages: Vdp,
+    /// Per size, each channel's sensitivity ratio over retinal velocity.
+    velocity_ratios: PerSize<Vec<LogTable>>,
 }
 
 impl Aqm {
     /// An AQM with `config`.
     pub fn new(config: AqmConfig) -> Self {
-        Self { stages: Vdp::new(config.shared()), config }
+        Self { stages: Vdp::new(config.shared()), config, velocity_ratios: PerSize::default() }
     }
 
     /// The configuration.
@@ -181,16 +185,23 @@ impl Aqm {
         let base = f64::from(DETECTION_GAIN) / (contrast_gain(Adaptation::Global, mean_luminance) * mean_response);
 
         let (vx, vy) = (plan.coarse_of(&velocity.x), plan.coarse_of(&velocity.y));
+        // The ratios depend on the size only through the pixels per degree: kept per size.
+        let ratios = {
+            let mut kept = self.velocity_ratios.lock().unwrap_or_else(|e| e.into_inner());
+            let ratios = kept.entry((w, h)).or_insert_with(|| {
+                let drift = self.config.eye.drift_deg_per_s;
+                let rho_cpd = |cp: &vdp::plan::ChannelPlan| plan.bands[cp.band].centre_cycles_per_pixel * ppd;
+                Arc::new(
+                    plan.channels.par_iter().map(|cp| velocity_ratio(&self.config.csf, rho_cpd(cp), drift)).collect(),
+                )
+            });
+            ratios.clone()
+        };
         let normalisers: Vec<Coarse> = plan
             .channels
             .par_iter()
-            .map(|cp| {
-                let band = &plan.bands[cp.band];
-                let table = velocity_ratio(
-                    &self.config.csf,
-                    band.centre_cycles_per_pixel * ppd,
-                    self.config.eye.drift_deg_per_s,
-                );
+            .zip(ratios.par_iter())
+            .map(|(cp, table)| {
                 let theta = cp.channel.orientation.map(|l| self.config.decomposition.orientation_centre(l));
                 let values = vx
                     .values

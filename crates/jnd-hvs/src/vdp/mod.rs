@@ -216,7 +216,7 @@ pub struct Vdp {
 }
 
 /// What is kept per image size.
-type PerSize<T> = Mutex<HashMap<(usize, usize), Arc<T>>>;
+pub(crate) type PerSize<T> = Mutex<HashMap<(usize, usize), Arc<T>>>;
 
 impl Vdp {
     /// A VDP with `config`.
