@@ -96,10 +96,7 @@ impl Fft2 {
         // written nor read, the gather below puts the zeros in.
         let mut pairs: Vec<RowPair<'_>> = Vec::new();
         for (g, (data, rows)) in data.iter_mut().zip(rows).enumerate() {
-            let (low, high) = data[..w * h].split_at_mut((w / 2 + 1) * h);
-            let mut mirrors = high.chunks_exact_mut(h).rev();
-            pairs.extend(low.chunks_exact_mut(h).enumerate().filter_map(|(kx, row)| {
-                let mirror = if kx == 0 || 2 * kx == w { None } else { mirrors.next() };
+            pairs.extend(mirrored_rows(&mut data[..w * h], h).filter_map(|(kx, row, mirror)| {
                 let (row, mirror) = (rows[kx].then_some(row), mirror.filter(|_| rows[w - kx]));
                 (row.is_some() || mirror.is_some()).then_some((g, kx, row, mirror))
             }));
@@ -158,6 +155,21 @@ impl Fft2 {
             },
         );
     }
+}
+
+/// The rows (`len` values each) of `data` in mirrored pairs: row k ≤ n/2 of n with row
+/// n − k, which is `None` where it is row k itself (k = 0, and k = n/2 for even n).
+pub(crate) fn mirrored_rows(
+    data: &mut [Complex32],
+    len: usize,
+) -> impl Iterator<Item = (usize, &mut [Complex32], Option<&mut [Complex32]>)> {
+    let n = data.len() / len;
+    let (low, high) = data.split_at_mut((n / 2 + 1) * len);
+    let mut mirrors = high.chunks_exact_mut(len).rev();
+    low.chunks_exact_mut(len).enumerate().map(move |(k, row)| {
+        let mirror = if k == 0 || 2 * k == n { None } else { mirrors.next() };
+        (k, row, mirror)
+    })
 }
 
 /// Runs `fft` over every consecutive run of `fft.len()` values.

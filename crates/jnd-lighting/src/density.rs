@@ -217,12 +217,15 @@ impl Neighbourhoods {
         // Elements split off after the neighbourhoods were found are never in a support; only
         // their sums matter.
         let mut cells: Vec<Cell> = (0..elements.len())
-            .map(|e| Cell {
-                centroid: self.support.get(e).map_or(Vec3::ZERO, |s| s.0),
-                exposed_area: self.support.get(e).map_or(0.0, |s| s.1),
-                flux: buckets.flux[e],
-                variance: buckets.variance[e],
-                photons: buckets.photons[e],
+            .map(|e| {
+                let (centroid, exposed_area) = self.support.get(e).copied().unwrap_or((Vec3::ZERO, 0.0));
+                Cell {
+                    centroid,
+                    exposed_area,
+                    flux: buckets.flux[e],
+                    variance: buckets.variance[e],
+                    photons: buckets.photons[e],
+                }
             })
             .collect();
         // Children come after their parents: adding from the last element back carries every

@@ -83,21 +83,14 @@ pub(crate) fn run_channels(plan: &Plan, ws: &mut Workspace, image_exponent: &mut
         let prepare = |g: usize, kx, row: Option<&mut [Complex32]>, mirror: Option<&mut [Complex32]>| {
             plan.fill_rows(&plan.channels[c + g], kx, row, mirror, spectrum)
         };
+        let buffers = (&mut channel[..], &mut second_channel[..]);
         if whole {
             let values = &mut band_values[..qw * qh];
-            level.fft.inverse_fused([&mut channel[..]], [&cp.rows], prepare, values, qw, 0, |_, [row], o| {
-                o.copy_from_slice(row)
-            });
+            inverse_group(plan, group, buffers, prepare, values, qw, 0, |_, lines, o| o.copy_from_slice(lines[0]));
             sink.accumulate_band(c, band, level, values, (x0, y0), out, out_width);
-        } else if group.len() == 2 {
-            let rows = [&cp.rows[..], &plan.channels[c + 1].rows[..]];
-            let buffers = [&mut channel[..], &mut second_channel[..]];
-            level.fft.inverse_fused(buffers, rows, prepare, out, out_width, y0, |y, lines, o| {
-                sink.accumulate_rows(c, band, level, y, &lines, x0, o)
-            });
         } else {
-            level.fft.inverse_fused([&mut channel[..]], [&cp.rows], prepare, out, out_width, y0, |y, [row], o| {
-                sink.accumulate_rows(c, band, level, y, &[row], x0, o)
+            inverse_group(plan, group, buffers, prepare, out, out_width, y0, |y, lines, o| {
+                sink.accumulate_rows(c, band, level, y, lines, x0, o)
             });
         }
     }
@@ -119,6 +112,32 @@ pub(crate) fn channel_groups(plan: &Plan, pairs: bool) -> impl Iterator<Item = s
             c..next
         })
     })
+}
+
+/// The inverse transforms of the channels of `group` (one, or two of one band, in
+/// `buffers`' first and second), through [`crate::fft2::Fft2::inverse_fused`] on their
+/// level's grid: `prepare(g, kx, row, mirror)` fills the group's channel g, and
+/// `finish(y, lines, out_row)` takes row y of each.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn inverse_group<T: Send>(
+    plan: &Plan,
+    group: std::ops::Range<usize>,
+    (first, second): (&mut [Complex32], &mut [Complex32]),
+    prepare: impl Fn(usize, usize, Option<&mut [Complex32]>, Option<&mut [Complex32]>) + Sync,
+    out: &mut [T],
+    out_width: usize,
+    first_row: usize,
+    finish: impl Fn(usize, &[&[Complex32]], &mut [T]) + Sync,
+) {
+    let level = &plan.levels[plan.bands[plan.channels[group.start].band].level];
+    let rows = |c: usize| &plan.channels[c].rows[..];
+    let fft = &level.fft;
+    if group.len() == 2 {
+        let rows = [rows(group.start), rows(group.start + 1)];
+        fft.inverse_fused([first, second], rows, prepare, out, out_width, first_row, |y, l, o| finish(y, &l, o));
+    } else {
+        fft.inverse_fused([first], [rows(group.start)], prepare, out, out_width, first_row, |y, l, o| finish(y, &l, o));
+    }
 }
 
 /// Adds the bilinear (periodic) upsampling of a level's exponents to the image region.

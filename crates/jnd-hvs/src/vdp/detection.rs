@@ -199,17 +199,11 @@ pub(crate) fn csf_weighted_spectrum(
     level0.fft.forward(&mut ws.spectrum, &mut ws.channel);
     let table = CsfTable::new(config.csf, csf_conditions(config, mean_luminance), 0.75 * ppd);
     let norm = 1.0 / (plan.pw * plan.ph) as f32;
-    let (pw, ph) = (plan.pw, plan.ph);
+    let ph = plan.ph;
     // The weight is even in fx and in fy (it depends on fx², fy²): spectrum columns kx and
     // pw − kx share it, and so do bins ky and ph − ky, so each weight is evaluated once for
     // four bins. Both sizes are even.
-    let mut columns: Vec<&mut [Complex32]> = ws.spectrum.chunks_mut(ph).collect();
-    let mut mirrors = columns.split_off(pw / 2 + 1).into_iter().rev();
-    let pairs: Vec<ColumnPair<'_>> = columns
-        .into_iter()
-        .enumerate()
-        .map(|(kx, column)| (kx, column, if kx == 0 || kx == pw / 2 { None } else { mirrors.next() }))
-        .collect();
+    let pairs: Vec<_> = crate::fft2::mirrored_rows(&mut ws.spectrum, ph).collect();
     pairs.into_par_iter().for_each_init(
         || vec![0f32; ph / 2 + 1],
         |weights, (kx, column, mirror)| {
@@ -227,9 +221,6 @@ pub(crate) fn csf_weighted_spectrum(
         },
     );
 }
-
-/// A spectrum column, its index and its mirror column (none for columns 0 and pw/2).
-type ColumnPair<'a> = (usize, &'a mut [Complex32], Option<&'a mut [Complex32]>);
 
 /// A positive function tabulated over log₁₀ of its argument, interpolated linearly and held
 /// at the ends: the per-band sensitivities, evaluated once per coarse cell.

@@ -272,21 +272,15 @@ impl Vdp {
         plan.levels[0].fft.forward(&mut ws.spectrum, &mut ws.channel);
         let mut sink = vec![0f32; plan.pw * plan.ph];
         for group in channels::channel_groups(&plan, plan.pairs) {
-            let cp = &plan.channels[group.start];
-            let level = &plan.levels[plan.bands[cp.band].level];
+            let level = &plan.levels[plan.bands[plan.channels[group.start].band].level];
             let (out, out_width, first) = if level.d == 1 {
                 (&mut sink[..width * height], width, plan.my)
             } else {
                 (&mut sink[..level.fft.len()], level.fft.width, 0)
             };
+            let buffers = (&mut ws.channel[..], &mut ws.second_channel[..]);
             let none = |_, _, _: Option<&mut [Complex32]>, _: Option<&mut [Complex32]>| {};
-            if group.len() == 2 {
-                let buffers = [&mut ws.channel[..], &mut ws.second_channel[..]];
-                let rows = [&cp.rows[..], &plan.channels[group.start + 1].rows[..]];
-                level.fft.inverse_fused(buffers, rows, none, out, out_width, first, |_, _, _| {});
-            } else {
-                level.fft.inverse_fused([&mut ws.channel[..]], [&cp.rows], none, out, out_width, first, |_, _, _| {});
-            }
+            channels::inverse_group(&plan, group, buffers, none, out, out_width, first, |_, _, _| {});
         }
         plan.return_workspace(ws);
     }

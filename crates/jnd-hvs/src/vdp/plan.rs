@@ -398,9 +398,7 @@ impl Plan {
         let level = &self.levels[self.bands[channel.band].level];
         let (qw, qh) = (level.fft.width, level.fft.height);
         debug_assert!(2 * kx <= qw);
-        // The full spectrum's column of a row (a row with a non-empty span is never a
-        // decimated level's Nyquist row, and the span never reaches its Nyquist column).
-        let column = |kx: usize| signed(kx, qw).rem_euclid(self.pw as isize) as usize * self.ph;
+        let column = |kx: usize| self.column_start(level, kx);
         WEIGHTS.with_borrow_mut(|weights| {
             if weights.len() < qh {
                 weights.resize(qh, 0.0);
@@ -437,16 +435,10 @@ impl Plan {
     fn row_weights(&self, channel: &ChannelPlan, kx: usize, weights: &mut [f32]) {
         let band = &self.bands[channel.band];
         let level = &self.levels[band.level];
-        let (qw, qh) = (level.fft.width, level.fft.height);
         let fx2 = self.fx2(level, kx);
         // Row kx ≤ qw/2 lies in the full spectrum's columns ≤ pw/2, which the fan table holds.
-        let column = signed(kx, qw).rem_euclid(self.pw as isize) as usize * self.ph;
-        for (a, b) in channel.spans[kx] {
-            if a > b {
-                continue;
-            }
-            let (a, n) = (a as isize, (b - a + 1) as usize);
-            let (ky, src) = (a.rem_euclid(qh as isize) as usize, column + a.rem_euclid(self.ph as isize) as usize);
+        let column = self.column_start(level, kx);
+        for (ky, src, n) in self.span_bins(channel.spans[kx], column, level.fft.height) {
             let (weights, fy2) = (&mut weights[ky..ky + n], &level.fy2[ky..ky + n]);
             match channel.channel.orientation {
                 Some(l) => {
@@ -479,17 +471,31 @@ impl Plan {
         mut fill: impl FnMut(usize, usize, &mut [Complex32]),
     ) {
         let mut zeroed = 0;
-        for (a, b) in halves {
-            if a > b {
-                continue;
-            }
-            let (a, n) = (a as isize, (b - a + 1) as usize);
-            let (ky, src) = (a.rem_euclid(qh as isize) as usize, column + a.rem_euclid(self.ph as isize) as usize);
+        for (ky, src, n) in self.span_bins(halves, column, qh) {
             out[zeroed..ky].fill(Complex32::default());
             zeroed = ky + n;
             fill(ky, src, &mut out[ky..ky + n]);
         }
         out[zeroed..].fill(Complex32::default());
+    }
+
+    /// The non-empty spans of `halves` on a row of a level's grid (`qh` bins) whose
+    /// full-spectrum column starts at `column`: each one's first bin on the level's grid, its
+    /// first in the full spectrum, and its length. Non-negative frequencies sit at the start
+    /// of both columns, negative ones at the end.
+    fn span_bins(&self, halves: RowSpans, column: usize, qh: usize) -> impl Iterator<Item = (usize, usize, usize)> {
+        let ph = self.ph as isize;
+        halves.into_iter().filter(|&(a, b)| a <= b).map(move |(a, b)| {
+            let (a, n) = (a as isize, (b - a + 1) as usize);
+            (a.rem_euclid(qh as isize) as usize, column + a.rem_euclid(ph) as usize, n)
+        })
+    }
+
+    /// Where row kx of `level` starts in the full spectrum (transposed layout). A row with a
+    /// non-empty span is never a decimated level's Nyquist row, and its spans never reach
+    /// the level's Nyquist column.
+    fn column_start(&self, level: &Level, kx: usize) -> usize {
+        signed(kx, level.fft.width).rem_euclid(self.pw as isize) as usize * self.ph
     }
 
     pub fn take_workspace(&self) -> Workspace {
