@@ -122,3 +122,63 @@ fn rays_along_shared_facet_edges_still_hit() {
         assert!((hit.distance - 1.0).abs() < 2e-3, "{}", hit.distance);
     }
 }
+
+/// A soup of triangles of every size and orientation, some in the axis planes.
+fn soup(n: usize, seed: u64) -> Vec<jnd_scene::Triangle> {
+    let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(seed);
+    let mut p = || vec3(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+    let mut tris: Vec<_> = (0..n)
+        .map(|i| {
+            let (c, size) = (p(), if i % 50 == 0 { 1.0 } else { 0.05 });
+            jnd_scene::Triangle::flat([c, c + size * p(), c + size * p()], 0)
+        })
+        .collect();
+    tris.extend(axis_aligned_box(Vec3::splat(-0.5), Vec3::splat(0.5), false, 0));
+    tris
+}
+
+#[test]
+fn closest_hits_and_shadow_queries_agree_with_testing_every_triangle() {
+    let tris = soup(3000, 5);
+    // Both outcomes are exercised.
+    let hits = agreeing_hits(&tris);
+    assert!(hits > 300 && hits < 2700, "{hits} hits");
+    // A tree of one leaf: the unit box's twelve triangles but three.
+    assert!(agreeing_hits(&tris[tris.len() - 3..]) > 0);
+}
+
+/// Traces rays of every kind through a tree over `tris` and through every triangle in
+/// turn, asserts that both find the same; returns the number of hits.
+fn agreeing_hits(tris: &[jnd_scene::Triangle]) -> usize {
+    let bvh = Bvh::build(tris);
+    let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(6);
+    let mut hits = 0;
+    for i in 0..3000 {
+        let origin = vec3(rng.random_range(-1.5..1.5), rng.random_range(-1.5..1.5), rng.random_range(-1.5..1.5));
+        // Every tenth ray runs along an axis, where the slab test meets 0 · ∞.
+        let direction = if i % 10 == 0 {
+            [Vec3::X, -Vec3::Y, Vec3::Z][i / 10 % 3]
+        } else {
+            vec3(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)).normalize()
+        };
+        let t_max = if i % 3 == 0 { 0.7 } else { f32::INFINITY };
+        let ray = Ray { t_max, ..Ray::new(origin, direction) };
+        let brute =
+            tris.iter().filter_map(|t| t.intersect(origin, direction, 0.0, t_max).map(|h| h.0)).min_by(f32::total_cmp);
+        let found = bvh.closest_hit(&ray);
+        match (brute, found) {
+            (Some(d), Some(h)) => {
+                assert!((h.distance - d).abs() <= 1e-5 * d.max(1.0), "ray {i}: {} against {d}", h.distance);
+                let t = &tris[h.triangle as usize];
+                assert!((t.point(h.barycentrics.0, h.barycentrics.1) - h.point).length() < 1e-4, "ray {i}");
+                hits += 1;
+            }
+            (None, None) => {}
+            (brute, found) => panic!("ray {i}: every triangle says {brute:?}, the tree {found:?}"),
+        }
+        let to = origin + 0.6 * direction;
+        let blocked = tris.iter().any(|t| t.intersect(origin, direction, 1e-4, 0.6 - 1e-4).is_some());
+        assert_eq!(bvh.occluded(origin, direction, to), blocked, "segment {i}");
+    }
+    hits
+}
