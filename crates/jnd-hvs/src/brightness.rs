@@ -21,6 +21,7 @@
 //! compresses or expands as the power law says.
 
 use jnd_image::stevens_brightness;
+use rayon::prelude::*;
 
 use crate::csf::{CsfConditions, CsfModel};
 
@@ -40,7 +41,9 @@ pub struct BrightnessJnd {
 impl BrightnessJnd {
     /// The JND for a display whose observer is adapted to `display_adaptation` (cd/m²).
     pub fn new(display_adaptation: f64) -> Self {
+        // 72 000 CSF evaluations, once per solver: on all cores.
         let thresholds = (0..=STEPS)
+            .into_par_iter()
             .map(|i| {
                 let l = 10f64.powf(LOG_MIN + (LOG_MAX - LOG_MIN) * i as f64 / STEPS as f64);
                 let c = CsfConditions {

@@ -26,7 +26,7 @@
 //! DDL writes the direct component only. It is complete when a refinement pass splits
 //! nothing. Every vertex's value is exact and deterministic: no random numbers are drawn.
 
-use std::collections::{HashMap, HashSet};
+use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 
 use jnd_hvs::BrightnessJnd;
 use jnd_image::{DisplayModel, Rgb, luminance, tumblin_rushmeier_display_luminance};
@@ -118,7 +118,7 @@ impl<'s> Ddl<'s> {
             direct: Vec::new(),
             reflectance: Vec::new(),
             pending: Vec::new(),
-            trials: HashMap::new(),
+            trials: HashMap::default(),
             complete: false,
         };
         ddl.grow(mesh);
@@ -185,7 +185,7 @@ impl<'s> Ddl<'s> {
         let position = |v: u32| mesh.vertices()[v as usize].position;
         // The edges of refinable leaves, each once.
         let mut edges: Vec<(u32, u32)> = Vec::new();
-        let mut seen = HashSet::new();
+        let mut seen = HashSet::default();
         for (_, e) in mesh.leaves().filter(|(_, e)| e.level < self.config.max_level) {
             let [a, b, c] = e.vertices;
             for (p, q) in [(a, b), (b, c), (c, a)] {

@@ -45,7 +45,7 @@
 //! images are smooth and meaningful, narrow late, so the estimate loses its blur as it
 //! converges. `r_min = r_max` gives a fixed filter.
 
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 use glam::Vec3;
 use jnd_image::Rgb;
@@ -137,7 +137,7 @@ impl Neighbourhoods {
     /// Finds the neighbours within `radius` of every vertex of `mesh`.
     pub fn new(mesh: &LightingMesh, radius: f32) -> Self {
         let cell = radius.max(1e-6);
-        let mut grid = CentroidGrid::new();
+        let mut grid = CentroidGrid::default();
         let mut support = vec![(Vec3::ZERO, 0.0); mesh.elements().len()];
         for (id, e) in mesh.elements().iter().enumerate() {
             if e.parent.is_none() {
@@ -217,6 +217,7 @@ impl Neighbourhoods {
         // Elements split off after the neighbourhoods were found are never in a support; only
         // their sums matter.
         let mut cells: Vec<Cell> = (0..elements.len())
+            .into_par_iter()
             .map(|e| {
                 let (centroid, exposed_area) = self.support.get(e).copied().unwrap_or((Vec3::ZERO, 0.0));
                 Cell {
@@ -287,7 +288,7 @@ struct Cell {
 /// of it shares) or are partly covered.
 fn at_edge(mesh: &LightingMesh) -> Vec<bool> {
     let elements = mesh.elements();
-    let mut edges: HashMap<(u32, u32), u32> = HashMap::new();
+    let mut edges: HashMap<(u32, u32), u32> = HashMap::default();
     let edges_of = |v: [u32; 3]| [(v[0], v[1]), (v[1], v[2]), (v[2], v[0])].map(|(a, b)| (a.min(b), a.max(b)));
     for e in elements.iter().filter(|e| e.parent.is_none()) {
         for edge in edges_of(e.vertices) {

@@ -97,15 +97,21 @@ impl Accumulator {
 
     /// Folds the current batch into the sums.
     fn close_batch(&mut self) {
-        for e in 0..self.sum.len() {
-            let b = std::mem::take(&mut self.batch[e]);
-            for k in 0..3 {
-                self.sum[e][k] += b[k];
-            }
-            let y = f64::from(luminance(b.map(|x| x as f32)));
-            self.sum_sq[e] += y * y;
-            self.photons[e] += std::mem::take(&mut self.batch_photons[e]);
-        }
+        self.sum
+            .par_iter_mut()
+            .zip(&mut self.sum_sq)
+            .zip(&mut self.photons)
+            .zip(&mut self.batch)
+            .zip(&mut self.batch_photons)
+            .for_each(|((((sum, sum_sq), photons), batch), batch_photons)| {
+                let b = std::mem::take(batch);
+                for k in 0..3 {
+                    sum[k] += b[k];
+                }
+                let y = f64::from(luminance(b.map(|x| x as f32)));
+                *sum_sq += y * y;
+                *photons += std::mem::take(batch_photons);
+            });
     }
 
     /// Gives each new child a share of its parent's sums in proportion to its area (the
@@ -143,10 +149,10 @@ impl Accumulator {
     /// Mean flux per batch and the variance of that mean, per element.
     fn mean_and_variance(&self, batches: u64) -> (Vec<[f64; 3]>, Vec<f64>) {
         let b = batches.max(1) as f64;
-        let mean: Vec<[f64; 3]> = self.sum.iter().map(|s| s.map(|x| x / b)).collect();
+        let mean: Vec<[f64; 3]> = self.sum.par_iter().map(|s| s.map(|x| x / b)).collect();
         let variance = self
             .sum
-            .iter()
+            .par_iter()
             .zip(&self.sum_sq)
             .map(|(s, &sq)| {
                 if batches < 2 {

@@ -34,7 +34,7 @@
 //!
 //! A Lambertian point of reflectance ρ under illuminance E has luminance `ρ E / π`.
 
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 use glam::{DVec3, Vec2, Vec3};
 use jnd_image::Rgb;
@@ -185,7 +185,7 @@ impl LightingMesh {
         let mut elements = Vec::new();
         let mut roots = Vec::with_capacity(scene.triangles().len());
         // Welding candidates by exact position and material.
-        let mut welded: HashMap<([u32; 3], u32), Vec<u32>> = HashMap::new();
+        let mut welded: HashMap<([u32; 3], u32), Vec<u32>> = HashMap::default();
         for (t, tri) in scene.triangles().iter().enumerate() {
             let [a, b, c] = tri.vertices;
             let longest = (b - a).length().max((c - b).length()).max((a - c).length());
@@ -259,7 +259,7 @@ impl LightingMesh {
             roots,
             surfaces: 0,
             element_size,
-            midpoints: HashMap::new(),
+            midpoints: HashMap::default(),
             hanging: Some(Vec::new()),
         };
         mesh.label_surfaces();
@@ -285,7 +285,7 @@ impl LightingMesh {
                 }
             }
         }
-        let mut label = HashMap::new();
+        let mut label = HashMap::default();
         for v in 0..self.vertices.len() as u32 {
             let root = find(&mut parent, v);
             let next = label.len() as u32;
@@ -456,15 +456,23 @@ impl LightingMesh {
     /// `b` come before `v`).
     pub fn hanging_vertices(&mut self) -> &[[u32; 3]] {
         if self.hanging.is_none() {
-            let mut found = Vec::new();
-            let mut seen = std::collections::HashSet::new();
-            for (_, e) in self.leaves() {
-                let [a, b, c] = e.vertices;
-                for (p, q) in [(a, b), (b, c), (c, a)] {
-                    self.collect_inside(p, q, &mut found, &mut seen);
-                }
-            }
-            found.sort_unstable_by_key(|h: &[u32; 3]| h[0]);
+            // Leaves in parallel; an edge two leaves share yields its vertices twice, and
+            // the sort and dedup keep one of each (the same triple either way round).
+            let mut found: Vec<[u32; 3]> = self
+                .elements
+                .par_iter()
+                .filter(|e| e.is_leaf())
+                .flat_map_iter(|e| {
+                    let [a, b, c] = e.vertices;
+                    let mut inside = Vec::new();
+                    for (p, q) in [(a, b), (b, c), (c, a)] {
+                        self.collect_inside(p, q, &mut inside);
+                    }
+                    inside
+                })
+                .collect();
+            found.sort_unstable();
+            found.dedup();
             self.hanging = Some(found);
         }
         self.hanging.as_deref().unwrap_or_default()
@@ -487,14 +495,13 @@ impl LightingMesh {
         }
     }
 
-    /// Every midpoint vertex strictly inside the segment `(p, q)`, recursively.
-    fn collect_inside(&self, p: u32, q: u32, found: &mut Vec<[u32; 3]>, seen: &mut std::collections::HashSet<u32>) {
+    /// Every midpoint vertex strictly inside the segment `(p, q)`, recursively, as
+    /// `[v, a, b]` with `a < b` the ends of the edge it was made on.
+    fn collect_inside(&self, p: u32, q: u32, found: &mut Vec<[u32; 3]>) {
         if let Some(&m) = self.midpoints.get(&(p.min(q), p.max(q))) {
-            if seen.insert(m) {
-                found.push([m, p, q]);
-            }
-            self.collect_inside(p, m, found, seen);
-            self.collect_inside(m, q, found, seen);
+            found.push([m, p.min(q), p.max(q)]);
+            self.collect_inside(p, m, found);
+            self.collect_inside(m, q, found);
         }
     }
 

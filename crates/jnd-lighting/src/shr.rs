@@ -683,7 +683,7 @@ impl LightingMethod for Shr<'_> {
         let elements = mesh.elements();
         // New midpoints and their edges' ends, each once.
         let mut fresh: Vec<(u32, u32, u32)> = Vec::new();
-        let mut seen = std::collections::HashSet::new();
+        let mut seen = rustc_hash::FxHashSet::default();
         for s in splits {
             let [a, b, c] = elements[s.parent as usize].vertices;
             for (p, q) in [(a, b), (b, c), (c, a)] {
