@@ -238,16 +238,23 @@ fn convergence_study(effort: &Effort) -> Result<Vec<convergence::Curve>> {
     Ok(curves)
 }
 
-/// The elements each subdivision criterion needs on the Cornell box.
+/// The elements each subdivision criterion needs on the Cornell box and the furnished room.
+/// The theatre is left out for time: its 581 lights cost 581 shadow rays per vertex in
+/// each of the study's eighteen DDL runs.
 fn meshing_study(effort: &Effort) -> Result<Vec<meshing::Study>> {
-    let started = Instant::now();
-    let study = meshing::study(effort, "cornell-box.gltf", 8_000_000)?;
-    for c in meshing::CRITERIA {
-        let needed = study.needed(c).map_or("not within the sweep".to_owned(), |r| format!("{} elements", r.elements));
-        println!("{:<22}       {c:<40} {needed}", "meshing");
+    let mut studies = Vec::new();
+    for scene in ["cornell-box.gltf", "point-room.gltf"] {
+        let started = Instant::now();
+        let study = meshing::study(effort, scene, 8_000_000)?;
+        for c in meshing::CRITERIA {
+            let needed =
+                study.needed(c).map_or("not within the sweep".to_owned(), |r| format!("{} elements", r.elements));
+            println!("{:<22}       {scene:<18} {c:<40} {needed}", "meshing");
+        }
+        println!("{:<22}       {scene} ({:.0} s)", "meshing", started.elapsed().as_secs_f64());
+        studies.push(study);
     }
-    println!("{:<22}       cornell-box.gltf ({:.0} s)", "meshing", started.elapsed().as_secs_f64());
-    Ok(vec![study])
+    Ok(studies)
 }
 
 /// `docs/validation.md`: what each case checks and the latest full results.

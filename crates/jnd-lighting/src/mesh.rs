@@ -457,7 +457,7 @@ impl LightingMesh {
     pub fn hanging_vertices(&mut self) -> &[[u32; 3]] {
         if self.hanging.is_none() {
             // Leaves in parallel; an edge two leaves share yields its vertices twice, and
-            // the sort and dedup keep one of each (the same triple either way round).
+            // sorting and dedup keep each once, in creation order.
             let mut found: Vec<[u32; 3]> = self
                 .elements
                 .par_iter()
