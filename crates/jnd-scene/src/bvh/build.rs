@@ -20,6 +20,8 @@ use super::packet::Packet;
 pub(super) const EMPTY: u32 = u32::MAX;
 /// Marks a child that is a leaf: the rest of the code is the index of its packet.
 pub(super) const LEAF: u32 = 1 << 31;
+/// Most triangle references in a leaf: the lanes of one [`Packet`].
+const LEAF_SIZE: u32 = 4;
 
 /// Four children's boxes, axis by axis (`slabs[axis] = [min, max]`), lane by lane, and
 /// what each child is: a node index, `LEAF | packet`, or [`EMPTY`].
@@ -47,7 +49,7 @@ impl Tree {
         let mut references = vec![0u32; bvh2.nodes.len()];
         count_references(&bvh2, 0, &mut references);
         let collapse = Collapse { bvh2: &bvh2, references: &references, corners };
-        if references[0] as usize <= 4 {
+        if references[0] <= LEAF_SIZE {
             // Too few triangles for an inner node: a root whose one child is the leaf.
             let leaf = collapse.leaf(0, &mut tree);
             tree.nodes.push(node_of(&[(bvh2.nodes[0].aabb, leaf)]));
@@ -119,7 +121,7 @@ impl Collapse<'_> {
             let widest = children
                 .iter()
                 .enumerate()
-                .filter(|&(_, &c)| self.references[c] > 4)
+                .filter(|&(_, &c)| self.references[c] > LEAF_SIZE)
                 .max_by(|a, b| self.area(*a.1).total_cmp(&self.area(*b.1)))
                 .map(|(i, _)| i);
             let Some(i) = widest else { break };
@@ -132,7 +134,7 @@ impl Collapse<'_> {
         let slots: Vec<(Aabb, u32)> = children
             .iter()
             .map(|&c| {
-                let code = if self.references[c] <= 4 { self.leaf(c, tree) } else { self.inner(c, tree) };
+                let code = if self.references[c] <= LEAF_SIZE { self.leaf(c, tree) } else { self.inner(c, tree) };
                 (self.bvh2.nodes[c].aabb, code)
             })
             .collect();
@@ -142,7 +144,7 @@ impl Collapse<'_> {
 
     /// Emits every reference under `node` (at most four) as one packet; returns its code.
     fn leaf(&self, node: usize, tree: &mut Tree) -> u32 {
-        let mut triangles = Vec::with_capacity(4);
+        let mut triangles = Vec::with_capacity(LEAF_SIZE as usize);
         self.gather(node, &mut triangles);
         let corners: Vec<[Vec3; 3]> = triangles.iter().map(|&t| self.corners[t as usize]).collect();
         let mut lanes = [u32::MAX; 4];

@@ -60,7 +60,7 @@ const FAR_WIDENING: f32 = 1.0 + 2.0 * (3.0 * f32::EPSILON / 2.0) / (1.0 - 3.0 * 
 
 /// A ray broadcast to four lanes, with what the slab test needs: the inverse direction and
 /// which slab face each axis meets first.
-pub(crate) struct WideRay {
+struct WideRay {
     origin: [Vec4; 3],
     direction: [Vec4; 3],
     inverse: [Vec4; 3],
@@ -235,16 +235,15 @@ impl Bvh {
             if current & LEAF != 0 {
                 let packet = (current & !LEAF) as usize;
                 let hits = self.tree.packets[packet].intersect(&wide, ray.t_min, best);
+                // Lanes read from an array: indexing the vector itself compiles to a jump.
+                let distance = hits.distance.to_array();
                 let mut lanes = hits.lanes;
-                if lanes != 0 {
-                    let distance = hits.distance.to_array();
-                    while lanes != 0 {
-                        let lane = lanes.trailing_zeros() as usize;
-                        lanes &= lanes - 1;
-                        if distance[lane] < best {
-                            best = distance[lane];
-                            found = Some((packet, lane, hits.u, hits.v));
-                        }
+                while lanes != 0 {
+                    let lane = lanes.trailing_zeros() as usize;
+                    lanes &= lanes - 1;
+                    if distance[lane] < best {
+                        best = distance[lane];
+                        found = Some((packet, lane, hits.u, hits.v));
                     }
                 }
             }
