@@ -5,6 +5,9 @@
 //! - `validate [--quick] [--merl FILE]`: runs the validation cases and writes the report.
 //! - `mitsuba-scores DIR`: judges Mitsuba 3's Cornell-box renders in DIR once, for the
 //!   converged-image study's data.
+//! - `judge-cornell FILE.exr...`: judges renders of the bundled Cornell box (256², its own
+//!   camera) against the Mitsuba reference as the converged-image study does, and writes
+//!   beside each a picture of where it is brighter (red) or darker (blue) than the reference.
 
 mod gltf_writer;
 mod peers;
@@ -25,8 +28,9 @@ fn main() -> Result<()> {
             let dir = args.get(1).context("usage: cargo xtask mitsuba-scores DIR")?;
             validate::mitsuba_scores(&workspace_root(), Path::new(dir))
         }
+        Some("judge-cornell") if args.len() > 1 => validate::judge_cornell(&args[1..]),
         _ => bail!(
-            "usage: cargo xtask scenes | cargo xtask validate [--quick] [--merl FILE.binary] | cargo xtask mitsuba-scores DIR"
+            "usage: cargo xtask scenes | cargo xtask validate [--quick] [--merl FILE.binary] | cargo xtask mitsuba-scores DIR | cargo xtask judge-cornell FILE.exr..."
         ),
     }
 }

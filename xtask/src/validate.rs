@@ -142,7 +142,7 @@ fn converged_study(effort: &Effort) -> Result<converged::Study> {
     let started = Instant::now();
     let judge = converged::Judge::new(converged::reference()?, &crate::peers::Flip, &crate::peers::ColorVideoVdp);
     let study = converged::study(effort, &judge, CONVERGED_STEPS)?;
-    for p in study.jnd.iter().chain([&study.gathered]) {
+    for p in study.jnd.iter().chain(&study.gathered) {
         println!(
             "{:<22} {:>8.2} s  FLIP {:.4}  JOD {:.3}  VDP {:5.2} %  ({})",
             "converged", p.seconds, p.flip, p.jod, p.vdp_percent, p.label
@@ -184,6 +184,50 @@ pub fn mitsuba_scores(root: &Path, dir: &Path) -> Result<()> {
     let path = root.join("crates/jnd-validation/data/mitsuba-cornell.csv");
     jnd_image::write_bytes_atomically(&path, out.as_bytes())?;
     println!("wrote {}", path.display());
+    Ok(())
+}
+
+/// Judges each render in `files` against the Cornell reference, and writes `FILE.diff.png`:
+/// the displayed luminance's relative difference over 5 × 5 pixels (so that bias shows
+/// through the noise), red where the render is brighter and blue where it is darker, full
+/// colour at 5 %, and the picture twice the image's size.
+pub fn judge_cornell(files: &[String]) -> Result<()> {
+    let reference = converged::reference()?;
+    let judge = converged::Judge::new(reference.clone(), &crate::peers::Flip, &crate::peers::ColorVideoVdp);
+    for file in files {
+        let path = Path::new(file);
+        let image = jnd_image::read_exr_layer(path, None, &jnd_image::ReadLimits::default())
+            .with_context(|| format!("reading {file}"))?
+            .pixels
+            .to_gray();
+        if !image.same_size(&reference) {
+            bail!(
+                "{file}: {}×{} pixels, the reference has {}×{}",
+                image.width(),
+                image.height(),
+                reference.width(),
+                reference.height()
+            );
+        }
+        let p = judge.point(file.clone(), 0.0, &image)?;
+        println!("{file}  FLIP {:.4}  JOD {:.3}  VDP {:.2} %", p.flip, p.jod, p.vdp_percent);
+        let (r, t) = jnd_image::displayed_luminance(&jnd_image::TumblinRushmeier::default(), &reference, &image);
+        let (w, h) = (r.width(), r.height());
+        let box_mean = |image: &jnd_image::GrayImage, x: usize, y: usize| {
+            let (xs, ys) = (x.saturating_sub(2)..(x + 3).min(w), y.saturating_sub(2)..(y + 3).min(h));
+            let n = (xs.len() * ys.len()) as f32;
+            ys.flat_map(|y| xs.clone().map(move |x| (x, y))).map(|p| image[p]).sum::<f32>() / n
+        };
+        let diff = jnd_image::DisplayImage::from_fn(2 * w, 2 * h, |x, y| {
+            let (rm, tm) = (box_mean(&r, x / 2, y / 2), box_mean(&t, x / 2, y / 2));
+            let d = ((tm - rm) / rm.max(1e-3) / 0.05).clamp(-1.0, 1.0);
+            let fade = |v: f32| (255.0 * (1.0 - v)) as u8;
+            if d >= 0.0 { [255, fade(d), fade(d)] } else { [fade(-d), fade(-d), 255] }
+        });
+        let out = path.with_extension("diff.png");
+        jnd_image::write_png(&out, &diff)?;
+        println!("  wrote {}", out.display());
+    }
     Ok(())
 }
 

@@ -31,10 +31,12 @@
 //! warps reflections with it as it warps the rest.
 //!
 //! With a **final gather** (`final_gather_rays` > 0) the indirect light at a camera hit is
-//! not read from the mesh there but gathered from it one bounce away: cosine-weighted rays
-//! whose hits the mesh shades, those landing within [`GATHER_NEAR_ELEMENTS`] element sizes
-//! shaded one bounce further by shadow rays. The mesh's bias at edges and contacts, which a
-//! converged image would otherwise keep, is averaged away, at the cost of gather rays.
+//! not read from the mesh there but gathered from it one bounce away: cosine-weighted rays,
+//! stratified over the pixel, whose hits get their direct light by shadow rays and their
+//! indirect light from the mesh, those landing within [`GATHER_NEAR_ELEMENTS`] element
+//! sizes gathering once more. The mesh's bias at shadow edges, concave edges and contacts,
+//! which a converged image would otherwise keep, is averaged away, at the cost of gather
+//! rays.
 //!
 //! The **preview** shades one ray per pixel from the mesh alone, `ρ (E_d + E_i) / π`, with
 //! no light sampling: the illumination map, for feedback within a batch of photons.
@@ -51,7 +53,7 @@ use rand_pcg::Pcg64;
 use rayon::prelude::*;
 
 use crate::mesh::LightingMesh;
-use crate::shading::{DirectLight, Luminance, luminance_along};
+use crate::shading::{DirectLight, Luminance, Strata, luminance_along};
 
 const TILE: usize = 16;
 
@@ -73,7 +75,7 @@ pub struct RenderSettings {
     pub final_gather_rays: u32,
 }
 
-/// Gather rays landing within this many element sizes are shaded one bounce further.
+/// Gather rays landing within this many element sizes gather once more.
 pub const GATHER_NEAR_ELEMENTS: f32 = 3.0;
 
 /// A rendered image and its auxiliary layers.
@@ -206,6 +208,10 @@ fn traced_pixel(
     for i in (1..light_cells.len()).rev() {
         light_cells.swap(i, rng.random_range(0..=i));
     }
+    // So are the gather rays' directions, over all the pixel's gather rays: a pixel's
+    // hits lie close together, and its hemisphere is covered evenly.
+    let gather_rays = settings.final_gather_rays as usize;
+    let gather = shuffled_strata(spp as usize * gather_rays, rng);
     let mut sum = Luminance::default();
     for s in 0..spp {
         let (cx, cy) = (s % columns, s / columns);
@@ -213,16 +219,41 @@ fn traced_pixel(
         let py = y as f32 + (cy as f32 + rng.random::<f32>()) / rows as f32;
         let ray = camera.ray(px, py, w, h);
         let cell = light_cells[s as usize];
-        let light_sample = [
+        let light = [
             ((cell % columns) as f32 + rng.random::<f32>()) / columns as f32,
             ((cell / columns) as f32 + rng.random::<f32>()) / rows as f32,
         ];
-        let seen = luminance_along(scene, mesh, &ray, settings.max_depth, true, shading, Some(light_sample), rng);
+        let own = s as usize * gather_rays..(s as usize + 1) * gather_rays;
+        let strata = Strata { light, gather: &gather[own] };
+        let seen = luminance_along(scene, mesh, &ray, settings.max_depth, true, shading, Some(strata), rng);
         sum.add_weighted(seen, [1.0; 3]);
     }
     let mut light = Luminance::default();
     light.add_weighted(sum, [1.0 / spp as f32; 3]);
     centre(scene, camera, (x, y), (w, h), light, settings.max_depth)
+}
+
+/// `n` points in the unit square, one in each of `n` cells of a near-square grid (cells
+/// drawn at random when the grid has more), in random order.
+fn shuffled_strata(n: usize, rng: &mut Pcg64) -> Vec<[f32; 2]> {
+    if n == 0 {
+        return Vec::new();
+    }
+    let columns = (n as f64).sqrt().ceil() as usize;
+    let rows = n.div_ceil(columns);
+    let mut cells: Vec<usize> = (0..columns * rows).collect();
+    for i in (1..cells.len()).rev() {
+        cells.swap(i, rng.random_range(0..=i));
+    }
+    cells[..n]
+        .iter()
+        .map(|&c| {
+            [
+                ((c % columns) as f32 + rng.random::<f32>()) / columns as f32,
+                ((c / columns) as f32 + rng.random::<f32>()) / rows as f32,
+            ]
+        })
+        .collect()
 }
 
 /// The illumination-map preview: one ray per pixel shaded from the mesh alone.

@@ -102,6 +102,17 @@ impl Interaction {
     }
 }
 
+/// A camera sample's stratified points in the unit square for its first diffuse or glossy
+/// hit: where on each area light its shadow rays go, and one per final-gather ray, which
+/// picks the ray's cosine-weighted direction.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Strata<'a> {
+    /// The point on each area light.
+    pub light: [f32; 2],
+    /// The gather rays' directions (fewer than the rays: the rest drawn at random).
+    pub gather: &'a [[f32; 2]],
+}
+
 /// How a diffuse or glossy hit finds its light.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) enum DirectLight {
@@ -116,11 +127,12 @@ pub(crate) enum DirectLight {
     /// [`DirectLight::FromMesh`]: the sensors' gather.
     Exact,
     /// Direct with shadow rays, indirect by a final gather of `rays` rays into the mesh
-    /// (see [`final_gather`]), hits nearer than `near` metres shaded one bounce further.
+    /// (see [`final_gather`]), hits nearer than `near` metres gathering once more.
     Gathered {
         /// Gather rays per hit.
         rays: u32,
-        /// Distance (m) within which a gather ray's hit is shaded as [`DirectLight::Sampled`].
+        /// Distance (m) within which a gather ray's hit gathers again instead of reading
+        /// the mesh's indirect light.
         near: f32,
     },
 }
@@ -129,9 +141,9 @@ pub(crate) enum DirectLight {
 /// bounce), direct light from the mesh or by shadow rays, `ρ E_i / π` from the mesh, and
 /// specular and glossy reflections followed up to `depth` more bounces. What a glossy ray
 /// brings back is indirect; with sampled direct light it leaves out the emitters it hits,
-/// which light sampling has counted. `light_sample`, when given, is the point in the unit
-/// square that picks where on each area light the first diffuse or glossy hit's shadow
-/// rays go (a stratified sample of the pixel's); otherwise they are drawn from `rng`.
+/// which light sampling has counted. `strata`, when given, are the first diffuse or glossy
+/// hit's stratified points (a camera sample's share of its pixel's strata); otherwise its
+/// points are drawn from `rng`.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn luminance_along(
     scene: &Scene,
@@ -140,11 +152,11 @@ pub(crate) fn luminance_along(
     depth: u32,
     emission: bool,
     direct: DirectLight,
-    light_sample: Option<[f32; 2]>,
+    strata: Option<Strata<'_>>,
     rng: &mut impl Rng,
 ) -> Luminance {
     let Some(it) = Interaction::find(scene, ray) else { return Luminance::default() };
-    shade(scene, mesh, &it, depth, emission, direct, light_sample, rng)
+    shade(scene, mesh, &it, depth, emission, direct, strata, rng)
 }
 
 /// [`luminance_along`] from the hit `it` on.
@@ -156,7 +168,7 @@ fn shade(
     depth: u32,
     emission: bool,
     direct: DirectLight,
-    light_sample: Option<[f32; 2]>,
+    strata: Option<Strata<'_>>,
     rng: &mut impl Rng,
 ) -> Luminance {
     let lambertian_front = it.front && matches!(it.material, jnd_scene::Material::Lambertian { .. });
@@ -170,14 +182,14 @@ fn shade(
             && let Some(s) = it.material.sample(it.wo, it.outward, [rng.random(), rng.random(), rng.random()])
         {
             let ray = it.spawn(scene, s.direction);
-            let seen = luminance_along(scene, mesh, &ray, depth - 1, true, direct, light_sample, rng);
+            let seen = luminance_along(scene, mesh, &ray, depth - 1, true, direct, strata, rng);
             out.add_weighted(seen, s.weight);
         }
         return out;
     }
     match direct {
         DirectLight::Sampled | DirectLight::Gathered { .. } => {
-            let d = direct_luminance(scene, it, light_sample, rng);
+            let d = direct_luminance(scene, it, strata.map(|s| s.light), rng);
             for k in 0..3 {
                 out.direct[k] += d[k];
             }
@@ -202,7 +214,7 @@ fn shade(
     let rho = it.material.diffuse_reflectance();
     match direct {
         DirectLight::Gathered { rays, near } => {
-            let e = final_gather(scene, mesh, it, rays, near, rng);
+            let e = final_gather(scene, mesh, it, (rays, near), strata.map_or(&[], |s| s.gather), depth, rng);
             for k in 0..3 {
                 out.indirect[k] += rho[k] * e[k] / PI;
             }
@@ -237,22 +249,37 @@ fn shade(
 /// "Faster photon map global illumination", 1999; the "one bounce of gather rays into the
 /// solution" that Radiance's ambient calculation also makes): the indirect illuminance at
 /// a hit, `E_i = ∫ L(ω) cos θ dω ≈ π · mean L` over `rays` cosine-weighted rays, `L` the
-/// mesh's outgoing luminance where each ray lands, emitters left out (light sampling has
-/// counted them) and mirrors followed. The mesh's bias (blur at concave edges and contacts,
-/// where its filter reaches across) is seen only through a second bounce and averaged over
-/// the hemisphere. Rays landing nearer than `near`, where that bias would still show, are
-/// shaded one bounce further: their hit's direct light by shadow rays, its indirect light
-/// from the mesh.
-fn final_gather(scene: &Scene, mesh: &LightingMesh, it: &Interaction, rays: u32, near: f32, rng: &mut impl Rng) -> Rgb {
+/// outgoing luminance where each ray lands, emitters left out (light sampling has counted
+/// them) and mirrors followed. At each landing point the direct light is computed by shadow
+/// rays, so the mesh's blurred shadow edges do not show through, and the indirect light is
+/// read from the mesh: its bias (blur at concave edges and contacts, where its filter reaches
+/// across) is seen only through a second bounce and averaged over the hemisphere. A ray
+/// landing nearer than `near`, where that bias would still show (the floor beside a block,
+/// seen from the block's foot), gathers once more with one ray, up to `depth` times.
+/// `strata` give the directions of the first rays.
+fn final_gather(
+    scene: &Scene,
+    mesh: &LightingMesh,
+    it: &Interaction,
+    (rays, near): (u32, f32),
+    strata: &[[f32; 2]],
+    depth: u32,
+    rng: &mut impl Rng,
+) -> Rgb {
     let mut sum = [0.0f32; 3];
-    for _ in 0..rays {
-        let d = jnd_scene::sampling::cosine_hemisphere(it.normal, rng.random(), rng.random());
+    for i in 0..rays as usize {
+        let [u, v] = strata.get(i).copied().unwrap_or_else(|| [rng.random(), rng.random()]);
+        let d = jnd_scene::sampling::cosine_hemisphere(it.normal, u, v);
         if d.dot(it.geometric) <= 0.0 {
             continue;
         }
         let Some(hit) = Interaction::find(scene, &it.spawn(scene, d)) else { continue };
-        let shading = if hit.hit.distance < near { DirectLight::Sampled } else { DirectLight::FromMesh };
-        let seen = shade(scene, mesh, &hit, 4, false, shading, None, rng).total();
+        let shading = if hit.hit.distance < near && depth > 0 {
+            DirectLight::Gathered { rays: 1, near }
+        } else {
+            DirectLight::Sampled
+        };
+        let seen = shade(scene, mesh, &hit, depth.saturating_sub(1), false, shading, None, rng).total();
         for k in 0..3 {
             sum[k] += seen[k];
         }

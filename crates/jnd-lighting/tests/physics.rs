@@ -120,6 +120,32 @@ fn the_final_gather_neither_loses_nor_double_counts_light_in_a_furnace() {
 }
 
 #[test]
+fn the_final_gather_computes_direct_light_where_its_rays_land_instead_of_reading_the_mesh() {
+    // The mesh's direct light is blurred across shadow edges; a gather that read it would
+    // carry the blur into the converged image. Tripling the mesh's direct light must change
+    // the illumination-map preview, and leave the gathered image bit for bit the same.
+    let Some(scene) = bundled("cornell-box.gltf") else { return };
+    let (_, mesh) = solve(&scene, LightingMesh::default_element_size(&scene), 100_000, None);
+    let mut brighter = mesh.clone();
+    for v in brighter.illuminance_mut() {
+        v.direct.lux = v.direct.lux.map(|c| 3.0 * c);
+    }
+    let camera = scene.camera(None).unwrap();
+    let settings = jnd_lighting::RenderSettings {
+        width: 16,
+        height: 16,
+        samples_per_pixel: 4,
+        seed: 5,
+        max_depth: 4,
+        final_gather_rays: 4,
+    };
+    let gathered = |m: &LightingMesh| jnd_lighting::render(&scene, m, &camera, &settings).beauty;
+    let preview = |m: &LightingMesh| jnd_lighting::render_preview(&scene, m, &camera, 16, 16).beauty;
+    assert_ne!(preview(&mesh).pixels(), preview(&brighter).pixels(), "the preview reads the mesh's direct light");
+    assert_eq!(gathered(&mesh).pixels(), gathered(&brighter).pixels());
+}
+
+#[test]
 fn analytic_cube_direct_is_inverse_square_and_the_mean_balances_energy() {
     let Some(scene) = bundled("analytic-cube.gltf") else { return };
     let intensity = 100.0f32;

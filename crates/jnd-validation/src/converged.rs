@@ -4,16 +4,18 @@
 //! The reference is Mitsuba 3's (`scalar_rgb`, path tracer without a depth limit,
 //! multijitter sampler, box filter, 4096 spp, 256 × 256, the glTF's own camera matched pixel
 //! for pixel; `data/cornell-mitsuba-4096.exr`, written by
-//! `data/cornell-mitsuba/make_cornell_reference.py`). jnd renders with DEPT, the indirect
-//! light read from its mesh, photons and samples doubling together (and once more with a
-//! final gather at the longest budget); every image is shown through the
+//! `data/cornell-mitsuba/make_cornell_reference.py`). jnd renders with DEPT, photons and
+//! samples doubling together, twice: with the indirect light read from its mesh, and with a
+//! final gather of [`GATHER_RAYS`] rays per sample, its converged image; every image is
+//! shown through the
 //! Tumblin–Rushmeier operator with the reference's adaptation and judged against the
 //! reference by FLIP, ColorVideoVDP and jnd's VDP, at the image's default viewing. Mitsuba's
 //! own curve, at 1 … 2048 spp timed on the same machine, was judged the same way once
 //! (`data/mitsuba-cornell.csv`, by `cargo xtask mitsuba-scores`).
 //!
-//! The targets: at jnd's longest budget FLIP ≤ [`TARGET_FLIP`] and JOD ≥ [`TARGET_JOD`], and
-//! JOD ≥ [`QUALITY_JOD`] reached at least [`MIN_SPEEDUP`] times sooner than Mitsuba.
+//! The targets: at jnd's longest budget with the gather FLIP ≤ [`TARGET_FLIP`] and JOD ≥
+//! [`TARGET_JOD`], and JOD ≥ [`QUALITY_JOD`] reached, by either curve, at least
+//! [`MIN_SPEEDUP`] times sooner than Mitsuba.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -38,7 +40,7 @@ pub const MIN_SPEEDUP: f64 = 3.0;
 /// The side of the images (pixels).
 pub const IMAGE_SIZE: usize = 256;
 /// Final-gather rays per camera sample.
-pub const GATHER_RAYS: u32 = 2;
+pub const GATHER_RAYS: u32 = 8;
 
 /// One image judged against the reference.
 #[derive(Debug, Clone, PartialEq)]
@@ -60,8 +62,8 @@ pub struct Point {
 pub struct Study {
     /// jnd's curve, budgets doubling, indirect light from the mesh.
     pub jnd: Vec<Point>,
-    /// jnd's longest budget with a final gather of [`GATHER_RAYS`] rays per sample.
-    pub gathered: Point,
+    /// The same budgets with a final gather of [`GATHER_RAYS`] rays per sample.
+    pub gathered: Vec<Point>,
     /// Mitsuba's curve.
     pub mitsuba: Vec<Point>,
 }
@@ -72,14 +74,19 @@ impl Study {
         points.iter().filter(|p| p.jod >= jod).map(|p| p.seconds).reduce(f64::min)
     }
 
-    /// jnd's converged point: its longest budget.
+    /// jnd's converged point: its longest budget with the gather.
     pub fn converged(&self) -> Option<&Point> {
-        self.jnd.last()
+        self.gathered.last()
+    }
+
+    /// jnd's first time to `jod`, with or without the gather.
+    pub fn jnd_time_to(&self, jod: f64) -> Option<f64> {
+        [Self::time_to(&self.jnd, jod), Self::time_to(&self.gathered, jod)].into_iter().flatten().reduce(f64::min)
     }
 
     /// Mitsuba's time to [`QUALITY_JOD`] over jnd's; `None` when jnd never gets there.
     pub fn speedup(&self) -> Option<Speedup> {
-        let jnd = Self::time_to(&self.jnd, QUALITY_JOD)?;
+        let jnd = self.jnd_time_to(QUALITY_JOD)?;
         Some(match Self::time_to(&self.mitsuba, QUALITY_JOD) {
             Some(mitsuba) => Speedup::Measured(mitsuba / jnd),
             None => Speedup::AtLeast(self.mitsuba.iter().map(|p| p.seconds).fold(0.0, f64::max) / jnd),
@@ -229,19 +236,22 @@ fn jnd_image(
     Ok((image, started.elapsed().as_secs_f64()))
 }
 
-/// Runs the study: jnd at budgets doubling `steps` times from 2¹⁷ photons and 4 spp, and
-/// once at the longest with the final gather.
+/// Runs the study: jnd at budgets doubling `steps` times from 2¹⁷ photons and 4 spp, without
+/// and with the final gather.
 pub fn study(effort: &Effort, judge: &Judge<'_>, steps: u32) -> Result<Study, ValidationError> {
     let scene = load(effort, "cornell-box.gltf")?;
-    let budget = |k: u32| ((1u64 << 17) << k, 4u32 << k);
-    let mut jnd = Vec::new();
-    for k in 0..steps {
-        let (photons, spp) = budget(k);
-        let (image, seconds) = jnd_image(&scene, effort.seed, photons, spp, 0)?;
-        jnd.push(judge.point(format!("{photons} photons, {spp} spp"), seconds, &image)?);
-    }
-    let (photons, spp) = budget(steps.saturating_sub(1));
-    let (image, seconds) = jnd_image(&scene, effort.seed, photons, spp, GATHER_RAYS)?;
-    let gathered = judge.point(format!("{photons} photons, {spp} spp, gather {GATHER_RAYS}"), seconds, &image)?;
-    Ok(Study { jnd, gathered, mitsuba: mitsuba_curve()? })
+    let curve = |gather: u32| -> Result<Vec<Point>, ValidationError> {
+        (0..steps)
+            .map(|k| {
+                let (photons, spp) = ((1u64 << 17) << k, 4u32 << k);
+                let (image, seconds) = jnd_image(&scene, effort.seed, photons, spp, gather)?;
+                let label = match gather {
+                    0 => format!("{photons} photons, {spp} spp"),
+                    g => format!("{photons} photons, {spp} spp, gather {g}"),
+                };
+                judge.point(label, seconds, &image)
+            })
+            .collect()
+    };
+    Ok(Study { jnd: curve(0)?, gathered: curve(GATHER_RAYS)?, mitsuba: mitsuba_curve()? })
 }

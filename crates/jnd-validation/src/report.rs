@@ -297,9 +297,11 @@ pub fn converged_section(c: &crate::converged::Study) -> String {
     let mut md = format!(
         "The Cornell box, {0}² pixels, against Mitsuba 3's path-traced 4096 spp (scalar_rgb, multijitter, the glTF's \
          camera pixel for pixel), every image as displayed (Tumblin–Rushmeier, the reference's adaptation) at the \
-         image's default viewing. jnd: DEPT, the indirect light read from its mesh (boundary-corrected at edges and \
-         contacts), photons and samples doubling, and once with a final gather of {1} rays per sample; its time is \
-         lighting plus final pass. Mitsuba: its render time at each spp on the same machine.\n\n\
+         image's default viewing. jnd: DEPT, photons and samples doubling, the indirect light read from its mesh \
+         (boundary-corrected at edges and contacts), and with a final gather of {1} rays per sample stratified over \
+         the pixel (direct light at the gather's hits by shadow rays; hits within three element sizes gathering once \
+         more), its converged image; its time is lighting plus final pass. Mitsuba: its render time at each spp on \
+         the same machine.\n\n\
          | renderer | budget | seconds | FLIP (mean) | JOD | VDP % > 1 JND |\n|---|---|---:|---:|---:|---:|\n",
         crate::converged::IMAGE_SIZE,
         crate::converged::GATHER_RAYS
@@ -314,7 +316,9 @@ pub fn converged_section(c: &crate::converged::Study) -> String {
     for p in &c.jnd {
         row("jnd", p);
     }
-    row("jnd, final gather", &c.gathered);
+    for p in &c.gathered {
+        row("jnd, final gather", p);
+    }
     for p in &c.mitsuba {
         row("Mitsuba 3", p);
     }
@@ -322,14 +326,14 @@ pub fn converged_section(c: &crate::converged::Study) -> String {
     let converged = c.converged();
     let _ = write!(
         md,
-        "\nAt its longest budget jnd has FLIP {} (target at convergence ≤ {TARGET_FLIP}) and JOD {} (target ≥ {TARGET_JOD}); with the \
-         final gather, FLIP {:.4} and JOD {:.3}. Time to JOD ≥ {QUALITY_JOD}: jnd {}, Mitsuba {}; ratio {} (target ≥ \
-         {MIN_SPEEDUP}). **{}**\n\n",
+        "\nAt its longest budget, with the final gather, jnd has FLIP {} (target at convergence ≤ {TARGET_FLIP}) and JOD {} \
+         (target ≥ {TARGET_JOD}); from the mesh alone, FLIP {} and JOD {}. Time to JOD ≥ {QUALITY_JOD}: jnd {}, Mitsuba {}; \
+         ratio {} (target ≥ {MIN_SPEEDUP}). **{}**\n\n",
         converged.map_or("–".to_owned(), |p| format!("{:.4}", p.flip)),
         converged.map_or("–".to_owned(), |p| format!("{:.3}", p.jod)),
-        c.gathered.flip,
-        c.gathered.jod,
-        time(Study::time_to(&c.jnd, QUALITY_JOD)),
+        c.jnd.last().map_or("–".to_owned(), |p| format!("{:.4}", p.flip)),
+        c.jnd.last().map_or("–".to_owned(), |p| format!("{:.3}", p.jod)),
+        time(c.jnd_time_to(QUALITY_JOD)),
         time(Study::time_to(&c.mitsuba, QUALITY_JOD)),
         c.speedup().map_or("–".to_owned(), |s| s.to_string()),
         if c.passes() { "pass" } else { "FAIL" }
@@ -340,7 +344,7 @@ pub fn converged_section(c: &crate::converged::Study) -> String {
 fn converged_plot(path: &Path, c: &crate::converged::Study) -> PlotResult {
     let root = SVGBackend::new(path, (720, 420)).into_drawing_area();
     root.fill(&WHITE)?;
-    let all = c.jnd.iter().chain(&c.mitsuba);
+    let all = c.jnd.iter().chain(&c.gathered).chain(&c.mitsuba);
     let (t0, t1) = all.clone().fold((f64::INFINITY, 0.0f64), |(a, b), p| (a.min(p.seconds), b.max(p.seconds)));
     let j0 = all.fold(10.0f64, |m, p| m.min(p.jod)).min(9.5);
     let mut chart = ChartBuilder::on(&root)
@@ -356,7 +360,9 @@ fn converged_plot(path: &Path, c: &crate::converged::Study) -> PlotResult {
         .x_desc("time (s)")
         .y_desc("ColorVideoVDP quality (JOD; 10: no visible difference)")
         .draw()?;
-    for (name, points, colour) in [("jnd", &c.jnd, BLUE), ("Mitsuba 3", &c.mitsuba, RED)] {
+    let curves =
+        [("jnd, mesh", &c.jnd, BLUE), ("jnd, final gather", &c.gathered, GREEN), ("Mitsuba 3", &c.mitsuba, RED)];
+    for (name, points, colour) in curves {
         let xy: Vec<(f64, f64)> = points.iter().map(|p| (p.seconds, p.jod)).collect();
         chart
             .draw_series(LineSeries::new(xy.clone(), colour.stroke_width(2)))?
