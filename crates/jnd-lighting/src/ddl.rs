@@ -18,10 +18,21 @@
 //! the exact value with the interpolated one, rather than the two ends with each other,
 //! leaves smooth gradients (which interpolation reproduces) coarse and refines shadow
 //! boundaries and highlights, where it fails; the trial values become the new vertices'
-//! values when the split happens. With [`Criterion::Brightness`]`{ with_indirect: true }` the
-//! luminance includes the indirect illuminance another method has put on the mesh, which
-//! washes out discontinuities that direct light alone would call visible, and so spares
-//! elements. A radiometric criterion (relative illuminance difference) is there to compare.
+//! values when the split happens. The luminance judged may add an estimate of the indirect
+//! light ([`IndirectEstimate`]), which washes out discontinuities that direct light alone
+//! would call visible, and so spares elements: the three perceptual criteria Myszkowski
+//! (2002, §1.2) compares are direct light alone (Myszkowski, Khodulev and Kopylov), a
+//! uniform ambient term (Gibson and Hubbold, "Perceptually-driven radiosity", 1997, after
+//! Cohen, Chen, Wallace and Greenberg's ambient correction, 1988),
+//!
+//! ```text
+//! E_ambient = Σ_e ρ_e Φ_e / ((1 − ρ̄) Σ_e A_e),    Φ_e = A_e E_direct,e,  ρ̄ = Σ_e ρ_e A_e / Σ_e A_e,
+//! ```
+//!
+//! the first reflection of the direct flux spread evenly and multiplied by the bounces of a
+//! closed room of mean reflectance ρ̄, and the indirect illuminance another method has put on
+//! the mesh (Volevich, Myszkowski, Khodulev and Kopylov 2000). A radiometric criterion
+//! (relative illuminance difference) is there to compare.
 //!
 //! DDL writes the direct component only. It is complete when a refinement pass splits
 //! nothing. Every vertex's value is exact and deterministic: no random numbers are drawn.
@@ -44,8 +55,8 @@ pub enum Criterion {
     Brightness {
         /// JNDs an edge may span.
         jnd: f64,
-        /// Add the indirect illuminance on the mesh to the direct.
-        with_indirect: bool,
+        /// The indirect light added to the direct.
+        indirect: IndirectEstimate,
     },
     /// The direct illuminance differs from its interpolation by more than this fraction of
     /// the larger of the two.
@@ -53,6 +64,17 @@ pub enum Criterion {
         /// Relative difference an edge may span.
         relative: f64,
     },
+}
+
+/// The indirect light a brightness criterion adds to the direct light it judges.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum IndirectEstimate {
+    /// None: direct light alone.
+    None,
+    /// The uniform ambient term `E_ambient` (see the module's documentation).
+    Ambient,
+    /// The indirect illuminance on the mesh, from another method.
+    Mesh,
 }
 
 /// DDL's parameters.
@@ -80,7 +102,7 @@ impl DdlConfig {
     /// no shorter than 1 mm.
     pub fn for_element_size(h: f32) -> Self {
         Self {
-            criterion: Criterion::Brightness { jnd: 1.0, with_indirect: true },
+            criterion: Criterion::Brightness { jnd: 1.0, indirect: IndirectEstimate::Mesh },
             area_light_rays: 16,
             penumbra_rays: 256,
             max_level: 4,
@@ -213,9 +235,20 @@ impl<'s> Ddl<'s> {
         self.trials.extend(fresh.into_iter().zip(tried.into_iter().map(|t| t.0)));
 
         let values = mesh.illuminance();
-        let with_indirect = matches!(self.config.criterion, Criterion::Brightness { with_indirect: true, .. });
-        let indirect = |v: u32| if with_indirect { luminance(values[v as usize].indirect.lux) } else { 0.0 };
         let direct = |v: u32| self.direct[v as usize].map_or(0.0, luminance);
+        let estimate = match self.config.criterion {
+            Criterion::Brightness { indirect, .. } => indirect,
+            Criterion::Radiometric { .. } => IndirectEstimate::None,
+        };
+        let ambient = match estimate {
+            IndirectEstimate::Ambient => ambient_illuminance(mesh, &direct, &self.reflectance),
+            _ => 0.0,
+        };
+        let indirect = |v: u32| match estimate {
+            IndirectEstimate::None => 0.0,
+            IndirectEstimate::Ambient => ambient,
+            IndirectEstimate::Mesh => luminance(values[v as usize].indirect.lux),
+        };
         let adaptation = log_mean_luminance(mesh, &|v: u32| {
             f64::from(self.reflectance[v as usize] * (direct(v) + indirect(v))) / std::f64::consts::PI
         });
@@ -271,6 +304,22 @@ impl<'s> Ddl<'s> {
 }
 
 /// The area-weighted log-mean of `luminance` (cd/m²) over the leaves, at least 10⁻⁴.
+/// `E_ambient` over the mesh's leaves, from the direct illuminance at their vertices and the
+/// reflectance there (lux; 0 when the mean reflectance is 1 or more, an open bound).
+fn ambient_illuminance(mesh: &LightingMesh, direct: &dyn Fn(u32) -> f32, reflectance: &[f32]) -> f32 {
+    let (mut reflected, mut rho_area, mut area) = (0.0f64, 0.0f64, 0.0f64);
+    for (_, e) in mesh.leaves() {
+        let mean = |f: &dyn Fn(u32) -> f32| e.vertices.iter().map(|&v| f64::from(f(v))).sum::<f64>() / 3.0;
+        let rho = mean(&|v| reflectance[v as usize]);
+        let a = f64::from(e.area);
+        reflected += rho * a * mean(direct);
+        rho_area += rho * a;
+        area += a;
+    }
+    let mean_rho = if area > 0.0 { rho_area / area } else { 0.0 };
+    if mean_rho >= 1.0 || area <= 0.0 { 0.0 } else { (reflected / ((1.0 - mean_rho) * area)) as f32 }
+}
+
 fn log_mean_luminance(mesh: &LightingMesh, luminance: &dyn Fn(u32) -> f64) -> f64 {
     let (mut sum, mut area) = (0.0f64, 0.0f64);
     for (_, e) in mesh.leaves() {
@@ -365,6 +414,27 @@ mod tests {
         }
     }
 
+    /// In a closed grey cube (ρ = ½) every lumen of a 100 cd point light lands directly on
+    /// the walls, so the ambient term is `ρ Φ / ((1 − ρ) A) = ½ · 400π / (½ · 24 m²)`, the mean
+    /// indirect illuminance of such a room.
+    #[test]
+    fn the_ambient_term_is_the_mean_indirect_illuminance_of_a_closed_grey_room() {
+        let light = Light::Point { position: Vec3::new(0.2, 0.5, -0.1), intensity: [100.0; 3] };
+        let scene = Scene::new(
+            axis_aligned_box(Vec3::splat(-1.0), Vec3::splat(1.0), true, 0),
+            vec![grey()],
+            vec![light],
+            vec![],
+        );
+        let mesh = LightingMesh::build(&scene, 0.1);
+        let mut ddl = Ddl::new(&scene, &mesh, DdlConfig::for_element_size(0.1));
+        ddl.compute_pending(&mesh, usize::MAX);
+        let direct = |v: u32| ddl.direct[v as usize].map_or(0.0, luminance);
+        let ambient = ambient_illuminance(&mesh, &direct, &ddl.reflectance);
+        let expected = 400.0 * std::f32::consts::PI / 24.0;
+        assert!((ambient / expected - 1.0).abs() < 0.01, "{ambient} lx, expected {expected}");
+    }
+
     /// A box on a floor under a small area light: refinement concentrates on the shadow's
     /// edge, not on the uniformly lit floor far away, and the field stays conforming.
     #[test]
@@ -379,7 +449,7 @@ mod tests {
         let scene = Scene::new(triangles, vec![grey()], vec![light], vec![]);
         let mesh = LightingMesh::build(&scene, 0.25);
         let config = DdlConfig {
-            criterion: Criterion::Brightness { jnd: 1.0, with_indirect: false },
+            criterion: Criterion::Brightness { jnd: 1.0, indirect: IndirectEstimate::None },
             ..DdlConfig::for_element_size(0.25)
         };
         let ddl = Ddl::new(&scene, &mesh, config);

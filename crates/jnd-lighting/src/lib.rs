@@ -20,7 +20,7 @@ pub mod solver;
 pub mod stop;
 
 pub use crate::accuracy::{Accuracy, REPLICATES, Replicates, SensorEstimate};
-pub use crate::ddl::{Criterion, Ddl, DdlConfig};
+pub use crate::ddl::{Criterion, Ddl, DdlConfig, IndirectEstimate};
 pub use crate::dept::{Dept, DeptConfig};
 pub use crate::error::LightingError;
 pub use crate::final_pass::{

@@ -10,9 +10,11 @@
 //! - **radiometric**: the exact direct illuminance at an edge's midpoint differs from its
 //!   interpolation by more than a fraction of it;
 //! - **brightness, direct only**: by more than a number of brightness JNDs, judged on the
-//!   direct light alone;
-//! - **brightness with the indirect estimate**: the same, with the indirect light added, which
-//!   washes out discontinuities no one would see.
+//!   direct light alone (Myszkowski, Khodulev and Kopylov);
+//! - **brightness with an ambient term**: the same, with a uniform estimate of the indirect
+//!   light added (Gibson and Hubbold 1997);
+//! - **brightness with the indirect estimate**: the same, with the indirect light on the mesh
+//!   added, which washes out discontinuities no one would see (Volevich et al. 2000).
 //!
 //! The view is rendered from each mesh and compared by the VDP, as displayed, with a
 //! reference meshed far finer (brightness with the indirect estimate at a quarter JND, two
@@ -24,7 +26,9 @@ use std::ops::ControlFlow;
 
 use jnd_hvs::{Vdp, VdpConfig};
 use jnd_image::{GrayImage, TumblinRushmeier};
-use jnd_lighting::{Criterion, Ddl, DdlConfig, LightingMesh, Solver, TimeLimit, element_levels, render_preview};
+use jnd_lighting::{
+    Criterion, Ddl, DdlConfig, IndirectEstimate, LightingMesh, Solver, TimeLimit, element_levels, render_preview,
+};
 
 use crate::cases::{Effort, load, solve};
 use crate::error::ValidationError;
@@ -80,8 +84,13 @@ impl Study {
 }
 
 /// The criteria's names in report order.
-pub const CRITERIA: [&str; 4] =
-    ["uniform", "radiometric", "brightness (direct only)", "brightness with the indirect estimate"];
+pub const CRITERIA: [&str; 5] = [
+    "uniform",
+    "radiometric",
+    "brightness (direct only)",
+    "brightness with an ambient term",
+    "brightness with the indirect estimate",
+];
 
 /// Runs the study on `scene` with `photons` for the shared indirect solution.
 pub fn study(effort: &Effort, scene: &str, photons: u64) -> Result<Study, ValidationError> {
@@ -106,7 +115,7 @@ pub fn study(effort: &Effort, scene: &str, photons: u64) -> Result<Study, Valida
     };
     let view = |mesh: &LightingMesh| render_preview(&loaded, mesh, &camera, IMAGE_SIZE, IMAGE_SIZE).beauty.luminance();
     let max = base_config.max_level;
-    let reference_mesh = mesh_with(Criterion::Brightness { jnd: 0.25, with_indirect: true }, 0, max + 2)?;
+    let reference_mesh = mesh_with(Criterion::Brightness { jnd: 0.25, indirect: IndirectEstimate::Mesh }, 0, max + 2)?;
     let reference = view(&reference_mesh);
     let vdp = Vdp::new(VdpConfig::default());
     let judge = |image: &GrayImage| -> Result<f64, ValidationError> {
@@ -117,12 +126,17 @@ pub fn study(effort: &Effort, scene: &str, photons: u64) -> Result<Study, Valida
     for k in 0..=2u8 {
         variants.push((CRITERIA[0], format!("{} splits (h/{})", k, 1u32 << k), never, k, k));
     }
-    for relative in [0.2, 0.1, 0.05, 0.02] {
+    for relative in [1.0, 0.5, 0.2, 0.1, 0.05, 0.02] {
         variants.push((CRITERIA[1], format!("{:.0} %", 100.0 * relative), Criterion::Radiometric { relative }, 0, max));
     }
-    for (name, with_indirect) in [(CRITERIA[2], false), (CRITERIA[3], true)] {
-        for jnd in [8.0, 4.0, 2.0, 1.0, 0.5] {
-            variants.push((name, format!("{jnd} JND"), Criterion::Brightness { jnd, with_indirect }, 0, max));
+    let estimates = [
+        (CRITERIA[2], IndirectEstimate::None),
+        (CRITERIA[3], IndirectEstimate::Ambient),
+        (CRITERIA[4], IndirectEstimate::Mesh),
+    ];
+    for (name, indirect) in estimates {
+        for jnd in [32.0, 16.0, 8.0, 4.0, 2.0, 1.0, 0.5] {
+            variants.push((name, format!("{jnd} JND"), Criterion::Brightness { jnd, indirect }, 0, max));
         }
     }
     let mut rows = Vec::new();
