@@ -283,8 +283,8 @@ fn convergence_study(effort: &Effort) -> Result<Vec<convergence::Curve>> {
 }
 
 /// The elements each subdivision criterion needs on the Cornell box and the furnished room.
-/// The theatre is left out for time: its 581 lights cost 581 shadow rays per vertex in
-/// each of the study's eighteen DDL runs.
+/// The theatre is left out for time: its 581 lights cost 581 shadow rays per vertex and per
+/// trial midpoint in each of the study's thirty DDL runs and in its reference, two levels deeper.
 fn meshing_study(effort: &Effort) -> Result<Vec<meshing::Study>> {
     let mut studies = Vec::new();
     for scene in ["cornell-box.gltf", "point-room.gltf"] {
