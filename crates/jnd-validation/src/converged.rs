@@ -7,9 +7,9 @@
 //! `data/cornell-mitsuba/make_cornell_reference.py`). jnd renders with DEPT, photons and
 //! samples doubling together, twice: with the indirect light read from its mesh, and with a
 //! final gather of [`GATHER_RAYS`] rays per sample, its converged image; every image is
-//! shown through the
-//! Tumblin–Rushmeier operator with the reference's adaptation and judged against the
-//! reference by FLIP, ColorVideoVDP and jnd's VDP, at the image's default viewing. Mitsuba's
+//! shown through the Tumblin–Rushmeier operator with the reference's adaptation and judged
+//! against the reference by FLIP, ColorVideoVDP and jnd's VDP, at the image's default
+//! viewing. Mitsuba's
 //! own curve, at 1 … 2048 spp timed on the same machine, was judged the same way once
 //! (`data/mitsuba-cornell.csv`, by `cargo xtask mitsuba-scores`).
 //!
