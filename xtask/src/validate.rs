@@ -213,13 +213,16 @@ pub fn judge_cornell(files: &[String]) -> Result<()> {
         println!("{file}  FLIP {:.4}  JOD {:.3}  VDP {:.2} %", p.flip, p.jod, p.vdp_percent);
         let (r, t) = jnd_image::displayed_luminance(&jnd_image::TumblinRushmeier::default(), &reference, &image);
         let (w, h) = (r.width(), r.height());
-        let box_mean = |image: &jnd_image::GrayImage, x: usize, y: usize| {
-            let (xs, ys) = (x.saturating_sub(2)..(x + 3).min(w), y.saturating_sub(2)..(y + 3).min(h));
-            let n = (xs.len() * ys.len()) as f32;
-            ys.flat_map(|y| xs.clone().map(move |x| (x, y))).map(|p| image[p]).sum::<f32>() / n
+        let box_mean = |image: &jnd_image::GrayImage| {
+            jnd_image::GrayImage::from_fn(w, h, |x, y| {
+                let (xs, ys) = (x.saturating_sub(2)..(x + 3).min(w), y.saturating_sub(2)..(y + 3).min(h));
+                let n = (xs.len() * ys.len()) as f32;
+                ys.flat_map(|y| xs.clone().map(move |x| (x, y))).map(|p| image[p]).sum::<f32>() / n
+            })
         };
+        let (r, t) = (box_mean(&r), box_mean(&t));
         let diff = jnd_image::DisplayImage::from_fn(2 * w, 2 * h, |x, y| {
-            let (rm, tm) = (box_mean(&r, x / 2, y / 2), box_mean(&t, x / 2, y / 2));
+            let (rm, tm) = (r[(x / 2, y / 2)], t[(x / 2, y / 2)]);
             let d = ((tm - rm) / rm.max(1e-3) / 0.05).clamp(-1.0, 1.0);
             let fade = |v: f32| (255.0 * (1.0 - v)) as u8;
             if d >= 0.0 { [255, fade(d), fade(d)] } else { [fade(-d), fade(-d), 255] }

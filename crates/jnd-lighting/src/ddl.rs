@@ -303,7 +303,6 @@ impl<'s> Ddl<'s> {
     }
 }
 
-/// The area-weighted log-mean of `luminance` (cd/m²) over the leaves, at least 10⁻⁴.
 /// `E_ambient` over the mesh's leaves, from the direct illuminance at their vertices and the
 /// reflectance there (lux; 0 when the mean reflectance is 1 or more, an open bound).
 fn ambient_illuminance(mesh: &LightingMesh, direct: &dyn Fn(u32) -> f32, reflectance: &[f32]) -> f32 {
@@ -316,10 +315,11 @@ fn ambient_illuminance(mesh: &LightingMesh, direct: &dyn Fn(u32) -> f32, reflect
         rho_area += rho * a;
         area += a;
     }
-    let mean_rho = if area > 0.0 { rho_area / area } else { 0.0 };
-    if mean_rho >= 1.0 || area <= 0.0 { 0.0 } else { (reflected / ((1.0 - mean_rho) * area)) as f32 }
+    let mean_rho = rho_area / area;
+    if area > 0.0 && mean_rho < 1.0 { (reflected / ((1.0 - mean_rho) * area)) as f32 } else { 0.0 }
 }
 
+/// The area-weighted log-mean of `luminance` (cd/m²) over the leaves, at least 10⁻⁴.
 fn log_mean_luminance(mesh: &LightingMesh, luminance: &dyn Fn(u32) -> f64) -> f64 {
     let (mut sum, mut area) = (0.0f64, 0.0f64);
     for (_, e) in mesh.leaves() {
@@ -386,17 +386,17 @@ mod tests {
         SurfaceMaterial::lambertian("grey", [0.5; 3], [0.0; 3])
     }
 
+    /// The closed grey cube from −1 to 1 m, facing in, lit by a 100 cd point light at `light_at`.
+    fn grey_cube(light_at: Vec3) -> Scene {
+        let light = Light::Point { position: light_at, intensity: [100.0; 3] };
+        Scene::new(axis_aligned_box(Vec3::splat(-1.0), Vec3::splat(1.0), true, 0), vec![grey()], vec![light], vec![])
+    }
+
     /// Direct light at every vertex equals `I cos θ / d²` for a point light inside a cube.
     #[test]
     fn direct_light_at_vertices_is_exact_for_a_point_light() {
         let light_at = Vec3::new(0.2, 0.5, -0.1);
-        let light = Light::Point { position: light_at, intensity: [100.0; 3] };
-        let scene = Scene::new(
-            axis_aligned_box(Vec3::splat(-1.0), Vec3::splat(1.0), true, 0),
-            vec![grey()],
-            vec![light],
-            vec![],
-        );
+        let scene = grey_cube(light_at);
         let mesh = LightingMesh::build(&scene, 0.5);
         let mut config = DdlConfig::for_element_size(0.5);
         config.max_level = 0;
@@ -419,13 +419,7 @@ mod tests {
     /// indirect illuminance of such a room.
     #[test]
     fn the_ambient_term_is_the_mean_indirect_illuminance_of_a_closed_grey_room() {
-        let light = Light::Point { position: Vec3::new(0.2, 0.5, -0.1), intensity: [100.0; 3] };
-        let scene = Scene::new(
-            axis_aligned_box(Vec3::splat(-1.0), Vec3::splat(1.0), true, 0),
-            vec![grey()],
-            vec![light],
-            vec![],
-        );
+        let scene = grey_cube(Vec3::new(0.2, 0.5, -0.1));
         let mesh = LightingMesh::build(&scene, 0.1);
         let mut ddl = Ddl::new(&scene, &mesh, DdlConfig::for_element_size(0.1));
         ddl.compute_pending(&mesh, usize::MAX);

@@ -193,38 +193,30 @@ fn traced_pixel(
     y: usize,
     rng: &mut Pcg64,
 ) -> Pixel {
-    let spp = settings.samples_per_pixel.max(1);
-    let columns = (spp as f32).sqrt().ceil() as u32;
-    let rows = spp.div_ceil(columns);
+    let spp = settings.samples_per_pixel.max(1) as usize;
     let (w, h) = (settings.width, settings.height);
     let shading = match settings.final_gather_rays {
         0 => DirectLight::Sampled,
         rays => DirectLight::Gathered { rays, near: GATHER_NEAR_ELEMENTS * mesh.element_size() },
     };
-    // The points on the lights are stratified over the same grid, its cells shuffled so that
-    // they are not tied to where in the pixel the sample is (Shirley, "Discrepancy as a
-    // quality measure for sample distributions", 1991; pbrt's stratified sampler).
-    let mut light_cells: Vec<u32> = (0..columns * rows).collect();
-    for i in (1..light_cells.len()).rev() {
-        light_cells.swap(i, rng.random_range(0..=i));
-    }
-    // So are the gather rays' directions, over all the pixel's gather rays: a pixel's
-    // hits lie close together, and its hemisphere is covered evenly.
+    // The camera's samples are stratified over the pixel by a near-square grid. The points
+    // on the lights are stratified over the same grid, its cells shuffled so that they are
+    // not tied to where in the pixel the sample is; so are the gather rays' directions, over
+    // all the pixel's gather rays: a pixel's hits lie close together, and its hemisphere is
+    // covered evenly.
+    let lights = ShuffledGrid::new(spp, rng);
+    let (columns, rows) = (lights.columns, lights.rows);
     let gather_rays = settings.final_gather_rays as usize;
-    let gather = shuffled_strata(spp as usize * gather_rays, rng);
+    let gather_grid = ShuffledGrid::new(spp * gather_rays, rng);
+    let gather: Vec<[f32; 2]> = (0..spp * gather_rays).map(|i| gather_grid.point(i, rng)).collect();
     let mut sum = Luminance::default();
     for s in 0..spp {
         let (cx, cy) = (s % columns, s / columns);
         let px = x as f32 + (cx as f32 + rng.random::<f32>()) / columns as f32;
         let py = y as f32 + (cy as f32 + rng.random::<f32>()) / rows as f32;
         let ray = camera.ray(px, py, w, h);
-        let cell = light_cells[s as usize];
-        let light = [
-            ((cell % columns) as f32 + rng.random::<f32>()) / columns as f32,
-            ((cell / columns) as f32 + rng.random::<f32>()) / rows as f32,
-        ];
-        let own = s as usize * gather_rays..(s as usize + 1) * gather_rays;
-        let strata = Strata { light, gather: &gather[own] };
+        let light = lights.point(s, rng);
+        let strata = Strata { light, gather: &gather[s * gather_rays..(s + 1) * gather_rays] };
         let seen = luminance_along(scene, mesh, &ray, settings.max_depth, true, shading, Some(strata), rng);
         sum.add_weighted(seen, [1.0; 3]);
     }
@@ -233,27 +225,34 @@ fn traced_pixel(
     centre(scene, camera, (x, y), (w, h), light, settings.max_depth)
 }
 
-/// `n` points in the unit square, one in each of `n` cells of a near-square grid (cells
-/// drawn at random when the grid has more), in random order.
-fn shuffled_strata(n: usize, rng: &mut Pcg64) -> Vec<[f32; 2]> {
-    if n == 0 {
-        return Vec::new();
+/// A near-square grid of at least `n` cells over the unit square, its cells in random order
+/// (Shirley, "Discrepancy as a quality measure for sample distributions", 1991; pbrt's
+/// stratified sampler).
+struct ShuffledGrid {
+    columns: usize,
+    rows: usize,
+    cells: Vec<usize>,
+}
+
+impl ShuffledGrid {
+    fn new(n: usize, rng: &mut Pcg64) -> Self {
+        let columns = (n as f64).sqrt().ceil() as usize;
+        let rows = if columns == 0 { 0 } else { n.div_ceil(columns) };
+        let mut cells: Vec<usize> = (0..columns * rows).collect();
+        for i in (1..cells.len()).rev() {
+            cells.swap(i, rng.random_range(0..=i));
+        }
+        Self { columns, rows, cells }
     }
-    let columns = (n as f64).sqrt().ceil() as usize;
-    let rows = n.div_ceil(columns);
-    let mut cells: Vec<usize> = (0..columns * rows).collect();
-    for i in (1..cells.len()).rev() {
-        cells.swap(i, rng.random_range(0..=i));
+
+    /// A point drawn in the `i`-th cell of the shuffled order.
+    fn point(&self, i: usize, rng: &mut Pcg64) -> [f32; 2] {
+        let c = self.cells[i];
+        [
+            ((c % self.columns) as f32 + rng.random::<f32>()) / self.columns as f32,
+            ((c / self.columns) as f32 + rng.random::<f32>()) / self.rows as f32,
+        ]
     }
-    cells[..n]
-        .iter()
-        .map(|&c| {
-            [
-                ((c % columns) as f32 + rng.random::<f32>()) / columns as f32,
-                ((c / columns) as f32 + rng.random::<f32>()) / rows as f32,
-            ]
-        })
-        .collect()
 }
 
 /// The illumination-map preview: one ray per pixel shaded from the mesh alone.
