@@ -35,7 +35,8 @@
 //! support has `S₁ = 0` and gives the kernel average, so the plane is fitted only where an
 //! edge lies within `r`. A one-sided support weighs its far side negatively and is noisier;
 //! its radius grows until the fit has at least half the effective photons
-//! `(Σ ℓ N)² / Σ ℓ² N` of the kernel average. Direct light keeps the kernel average: its
+//! `(Σ ℓ N)² / Σ ℓ² N` of the kernel average. Fully covered elements are left out of every
+//! support: flux that reaches them came through a hairline gap and lights nothing visible. Direct light keeps the kernel average: its
 //! shadow edges and inverse-square peaks curve too sharply within a kernel for a plane,
 //! and the final pass recomputes it anyway.
 //!
@@ -301,12 +302,22 @@ fn at_edge(mesh: &LightingMesh) -> Vec<bool> {
         .collect()
 }
 
+/// The cells of `near` within `radius` that light can reach, and their distances. Flux
+/// in a fully covered element came through a gap no wider than a hair (a lamp hung a
+/// tenth of a millimetre below a ceiling) and lights nothing anyone can see; divided by the
+/// exposed area of the elements round it, it would read as a vast illuminance.
+fn supporting<'c>(cells: &'c [Cell], near: &'c [(u32, f32)], radius: f32) -> impl Iterator<Item = (&'c Cell, f32)> {
+    near.iter()
+        .take_while(move |&&(_, d)| d < radius)
+        .map(|&(id, d)| (&cells[id as usize], d))
+        .filter(|(cell, _)| cell.exposed_area > 0.0)
+}
+
 /// The ratio estimate from the `cells` of `near` within `radius`: the local-linear fit's
 /// value where the support is symmetric (no surface edge within it).
 fn ratio(cells: &[Cell], near: &[(u32, f32)], radius: f32) -> Estimate {
     let (mut flux, mut area, mut variance, mut photons) = ([0.0f64; 3], 0.0f64, 0.0f64, 0u64);
-    for &(id, d) in near.iter().take_while(|&&(_, d)| d < radius) {
-        let cell = &cells[id as usize];
+    for (cell, d) in supporting(cells, near, radius) {
         let w = f64::from(1.0 - (d / radius).powi(2));
         for k in 0..3 {
             flux[k] += w * cell.flux[k];
@@ -338,8 +349,7 @@ fn local_linear(cells: &[Cell], vertex: &MeshVertex, near: &[(u32, f32)], radius
     let (mut p0, mut p1) = (0.0f64, [0.0f64; 2]);
     let (mut q0, mut q1, mut q2) = (0.0f64, [0.0f64; 2], [0.0f64; 3]);
     let mut photons = 0u64;
-    for &(id, d) in near.iter().take_while(|&&(_, d)| d < radius) {
-        let cell = &cells[id as usize];
+    for (cell, d) in supporting(cells, near, radius) {
         let offset = (cell.centroid - vertex.position) / radius;
         let u = [f64::from(offset.dot(tangent)), f64::from(offset.dot(bitangent))];
         let uu = [u[0] * u[0], u[0] * u[1], u[1] * u[1]];
@@ -413,9 +423,50 @@ fn cell_of(p: Vec3, cell: f32) -> [i32; 3] {
 #[cfg(test)]
 mod tests {
     use glam::Vec3;
-    use jnd_scene::{Scene, SurfaceMaterial, Triangle};
+    use jnd_scene::{Scene, SurfaceMaterial, Triangle, axis_aligned_box};
 
     use super::*;
+
+    /// A block on a square floor lit with 100 lux, and flux leaking into every floor element
+    /// under the block (ten times the light on an exposed one of their size): the estimate is
+    /// 100 lux wherever the floor can be seen, to within 1 %, with either fit.
+    #[test]
+    fn flux_that_leaks_under_a_block_does_not_light_the_floor_round_it() {
+        let c = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]].map(|[x, z]| Vec3::new(x, 0.0, z));
+        let mut triangles = vec![Triangle::flat([c[0], c[2], c[1]], 0), Triangle::flat([c[0], c[3], c[2]], 0)];
+        triangles.extend(axis_aligned_box(Vec3::new(0.3, 0.0, 0.3), Vec3::new(0.7, 0.3, 0.7), false, 0));
+        let grey = SurfaceMaterial::lambertian("grey", [0.5; 3], [0.0; 3]);
+        let mesh = LightingMesh::build(&Scene::new(triangles, vec![grey], Vec::new(), Vec::new()), 0.05);
+        let on_floor = |p: Vec3| p.y.abs() < 1e-6;
+        let flux: Vec<[f64; 3]> = (0..mesh.elements().len())
+            .map(|e| {
+                let element = &mesh.elements()[e];
+                let lit = 100.0 * f64::from(element.area * element.exposed);
+                let leak = if on_floor(mesh.centroid(e as u32)) && element.exposed == 0.0 {
+                    1000.0 * f64::from(element.area)
+                } else {
+                    0.0
+                };
+                [lit + leak; 3]
+            })
+            .collect();
+        assert!(flux.iter().zip(mesh.elements()).any(|(f, e)| e.exposed == 0.0 && f[0] > 0.0), "nothing leaks");
+        let photons = vec![1_000_000; flux.len()];
+        let variance = vec![0.0; flux.len()];
+        let filter = DensityFilter::for_element_size(0.05);
+        let neighbourhoods = Neighbourhoods::new(&mesh, filter.max_radius);
+        for fit in [Fit::Level, Fit::Plane] {
+            let buckets = Buckets { flux: &flux, photons: &photons, variance: &variance };
+            let estimate = neighbourhoods.estimate(&mesh, buckets, &filter, fit);
+            let seen = mesh.vertices().iter().zip(&estimate).filter(|(v, _)| {
+                let reach = (v.position.x - 0.5).abs().max((v.position.z - 0.5).abs());
+                on_floor(v.position) && v.normal.y > 0.5 && reach > 0.2 - 1e-6
+            });
+            for (v, e) in seen {
+                assert!((e.lux[0] - 100.0).abs() < 1.0, "{fit:?} at {}: {} lux", v.position, e.lux[0]);
+            }
+        }
+    }
 
     /// A linear illuminance field is reproduced at every vertex of a square, its edges and
     /// corners included, where a kernel average would be off by the gradient times the

@@ -443,11 +443,13 @@ impl LightingMethod for Dept<'_> {
     }
 }
 
-/// Area-weighted RMS error of the vertices' indirect estimates, absolute and relative.
+/// RMS error of the vertices' indirect estimates, absolute and relative, weighted by the
+/// exposed area round them: the floor under a block is seen by no one, and its vertices'
+/// estimates, made from the few photons at the block's foot, say nothing of the view's.
 fn indirect_error(mesh: &LightingMesh, indirect: &[crate::mesh::Estimate]) -> (f32, f32) {
     let (mut var, mut mean, mut area) = (0.0f64, 0.0f64, 0.0f64);
     for (_, e) in mesh.leaves() {
-        let a = f64::from(e.area) / 3.0;
+        let a = f64::from(e.area * e.exposed) / 3.0;
         for &v in &e.vertices {
             let s = &indirect[v as usize];
             var += a * f64::from(s.variance);
@@ -455,7 +457,7 @@ fn indirect_error(mesh: &LightingMesh, indirect: &[crate::mesh::Estimate]) -> (f
             area += a;
         }
     }
-    let rms = (var / area).sqrt();
+    let rms = if area > 0.0 { (var / area).sqrt() } else { 0.0 };
     let relative = if mean > 0.0 {
         rms / (mean / area)
     } else if rms == 0.0 {
