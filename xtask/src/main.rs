@@ -3,6 +3,8 @@
 //! - `scenes`: writes the bundled procedural scenes and images into `scenes/`,
 //!   deterministically (the same bytes on every run).
 //! - `validate [--quick] [--merl FILE]`: runs the validation cases and writes the report.
+//! - `meshing-theater`: the meshing study on the theatre (about an hour), into
+//!   `docs/meshing-theater.md`.
 //! - `mitsuba-scores DIR`: judges Mitsuba 3's Cornell-box renders in DIR once, for the
 //!   converged-image study's data.
 //! - `judge-cornell FILE.exr...`: judges renders of the bundled Cornell box (256², its own
@@ -24,13 +26,14 @@ fn main() -> Result<()> {
     match args.first().map(String::as_str) {
         Some("scenes") => scenes(&workspace_root().join("scenes")),
         Some("validate") => validate::run(&workspace_root(), &args[1..]),
+        Some("meshing-theater") => validate::meshing_theater(&workspace_root()),
         Some("mitsuba-scores") => {
             let dir = args.get(1).context("usage: cargo xtask mitsuba-scores DIR")?;
             validate::mitsuba_scores(&workspace_root(), Path::new(dir))
         }
         Some("judge-cornell") if args.len() > 1 => validate::judge_cornell(&args[1..]),
         _ => bail!(
-            "usage: cargo xtask scenes | cargo xtask validate [--quick] [--merl FILE.binary] | cargo xtask mitsuba-scores DIR | cargo xtask judge-cornell FILE.exr..."
+            "usage: cargo xtask scenes | cargo xtask validate [--quick] [--merl FILE.binary] | cargo xtask meshing-theater | cargo xtask mitsuba-scores DIR | cargo xtask judge-cornell FILE.exr..."
         ),
     }
 }

@@ -286,22 +286,59 @@ fn convergence_study(effort: &Effort) -> Result<Vec<convergence::Curve>> {
 }
 
 /// The elements each subdivision criterion needs on the Cornell box and the furnished room.
-/// The theatre is left out for time: its 581 lights cost 581 shadow rays per vertex and per
-/// trial midpoint in each of the study's thirty DDL runs and in its reference, two levels deeper.
+/// The theatre has its own task, `cargo xtask meshing-theater`: its 581 lights cost 581
+/// shadow rays per vertex and per trial midpoint, and its study takes about an hour.
 fn meshing_study(effort: &Effort) -> Result<Vec<meshing::Study>> {
     let mut studies = Vec::new();
     for scene in ["cornell-box.gltf", "point-room.gltf"] {
-        let started = Instant::now();
-        let study = meshing::study(effort, scene, 8_000_000)?;
-        for c in meshing::CRITERIA {
-            let needed =
-                study.needed(c).map_or("not within the sweep".to_owned(), |r| format!("{} elements", r.elements));
-            println!("{:<22}       {scene:<18} {c:<40} {needed}", "meshing");
-        }
-        println!("{:<22}       {scene} ({:.0} s)", "meshing", started.elapsed().as_secs_f64());
-        studies.push(study);
+        studies.push(meshing_of(effort, scene, meshing::Sweep::Full)?);
     }
     Ok(studies)
+}
+
+/// The meshing study on one scene, its results printed as they come.
+fn meshing_of(effort: &Effort, scene: &str, sweep: meshing::Sweep) -> Result<meshing::Study> {
+    let started = Instant::now();
+    let study = meshing::study(effort, scene, 8_000_000, sweep)?;
+    for c in meshing::CRITERIA {
+        let needed = study.needed(c).map_or("not within the sweep".to_owned(), |r| format!("{} elements", r.elements));
+        println!("{:<22}       {scene:<18} {c:<40} {needed}", "meshing");
+    }
+    println!("{:<22}       {scene} ({:.0} s)", "meshing", started.elapsed().as_secs_f64());
+    Ok(study)
+}
+
+/// `cargo xtask meshing-theater`: the meshing study on the theatre with every other setting,
+/// its report (with the meshes' pictures) in `target/meshing-theater/` and its tables in
+/// `docs/meshing-theater.md`.
+pub fn meshing_theater(root: &Path) -> Result<()> {
+    let effort = Effort { quick: false, scenes: root.join("scenes"), seed: 1, merl: None };
+    let started = Instant::now();
+    let study = meshing_of(&effort, "theater.gltf", meshing::Sweep::Sparse)?;
+    let report = Report {
+        title: "jnd meshing study: the theatre",
+        outcomes: &[],
+        discretisation: &[],
+        modelfest: None,
+        aqm_modelfest: None,
+        noise: None,
+        convergence: &[],
+        meshing: std::slice::from_ref(&study),
+        converged: None,
+    };
+    let written = write_report(&root.join("target/meshing-theater"), &report)?;
+    println!("wrote {}", written.display());
+    let docs = root.join("docs/meshing-theater.md");
+    let md = format!(
+        "# Meshing study: the theatre\n\n<!-- Written by `cargo xtask meshing-theater`; do not edit by hand. -->\n\n\
+         The full validation's meshing study (`docs/validation.md`) on the bundled theatre, 576 point lights and 5 \
+         spots, with every other setting of each criterion. It took {:.0} s.\n\n{}",
+        started.elapsed().as_secs_f64(),
+        meshing_section(std::slice::from_ref(&study))
+    );
+    std::fs::write(&docs, md).with_context(|| format!("writing {}", docs.display()))?;
+    println!("wrote {}", docs.display());
+    Ok(())
 }
 
 /// `docs/validation.md`: what each case checks and the latest full results.

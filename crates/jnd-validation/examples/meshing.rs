@@ -1,7 +1,9 @@
 //! Prints the meshing study on a bundled scene (elements and visible difference per
 //! criterion) and writes its report, with pictures of the meshes, into a directory.
 //!
-//! `cargo run --release -p jnd-validation --example meshing -- [SCENE.gltf] [REPORT_DIR]`
+//! `cargo run --release -p jnd-validation --example meshing -- [SCENE.gltf] [REPORT_DIR] [sparse]`
+//!
+//! `sparse` tries every other setting of each criterion ([`meshing::Sweep::Sparse`]).
 
 use jnd_validation::report::{Report, write_report};
 use jnd_validation::{Effort, meshing};
@@ -10,9 +12,10 @@ fn main() -> Result<(), jnd_validation::ValidationError> {
     let mut args = std::env::args().skip(1);
     let scene = args.next().unwrap_or_else(|| "cornell-box.gltf".into());
     let dir = args.next().unwrap_or_else(|| "target/meshing".into());
+    let sweep = if args.next().as_deref() == Some("sparse") { meshing::Sweep::Sparse } else { meshing::Sweep::Full };
     let scenes = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes");
     let effort = Effort { quick: false, scenes, seed: 1, merl: None };
-    let study = meshing::study(&effort, &scene, 8_000_000)?;
+    let study = meshing::study(&effort, &scene, 8_000_000, sweep)?;
     println!("{}: uniform mesh {} elements, reference {}", study.scene, study.base_elements, study.reference_elements);
     for r in &study.rows {
         println!(

@@ -92,8 +92,36 @@ pub const CRITERIA: [&str; 5] = [
     "brightness with the indirect estimate",
 ];
 
+/// The settings each adaptive criterion is tried at, coarse to fine (the uniform mesh is
+/// always split 0, 1 and 2 times).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Sweep {
+    /// Radiometric 100 % to 2 % in six steps, brightness 32 to ½ JND in halvings.
+    Full,
+    /// Every other setting of each parameter (radiometric 50, 10 and 2 %; brightness 16, 4
+    /// and 1 JND), for scenes whose DDL runs are long: the theatre's 581 lights cost 581
+    /// shadow rays per vertex and per trial midpoint.
+    Sparse,
+}
+
+impl Sweep {
+    fn radiometric(self) -> &'static [f64] {
+        match self {
+            Sweep::Full => &[1.0, 0.5, 0.2, 0.1, 0.05, 0.02],
+            Sweep::Sparse => &[0.5, 0.1, 0.02],
+        }
+    }
+
+    fn jnd(self) -> &'static [f64] {
+        match self {
+            Sweep::Full => &[32.0, 16.0, 8.0, 4.0, 2.0, 1.0, 0.5],
+            Sweep::Sparse => &[16.0, 4.0, 1.0],
+        }
+    }
+}
+
 /// Runs the study on `scene` with `photons` for the shared indirect solution.
-pub fn study(effort: &Effort, scene: &str, photons: u64) -> Result<Study, ValidationError> {
+pub fn study(effort: &Effort, scene: &str, photons: u64, sweep: Sweep) -> Result<Study, ValidationError> {
     let loaded = load(effort, scene)?;
     let h = LightingMesh::default_element_size(&loaded);
     let base = solve(&loaded, h, photons, effort.seed, None)?;
@@ -126,7 +154,7 @@ pub fn study(effort: &Effort, scene: &str, photons: u64) -> Result<Study, Valida
     for k in 0..=2u8 {
         variants.push((CRITERIA[0], format!("{} splits (h/{})", k, 1u32 << k), never, k, k));
     }
-    for relative in [1.0, 0.5, 0.2, 0.1, 0.05, 0.02] {
+    for &relative in sweep.radiometric() {
         variants.push((CRITERIA[1], format!("{:.0} %", 100.0 * relative), Criterion::Radiometric { relative }, 0, max));
     }
     let estimates = [
@@ -135,7 +163,7 @@ pub fn study(effort: &Effort, scene: &str, photons: u64) -> Result<Study, Valida
         (CRITERIA[4], IndirectEstimate::Mesh),
     ];
     for (name, indirect) in estimates {
-        for jnd in [32.0, 16.0, 8.0, 4.0, 2.0, 1.0, 0.5] {
+        for &jnd in sweep.jnd() {
             variants.push((name, format!("{jnd} JND"), Criterion::Brightness { jnd, indirect }, 0, max));
         }
     }
