@@ -291,15 +291,20 @@ fn convergence_study(effort: &Effort) -> Result<Vec<convergence::Curve>> {
 fn meshing_study(effort: &Effort) -> Result<Vec<meshing::Study>> {
     let mut studies = Vec::new();
     for scene in ["cornell-box.gltf", "point-room.gltf"] {
-        studies.push(meshing_of(effort, scene, meshing::Sweep::Full)?);
+        studies.push(meshing_of(effort, scene, (meshing::Sweep::Full, meshing::Reference::FinerMesh))?);
     }
     Ok(studies)
 }
 
 /// The meshing study on one scene, its results printed as they come.
-fn meshing_of(effort: &Effort, scene: &str, sweep: meshing::Sweep) -> Result<meshing::Study> {
+fn meshing_of(effort: &Effort, scene: &str, plan: (meshing::Sweep, meshing::Reference)) -> Result<meshing::Study> {
     let started = Instant::now();
-    let study = meshing::study(effort, scene, 8_000_000, sweep)?;
+    let study = meshing::study(effort, scene, 8_000_000, plan, &mut |r| {
+        println!(
+            "{:<22}       {scene:<18} {:<40} {:<10} {:>9} elements {:>6.2} %",
+            "meshing", r.criterion, r.parameter, r.elements, r.percent_above_threshold
+        );
+    })?;
     for c in meshing::CRITERIA {
         let needed = study.needed(c).map_or("not within the sweep".to_owned(), |r| format!("{} elements", r.elements));
         println!("{:<22}       {scene:<18} {c:<40} {needed}", "meshing");
@@ -308,13 +313,13 @@ fn meshing_of(effort: &Effort, scene: &str, sweep: meshing::Sweep) -> Result<mes
     Ok(study)
 }
 
-/// `cargo xtask meshing-theater`: the meshing study on the theatre with every other setting,
-/// its report (with the meshes' pictures) in `target/meshing-theater/` and its tables in
+/// `cargo xtask meshing-theater`: the meshing study on the theatre with every other setting
+/// and the exact direct light as its reference, its report (with the meshes' pictures) in `target/meshing-theater/` and its tables in
 /// `docs/meshing-theater.md`.
 pub fn meshing_theater(root: &Path) -> Result<()> {
     let effort = Effort { quick: false, scenes: root.join("scenes"), seed: 1, merl: None };
     let started = Instant::now();
-    let study = meshing_of(&effort, "theater.gltf", meshing::Sweep::Sparse)?;
+    let study = meshing_of(&effort, "theater.gltf", (meshing::Sweep::Sparse, meshing::Reference::ExactDirect))?;
     let report = Report {
         title: "jnd meshing study: the theatre",
         outcomes: &[],
@@ -332,7 +337,8 @@ pub fn meshing_theater(root: &Path) -> Result<()> {
     let md = format!(
         "# Meshing study: the theatre\n\n<!-- Written by `cargo xtask meshing-theater`; do not edit by hand. -->\n\n\
          The full validation's meshing study (`docs/validation.md`) on the bundled theatre, 576 point lights and 5 \
-         spots, with every other setting of each criterion. It took {:.0} s.\n\n{}",
+         spots, with every other setting of each criterion, and against the view with the exact direct light at \
+         every pixel: the finer reference mesh of the other scenes would take hours here. It took {:.0} s.\n\n{}",
         started.elapsed().as_secs_f64(),
         meshing_section(std::slice::from_ref(&study))
     );

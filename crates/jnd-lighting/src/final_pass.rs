@@ -264,6 +264,23 @@ pub fn render_preview(scene: &Scene, mesh: &LightingMesh, camera: &Camera, width
     })
 }
 
+/// The view with the exact direct light at each pixel centre (point-like lights by shadow
+/// rays, area lights by Lambert's formula times their visible share, as at a sensor) and the
+/// mesh's indirect light: the image that refining the mesh of the direct light tends to.
+pub fn render_exact_direct(
+    scene: &Scene,
+    mesh: &LightingMesh,
+    camera: &Camera,
+    width: usize,
+    height: usize,
+) -> Rendering {
+    tiles(width, height, 0, &|_, _| {}, |x, y, rng| {
+        let ray = camera.ray(x as f32 + 0.5, y as f32 + 0.5, width, height);
+        let light = luminance_along(scene, mesh, &ray, 4, true, DirectLight::Exact, None, rng);
+        centre(scene, camera, (x, y), (width, height), light, 4)
+    })
+}
+
 /// The refinement level of the mesh element seen through each pixel centre (0 for the
 /// uniform mesh, one more per split; −1 where the ray leaves the scene): a picture of where
 /// the mesh was refined.

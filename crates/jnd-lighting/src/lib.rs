@@ -24,7 +24,8 @@ pub use crate::ddl::{Criterion, Ddl, DdlConfig, IndirectEstimate};
 pub use crate::dept::{Dept, DeptConfig};
 pub use crate::error::LightingError;
 pub use crate::final_pass::{
-    Pixel, RenderSettings, Rendering, element_levels, render, render_pixels, render_preview, render_with_progress,
+    Pixel, RenderSettings, Rendering, element_levels, render, render_exact_direct, render_pixels, render_preview,
+    render_with_progress,
 };
 pub use crate::hybrid::{Hybrid, HybridConfig};
 pub use crate::lighting_file::{LightingFileError, Provenance};

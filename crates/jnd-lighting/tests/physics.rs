@@ -165,6 +165,29 @@ fn analytic_cube_direct_is_inverse_square_and_the_mean_balances_energy() {
 }
 
 #[test]
+fn the_exact_direct_view_is_inverse_square_at_every_pixel_whatever_the_mesh_holds() {
+    // The analytic cube: a 100 cd point light at the centre, ρ = 0.5. On a mesh that holds
+    // no light at all, every pixel still shows ρ I cos θ / (π d²) at the point it sees.
+    let Some(scene) = bundled("analytic-cube.gltf") else { return };
+    let mesh = LightingMesh::build(&scene, 0.5);
+    let camera = scene.camera(None).unwrap();
+    let image = jnd_lighting::render_exact_direct(&scene, &mesh, &camera, 24, 16).beauty;
+    let mut seen = 0;
+    for y in 0..16 {
+        for x in 0..24 {
+            let ray = camera.ray(x as f32 + 0.5, y as f32 + 0.5, 24, 16);
+            let Some(hit) = scene.bvh().closest_hit(&ray) else { continue };
+            let d = hit.point.length();
+            let expected = 0.5 * 100.0 * hit.geometric_normal.dot(-hit.point / d).abs() / (PI * d * d);
+            let l = luminance(image.pixels()[y * 24 + x]);
+            assert!((l / expected - 1.0).abs() < 0.005, "pixel ({x}, {y}): {l} cd/m² for {expected}");
+            seen += 1;
+        }
+    }
+    assert!(seen > 300, "the camera sees the walls");
+}
+
+#[test]
 fn sphere_indirect_is_uniform() {
     // ρΦ / (4πR² (1 − ρ)) = 0.5 · 400π / (4π · 0.5) = 100 lux.
     let Some(scene) = bundled("sphere.gltf") else { return };

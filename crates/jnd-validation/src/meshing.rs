@@ -18,7 +18,8 @@
 //!
 //! The view is rendered from each mesh and compared by the VDP, as displayed, with a
 //! reference meshed far finer (brightness with the indirect estimate at a quarter JND, two
-//! more levels). For each criterion the study sweeps its parameter from coarse to fine and
+//! more levels), or, where that mesh would cost hours, with the view whose direct light is
+//! computed exactly at every pixel ([`Reference`]). For each criterion the study sweeps its parameter from coarse to fine and
 //! reports the elements of the first setting whose image differs visibly in fewer than 1 % of
 //! the pixels.
 
@@ -27,7 +28,8 @@ use std::ops::ControlFlow;
 use jnd_hvs::{Vdp, VdpConfig};
 use jnd_image::{GrayImage, TumblinRushmeier};
 use jnd_lighting::{
-    Criterion, Ddl, DdlConfig, IndirectEstimate, LightingMesh, Solver, TimeLimit, element_levels, render_preview,
+    Criterion, Ddl, DdlConfig, IndirectEstimate, LightingMesh, Solver, TimeLimit, element_levels, render_exact_direct,
+    render_preview,
 };
 
 use crate::cases::{Effort, load, solve};
@@ -70,8 +72,9 @@ pub struct Study {
     pub scene: String,
     /// Elements of the uniform mesh the variants start from.
     pub base_elements: usize,
-    /// Elements of the reference mesh.
-    pub reference_elements: usize,
+    /// Elements of the reference mesh ([`Reference::FinerMesh`]); `None` for the exact direct
+    /// light.
+    pub reference_elements: Option<usize>,
     /// Every variant, each criterion's coarse to fine.
     pub rows: Vec<Row>,
 }
@@ -91,6 +94,18 @@ pub const CRITERIA: [&str; 5] = [
     "brightness with an ambient term",
     "brightness with the indirect estimate",
 ];
+
+/// What the variants' views are compared with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Reference {
+    /// The view from a mesh refined far finer: brightness with the indirect estimate at a
+    /// quarter JND, two more levels.
+    FinerMesh,
+    /// The view with the exact direct light at every pixel ([`render_exact_direct`]), what
+    /// refinement tends to; for scenes whose finer mesh would cost hours (the theatre's, at a
+    /// quarter JND two levels down, passed 2.5 GB and twenty minutes unfinished).
+    ExactDirect,
+}
 
 /// The settings each adaptive criterion is tried at, coarse to fine (the uniform mesh is
 /// always split 0, 1 and 2 times).
@@ -120,8 +135,15 @@ impl Sweep {
     }
 }
 
-/// Runs the study on `scene` with `photons` for the shared indirect solution.
-pub fn study(effort: &Effort, scene: &str, photons: u64, sweep: Sweep) -> Result<Study, ValidationError> {
+/// Runs the study on `scene` with `photons` for the shared indirect solution, handing each
+/// row to `progress` as it is made.
+pub fn study(
+    effort: &Effort,
+    scene: &str,
+    photons: u64,
+    (sweep, reference): (Sweep, Reference),
+    progress: &mut dyn FnMut(&Row),
+) -> Result<Study, ValidationError> {
     let loaded = load(effort, scene)?;
     let h = LightingMesh::default_element_size(&loaded);
     let base = solve(&loaded, h, photons, effort.seed, None)?;
@@ -143,8 +165,15 @@ pub fn study(effort: &Effort, scene: &str, photons: u64, sweep: Sweep) -> Result
     };
     let view = |mesh: &LightingMesh| render_preview(&loaded, mesh, &camera, IMAGE_SIZE, IMAGE_SIZE).beauty.luminance();
     let max = base_config.max_level;
-    let reference_mesh = mesh_with(Criterion::Brightness { jnd: 0.25, indirect: IndirectEstimate::Mesh }, 0, max + 2)?;
-    let reference = view(&reference_mesh);
+    let (reference, reference_elements) = match reference {
+        Reference::FinerMesh => {
+            let finer = mesh_with(Criterion::Brightness { jnd: 0.25, indirect: IndirectEstimate::Mesh }, 0, max + 2)?;
+            (view(&finer), Some(finer.leaves().count()))
+        }
+        Reference::ExactDirect => {
+            (render_exact_direct(&loaded, &base, &camera, IMAGE_SIZE, IMAGE_SIZE).beauty.luminance(), None)
+        }
+    };
     let vdp = Vdp::new(VdpConfig::default());
     let judge = |image: &GrayImage| -> Result<f64, ValidationError> {
         Ok(vdp.compare_displayed(&TumblinRushmeier::default(), &reference, image)?.summary.percent_above_threshold)
@@ -174,12 +203,9 @@ pub fn study(effort: &Effort, scene: &str, photons: u64, sweep: Sweep) -> Result
         let percent_above_threshold = judge(&image)?;
         let levels = element_levels(&loaded, &mesh, &camera, IMAGE_SIZE, IMAGE_SIZE);
         let picture = MeshPicture { view: image, levels };
-        rows.push(Row { criterion, parameter, elements: mesh.leaves().count(), percent_above_threshold, picture });
+        let row = Row { criterion, parameter, elements: mesh.leaves().count(), percent_above_threshold, picture };
+        progress(&row);
+        rows.push(row);
     }
-    Ok(Study {
-        scene: scene.to_owned(),
-        base_elements: base.leaves().count(),
-        reference_elements: reference_mesh.leaves().count(),
-        rows,
-    })
+    Ok(Study { scene: scene.to_owned(), base_elements: base.leaves().count(), reference_elements, rows })
 }

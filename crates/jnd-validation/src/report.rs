@@ -484,17 +484,21 @@ fn mesh_picture(picture: &crate::meshing::MeshPicture) -> jnd_image::DisplayImag
 pub fn meshing_section(studies: &[crate::meshing::Study]) -> String {
     let mut md = format!(
         "DDL's direct light on meshes refined by each criterion, over one converged indirect solution, the view \
-         ({0}² pixels) against a reference meshed at a quarter JND two levels deeper, by the VDP as displayed. A \
-         criterion *needs* the elements of its coarsest setting below {1} % of pixels visibly different.\n\n",
+         ({0}² pixels) against a reference, by the VDP as displayed. A criterion *needs* the elements of its \
+         coarsest setting below {1} % of pixels visibly different.\n\n",
         crate::meshing::IMAGE_SIZE,
         crate::meshing::TARGET_PERCENT
     );
     for s in studies {
         let _ = write!(
             md,
-            "### {}\n\nUniform mesh {} elements; reference {} elements.\n\n| criterion | setting | elements | % pixels > 1 JND |\n\
+            "### {}\n\nUniform mesh {} elements; the reference: {}.\n\n| criterion | setting | elements | % pixels > 1 JND |\n\
              |---|---|---:|---:|\n",
-            s.scene, s.base_elements, s.reference_elements
+            s.scene,
+            s.base_elements,
+            s.reference_elements.map_or("the exact direct light at every pixel".to_owned(), |n| format!(
+                "meshed at a quarter JND with the indirect estimate, two levels deeper ({n} elements)"
+            ))
         );
         for r in &s.rows {
             let _ = writeln!(
