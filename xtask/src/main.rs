@@ -3,7 +3,7 @@
 //! - `scenes`: writes the bundled procedural scenes and images into `scenes/`,
 //!   deterministically (the same bytes on every run).
 //! - `validate [--quick] [--merl FILE]`: runs the validation cases and writes the report.
-//! - `meshing-theater`: the meshing study on the theatre (about an hour), into
+//! - `meshing-theater`: the meshing study on the theatre (a quarter of an hour), into
 //!   `docs/meshing-theater.md`.
 //! - `mitsuba-scores DIR`: judges Mitsuba 3's Cornell-box renders in DIR once, for the
 //!   converged-image study's data.

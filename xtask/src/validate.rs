@@ -287,7 +287,7 @@ fn convergence_study(effort: &Effort) -> Result<Vec<convergence::Curve>> {
 
 /// The elements each subdivision criterion needs on the Cornell box and the furnished room.
 /// The theatre has its own task, `cargo xtask meshing-theater`: its 581 lights cost 581
-/// shadow rays per vertex and per trial midpoint, and its study takes about an hour.
+/// shadow rays per vertex and per trial midpoint, and its study would add a quarter of an hour.
 fn meshing_study(effort: &Effort) -> Result<Vec<meshing::Study>> {
     let mut studies = Vec::new();
     for scene in ["cornell-box.gltf", "point-room.gltf"] {
@@ -338,7 +338,8 @@ pub fn meshing_theater(root: &Path) -> Result<()> {
         "# Meshing study: the theatre\n\n<!-- Written by `cargo xtask meshing-theater`; do not edit by hand. -->\n\n\
          The full validation's meshing study (`docs/validation.md`) on the bundled theatre, 576 point lights and 5 \
          spots, with every other setting of each criterion, and against the view with the exact direct light at \
-         every pixel: the finer reference mesh of the other scenes would take hours here. It took {:.0} s.\n\n{}",
+         every pixel: the finer reference mesh of the other scenes would take hours here. It took {:.0} s; \
+         `docs/algorithms/ddl.md` says what it shows.\n\n{}",
         started.elapsed().as_secs_f64(),
         meshing_section(std::slice::from_ref(&study))
     );
