@@ -105,7 +105,7 @@ pub fn run(root: &Path, args: &[String]) -> Result<()> {
     println!("wrote {} in {:.0} s", report.display(), started.elapsed().as_secs_f64());
     if !quick {
         let docs = root.join("docs/validation.md");
-        std::fs::write(&docs, validation_doc(&report_data, &fit, &aqm_fit))
+        jnd_image::write_bytes_atomically(&docs, validation_doc(&report_data, &fit, &aqm_fit).as_bytes())
             .with_context(|| format!("writing {}", docs.display()))?;
         println!("wrote {}", docs.display());
     }
@@ -314,23 +314,13 @@ fn meshing_of(effort: &Effort, scene: &str, plan: (meshing::Sweep, meshing::Refe
 }
 
 /// `cargo xtask meshing-theater`: the meshing study on the theatre with every other setting
-/// and the exact direct light as its reference, its report (with the meshes' pictures) in `target/meshing-theater/` and its tables in
-/// `docs/meshing-theater.md`.
+/// and the exact direct light as its reference; its report, with the meshes' pictures, in
+/// `target/meshing-theater/`, and its tables in `docs/meshing-theater.md`.
 pub fn meshing_theater(root: &Path) -> Result<()> {
     let effort = Effort { quick: false, scenes: root.join("scenes"), seed: 1, merl: None };
     let started = Instant::now();
     let study = meshing_of(&effort, "theater.gltf", (meshing::Sweep::Sparse, meshing::Reference::ExactDirect))?;
-    let report = Report {
-        title: "jnd meshing study: the theatre",
-        outcomes: &[],
-        discretisation: &[],
-        modelfest: None,
-        aqm_modelfest: None,
-        noise: None,
-        convergence: &[],
-        meshing: std::slice::from_ref(&study),
-        converged: None,
-    };
+    let report = Report::meshing("jnd meshing study: the theatre", std::slice::from_ref(&study));
     let written = write_report(&root.join("target/meshing-theater"), &report)?;
     println!("wrote {}", written.display());
     let docs = root.join("docs/meshing-theater.md");
@@ -343,7 +333,7 @@ pub fn meshing_theater(root: &Path) -> Result<()> {
         started.elapsed().as_secs_f64(),
         meshing_section(std::slice::from_ref(&study))
     );
-    std::fs::write(&docs, md).with_context(|| format!("writing {}", docs.display()))?;
+    jnd_image::write_bytes_atomically(&docs, md.as_bytes()).with_context(|| format!("writing {}", docs.display()))?;
     println!("wrote {}", docs.display());
     Ok(())
 }

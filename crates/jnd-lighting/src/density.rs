@@ -35,10 +35,10 @@
 //! support has `S₁ = 0` and gives the kernel average, so the plane is fitted only where an
 //! edge lies within `r`. A one-sided support weighs its far side negatively and is noisier;
 //! its radius grows until the fit has at least half the effective photons
-//! `(Σ ℓ N)² / Σ ℓ² N` of the kernel average. Fully covered elements are left out of every
-//! support: flux that reaches them came through a hairline gap and lights nothing visible. Direct light keeps the kernel average: its
+//! `(Σ ℓ N)² / Σ ℓ² N` of the kernel average. Direct light keeps the kernel average: its
 //! shadow edges and inverse-square peaks curve too sharply within a kernel for a plane,
-//! and the final pass recomputes it anyway.
+//! and the final pass recomputes it anyway. Fully covered elements are left out of every
+//! support: flux that reaches them came through a hairline gap and lights nothing visible.
 //!
 //! The radius trades noise for blur and shrinks as photons accumulate, as in the original:
 //! it is the distance within which the buckets hold `K = 1/ε²` photons for a target relative

@@ -29,17 +29,7 @@ fn main() -> Result<(), jnd_validation::ValidationError> {
             r.criterion, r.parameter, r.elements, r.percent_above_threshold
         )
     })?;
-    let report = Report {
-        title: "jnd meshing study",
-        outcomes: &[],
-        discretisation: &[],
-        modelfest: None,
-        aqm_modelfest: None,
-        noise: None,
-        convergence: &[],
-        meshing: std::slice::from_ref(&study),
-        converged: None,
-    };
+    let report = Report::meshing("jnd meshing study", std::slice::from_ref(&study));
     println!("wrote {}", write_report(std::path::Path::new(&dir), &report)?.display());
     Ok(())
 }

@@ -19,9 +19,9 @@
 //! The view is rendered from each mesh and compared by the VDP, as displayed, with a
 //! reference meshed far finer (brightness with the indirect estimate at a quarter JND, two
 //! more levels), or, where that mesh would cost hours, with the view whose direct light is
-//! computed exactly at every pixel ([`Reference`]). For each criterion the study sweeps its parameter from coarse to fine and
-//! reports the elements of the first setting whose image differs visibly in fewer than 1 % of
-//! the pixels.
+//! computed exactly at every pixel ([`Reference`]). For each criterion the study sweeps its
+//! parameter from coarse to fine ([`Sweep`]) and reports the elements of the first setting
+//! whose image differs visibly in fewer than 1 % of the pixels.
 
 use std::ops::ControlFlow;
 

@@ -129,6 +129,23 @@ pub struct Report<'a> {
     pub converged: Option<&'a crate::converged::Study>,
 }
 
+impl<'a> Report<'a> {
+    /// A report of the meshing study alone.
+    pub fn meshing(title: &'a str, studies: &'a [crate::meshing::Study]) -> Self {
+        Self {
+            title,
+            outcomes: &[],
+            discretisation: &[],
+            modelfest: None,
+            aqm_modelfest: None,
+            noise: None,
+            convergence: &[],
+            meshing: studies,
+            converged: None,
+        }
+    }
+}
+
 /// Writes `report.md` and its plots into `dir` (created if missing); returns the report's path.
 ///
 /// # Errors
