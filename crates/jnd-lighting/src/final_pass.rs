@@ -257,11 +257,7 @@ impl ShuffledGrid {
 
 /// The illumination-map preview: one ray per pixel shaded from the mesh alone.
 pub fn render_preview(scene: &Scene, mesh: &LightingMesh, camera: &Camera, width: usize, height: usize) -> Rendering {
-    tiles(width, height, 0, &|_, _| {}, |x, y, rng| {
-        let ray = camera.ray(x as f32 + 0.5, y as f32 + 0.5, width, height);
-        let light = luminance_along(scene, mesh, &ray, 4, true, DirectLight::FromMesh, None, rng);
-        centre(scene, camera, (x, y), (width, height), light, 4)
-    })
+    pixel_centres(scene, mesh, camera, (width, height), DirectLight::FromMesh)
 }
 
 /// The view with the exact direct light at each pixel centre (point-like lights by shadow
@@ -274,9 +270,20 @@ pub fn render_exact_direct(
     width: usize,
     height: usize,
 ) -> Rendering {
+    pixel_centres(scene, mesh, camera, (width, height), DirectLight::Exact)
+}
+
+/// One ray through each pixel's centre, its hit's direct light found as `direct` says.
+fn pixel_centres(
+    scene: &Scene,
+    mesh: &LightingMesh,
+    camera: &Camera,
+    (width, height): (usize, usize),
+    direct: DirectLight,
+) -> Rendering {
     tiles(width, height, 0, &|_, _| {}, |x, y, rng| {
         let ray = camera.ray(x as f32 + 0.5, y as f32 + 0.5, width, height);
-        let light = luminance_along(scene, mesh, &ray, 4, true, DirectLight::Exact, None, rng);
+        let light = luminance_along(scene, mesh, &ray, 4, true, direct, None, rng);
         centre(scene, camera, (x, y), (width, height), light, 4)
     })
 }

@@ -6,7 +6,7 @@ use glam::Vec3;
 use jnd_image::luminance;
 use jnd_lighting::density::DensityFilter;
 use jnd_lighting::sensors::direct_illuminance;
-use jnd_lighting::{Dept, DeptConfig, LightingMesh, Sensor, SensorSettings, read_sensors};
+use jnd_lighting::{Dept, DeptConfig, LightingMesh, RenderSettings, Sensor, SensorSettings, read_sensors};
 use jnd_scene::{Light, Scene, SurfaceMaterial, axis_aligned_box};
 
 mod common;
@@ -66,6 +66,16 @@ fn wall_points(count: usize) -> Vec<Sensor> {
         .collect()
 }
 
+/// Final-pass settings for a small test image, four bounces deep.
+fn image_settings(
+    (width, height): (usize, usize),
+    samples_per_pixel: u32,
+    seed: u64,
+    final_gather_rays: u32,
+) -> RenderSettings {
+    RenderSettings { width, height, samples_per_pixel, seed, max_depth: 4, final_gather_rays }
+}
+
 #[test]
 fn furnace_every_surface_reads_exitance_over_one_minus_rho() {
     // L = 10 cd/m² emitted everywhere: M = πL; E = M / (1 − ρ) with ρ = 0.5.
@@ -105,14 +115,7 @@ fn the_final_gather_neither_loses_nor_double_counts_light_in_a_furnace() {
         aspect_ratio: None,
     };
     for rays in [0, 4] {
-        let settings = jnd_lighting::RenderSettings {
-            width: 24,
-            height: 24,
-            samples_per_pixel: 16,
-            seed: 3,
-            max_depth: 4,
-            final_gather_rays: rays,
-        };
+        let settings = image_settings((24, 24), 16, 3, rays);
         let image = jnd_lighting::render(&scene, &mesh, &camera, &settings).beauty.luminance();
         let mean = image.pixels().iter().sum::<f32>() / image.pixels().len() as f32;
         assert!((mean / 20.0 - 1.0).abs() < 0.01, "{rays} gather rays: mean {mean} cd/m², expected 20");
@@ -131,14 +134,7 @@ fn the_final_gather_computes_direct_light_where_its_rays_land_instead_of_reading
         v.direct.lux = v.direct.lux.map(|c| 3.0 * c);
     }
     let camera = scene.camera(None).unwrap();
-    let settings = jnd_lighting::RenderSettings {
-        width: 16,
-        height: 16,
-        samples_per_pixel: 4,
-        seed: 5,
-        max_depth: 4,
-        final_gather_rays: 4,
-    };
+    let settings = image_settings((16, 16), 4, 5, 4);
     let gathered = |m: &LightingMesh| jnd_lighting::render(&scene, m, &camera, &settings).beauty;
     let preview = |m: &LightingMesh| jnd_lighting::render_preview(&scene, m, &camera, 16, 16).beauty;
     assert_ne!(preview(&mesh).pixels(), preview(&brighter).pixels(), "the preview reads the mesh's direct light");
@@ -295,14 +291,7 @@ fn a_pixel_traced_alone_has_the_bits_it_has_in_the_whole_image() {
     let Some(scene) = bundled("cornell-box.gltf") else { return };
     let (_, mesh) = solve(&scene, 0.1, 20_000, None);
     let camera = scene.camera(None).unwrap();
-    let settings = jnd_lighting::RenderSettings {
-        width: 40,
-        height: 30,
-        samples_per_pixel: 4,
-        seed: 5,
-        max_depth: 4,
-        final_gather_rays: 0,
-    };
+    let settings = image_settings((40, 30), 4, 5, 0);
     let whole = jnd_lighting::render(&scene, &mesh, &camera, &settings);
     let picked = [0, 17, 40 * 15 + 20, 40 * 30 - 1];
     let alone = jnd_lighting::render_pixels(&scene, &mesh, &camera, &settings, &picked);
@@ -336,14 +325,7 @@ fn a_saved_solution_loads_as_the_same_mesh_and_renders_the_same_bits() {
     assert_eq!(loaded.vertices(), mesh.vertices());
     assert_eq!(loaded.illuminance(), mesh.illuminance());
     let camera = scene.camera(None).unwrap();
-    let settings = jnd_lighting::RenderSettings {
-        width: 24,
-        height: 24,
-        samples_per_pixel: 2,
-        seed: 1,
-        max_depth: 4,
-        final_gather_rays: 0,
-    };
+    let settings = image_settings((24, 24), 2, 1, 0);
     let (a, b) = (
         jnd_lighting::render(&scene, &mesh, &camera, &settings),
         jnd_lighting::render(&scene, &loaded, &camera, &settings),
@@ -400,14 +382,7 @@ fn points_on_area_lights_are_stratified_over_a_pixels_samples() {
     };
     let variance = |spp: u32| {
         let render = |seed: u64| {
-            let settings = jnd_lighting::RenderSettings {
-                width: 24,
-                height: 24,
-                samples_per_pixel: spp,
-                seed,
-                max_depth: 1,
-                final_gather_rays: 0,
-            };
+            let settings = RenderSettings { max_depth: 1, ..image_settings((24, 24), spp, seed, 0) };
             jnd_lighting::render(&scene, &mesh, &camera, &settings).direct.luminance()
         };
         let (a, b) = (render(1), render(2));
