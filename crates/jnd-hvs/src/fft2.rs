@@ -76,20 +76,18 @@ impl Fft2 {
     /// is written and each page of a column is visited half as often as with one line: at
     /// 1080p the columns are 9 KB apart and every visit misses the TLB), transformed, and
     /// handed to `finish(y, lines, out_row)`: the `G` transforms' row y and the matching
-    /// `out_width`-long row of `out`, which is thus read and written once for all `G`. Rows
-    /// outside that range (a padding margin) are never transformed.
-    #[allow(clippy::too_many_arguments)]
+    /// row of `out`, which is thus read and written once for all `G`. Rows outside that
+    /// range (a padding margin) are never transformed.
     pub fn inverse_fused<T: Send, const G: usize>(
         &self,
         mut data: [&mut [Complex32]; G],
         rows: [&[bool]; G],
         prepare: impl Fn(usize, usize, Option<&mut [Complex32]>, Option<&mut [Complex32]>) + Sync,
-        out: &mut [T],
-        out_width: usize,
-        first_row: usize,
+        out: OutRows<'_, T>,
         finish: impl Fn(usize, [&[Complex32]; G], &mut [T]) + Sync,
     ) {
         const GATHER: usize = 16;
+        let OutRows { values: out, width: out_width, first_row } = out;
         let (w, h) = (self.width, self.height);
         let column = &*self.column_inverse;
         // An unflagged row is zero, and stays zero through its transform: it is neither
@@ -155,6 +153,18 @@ impl Fft2 {
             },
         );
     }
+}
+
+/// Rows of an output grid that a transform's spatial rows are written into: `values` holds
+/// rows of `width` values, the first of them for the transform's row `first_row`.
+#[derive(Debug)]
+pub(crate) struct OutRows<'a, T> {
+    /// The rows, one after another.
+    pub values: &'a mut [T],
+    /// Values per row.
+    pub width: usize,
+    /// The transform's row that the first row holds.
+    pub first_row: usize,
 }
 
 /// The rows (`len` values each) of `data` in mirrored pairs: row k ≤ n/2 of n with row
@@ -256,9 +266,7 @@ mod tests {
                 row.into_iter().for_each(|r| r.copy_from_slice(&spectrum[kx * h..][..h]));
                 mirror.into_iter().for_each(|m| m.copy_from_slice(&spectrum[(w - kx) * h..][..h]));
             },
-            &mut re,
-            w,
-            0,
+            OutRows { values: &mut re, width: w, first_row: 0 },
             |_, [row], out| out.iter_mut().zip(row).for_each(|(o, z)| *o = z.re),
         );
         for (a, b) in orig.iter().zip(&re) {
@@ -294,9 +302,7 @@ mod tests {
                 row.into_iter().for_each(|r| r.copy_from_slice(&spectrum[k * h..][..h]));
                 mirror.into_iter().for_each(|m| m.copy_from_slice(&spectrum[(w - k) * h..][..h]));
             },
-            &mut im,
-            w,
-            0,
+            OutRows { values: &mut im, width: w, first_row: 0 },
             |_, [row], out| out.iter_mut().zip(row).for_each(|(o, z)| *o = z.im),
         );
         for (a, b) in wave.iter().zip(&im) {
@@ -324,13 +330,15 @@ mod tests {
                 let one = |_: usize, kx, row: Option<&mut [Complex32]>, mirror: Option<&mut [Complex32]>| {
                     prepare(g, kx, row, mirror)
                 };
-                f.inverse_fused([&mut data], [&flags[g]], one, &mut out, w, 0, |_, [row], o| o.copy_from_slice(row));
+                let rows = OutRows { values: &mut out[..], width: w, first_row: 0 };
+                f.inverse_fused([&mut data], [&flags[g]], one, rows, |_, [row], o| o.copy_from_slice(row));
                 out
             })
             .collect();
         let (mut a, mut b) = (vec![Complex32::default(); w * h], vec![Complex32::default(); w * h]);
         let mut both = vec![[Complex32::default(); 2]; w * h];
-        f.inverse_fused([&mut a, &mut b], [&flags[0], &flags[1]], prepare, &mut both, w, 0, |_, [x, y], o| {
+        let rows = OutRows { values: &mut both[..], width: w, first_row: 0 };
+        f.inverse_fused([&mut a, &mut b], [&flags[0], &flags[1]], prepare, rows, |_, [x, y], o| {
             for ((o, &x), &y) in o.iter_mut().zip(x).zip(y) {
                 *o = [x, y];
             }

@@ -11,7 +11,7 @@ pub mod warp;
 pub use crate::composite::composite;
 pub use crate::flow::{PixelFlow, image_velocity, pixel_flow};
 pub use crate::frame::{Frame, PixelTracer, TracedPixel, ViewDependence};
-pub use crate::temporal::antialias;
+pub use crate::temporal::{TemporalWindow, antialias};
 pub use crate::walkthrough::{
     CheckedFrame, OutputFrame, Report, SegmentDecision, Statistics, Timing, Walkthrough, WalkthroughConfig,
 };

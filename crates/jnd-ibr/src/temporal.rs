@@ -18,6 +18,9 @@
 //! and silhouettes are left as they are, since the same point looks different from
 //! another view or mixes surfaces that move apart.
 
+use std::collections::VecDeque;
+use std::time::{Duration, Instant};
+
 use jnd_image::RgbImage;
 use rayon::prelude::*;
 
@@ -70,4 +73,101 @@ pub fn antialias(window: &[&Frame], centre: usize, view_dependent: impl Fn(u32) 
         })
         .collect();
     RgbImage::from_pixels(w, h, pixels).expect("one colour per pixel")
+}
+
+/// The frames around the next one to write, for antialiasing a stream of frames: each is
+/// written once the `radius` frames after it have arrived (or the stream has ended),
+/// filtered by [`antialias`] over the frames within `radius` of it; the `radius` before the
+/// next stay for its window. `T` is what the writer needs of each frame beside its colour.
+#[derive(Debug)]
+pub struct TemporalWindow<T> {
+    radius: usize,
+    frames: VecDeque<(T, Frame)>,
+    /// How many of `frames` are written.
+    written: usize,
+    /// Time spent filtering.
+    filtering: Duration,
+}
+
+impl<T> TemporalWindow<T> {
+    /// An empty window reaching `radius` frames either side.
+    pub fn new(radius: usize) -> Self {
+        Self { radius, frames: VecDeque::new(), written: 0, filtering: Duration::ZERO }
+    }
+
+    /// Time spent filtering so far.
+    pub fn filtering_time(&self) -> Duration {
+        self.filtering
+    }
+
+    /// Adds the next frame of the stream.
+    pub fn push(&mut self, payload: T, frame: Frame) {
+        self.frames.push_back((payload, frame));
+    }
+
+    /// Writes, in order, the frames whose window is complete (all of them at the `end`),
+    /// through `write(payload, filtered colour)`; `view_dependent(item)` as for
+    /// [`antialias`].
+    ///
+    /// # Errors
+    /// The first error of `write`; the frames before it are written.
+    pub fn write_ready<E>(
+        &mut self,
+        end: bool,
+        view_dependent: &(impl Fn(u32) -> bool + Sync),
+        write: &mut impl FnMut(&T, &RgbImage) -> Result<(), E>,
+    ) -> Result<(), E> {
+        while self.written < self.frames.len() && (end || self.frames.len() - 1 - self.written >= self.radius) {
+            let i = self.written;
+            let started = Instant::now();
+            let (first, last) = (i.saturating_sub(self.radius), (i + self.radius).min(self.frames.len() - 1));
+            let window: Vec<&Frame> = (first..=last).map(|k| &self.frames[k].1).collect();
+            let colour = antialias(&window, i - first, view_dependent);
+            self.filtering += started.elapsed();
+            write(&self.frames[i].0, &colour)?;
+            self.written += 1;
+            while self.written > self.radius {
+                self.frames.pop_front();
+                self.written -= 1;
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A window of radius 1 writes each frame once, in order, as soon as the frame after it
+    /// has arrived; frames of a static view come out as they went in.
+    #[test]
+    fn a_window_writes_each_frame_once_in_order_when_its_neighbours_are_there() {
+        let (w, h) = (12, 8);
+        let camera = jnd_scene::Camera::from_world("c".into(), glam::Mat4::IDENTITY, 1.0, None);
+        let frame = |level: f32| Frame {
+            camera: camera.clone(),
+            colour: RgbImage::from_fn(w, h, |x, y| [level + (x + y) as f32; 3]),
+            depth: jnd_image::GrayImage::from_fn(w, h, |_, _| 2.0),
+            item: jnd_image::GrayImage::from_fn(w, h, |_, _| 1.0),
+        };
+        let mut window = TemporalWindow::new(1);
+        let mut written: Vec<(usize, f32)> = Vec::new();
+        fn into(written: &mut Vec<(usize, f32)>) -> impl FnMut(&usize, &RgbImage) -> Result<(), ()> + '_ {
+            move |i, c| {
+                written.push((*i, c[(3, 2)][0]));
+                Ok(())
+            }
+        }
+        let mut arrivals = Vec::new();
+        for i in 0..4 {
+            window.push(i, frame(10.0));
+            window.write_ready(false, &|_| false, &mut into(&mut written)).unwrap();
+            arrivals.push(written.len());
+        }
+        assert_eq!(arrivals, [0, 1, 2, 3]);
+        window.write_ready(true, &|_| false, &mut into(&mut written)).unwrap();
+        assert_eq!(written.iter().map(|w| w.0).collect::<Vec<_>>(), [0, 1, 2, 3]);
+        assert!(written.iter().all(|&(_, v)| (v - 15.0).abs() < 1e-4), "{written:?}");
+    }
 }

@@ -9,7 +9,7 @@ use std::time::Duration;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use jnd_lighting::density::Neighbourhoods;
-use jnd_lighting::{Dept, DeptConfig, LightingMesh, RenderSettings, render};
+use jnd_lighting::{Dept, DeptConfig, LightingMesh, PhotonTracing, RenderSettings, render};
 use jnd_scene::Scene;
 
 fn scene(name: &str) -> Scene {
@@ -35,14 +35,7 @@ fn bench(c: &mut Criterion) {
             dept.run_batch(&mut mesh);
         }
         let camera = scene.camera(None).unwrap();
-        let settings = RenderSettings {
-            width: 128,
-            height: 128,
-            samples_per_pixel: 4,
-            seed: 1,
-            max_depth: 8,
-            final_gather_rays: 0,
-        };
+        let settings = RenderSettings { width: 128, height: 128, samples_per_pixel: 4, ..RenderSettings::default() };
         let mut group = c.benchmark_group(format!("final_pass/{name}"));
         group.throughput(Throughput::Elements((settings.width * settings.height) as u64 * 4));
         group.sample_size(10).measurement_time(Duration::from_secs(8));

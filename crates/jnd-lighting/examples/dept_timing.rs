@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use jnd_lighting::{Dept, DeptConfig, LightingMesh};
+use jnd_lighting::{Dept, DeptConfig, LightingMesh, PhotonTracing};
 use jnd_scene::Scene;
 
 fn main() {

@@ -31,8 +31,9 @@ use rayon::prelude::*;
 use crate::LightingError;
 use crate::density::Neighbourhoods;
 use crate::mesh::LightingMesh;
+use crate::schedule::{Method, SolverConfig};
 use crate::sensors::{Reading, Sensor, SensorSettings, direct_illuminance, gathered_indirect};
-use crate::solver::{Solver, SolverConfig};
+use crate::solver::Solver;
 
 /// Independent solutions behind an error estimate.
 pub const REPLICATES: usize = 8;
@@ -79,12 +80,17 @@ impl std::fmt::Debug for Replicates<'_> {
 }
 
 impl<'s> Replicates<'s> {
-    /// Replicates of the solution `config` describes on `mesh`: seeds derived from
+    /// Replicates of the solution of `method` with `config` on `mesh`: seeds derived from
     /// `config`'s, the filter scaled so that the replicates together blur like one run.
     ///
     /// # Errors
-    /// As [`Solver::new`].
-    pub fn new(scene: &'s Scene, mesh: &LightingMesh, config: SolverConfig) -> Result<Self, LightingError> {
+    /// As [`Method::solver`].
+    pub fn new(
+        scene: &'s Scene,
+        mesh: &LightingMesh,
+        method: Method,
+        config: SolverConfig,
+    ) -> Result<Self, LightingError> {
         let scale = (REPLICATES as f32).sqrt();
         let neighbourhoods = Arc::new(Neighbourhoods::new(mesh, config.dept.filter.max_radius));
         let solvers = (0..REPLICATES)
@@ -92,7 +98,7 @@ impl<'s> Replicates<'s> {
                 let mut c = config;
                 c.dept.seed = replicate_seed(config.dept.seed, r);
                 c.dept.filter.target_relative_error = config.dept.filter.target_relative_error * scale;
-                Solver::sharing(scene, mesh.clone(), c, &neighbourhoods)
+                method.solver_sharing(scene, mesh.clone(), c, Some(&neighbourhoods))
             })
             .collect::<Result<Vec<_>, _>>()?;
         Ok(Self { scene, solvers })
@@ -118,7 +124,7 @@ impl<'s> Replicates<'s> {
     /// [`Replicates::read`] with each sensor's direct light, which no replicate changes,
     /// given.
     fn read_with_direct(&self, sensors: &[Sensor], settings: &SensorSettings, direct: &[Rgb]) -> Vec<SensorEstimate> {
-        let state = crate::dept::state_of(settings.seed ^ 0xbb67_ae85_84ca_a73b);
+        let state = crate::streams::sensor_state(settings.seed);
         let meshes: Vec<&LightingMesh> = self.solvers.iter().map(Solver::mesh).collect();
         sensors
             .par_iter()

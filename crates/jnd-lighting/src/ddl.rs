@@ -44,9 +44,9 @@ use jnd_image::{DisplayModel, Rgb, luminance, tumblin_rushmeier_display_luminanc
 use jnd_scene::Scene;
 use rayon::prelude::*;
 
+use crate::direct::direct_illuminance_refined;
 use crate::mesh::{Estimate, LightingMesh, Split};
-use crate::sensors::direct_illuminance_refined;
-use crate::solver::{Components, LightingMethod, StepReport};
+use crate::method::{Components, LightingMethod, StepReport, VertexDirect};
 
 /// When an edge's ends differ too much.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -173,32 +173,6 @@ impl<'s> Ddl<'s> {
             }
         }
         self.pending.extend((known as u32..n as u32).filter(|&v| self.direct[v as usize].is_none()));
-    }
-
-    /// Whether every vertex of the mesh has its exact value (the pass over the vertices is
-    /// done; a refinement pass may follow).
-    pub fn vertices_done(&self) -> bool {
-        self.pending.is_empty()
-    }
-
-    /// Computes up to `count` pending vertices; returns the shadow rays cast.
-    pub fn compute_pending(&mut self, mesh: &LightingMesh, count: usize) -> u64 {
-        let take = self.pending.len().min(count.max(1));
-        let batch: Vec<u32> = self.pending.drain(..take).collect();
-        let (rays, partial) = (self.config.area_light_rays, self.config.penumbra_rays);
-        let values: Vec<(Rgb, u64)> = batch
-            .par_iter()
-            .map(|&v| {
-                let vertex = &mesh.vertices()[v as usize];
-                direct_illuminance_refined(self.scene, vertex.position, vertex.normal, rays, partial)
-            })
-            .collect();
-        let mut cast = 0;
-        for (&v, (e, n)) in batch.iter().zip(values) {
-            self.direct[v as usize] = Some(e);
-            cast += n;
-        }
-        cast
     }
 
     /// The leaf elements the criterion splits, with the shadow rays its trials cast.
@@ -367,6 +341,32 @@ impl LightingMethod for Ddl<'_> {
 
     fn follow_splits(&mut self, mesh: &LightingMesh, _: &[Split]) {
         self.grow(mesh);
+    }
+}
+
+impl VertexDirect for Ddl<'_> {
+    fn compute_pending(&mut self, mesh: &LightingMesh, count: usize) -> u64 {
+        let take = self.pending.len().min(count.max(1));
+        let batch: Vec<u32> = self.pending.drain(..take).collect();
+        let (rays, partial) = (self.config.area_light_rays, self.config.penumbra_rays);
+        let values: Vec<(Rgb, u64)> = batch
+            .par_iter()
+            .map(|&v| {
+                let vertex = &mesh.vertices()[v as usize];
+                direct_illuminance_refined(self.scene, vertex.position, vertex.normal, rays, partial)
+            })
+            .collect();
+        let mut cast = 0;
+        for (&v, (e, n)) in batch.iter().zip(values) {
+            self.direct[v as usize] = Some(e);
+            cast += n;
+        }
+        cast
+    }
+
+    /// The pass over the vertices is done (a refinement pass may follow).
+    fn vertices_done(&self) -> bool {
+        self.pending.is_empty()
     }
 }
 

@@ -34,8 +34,8 @@ use rayon::prelude::*;
 
 use crate::LightingError;
 use crate::density::{Buckets, DensityFilter, Fit, Neighbourhoods};
-use crate::mesh::{LightingMesh, Split};
-use crate::solver::{Components, LightingMethod, StepReport};
+use crate::mesh::{Estimate, LightingMesh, Split};
+use crate::method::{Components, LightingMethod, PhotonTracing, StepReport};
 
 /// Photons per random stream.
 pub const CHUNK_PHOTONS: u32 = 4096;
@@ -302,24 +302,9 @@ impl<'s> Dept<'s> {
         self
     }
 
-    /// Hands a component over to another method, or takes it back.
-    pub fn set_writes(&mut self, writes: Components) {
-        self.writes = writes;
-    }
-
     /// The parameters.
     pub fn config(&self) -> &DeptConfig {
         &self.config
-    }
-
-    /// Batches traced.
-    pub fn batches(&self) -> u64 {
-        self.batches
-    }
-
-    /// Rays traced (photon path segments), all batches.
-    pub fn rays(&self) -> u64 {
-        self.rays
     }
 
     /// Luminous flux (lm) in all DDEPT and all IDEPT buckets: what the surfaces received,
@@ -355,7 +340,10 @@ impl<'s> Dept<'s> {
         let deposits: Vec<(Vec<Deposit>, u64)> = (0..chunks)
             .into_par_iter()
             .map(|chunk| {
-                let mut rng = Pcg64::new(state_of(self.config.seed), u128::from(batch << 20 | u64::from(chunk)));
+                let mut rng = Pcg64::new(
+                    crate::streams::photon_state(self.config.seed),
+                    u128::from(batch << 20 | u64::from(chunk)),
+                );
                 let count = CHUNK_PHOTONS.min(n - chunk * CHUNK_PHOTONS);
                 let mut out = Vec::with_capacity(count as usize * 3);
                 let mut rays = 0;
@@ -412,12 +400,6 @@ impl<'s> Dept<'s> {
             }
         }
     }
-
-    /// The RMS error of the indirect estimate after the last batch, absolute (lux) and
-    /// relative; infinite before two batches.
-    pub fn indirect_rms_error(&self) -> (f32, f32) {
-        if self.batches < 2 { (f32::INFINITY, f32::INFINITY) } else { self.errors }
-    }
 }
 
 impl LightingMethod for Dept<'_> {
@@ -443,10 +425,29 @@ impl LightingMethod for Dept<'_> {
     }
 }
 
+impl PhotonTracing for Dept<'_> {
+    fn batches(&self) -> u64 {
+        self.batches
+    }
+
+    fn rays(&self) -> u64 {
+        self.rays
+    }
+
+    /// The RMS error after the last batch; infinite before two batches.
+    fn indirect_rms_error(&self) -> (f32, f32) {
+        if self.batches < 2 { (f32::INFINITY, f32::INFINITY) } else { self.errors }
+    }
+
+    fn hand_over_direct(&mut self) {
+        self.writes = Components { direct: false, ..self.writes };
+    }
+}
+
 /// RMS error of the vertices' indirect estimates, absolute and relative, weighted by the
 /// exposed area round them: the floor under a block is seen by no one, and its vertices'
 /// estimates, made from the few photons at the block's foot, say nothing of the view's.
-fn indirect_error(mesh: &LightingMesh, indirect: &[crate::mesh::Estimate]) -> (f32, f32) {
+fn indirect_error(mesh: &LightingMesh, indirect: &[Estimate]) -> (f32, f32) {
     let (mut var, mut mean, mut area) = (0.0f64, 0.0f64, 0.0f64);
     for (_, e) in mesh.leaves() {
         let a = f64::from(e.area * e.exposed) / 3.0;
@@ -466,17 +467,6 @@ fn indirect_error(mesh: &LightingMesh, indirect: &[crate::mesh::Estimate]) -> (f
         f64::INFINITY
     };
     (rms as f32, relative as f32)
-}
-
-/// The PCG state for a user's seed (SplitMix64 spreads small seeds over the state).
-pub(crate) fn state_of(seed: u64) -> u128 {
-    let mix = |mut z: u64| {
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    };
-    let a = mix(seed.wrapping_add(0x9e37_79b9_7f4a_7c15));
-    u128::from(a) << 64 | u128::from(mix(a))
 }
 
 /// Follows one photon, recording where its flux lands; returns the rays it took. A photon

@@ -53,7 +53,7 @@ use rand_pcg::Pcg64;
 use rayon::prelude::*;
 
 use crate::mesh::LightingMesh;
-use crate::shading::{DirectLight, Luminance, Strata, luminance_along};
+use crate::shading::{DirectLight, Gather, Luminance, Path, Strata, Tracer};
 
 const TILE: usize = 16;
 
@@ -73,6 +73,14 @@ pub struct RenderSettings {
     /// Final-gather rays per camera sample at diffuse and glossy hits (0: indirect light
     /// read from the mesh).
     pub final_gather_rays: u32,
+}
+
+impl Default for RenderSettings {
+    /// The seed's default view: 512 × 512 pixels, 16 samples per pixel, seed 1, eight
+    /// specular or glossy bounces, indirect light read from the mesh.
+    fn default() -> Self {
+        Self { width: 512, height: 512, samples_per_pixel: 16, seed: 1, max_depth: 8, final_gather_rays: 0 }
+    }
 }
 
 /// Gather rays landing within this many element sizes gather once more.
@@ -173,7 +181,7 @@ pub fn render_pixels(
     settings: &RenderSettings,
     indices: &[usize],
 ) -> Vec<Pixel> {
-    let state = pixel_state(settings.seed);
+    let state = crate::streams::pixel_state(settings.seed);
     indices
         .par_iter()
         .map(|&i| {
@@ -197,7 +205,7 @@ fn traced_pixel(
     let (w, h) = (settings.width, settings.height);
     let shading = match settings.final_gather_rays {
         0 => DirectLight::Sampled,
-        rays => DirectLight::Gathered { rays, near: GATHER_NEAR_ELEMENTS * mesh.element_size() },
+        rays => DirectLight::Gathered(Gather { rays, near: GATHER_NEAR_ELEMENTS * mesh.element_size() }),
     };
     // The camera's samples are stratified over the pixel by a near-square grid. The points
     // on the lights are stratified over the same grid, its cells shuffled so that they are
@@ -209,6 +217,7 @@ fn traced_pixel(
     let gather_rays = settings.final_gather_rays as usize;
     let gather_grid = ShuffledGrid::new(spp * gather_rays, rng);
     let gather: Vec<[f32; 2]> = (0..spp * gather_rays).map(|i| gather_grid.point(i, rng)).collect();
+    let tracer = Tracer { scene, mesh };
     let mut sum = Luminance::default();
     for s in 0..spp {
         let (cx, cy) = (s % columns, s / columns);
@@ -217,12 +226,13 @@ fn traced_pixel(
         let ray = camera.ray(px, py, w, h);
         let light = lights.point(s, rng);
         let strata = Strata { light, gather: &gather[s * gather_rays..(s + 1) * gather_rays] };
-        let seen = luminance_along(scene, mesh, &ray, settings.max_depth, true, shading, Some(strata), rng);
+        let path = Path { strata: Some(strata), ..Path::camera(settings.max_depth, shading) };
+        let seen = tracer.luminance_along(&ray, path, rng);
         sum.add_weighted(seen, [1.0; 3]);
     }
     let mut light = Luminance::default();
     light.add_weighted(sum, [1.0 / spp as f32; 3]);
-    centre(scene, camera, (x, y), (w, h), light, settings.max_depth)
+    centre(scene, camera.ray(x as f32 + 0.5, y as f32 + 0.5, w, h), light, settings.max_depth)
 }
 
 /// A near-square grid of at least `n` cells over the unit square, its cells in random order
@@ -257,7 +267,7 @@ impl ShuffledGrid {
 
 /// The illumination-map preview: one ray per pixel shaded from the mesh alone.
 pub fn render_preview(scene: &Scene, mesh: &LightingMesh, camera: &Camera, width: usize, height: usize) -> Rendering {
-    pixel_centres(scene, mesh, camera, (width, height), DirectLight::FromMesh)
+    pixel_centres(scene, mesh, camera, width, height, DirectLight::FromMesh)
 }
 
 /// The view with the exact direct light at each pixel centre (point-like lights by shadow
@@ -270,7 +280,7 @@ pub fn render_exact_direct(
     width: usize,
     height: usize,
 ) -> Rendering {
-    pixel_centres(scene, mesh, camera, (width, height), DirectLight::Exact)
+    pixel_centres(scene, mesh, camera, width, height, DirectLight::Exact)
 }
 
 /// One ray through each pixel's centre, its hit's direct light found as `direct` says.
@@ -278,13 +288,14 @@ fn pixel_centres(
     scene: &Scene,
     mesh: &LightingMesh,
     camera: &Camera,
-    (width, height): (usize, usize),
+    width: usize,
+    height: usize,
     direct: DirectLight,
 ) -> Rendering {
     tiles(width, height, 0, &|_, _| {}, |x, y, rng| {
         let ray = camera.ray(x as f32 + 0.5, y as f32 + 0.5, width, height);
-        let light = luminance_along(scene, mesh, &ray, 4, true, direct, None, rng);
-        centre(scene, camera, (x, y), (width, height), light, 4)
+        let light = Tracer { scene, mesh }.luminance_along(&ray, Path::camera(4, direct), rng);
+        centre(scene, ray, light, 4)
     })
 }
 
@@ -304,15 +315,9 @@ pub fn element_levels(scene: &Scene, mesh: &LightingMesh, camera: &Camera, width
     GrayImage::from_pixels(width, height, levels).expect("one level per pixel")
 }
 
-fn centre(
-    scene: &Scene,
-    camera: &Camera,
-    (x, y): (usize, usize),
-    (w, h): (usize, usize),
-    light: Luminance,
-    max_depth: u32,
-) -> Pixel {
-    let ray = camera.ray(x as f32 + 0.5, y as f32 + 0.5, w, h);
+/// The pixel of `light` whose centre ray is `ray`, with the item buffers at its first hit
+/// (and where it lands through planar mirrors, up to `max_depth` of them).
+fn centre(scene: &Scene, ray: Ray, light: Luminance, max_depth: u32) -> Pixel {
     let hit = scene.bvh().closest_hit(&ray);
     let material = |h: &Hit| (scene.triangles()[h.triangle as usize].material + 1) as f32;
     let (depth, material_id) = hit.map_or((f32::INFINITY, 0.0), |h| (h.distance, material(&h)));
@@ -364,11 +369,6 @@ fn unfold(scene: &Scene, mut ray: Ray, first: Hit, max_depth: u32) -> Option<(f3
     None
 }
 
-/// The stream state of the pixel streams of `seed`.
-fn pixel_state(seed: u64) -> u128 {
-    crate::dept::state_of(seed ^ 0x6a09_e667_f3bc_c908)
-}
-
 /// Renders `w × h` pixels in tiles, each pixel with its own random stream.
 fn tiles(
     w: usize,
@@ -379,7 +379,7 @@ fn tiles(
 ) -> Rendering {
     let (tx, ty) = (w.div_ceil(TILE), h.div_ceil(TILE));
     let finished = std::sync::atomic::AtomicUsize::new(0);
-    let state = pixel_state(seed);
+    let state = crate::streams::pixel_state(seed);
     let done: Vec<Vec<Pixel>> = (0..tx * ty)
         .into_par_iter()
         .map(|t| {

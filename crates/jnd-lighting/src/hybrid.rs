@@ -23,13 +23,8 @@
 //! [`HybridConfig::min_photon_batches`] photon batches (16 batches of 65 536 photons take
 //! about half a second on two cores).
 
-use jnd_scene::Scene;
-
-use crate::LightingError;
-use crate::ddl::{Ddl, DdlConfig};
-use crate::dept::{Dept, DeptConfig};
 use crate::mesh::{LightingMesh, Split};
-use crate::solver::{Components, LightingMethod, StepReport};
+use crate::method::{Components, LightingMethod, PhotonTracing, StepReport, VertexDirect};
 
 /// The hybrid schedule's parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -78,10 +73,9 @@ enum Phase {
 }
 
 /// DEPT, then DDL gradually replacing its direct component, then DDL and IDEPT.
-#[derive(Debug)]
 pub struct Hybrid<'s> {
-    dept: Dept<'s>,
-    ddl: Ddl<'s>,
+    dept: Box<dyn PhotonTracing + 's>,
+    ddl: Box<dyn VertexDirect + 's>,
     config: HybridConfig,
     phase: Phase,
     /// `t_d1` (rays).
@@ -92,38 +86,25 @@ pub struct Hybrid<'s> {
     work: u64,
 }
 
-impl<'s> Hybrid<'s> {
-    /// The schedule for `scene` on `mesh`.
-    ///
-    /// # Errors
-    /// [`LightingError::NoLights`] when no light in the scene emits.
-    pub fn new(
-        scene: &'s Scene,
-        mesh: &LightingMesh,
-        dept: DeptConfig,
-        ddl: DdlConfig,
-        config: HybridConfig,
-    ) -> Result<Self, LightingError> {
-        Ok(Self::with_dept(scene, mesh, Dept::new(scene, mesh, dept)?, ddl, config))
+impl std::fmt::Debug for Hybrid<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Hybrid")
+            .field("dept", &self.dept.name())
+            .field("ddl", &self.ddl.name())
+            .field("config", &self.config)
+            .field("phase", &self.phase)
+            .field("first_ddl_pass", &self.first_ddl_pass)
+            .field("switch_over", &self.switch_over)
+            .field("work", &self.work)
+            .finish()
     }
+}
 
-    /// The schedule around a photon tracer made already (one sharing its neighbourhoods).
-    pub fn with_dept(
-        scene: &'s Scene,
-        mesh: &LightingMesh,
-        dept: Dept<'s>,
-        ddl: DdlConfig,
-        config: HybridConfig,
-    ) -> Self {
-        Self {
-            dept,
-            ddl: Ddl::new(scene, mesh, ddl),
-            config,
-            phase: Phase::Pilot,
-            first_ddl_pass: f64::INFINITY,
-            switch_over: None,
-            work: 0,
-        }
+impl<'s> Hybrid<'s> {
+    /// The schedule of a photon tracer writing both components (DEPT) and a deterministic
+    /// direct-light method (DDL) on one mesh.
+    pub fn new(dept: Box<dyn PhotonTracing + 's>, ddl: Box<dyn VertexDirect + 's>, config: HybridConfig) -> Self {
+        Self { dept, ddl, config, phase: Phase::Pilot, first_ddl_pass: f64::INFINITY, switch_over: None, work: 0 }
     }
 
     /// `t_d1`, DDL's estimated first pass (rays), once the pilot has run.
@@ -170,7 +151,7 @@ impl<'s> Hybrid<'s> {
                 let mut report = self.dept.step(mesh);
                 report.shadow_rays = self.ddl.step(mesh).shadow_rays;
                 if self.ddl.vertices_done() {
-                    self.dept.set_writes(Components::INDIRECT);
+                    self.dept.hand_over_direct();
                     self.phase = Phase::Refining;
                 }
                 report

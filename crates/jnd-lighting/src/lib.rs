@@ -7,17 +7,21 @@ pub mod accuracy;
 pub mod ddl;
 pub mod density;
 pub mod dept;
+pub mod direct;
 mod error;
 mod exposure;
 pub mod final_pass;
 pub mod hybrid;
 pub mod lighting_file;
 pub mod mesh;
+pub mod method;
+pub mod schedule;
 pub mod sensors;
 mod shading;
 pub mod shr;
 pub mod solver;
 pub mod stop;
+mod streams;
 
 pub use crate::accuracy::{Accuracy, REPLICATES, Replicates, SensorEstimate};
 pub use crate::ddl::{Criterion, Ddl, DdlConfig, IndirectEstimate};
@@ -30,11 +34,11 @@ pub use crate::final_pass::{
 pub use crate::hybrid::{Hybrid, HybridConfig};
 pub use crate::lighting_file::{LightingFileError, Provenance};
 pub use crate::mesh::{Estimate, Illuminance, LightingMesh, Split, VertexIlluminance};
+pub use crate::method::{Components, LightingMethod, PhotonTracing, Progress, StepReport, VertexDirect};
+pub use crate::schedule::{Method, SolverConfig, UnknownMethod};
 pub use crate::sensors::{Reading, Sensor, SensorSettings, read_sensors};
 pub use crate::shr::{Shr, ShrConfig};
-pub use crate::solver::{
-    Components, Halt, LightingMethod, Method, Observation, Progress, Solver, SolverConfig, StepReport,
-};
+pub use crate::solver::{Halt, Observation, Solver};
 pub use crate::stop::{
     AnyOf, EnergyTarget, Perceptual, PerceptualCheck, PhotonBudget, StopReason, StopRule, TimeLimit,
 };

@@ -1,15 +1,8 @@
 //! Illuminance at sensor points: what a lux meter at a point, facing a direction, reads.
 //!
-//! **Direct** illuminance is computed exactly, not from the mesh:
-//! - point, spot and goniometric lights: one shadow ray, `E = I(ω) cos θ / d²`;
-//! - directional lights: one shadow ray to infinity, `E = E⊥ cos θ`;
-//! - the same lights seen in planar mirrors: their images ([`jnd_scene::mirror_images`]),
-//!   `E = ρ I(ω') cos θ / d'²`, a shadow ray per segment of the reflected path;
-//! - area lights: the triangle is clipped to the half-space in front of the sensor and its
-//!   unoccluded illuminance is Lambert's polygon formula, `E = π L F` with the point-to-polygon
-//!   configuration factor ([`configuration_factor`]); the share of it that reaches the sensor
-//!   is estimated from stratified shadow rays to the triangle, each weighted by its
-//!   contribution `cos θ cos θ' / d²` (so a fully visible or fully hidden source is exact).
+//! **Direct** illuminance is computed exactly, not from the mesh ([`crate::direct`]): a
+//! shadow ray per point-like light and per image of one in a planar mirror, Lambert's
+//! polygon formula times the visible share for area lights.
 //!
 //! **Indirect** illuminance is a local gather over the mesh solution:
 //! `E_i = ∫ L(ω) cos θ dω`, estimated with stratified cosine-weighted rays (`E_i = π · mean L`),
@@ -28,17 +21,15 @@
 //! A reading is RGB; [`Reading::lux`] is its luminous part (luminance `Y` of the RGB
 //! illuminance). The `jnd lux` command reads and writes sensors as CSV.
 
-use std::f32::consts::PI;
-
 use glam::Vec3;
 use jnd_image::{Rgb, luminance};
-use jnd_scene::{Light, Ray, Scene};
+use jnd_scene::{Ray, Scene};
 use rand::RngExt;
 use rand_pcg::Pcg64;
 use rayon::prelude::*;
 
 use crate::mesh::LightingMesh;
-use crate::shading::{DirectLight, luminance_along};
+use crate::shading::{DirectLight, Emission, Path, Tracer};
 
 /// A sensor: a position and the unit normal of its sensing surface.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -84,7 +75,7 @@ impl Default for SensorSettings {
 
 /// Reads every sensor: exact direct light, indirect gathered over `mesh`.
 pub fn read_sensors(scene: &Scene, mesh: &LightingMesh, sensors: &[Sensor], settings: &SensorSettings) -> Vec<Reading> {
-    let state = crate::dept::state_of(settings.seed ^ 0xbb67_ae85_84ca_a73b);
+    let state = crate::streams::sensor_state(settings.seed);
     sensors
         .par_iter()
         .enumerate()
@@ -100,134 +91,7 @@ pub fn read_sensors(scene: &Scene, mesh: &LightingMesh, sensors: &[Sensor], sett
 
 /// Direct illuminance at a sensor from every light (lux, RGB).
 pub fn direct_illuminance(scene: &Scene, sensor: &Sensor, area_light_rays: u32) -> Rgb {
-    direct_illuminance_refined(scene, sensor.position, sensor.normal, area_light_rays, area_light_rays).0
-}
-
-/// Direct illuminance at the point `p` with unit normal `n` from every light (lux, RGB),
-/// each area light sampled with `rays` stratified shadow feelers and, where it is partly
-/// hidden (a penumbra), again with `partial_rays`; with the number of shadow rays cast.
-pub(crate) fn direct_illuminance_refined(scene: &Scene, p: Vec3, n: Vec3, rays: u32, partial_rays: u32) -> (Rgb, u64) {
-    let bvh = scene.bvh();
-    let mut e = [0.0f32; 3];
-    let mut cast = 0u64;
-    for light in scene.lights() {
-        let add = match light {
-            Light::Area { vertices, luminance: l, .. } => {
-                let (mut lit, visible, mut used) = area_illuminance(scene, p, n, vertices, *l, rays);
-                if visible > 0.0 && visible < 1.0 && partial_rays > rays {
-                    let (finer, _, more) = area_illuminance(scene, p, n, vertices, *l, partial_rays);
-                    (lit, used) = (finer, used + more);
-                }
-                cast += used;
-                lit
-            }
-            _ => {
-                let s = light.sample_towards(p, [0.5, 0.5]);
-                let cos = n.dot(s.direction);
-                if cos > 0.0 {
-                    cast += 1;
-                }
-                let blocked = cos <= 0.0
-                    || match light {
-                        Light::Directional { .. } => bvh.occluded_towards(p, n, s.direction, scene.distance_beyond(p)),
-                        _ => bvh.occluded(p, n, s.point),
-                    };
-                let mut lit = if blocked { [0.0; 3] } else { s.illuminance.map(|x| x * cos) };
-                let mirrors = scene.planar_mirrors();
-                mirrors.images(scene, p, light, |image| {
-                    let cos = n.dot(image.direction);
-                    if cos > 0.0 {
-                        cast += 1 + image.reflections() as u64;
-                        if mirrors.visible(scene, p, n, &image) {
-                            lit = std::array::from_fn(|k| lit[k] + image.illuminance[k] * cos);
-                        }
-                    }
-                });
-                lit
-            }
-        };
-        for k in 0..3 {
-            e[k] += add[k];
-        }
-    }
-    (e, cast)
-}
-
-/// Illuminance from a Lambertian triangle of luminance `l`: Lambert's formula for the part
-/// in front of the sensor, times the visible share of it; with that share (1 when nothing
-/// is in front) and the shadow rays cast.
-fn area_illuminance(scene: &Scene, p: Vec3, n: Vec3, vertices: &[Vec3; 3], l: Rgb, rays: u32) -> (Rgb, f32, u64) {
-    let light_normal = (vertices[1] - vertices[0]).cross(vertices[2] - vertices[0]).normalize_or_zero();
-    if light_normal.dot(p - vertices[0]) <= 0.0 {
-        return ([0.0; 3], 1.0, 0);
-    }
-    let clipped = clip_above(vertices, p, n);
-    if clipped.len() < 3 {
-        return ([0.0; 3], 1.0, 0);
-    }
-    let f = configuration_factor(p, n, &clipped);
-    if f <= 0.0 {
-        return ([0.0; 3], 1.0, 0);
-    }
-    let tri = jnd_scene::Triangle::flat(*vertices, 0);
-    let side = (rays.max(1) as f32).sqrt().ceil() as u32;
-    let (mut seen, mut all, mut cast) = (0.0f64, 0.0f64, 0u64);
-    for i in 0..side {
-        for j in 0..side {
-            let q = tri.sample_uniform((i as f32 + 0.5) / side as f32, (j as f32 + 0.5) / side as f32);
-            let d = q - p;
-            let d2 = d.length_squared();
-            let w = f64::from((n.dot(d).max(0.0) * light_normal.dot(-d).max(0.0)) / (d2 * d2).max(1e-20));
-            if w <= 0.0 {
-                continue;
-            }
-            all += w;
-            cast += 1;
-            if !scene.bvh().occluded(p, n, q) {
-                seen += w;
-            }
-        }
-    }
-    let visible = if all > 0.0 { (seen / all) as f32 } else { 1.0 };
-    (l.map(|x| PI * x * f * visible), visible, cast)
-}
-
-/// The part of a convex polygon in front of the plane through `p` with normal `n`
-/// (Sutherland–Hodgman).
-pub(crate) fn clip_above(polygon: &[Vec3], p: Vec3, n: Vec3) -> Vec<Vec3> {
-    let height = |q: Vec3| n.dot(q - p);
-    let mut out = Vec::with_capacity(polygon.len() + 1);
-    for (i, &a) in polygon.iter().enumerate() {
-        let b = polygon[(i + 1) % polygon.len()];
-        let (ha, hb) = (height(a), height(b));
-        if ha > 0.0 {
-            out.push(a);
-        }
-        if (ha > 0.0) != (hb > 0.0) {
-            out.push(a + (b - a) * (ha / (ha - hb)));
-        }
-    }
-    out
-}
-
-/// The point-to-polygon configuration factor for a receiver at `p` with unit normal `n` and
-/// a polygon entirely in front of it (Lambert; e.g. Howell's catalogue, factor B-3):
-/// `F = (1/2π) |Σ_k γ_k n · (R_k × R_{k+1}) / |R_k × R_{k+1}||`, with `R_k` the vectors to the
-/// vertices and `γ_k` the angle between consecutive ones.
-pub fn configuration_factor(p: Vec3, n: Vec3, polygon: &[Vec3]) -> f32 {
-    let mut sum = 0.0f64;
-    for (i, &a) in polygon.iter().enumerate() {
-        let b = polygon[(i + 1) % polygon.len()];
-        let (ra, rb) = ((a - p).as_dvec3(), (b - p).as_dvec3());
-        let c = ra.cross(rb);
-        let len = c.length();
-        if len <= 0.0 {
-            continue;
-        }
-        let gamma = c.length().atan2(ra.dot(rb));
-        sum += gamma * n.as_dvec3().dot(c) / len;
-    }
-    (sum.abs() / (2.0 * std::f64::consts::PI)) as f32
+    crate::direct::direct_illuminance_refined(scene, sensor.position, sensor.normal, area_light_rays, area_light_rays).0
 }
 
 /// `π · mean L` over stratified cosine-weighted rays, `L` the exact direct light and the
@@ -241,6 +105,9 @@ pub(crate) fn gathered_indirect(
 ) -> Rgb {
     let side = (rays.max(1) as f32).sqrt().ceil() as u32;
     let origin = sensor.position + scene.bvh().epsilon() * sensor.normal;
+    let tracer = Tracer { scene, mesh };
+    // Emitters are direct light, which the sensor computes exactly.
+    let gather = Path { depth: 8, emission: Emission::LeftOut, direct: DirectLight::Exact, strata: None };
     let mut sum = [0.0f64; 3];
     for i in 0..side {
         for j in 0..side {
@@ -248,7 +115,7 @@ pub(crate) fn gathered_indirect(
                 ((i as f32 + rng.random::<f32>()) / side as f32, (j as f32 + rng.random::<f32>()) / side as f32);
             let d = jnd_scene::sampling::cosine_hemisphere(sensor.normal, r1, r2);
             let ray = Ray::new(origin, d);
-            let seen = luminance_along(scene, mesh, &ray, 8, false, DirectLight::Exact, None, rng).total();
+            let seen = tracer.luminance_along(&ray, gather, rng).total();
             for k in 0..3 {
                 sum[k] += f64::from(seen[k]);
             }
@@ -256,34 +123,4 @@ pub(crate) fn gathered_indirect(
     }
     let count = f64::from(side * side);
     sum.map(|s| (std::f64::consts::PI * s / count) as f32)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_unit_square_corner_factor_is_the_catalogues() {
-        // A 1 × 1 square parallel to the receiver at distance 1, normal through a corner.
-        let square =
-            [Vec3::new(0.0, 0.0, 1.0), Vec3::new(1.0, 0.0, 1.0), Vec3::new(1.0, 1.0, 1.0), Vec3::new(0.0, 1.0, 1.0)];
-        let f = configuration_factor(Vec3::ZERO, Vec3::Z, &square);
-        assert!((f - 0.138_532).abs() < 1e-5, "{f}");
-    }
-
-    #[test]
-    fn clipping_keeps_only_what_is_in_front() {
-        let tri = [Vec3::new(-1.0, 0.0, -1.0), Vec3::new(1.0, 0.0, -1.0), Vec3::new(0.0, 0.0, 1.0)];
-        let clipped = clip_above(&tri, Vec3::ZERO, Vec3::Z);
-        assert_eq!(clipped.len(), 3);
-        assert!(clipped.iter().all(|q| q.z >= -1e-6));
-        // A hemisphere-filling polygon has F → 1: a huge square just above the receiver.
-        let big = [
-            Vec3::new(-1e3, -1e3, 1.0),
-            Vec3::new(1e3, -1e3, 1.0),
-            Vec3::new(1e3, 1e3, 1.0),
-            Vec3::new(-1e3, 1e3, 1.0),
-        ];
-        assert!((configuration_factor(Vec3::ZERO, Vec3::Z, &big) - 1.0).abs() < 2e-3);
-    }
 }

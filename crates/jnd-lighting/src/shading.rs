@@ -10,7 +10,7 @@ use std::f32::consts::PI;
 
 use glam::Vec3;
 use jnd_image::{Rgb, luminance};
-use jnd_scene::{Hit, Kind, Light, Material, Ray, Scene};
+use jnd_scene::{Hit, Kind, Material, Ray, Scene};
 use rand::{Rng, RngExt};
 
 use crate::mesh::LightingMesh;
@@ -126,165 +126,197 @@ pub(crate) enum DirectLight {
     /// times their visible share) and the indirect from the mesh; elsewhere as
     /// [`DirectLight::FromMesh`]: the sensors' gather.
     Exact,
-    /// Direct with shadow rays, indirect by a final gather of `rays` rays into the mesh
-    /// (see [`final_gather`]), hits nearer than `near` metres gathering once more.
-    Gathered {
-        /// Gather rays per hit.
-        rays: u32,
-        /// Distance (m) within which a gather ray's hit gathers again instead of reading
-        /// the mesh's indirect light.
-        near: f32,
-    },
+    /// Direct with shadow rays, indirect by a final gather into the mesh (see
+    /// [`Tracer::final_gather`]).
+    Gathered(Gather),
 }
 
-/// The luminance along `ray`: emission (when `emission` is set; always after a specular
-/// bounce), direct light from the mesh or by shadow rays, `ρ E_i / π` from the mesh, and
-/// specular and glossy reflections followed up to `depth` more bounces. What a glossy ray
-/// brings back is indirect; with sampled direct light it leaves out the emitters it hits,
-/// which light sampling has counted. `strata`, when given, are the first diffuse or glossy
-/// hit's stratified points (a camera sample's share of its pixel's strata); otherwise its
-/// points are drawn from `rng`.
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn luminance_along(
-    scene: &Scene,
-    mesh: &LightingMesh,
-    ray: &Ray,
-    depth: u32,
-    emission: bool,
-    direct: DirectLight,
-    strata: Option<Strata<'_>>,
-    rng: &mut impl Rng,
-) -> Luminance {
-    let Some(it) = Interaction::find(scene, ray) else { return Luminance::default() };
-    shade(scene, mesh, &it, depth, emission, direct, strata, rng)
+/// A final gather's size: rays per hit, and the distance within which a ray's hit gathers
+/// again.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Gather {
+    /// Gather rays per hit.
+    pub rays: u32,
+    /// Distance (m) within which a gather ray's hit gathers again instead of reading the
+    /// mesh's indirect light.
+    pub near: f32,
 }
 
-/// [`luminance_along`] from the hit `it` on.
-#[allow(clippy::too_many_arguments)]
-fn shade(
-    scene: &Scene,
-    mesh: &LightingMesh,
-    it: &Interaction,
-    depth: u32,
-    emission: bool,
-    direct: DirectLight,
-    strata: Option<Strata<'_>>,
-    rng: &mut impl Rng,
-) -> Luminance {
-    let lambertian_front = it.front && matches!(it.material, jnd_scene::Material::Lambertian { .. });
-    let direct = if direct == DirectLight::Exact && !lambertian_front { DirectLight::FromMesh } else { direct };
-    let mut out = Luminance::default();
-    if emission {
-        out.direct = it.emission;
+/// What a path carries from one hit to the next: how many bounces it may still take, whether
+/// the next hit's emission counts, where its light comes from, and the first diffuse or
+/// glossy hit's stratified points.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Path<'a> {
+    /// Bounces still allowed after the next hit.
+    pub depth: u32,
+    /// Whether the next hit's emission is seen (the camera's first hit; always after a
+    /// specular bounce) or left out (light sampling or a gather counts it already).
+    pub emission: Emission,
+    /// Where diffuse and glossy hits find their light.
+    pub direct: DirectLight,
+    /// A camera sample's share of its pixel's strata; `None` draws the points from the rng.
+    pub strata: Option<Strata<'a>>,
+}
+
+/// Whether a hit's own emission is part of what a path sees.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Emission {
+    /// Seen.
+    Seen,
+    /// Left out: counted elsewhere.
+    LeftOut,
+}
+
+impl Path<'_> {
+    /// A camera ray's path: emission seen, `depth` bounces, points drawn from the rng.
+    pub fn camera(depth: u32, direct: DirectLight) -> Self {
+        Self { depth, emission: Emission::Seen, direct, strata: None }
     }
-    if it.material.kind() == Kind::Specular {
-        if depth > 0
-            && let Some(s) = it.material.sample(it.wo, it.outward, [rng.random(), rng.random(), rng.random()])
-        {
-            let ray = it.spawn(scene, s.direction);
-            let seen = luminance_along(scene, mesh, &ray, depth - 1, true, direct, strata, rng);
-            out.add_weighted(seen, s.weight);
-        }
-        return out;
+}
+
+/// The scene and the lighting solution a path reads.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Tracer<'a> {
+    pub scene: &'a Scene,
+    pub mesh: &'a LightingMesh,
+}
+
+impl Tracer<'_> {
+    /// The luminance along `ray`: emission (when the path sees it), direct light from the
+    /// mesh or by shadow rays, `ρ E_i / π` from the mesh, and specular and glossy
+    /// reflections followed up to `path.depth` more bounces. What a glossy ray brings back is
+    /// indirect; with sampled direct light it leaves out the emitters it hits, which light
+    /// sampling has counted. The path's strata, when given, are its first diffuse or glossy
+    /// hit's stratified points; otherwise its points are drawn from `rng`.
+    pub fn luminance_along(&self, ray: &Ray, path: Path<'_>, rng: &mut impl Rng) -> Luminance {
+        let Some(it) = Interaction::find(self.scene, ray) else { return Luminance::default() };
+        self.shade(&it, path, rng)
     }
-    match direct {
-        DirectLight::Sampled | DirectLight::Gathered { .. } => {
-            let d = direct_luminance(scene, it, strata.map(|s| s.light), rng);
-            for k in 0..3 {
-                out.direct[k] += d[k];
-            }
+
+    /// [`Tracer::luminance_along`] from the hit `it` on.
+    fn shade(&self, it: &Interaction, path: Path<'_>, rng: &mut impl Rng) -> Luminance {
+        let (scene, mesh) = (self.scene, self.mesh);
+        let Path { depth, emission, direct, strata } = path;
+        let lambertian_front = it.front && matches!(it.material, jnd_scene::Material::Lambertian { .. });
+        let direct = if direct == DirectLight::Exact && !lambertian_front { DirectLight::FromMesh } else { direct };
+        let mut out = Luminance::default();
+        if emission == Emission::Seen {
+            out.direct = it.emission;
         }
-        DirectLight::Exact => {
-            let (e, _) = crate::sensors::direct_illuminance_refined(
-                scene,
-                it.hit.point,
-                it.geometric,
-                EXACT_RAYS.0,
-                EXACT_RAYS.1,
-            );
-            let rho = it.material.diffuse_reflectance();
-            for k in 0..3 {
-                out.direct[k] += rho[k] * e[k] / PI;
+        if it.material.kind() == Kind::Specular {
+            if depth > 0
+                && let Some(s) = it.material.sample(it.wo, it.outward, [rng.random(), rng.random(), rng.random()])
+            {
+                let ray = it.spawn(scene, s.direction);
+                let onward = Path { depth: depth - 1, emission: Emission::Seen, direct, strata };
+                out.add_weighted(self.luminance_along(&ray, onward, rng), s.weight);
             }
+            return out;
         }
-        // The mesh knows nothing of a surface's back.
-        DirectLight::FromMesh if !it.front => return out,
-        DirectLight::FromMesh => {}
-    }
-    let rho = it.material.diffuse_reflectance();
-    match direct {
-        DirectLight::Gathered { rays, near } => {
-            let e = final_gather(scene, mesh, it, (rays, near), strata.map_or(&[], |s| s.gather), depth, rng);
-            for k in 0..3 {
-                out.indirect[k] += rho[k] * e[k] / PI;
-            }
-        }
-        _ if it.front => {
-            let e = mesh.illuminance_at(it.hit.triangle, it.hit.barycentrics);
-            for k in 0..3 {
-                if direct == DirectLight::FromMesh {
-                    out.direct[k] += rho[k] * e.direct[k] / PI;
+        match direct {
+            DirectLight::Sampled | DirectLight::Gathered(_) => {
+                let d = direct_luminance(scene, it, strata.map(|s| s.light), rng);
+                for k in 0..3 {
+                    out.direct[k] += d[k];
                 }
-                out.indirect[k] += rho[k] * e.indirect[k] / PI;
+            }
+            DirectLight::Exact => {
+                let (e, _) = crate::direct::direct_illuminance_refined(
+                    scene,
+                    it.hit.point,
+                    it.geometric,
+                    EXACT_RAYS.0,
+                    EXACT_RAYS.1,
+                );
+                let rho = it.material.diffuse_reflectance();
+                for k in 0..3 {
+                    out.direct[k] += rho[k] * e[k] / PI;
+                }
+            }
+            // The mesh knows nothing of a surface's back.
+            DirectLight::FromMesh if !it.front => return out,
+            DirectLight::FromMesh => {}
+        }
+        let rho = it.material.diffuse_reflectance();
+        match direct {
+            DirectLight::Gathered(gather) => {
+                let e = self.final_gather(it, gather, strata.map_or(&[], |s| s.gather), depth, rng);
+                for k in 0..3 {
+                    out.indirect[k] += rho[k] * e[k] / PI;
+                }
+            }
+            _ if it.front => {
+                let e = mesh.illuminance_at(it.hit.triangle, it.hit.barycentrics);
+                for k in 0..3 {
+                    if direct == DirectLight::FromMesh {
+                        out.direct[k] += rho[k] * e.direct[k] / PI;
+                    }
+                    out.indirect[k] += rho[k] * e.indirect[k] / PI;
+                }
+            }
+            _ => {}
+        }
+        if depth > 0
+            && let Some((d, w)) = it.sample_glossy([rng.random(), rng.random(), rng.random()])
+        {
+            let ray = it.spawn(scene, d);
+            // A glossy ray's own hit reads the mesh: one gather per camera sample is enough.
+            let onward = Path {
+                depth: depth - 1,
+                emission: if direct == DirectLight::FromMesh { Emission::Seen } else { Emission::LeftOut },
+                direct: if matches!(direct, DirectLight::Gathered(_)) { DirectLight::Sampled } else { direct },
+                strata: None,
+            };
+            let seen = self.luminance_along(&ray, onward, rng).total();
+            for k in 0..3 {
+                out.indirect[k] += w[k] * seen[k];
             }
         }
-        _ => {}
+        out
     }
-    if depth > 0
-        && let Some((d, w)) = it.sample_glossy([rng.random(), rng.random(), rng.random()])
-    {
-        let ray = it.spawn(scene, d);
-        // A glossy ray's own hit reads the mesh: one gather per camera sample is enough.
-        let onward = if matches!(direct, DirectLight::Gathered { .. }) { DirectLight::Sampled } else { direct };
-        let seen =
-            luminance_along(scene, mesh, &ray, depth - 1, direct == DirectLight::FromMesh, onward, None, rng).total();
-        for k in 0..3 {
-            out.indirect[k] += w[k] * seen[k];
-        }
-    }
-    out
-}
 
-/// The final gather (Jensen 1996, "Global illumination using photon maps"; Christensen,
-/// "Faster photon map global illumination", 1999; the "one bounce of gather rays into the
-/// solution" that Radiance's ambient calculation also makes): the indirect illuminance at
-/// a hit, `E_i = ∫ L(ω) cos θ dω ≈ π · mean L` over `rays` cosine-weighted rays, `L` the
-/// outgoing luminance where each ray lands, emitters left out (light sampling has counted
-/// them) and mirrors followed. At each landing point the direct light is computed by shadow
-/// rays, so the mesh's blurred shadow edges do not show through, and the indirect light is
-/// read from the mesh: its bias (blur at concave edges and contacts, where its filter reaches
-/// across) is seen only through a second bounce and averaged over the hemisphere. A ray
-/// landing nearer than `near`, where that bias would still show (the floor beside a block,
-/// seen from the block's foot), gathers once more with one ray, up to `depth` times.
-/// `strata` give the directions of the first rays.
-fn final_gather(
-    scene: &Scene,
-    mesh: &LightingMesh,
-    it: &Interaction,
-    (rays, near): (u32, f32),
-    strata: &[[f32; 2]],
-    depth: u32,
-    rng: &mut impl Rng,
-) -> Rgb {
-    let mut sum = [0.0f32; 3];
-    for i in 0..rays as usize {
-        let [u, v] = strata.get(i).copied().unwrap_or_else(|| [rng.random(), rng.random()]);
-        let d = jnd_scene::sampling::cosine_hemisphere(it.normal, u, v);
-        if d.dot(it.geometric) <= 0.0 {
-            continue;
+    /// The final gather (Jensen 1996, "Global illumination using photon maps"; Christensen,
+    /// "Faster photon map global illumination", 1999; the "one bounce of gather rays into the
+    /// solution" that Radiance's ambient calculation also makes): the indirect illuminance at
+    /// a hit, `E_i = ∫ L(ω) cos θ dω ≈ π · mean L` over `gather.rays` cosine-weighted rays,
+    /// `L` the outgoing luminance where each ray lands, emitters left out (light sampling has
+    /// counted them) and mirrors followed. At each landing point the direct light is computed
+    /// by shadow rays, so the mesh's blurred shadow edges do not show through, and the
+    /// indirect light is read from the mesh: its bias (blur at concave edges and contacts,
+    /// where its filter reaches across) is seen only through a second bounce and averaged
+    /// over the hemisphere. A ray landing nearer than `gather.near`, where that bias would
+    /// still show (the floor beside a block, seen from the block's foot), gathers once more
+    /// with one ray, up to `depth` times. `strata` give the directions of the first rays.
+    fn final_gather(
+        &self,
+        it: &Interaction,
+        gather: Gather,
+        strata: &[[f32; 2]],
+        depth: u32,
+        rng: &mut impl Rng,
+    ) -> Rgb {
+        let scene = self.scene;
+        let mut sum = [0.0f32; 3];
+        for i in 0..gather.rays as usize {
+            let [u, v] = strata.get(i).copied().unwrap_or_else(|| [rng.random(), rng.random()]);
+            let d = jnd_scene::sampling::cosine_hemisphere(it.normal, u, v);
+            if d.dot(it.geometric) <= 0.0 {
+                continue;
+            }
+            let Some(hit) = Interaction::find(scene, &it.spawn(scene, d)) else { continue };
+            let direct = if hit.hit.distance < gather.near && depth > 0 {
+                DirectLight::Gathered(Gather { rays: 1, near: gather.near })
+            } else {
+                DirectLight::Sampled
+            };
+            let onward = Path { depth: depth.saturating_sub(1), emission: Emission::LeftOut, direct, strata: None };
+            let seen = self.shade(&hit, onward, rng).total();
+            for k in 0..3 {
+                sum[k] += seen[k];
+            }
         }
-        let Some(hit) = Interaction::find(scene, &it.spawn(scene, d)) else { continue };
-        let shading = if hit.hit.distance < near && depth > 0 {
-            DirectLight::Gathered { rays: 1, near }
-        } else {
-            DirectLight::Sampled
-        };
-        let seen = shade(scene, mesh, &hit, depth.saturating_sub(1), false, shading, None, rng).total();
-        for k in 0..3 {
-            sum[k] += seen[k];
-        }
+        sum.map(|s| PI * s / gather.rays.max(1) as f32)
     }
-    sum.map(|s| PI * s / rays.max(1) as f32)
 }
 
 /// Shadow rays per area light at a gather hit in [`DirectLight::Exact`], and where it is
@@ -330,12 +362,7 @@ fn direct_luminance(scene: &Scene, it: &Interaction, light_sample: Option<[f32; 
         mirrors.images(scene, p, light, |image| consider(Target::Image(image), image.direction, image.illuminance));
     }
     let visible = |target: &Target| match target {
-        Target::Light(j, s) => match lights[*j] {
-            Light::Directional { .. } => {
-                !scene.bvh().occluded_towards(p, it.geometric, s.direction, scene.distance_beyond(p))
-            }
-            _ => !scene.bvh().occluded(p, it.geometric, s.point),
-        },
+        Target::Light(j, s) => crate::direct::unoccluded(scene, p, it.geometric, &lights[*j], s),
         Target::Image(image) => mirrors.visible(scene, p, it.geometric, image),
     };
     let mut out = [0.0f32; 3];
@@ -370,7 +397,7 @@ fn direct_luminance(scene: &Scene, it: &Interaction, light_sample: Option<[f32; 
 mod tests {
     use super::*;
     use glam::Vec3;
-    use jnd_scene::{SurfaceMaterial, quad};
+    use jnd_scene::{Light, SurfaceMaterial, quad};
     use rand_pcg::Pcg64;
 
     #[test]

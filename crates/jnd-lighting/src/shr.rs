@@ -59,9 +59,9 @@ use jnd_image::{Rgb, luminance};
 use jnd_scene::Scene;
 use rayon::prelude::*;
 
+use crate::direct::{clip_above, configuration_factor, direct_illuminance_refined};
 use crate::mesh::{Estimate, LightingMesh, Split};
-use crate::sensors::{clip_above, configuration_factor, direct_illuminance_refined};
-use crate::solver::{Components, LightingMethod, StepReport};
+use crate::method::{Components, LightingMethod, StepReport};
 
 /// How far a vertex on a surface's rim receives inside its elements, in element sizes.
 const RECEIVER_NUDGE: f32 = 1e-3;
@@ -160,6 +160,13 @@ struct ClusterTree {
     /// Children before parents.
     clusters: Vec<Cluster>,
     root: Option<u32>,
+}
+
+/// A point that receives light: a vertex, pushed off its surface, and its unit normal.
+#[derive(Debug, Clone, Copy)]
+struct Receiver {
+    point: Vec3,
+    normal: Vec3,
 }
 
 /// What a receiver gathers from a shot.
@@ -346,17 +353,24 @@ impl<'s> Shr<'s> {
         (surface, base)
     }
 
-    /// What the shot `shot` brings to the point `p` with normal `n`.
-    fn receive(&self, mesh: &LightingMesh, shot: &Shot, p: Vec3, n: Vec3) -> Gathered {
+    /// Vertex `v` as a receiver.
+    fn receiver(&self, mesh: &LightingMesh, v: u32) -> Receiver {
+        Receiver { point: self.receivers[v as usize], normal: mesh.vertices()[v as usize].normal }
+    }
+
+    /// What the shot `shot` brings to `receiver`.
+    fn receive(&self, mesh: &LightingMesh, shot: &Shot, receiver: Receiver) -> Gathered {
         let mut e = Gathered::default();
         if let Some(root) = self.tree.root {
-            self.cluster_light(mesh, &shot.power, root, p, n, &mut e);
+            self.cluster_light(mesh, &shot.power, root, receiver, &mut e);
         }
         e
     }
 
-    #[allow(clippy::too_many_arguments)]
-    fn cluster_light(&self, mesh: &LightingMesh, power: &[Power], id: u32, p: Vec3, n: Vec3, e: &mut Gathered) {
+    /// What the cluster `id` shoots to `receiver`: as a whole where it is small against the
+    /// distance and wholly in front, else by its children, down to elements.
+    fn cluster_light(&self, mesh: &LightingMesh, power: &[Power], id: u32, receiver: Receiver, e: &mut Gathered) {
+        let Receiver { point: p, normal: n } = receiver;
         let (c, w) = (&self.tree.clusters[id as usize], &power[id as usize]);
         if w.luminous <= 0.0 {
             return;
@@ -381,35 +395,35 @@ impl<'s> Shr<'s> {
             if coherent && cos_r * d > w.radius {
                 let scale = cos_r / (std::f32::consts::PI * d * d);
                 let lit = std::array::from_fn(|k| w.moment[k].dot(omega) * scale);
-                self.add_if_visible(p, n, mesh.centroid(w.anchor), self.base_normal[w.anchor as usize], lit, e);
+                self.add_if_visible(receiver, mesh.centroid(w.anchor), self.base_normal[w.anchor as usize], lit, e);
                 return;
             }
         }
         match c.content {
             Content::Inner([a, b]) => {
-                self.cluster_light(mesh, power, a, p, n, e);
-                self.cluster_light(mesh, power, b, p, n, e);
+                self.cluster_light(mesh, power, a, receiver, e);
+                self.cluster_light(mesh, power, b, receiver, e);
             }
             Content::Element(el) => {
                 let corners = mesh.elements()[el as usize].vertices.map(|v| mesh.vertices()[v as usize].position);
                 let normal = self.base_normal[el as usize];
                 let area = mesh.elements()[el as usize].area;
                 let exitance: Rgb = std::array::from_fn(|k| w.moment[k].dot(normal) / area);
-                self.piece_light(corners, normal, exitance, 0, p, n, e);
+                self.piece_light(corners, normal, exitance, 0, receiver, e);
             }
         }
     }
 
-    /// Adds `lit` (lux, RGB) when the receiver at `p` (normal `n`) sees the shooter's point
-    /// `at` (normal `normal`). The ray ends a little off the shooter's surface: rays that
-    /// graze it (from a receiver at the edge where the two meet) must not hit it.
-    fn add_if_visible(&self, p: Vec3, n: Vec3, at: Vec3, normal: Vec3, lit: Rgb, e: &mut Gathered) {
+    /// Adds `lit` (lux, RGB) when `receiver` sees the shooter's point `at` (normal
+    /// `normal`). The ray ends a little off the shooter's surface: rays that graze it (from a
+    /// receiver at the edge where the two meet) must not hit it.
+    fn add_if_visible(&self, receiver: Receiver, at: Vec3, normal: Vec3, lit: Rgb, e: &mut Gathered) {
         if lit.iter().all(|&x| x <= 0.0) {
             return;
         }
         let bvh = self.scene.bvh();
         e.rays += 1;
-        if !bvh.occluded(p, n, at + 4.0 * bvh.epsilon() * normal) {
+        if !bvh.occluded(receiver.point, receiver.normal, at + 4.0 * bvh.epsilon() * normal) {
             for k in 0..3 {
                 e.lux[k] += lit[k].max(0.0);
             }
@@ -419,8 +433,8 @@ impl<'s> Shr<'s> {
     /// A flat triangle of uniform `exitance` (lm/m², RGB) shooting by Lambert's factor, cut
     /// in four while it is large against its distance so that each piece has its own
     /// shadow ray.
-    #[allow(clippy::too_many_arguments)]
-    fn piece_light(&self, t: [Vec3; 3], normal: Vec3, exitance: Rgb, depth: u8, p: Vec3, n: Vec3, e: &mut Gathered) {
+    fn piece_light(&self, t: [Vec3; 3], normal: Vec3, exitance: Rgb, depth: u8, receiver: Receiver, e: &mut Gathered) {
+        let Receiver { point: p, normal: n } = receiver;
         let centre = (t[0] + t[1] + t[2]) / 3.0;
         let to_p = p - centre;
         if normal.dot(to_p) <= self.on_plane {
@@ -433,13 +447,13 @@ impl<'s> Shr<'s> {
             let clipped = clip_above(&t, p, n);
             if clipped.len() >= 3 {
                 let f = configuration_factor(p, n, &clipped);
-                self.add_if_visible(p, n, centre, normal, exitance.map(|m| m * f), e);
+                self.add_if_visible(receiver, centre, normal, exitance.map(|m| m * f), e);
             }
             return;
         }
         let m = [(t[0] + t[1]) / 2.0, (t[1] + t[2]) / 2.0, (t[2] + t[0]) / 2.0];
         for piece in [[t[0], m[0], m[2]], [m[0], t[1], m[1]], [m[2], m[1], t[2]], m] {
-            self.piece_light(piece, normal, exitance, depth + 1, p, n, e);
+            self.piece_light(piece, normal, exitance, depth + 1, receiver, e);
         }
     }
 
@@ -456,11 +470,8 @@ impl<'s> Shr<'s> {
             }
         }
         let mut shot = Shot { power, received: Vec::new() };
-        let got: Vec<Gathered> = self
-            .receiving
-            .par_iter()
-            .map(|&v| self.receive(mesh, &shot, self.receivers[v as usize], mesh.vertices()[v as usize].normal))
-            .collect();
+        let got: Vec<Gathered> =
+            self.receiving.par_iter().map(|&v| self.receive(mesh, &shot, self.receiver(mesh, v))).collect();
         shot.received = vec![[0.0; 3]; mesh.vertices().len()];
         let mut rays = 0;
         for (&v, g) in self.receiving.iter().zip(got) {
@@ -710,7 +721,7 @@ impl LightingMethod for Shr<'_> {
         let exact: Vec<Rgb> = fresh
             .par_iter()
             .map(|&(m, p, q)| {
-                let got = self.receive(mesh, &shot, self.receivers[m as usize], mesh.vertices()[m as usize].normal).lux;
+                let got = self.receive(mesh, &shot, self.receiver(mesh, m)).lux;
                 let (at_p, at_q) = (shot.received[p as usize], shot.received[q as usize]);
                 std::array::from_fn(|k| got[k] - 0.5 * (at_p[k] + at_q[k]))
             })

@@ -1,12 +1,7 @@
-//! The solver: one lighting mesh, a schedule of methods that write it, stopping rules and an
-//! observer.
-//!
-//! Myszkowski (2002, §1.4) computes lighting with several methods at once, each writing the
-//! part of the mesh's illuminance it is best at: photon tracing (DEPT) writes both the
-//! direct and the indirect component at first; deterministic direct lighting (DDL) takes
-//! over the direct component, while the photon tracer keeps refining the indirect one
-//! (IDEPT), or hierarchical radiosity (SHR) computes it. Each [`LightingMethod`] declares the
-//! [`Components`] it writes; the solver never lets two write the same one.
+//! The solver: one lighting mesh, the methods that write it, stopping rules and an
+//! observer. It knows no concrete method: [`crate::Method::solver`] builds the schedules a
+//! user chooses, and [`Solver::with_methods`] takes any list of [`LightingMethod`]s, checking
+//! that no two write the same [`crate::Components`].
 //!
 //! The solver owns the mesh. One [`Solver::step`] runs the next method (round robin) for one
 //! unit of its work (a photon batch, a pass of shadow rays), applies the refinement it asked
@@ -16,159 +11,14 @@
 //! stops it.
 
 use std::ops::ControlFlow;
-use std::sync::Arc;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use jnd_scene::Scene;
 
 use crate::LightingError;
-use crate::ddl::{Ddl, DdlConfig};
-use crate::density::Neighbourhoods;
-use crate::dept::{Dept, DeptConfig};
-use crate::hybrid::{Hybrid, HybridConfig};
-use crate::mesh::{LightingMesh, Split};
-use crate::shr::{Shr, ShrConfig};
+use crate::mesh::LightingMesh;
+use crate::method::{LightingMethod, Progress};
 use crate::stop::{StopReason, StopRule};
-
-/// Which components of the illuminance a method writes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Components {
-    /// Light straight from the sources.
-    pub direct: bool,
-    /// Light after at least one reflection.
-    pub indirect: bool,
-}
-
-impl Components {
-    /// Both components.
-    pub const BOTH: Self = Self { direct: true, indirect: true };
-    /// The direct component only.
-    pub const DIRECT: Self = Self { direct: true, indirect: false };
-    /// The indirect component only.
-    pub const INDIRECT: Self = Self { direct: false, indirect: true };
-
-    /// Whether `self` and `other` share a component.
-    pub fn overlaps(self, other: Self) -> bool {
-        (self.direct && other.direct) || (self.indirect && other.indirect)
-    }
-}
-
-/// What one step of a method did.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct StepReport {
-    /// Photons traced.
-    pub photons: u64,
-    /// Shadow rays cast.
-    pub shadow_rays: u64,
-    /// Leaf elements the method wants split (each once); the solver splits them and
-    /// reports the splits to every method.
-    pub refine: Vec<u32>,
-}
-
-/// A lighting method the solver can run.
-pub trait LightingMethod {
-    /// Its name in reports (`dept`, `idept`, `ddl`, …).
-    fn name(&self) -> &'static str;
-
-    /// The components it writes now.
-    fn writes(&self) -> Components;
-
-    /// One unit of work, writing its components into `mesh`.
-    fn step(&mut self, mesh: &mut LightingMesh) -> StepReport;
-
-    /// Whether more steps would change nothing (a deterministic method that has converged).
-    fn is_complete(&self) -> bool {
-        false
-    }
-
-    /// Follows `splits` just made in `mesh` (per-element tables grow to the new elements).
-    fn follow_splits(&mut self, mesh: &LightingMesh, splits: &[Split]);
-
-    /// The RMS error of the indirect solution it maintains, absolute (lux) and relative,
-    /// when it estimates one.
-    fn indirect_error(&self) -> Option<(f32, f32)> {
-        None
-    }
-}
-
-/// The global illumination methods, as a user chooses them.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Method {
-    /// Density-estimation photon tracing for direct and indirect light.
-    Dept,
-    /// Deterministic direct lighting with perceptual adaptive meshing; photon tracing for
-    /// the indirect light, the two taking turns.
-    DdlIdept,
-    /// DEPT first; DDL gradually replacing its direct component from the switch-over the
-    /// heuristic sets; IDEPT to the end.
-    Hybrid,
-    /// Deterministic direct lighting with perceptual adaptive meshing; shooting hierarchical
-    /// radiosity for the indirect light (diffuse scenes with few polygons).
-    DdlShr,
-}
-
-impl Method {
-    /// Its name on the command line and in reports.
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Dept => "dept",
-            Self::DdlIdept => "ddl+idept",
-            Self::Hybrid => "hybrid",
-            Self::DdlShr => "ddl+shr",
-        }
-    }
-}
-
-/// The solver's parameters.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SolverConfig {
-    /// The method schedule.
-    pub method: Method,
-    /// The photon tracer's parameters.
-    pub dept: DeptConfig,
-    /// Deterministic direct lighting's parameters.
-    pub ddl: DdlConfig,
-    /// The hybrid schedule's parameters.
-    pub hybrid: HybridConfig,
-    /// Hierarchical radiosity's parameters.
-    pub shr: ShrConfig,
-}
-
-impl SolverConfig {
-    /// The defaults of every method for `mesh`, with `seed` for the random streams.
-    pub fn for_mesh(method: Method, mesh: &LightingMesh, seed: u64) -> Self {
-        Self {
-            method,
-            dept: DeptConfig::for_mesh(mesh, seed),
-            ddl: DdlConfig::for_element_size(mesh.element_size()),
-            hybrid: HybridConfig::default(),
-            shr: ShrConfig::for_element_size(mesh.element_size()),
-        }
-    }
-}
-
-/// The state after a step.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Progress {
-    /// Steps run.
-    pub steps: u64,
-    /// Photon batches traced.
-    pub batches: u64,
-    /// Photons traced.
-    pub photons: u64,
-    /// Shadow rays cast.
-    pub shadow_rays: u64,
-    /// Time spent in steps (not counting the observer's and the stop rules' work).
-    pub elapsed: Duration,
-    /// RMS error of the indirect illuminance over the mesh (lux); infinite until estimated.
-    pub indirect_rms_error: f32,
-    /// That error relative to the mean indirect illuminance.
-    pub indirect_relative_error: f32,
-    /// Leaf elements of the mesh.
-    pub elements: usize,
-    /// Whether every method is complete.
-    pub complete: bool,
-}
 
 /// What the observer wants after a step.
 pub type Observation<E> = ControlFlow<Halt<E>>;
@@ -201,43 +51,6 @@ impl std::fmt::Debug for Solver<'_> {
 }
 
 impl<'s> Solver<'s> {
-    /// A solver for `scene` on `mesh` with the schedule `config.method`.
-    ///
-    /// # Errors
-    /// [`LightingError::NoLights`] when no light in the scene emits.
-    pub fn new(scene: &'s Scene, mesh: LightingMesh, config: SolverConfig) -> Result<Self, LightingError> {
-        if config.method == Method::DdlShr {
-            // No photons: no neighbourhoods to find.
-            let methods = ddl_shr(scene, &mesh, &config)?;
-            return Self::with_methods(scene, mesh, methods);
-        }
-        let neighbourhoods = Arc::new(Neighbourhoods::new(&mesh, config.dept.filter.max_radius));
-        Self::sharing(scene, mesh, config, &neighbourhoods)
-    }
-
-    /// [`Solver::new`] with the photon tracer's neighbourhoods already found for `mesh`
-    /// within `config.dept.filter.max_radius`: replicate solutions of one mesh share them.
-    ///
-    /// # Errors
-    /// [`LightingError::NoLights`] when no light in the scene emits.
-    pub fn sharing(
-        scene: &'s Scene,
-        mesh: LightingMesh,
-        config: SolverConfig,
-        neighbourhoods: &Arc<Neighbourhoods>,
-    ) -> Result<Self, LightingError> {
-        let dept = || Dept::sharing(scene, &mesh, config.dept, Arc::clone(neighbourhoods));
-        let methods: Vec<Box<dyn LightingMethod + 's>> = match config.method {
-            Method::Dept => vec![Box::new(dept()?)],
-            Method::DdlIdept => {
-                vec![Box::new(Ddl::new(scene, &mesh, config.ddl)), Box::new(dept()?.writing(Components::INDIRECT))]
-            }
-            Method::Hybrid => vec![Box::new(Hybrid::with_dept(scene, &mesh, dept()?, config.ddl, config.hybrid))],
-            Method::DdlShr => ddl_shr(scene, &mesh, &config)?,
-        };
-        Self::with_methods(scene, mesh, methods)
-    }
-
     /// A solver running `methods` in turn: the plug-in point for methods of one's own.
     ///
     /// # Errors
@@ -252,18 +65,8 @@ impl<'s> Solver<'s> {
                 return Err(LightingError::Schedule(format!("{} and {} write the same component", a.name(), b.name())));
             }
         }
-        let elements = mesh.leaves().count();
-        let progress = Progress {
-            steps: 0,
-            batches: 0,
-            photons: 0,
-            shadow_rays: 0,
-            elapsed: Duration::ZERO,
-            indirect_rms_error: f32::INFINITY,
-            indirect_relative_error: f32::INFINITY,
-            elements,
-            complete: methods.iter().all(|m| m.is_complete()),
-        };
+        let progress =
+            Progress { complete: methods.iter().all(|m| m.is_complete()), ..Progress::start(mesh.leaves().count()) };
         Ok(Self { scene, mesh, methods, next: 0, progress })
     }
 
@@ -340,7 +143,7 @@ impl<'s> Solver<'s> {
                 ControlFlow::Break(Halt::Fail(e)) => return Err(e),
                 ControlFlow::Continue(()) => {}
             }
-            if let Some(reason) = stop.check(self, &progress) {
+            if let Some(reason) = stop.check(self.scene, &self.mesh, &progress) {
                 return Ok(reason);
             }
             if progress.complete {
@@ -350,24 +153,16 @@ impl<'s> Solver<'s> {
     }
 }
 
-/// DDL for the direct light and SHR for the indirect.
-fn ddl_shr<'s>(
-    scene: &'s Scene,
-    mesh: &LightingMesh,
-    config: &SolverConfig,
-) -> Result<Vec<Box<dyn LightingMethod + 's>>, LightingError> {
-    if !crate::dept::emits(scene) {
-        return Err(LightingError::NoLights);
-    }
-    Ok(vec![Box::new(Ddl::new(scene, mesh, config.ddl)), Box::new(Shr::new(scene, mesh, config.shr))])
-}
-
 #[cfg(test)]
 mod tests {
     use glam::Vec3;
     use jnd_scene::{Light, SurfaceMaterial, axis_aligned_box};
 
     use super::*;
+    use crate::dept::{Dept, DeptConfig};
+    use crate::mesh::Split;
+    use crate::method::{Components, StepReport};
+    use crate::schedule::{Method, SolverConfig};
     use crate::stop::PhotonBudget;
 
     fn grey_cube() -> Scene {
@@ -451,15 +246,15 @@ mod tests {
     fn the_observer_can_stop_and_fail_a_run() {
         let scene = grey_cube();
         let mesh = LightingMesh::build(&scene, 0.5);
-        let mut config = SolverConfig::for_mesh(Method::Dept, &mesh, 1);
+        let mut config = SolverConfig::for_mesh(&mesh, 1);
         config.dept.photons_per_batch = 4096;
-        let mut solver = Solver::new(&scene, mesh.clone(), config).unwrap();
+        let mut solver = Method::Dept.solver(&scene, mesh.clone(), config).unwrap();
         let stopped = solver.run::<()>(&mut PhotonBudget(u64::MAX), |_, p| {
             if p.batches == 3 { ControlFlow::Break(Halt::Stop) } else { ControlFlow::Continue(()) }
         });
         assert_eq!(stopped, Ok(StopReason::Observer));
         assert_eq!(solver.progress().photons, 3 * 4096);
-        let mut solver = Solver::new(&scene, mesh, config).unwrap();
+        let mut solver = Method::Dept.solver(&scene, mesh, config).unwrap();
         let failed = solver.run(&mut PhotonBudget(u64::MAX), |_, _| ControlFlow::Break(Halt::Fail("disk full")));
         assert_eq!(failed, Err("disk full"));
     }

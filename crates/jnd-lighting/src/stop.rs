@@ -15,14 +15,16 @@
 use std::time::Duration;
 
 use jnd_hvs::{Vdp, VdpConfig};
-use jnd_image::{GrayImage, RgbImage, TumblinRushmeier};
-use jnd_scene::Camera;
+use jnd_image::{GrayImage, RgbImage, ToneMap, TumblinRushmeier};
+use jnd_scene::{Camera, Scene};
 
 use crate::final_pass::render_preview;
-use crate::solver::{Progress, Solver};
+use crate::mesh::LightingMesh;
+use crate::method::Progress;
 
 /// Why a run stopped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum StopReason {
     /// The photon budget was spent.
     Photons,
@@ -39,9 +41,9 @@ pub enum StopReason {
 }
 
 impl StopReason {
-    /// The name used in reports: `photons`, `time`, `energy`, `perceptual`, `complete`,
-    /// `observer`.
-    pub fn as_str(self) -> &'static str {
+    /// Its code in reports (the JSON's `stop_reason`): `photons`, `time`, `energy`,
+    /// `perceptual`, `complete`, `observer`.
+    pub fn code(self) -> &'static str {
         match self {
             Self::Photons => "photons",
             Self::Time => "time",
@@ -51,12 +53,25 @@ impl StopReason {
             Self::Observer => "observer",
         }
     }
+
+    /// What it means, for a summary line.
+    pub fn words(self) -> &'static str {
+        match self {
+            Self::Photons => "stopped when the photon budget was spent",
+            Self::Time => "stopped at the time limit",
+            Self::Energy => "stopped when the indirect light reached its target error",
+            Self::Perceptual => "stopped when further work would make no visible difference",
+            Self::Complete => "stopped when every method had finished",
+            Self::Observer => "stopped by its observer",
+        }
+    }
 }
 
 /// A stopping rule.
 pub trait StopRule {
-    /// Why to stop after the step that led to `progress`, if it is time to.
-    fn check(&mut self, solver: &Solver<'_>, progress: &Progress) -> Option<StopReason>;
+    /// Why to stop after the step that led to `progress`, with `mesh` holding the solution
+    /// of `scene` so far, if it is time to.
+    fn check(&mut self, scene: &Scene, mesh: &LightingMesh, progress: &Progress) -> Option<StopReason>;
 }
 
 /// Stop once the steps have taken this long.
@@ -64,7 +79,7 @@ pub trait StopRule {
 pub struct TimeLimit(pub Duration);
 
 impl StopRule for TimeLimit {
-    fn check(&mut self, _: &Solver<'_>, progress: &Progress) -> Option<StopReason> {
+    fn check(&mut self, _: &Scene, _: &LightingMesh, progress: &Progress) -> Option<StopReason> {
         (progress.elapsed >= self.0).then_some(StopReason::Time)
     }
 }
@@ -74,7 +89,7 @@ impl StopRule for TimeLimit {
 pub struct PhotonBudget(pub u64);
 
 impl StopRule for PhotonBudget {
-    fn check(&mut self, _: &Solver<'_>, progress: &Progress) -> Option<StopReason> {
+    fn check(&mut self, _: &Scene, _: &LightingMesh, progress: &Progress) -> Option<StopReason> {
         (progress.photons >= self.0).then_some(StopReason::Photons)
     }
 }
@@ -84,7 +99,7 @@ impl StopRule for PhotonBudget {
 pub struct EnergyTarget(pub f32);
 
 impl StopRule for EnergyTarget {
-    fn check(&mut self, _: &Solver<'_>, progress: &Progress) -> Option<StopReason> {
+    fn check(&mut self, _: &Scene, _: &LightingMesh, progress: &Progress) -> Option<StopReason> {
         (progress.indirect_relative_error <= self.0).then_some(StopReason::Energy)
     }
 }
@@ -103,13 +118,13 @@ pub struct PerceptualCheck {
 }
 
 /// Stop when the view's image no longer changes visibly between `t/2` and `t`.
-#[derive(Debug)]
 pub struct Perceptual {
     camera: Camera,
     size: (usize, usize),
     threshold_percent: f64,
     next: Duration,
     vdp: Vdp,
+    operator: Box<dyn ToneMap>,
     /// The luminance of the last image.
     previous: Option<GrayImage>,
     checks: Vec<PerceptualCheck>,
@@ -120,7 +135,8 @@ pub struct Perceptual {
 impl Perceptual {
     /// The rule for the view of `camera` at `width × height`, stopping below
     /// `threshold_percent`, with the first image at `first` (later ones at 2, 4, 8 … times
-    /// it).
+    /// it), judged by the default VDP as displayed through the default Tumblin–Rushmeier
+    /// operator ([`Perceptual::judged_by`] chooses others).
     pub fn new(camera: Camera, width: usize, height: usize, threshold_percent: f64, first: Duration) -> Self {
         Self {
             camera,
@@ -128,11 +144,20 @@ impl Perceptual {
             threshold_percent,
             next: first.max(Duration::from_millis(1)),
             vdp: Vdp::new(VdpConfig::default()),
+            operator: Box::new(TumblinRushmeier::default()),
             previous: None,
             checks: Vec::new(),
             keep_images: false,
             images: Vec::new(),
         }
+    }
+
+    /// Judges the images with `vdp` (its viewing conditions: display, distance, pixels per
+    /// degree) as displayed through `operator`.
+    pub fn judged_by(mut self, vdp: VdpConfig, operator: Box<dyn ToneMap>) -> Self {
+        self.vdp = Vdp::new(vdp);
+        self.operator = operator;
+        self
     }
 
     /// Keeps every image the rule compares ([`Perceptual::images`]).
@@ -166,7 +191,7 @@ impl Perceptual {
         }
         let previous = self.previous.replace(luminance)?;
         let later = self.previous.as_ref()?;
-        let compared = self.vdp.compare_displayed(&TumblinRushmeier::default(), later, &previous);
+        let compared = self.vdp.compare_displayed(self.operator.as_ref(), later, &previous);
         let percent = compared.ok()?.summary.percent_above_threshold;
         self.checks.push(PerceptualCheck {
             seconds: progress.elapsed.as_secs_f64(),
@@ -178,13 +203,24 @@ impl Perceptual {
     }
 }
 
+impl std::fmt::Debug for Perceptual {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Perceptual")
+            .field("size", &self.size)
+            .field("threshold_percent", &self.threshold_percent)
+            .field("next", &self.next)
+            .field("checks", &self.checks)
+            .finish_non_exhaustive()
+    }
+}
+
 impl StopRule for Perceptual {
-    fn check(&mut self, solver: &Solver<'_>, progress: &Progress) -> Option<StopReason> {
+    fn check(&mut self, scene: &Scene, mesh: &LightingMesh, progress: &Progress) -> Option<StopReason> {
         if !self.due(progress.elapsed) {
             return None;
         }
         let (w, h) = self.size;
-        let image = render_preview(solver.scene(), solver.mesh(), &self.camera, w, h).beauty;
+        let image = render_preview(scene, mesh, &self.camera, w, h).beauty;
         self.observe(progress, image)
     }
 }
@@ -200,8 +236,8 @@ impl std::fmt::Debug for AnyOf {
 }
 
 impl StopRule for AnyOf {
-    fn check(&mut self, solver: &Solver<'_>, progress: &Progress) -> Option<StopReason> {
-        self.0.iter_mut().find_map(|r| r.check(solver, progress))
+    fn check(&mut self, scene: &Scene, mesh: &LightingMesh, progress: &Progress) -> Option<StopReason> {
+        self.0.iter_mut().find_map(|r| r.check(scene, mesh, progress))
     }
 }
 

@@ -24,8 +24,8 @@ fn the_stated_error_covers_the_true_error_in_a_diffuse_sphere() {
     .map(|(position, normal)| Sensor { position, normal })
     .collect();
     let mesh = LightingMesh::build(&scene, 0.1);
-    let config = SolverConfig::for_mesh(Method::Dept, &mesh, 5);
-    let mut replicates = Replicates::new(&scene, &mesh, config).unwrap();
+    let config = SolverConfig::for_mesh(&mesh, 5);
+    let mut replicates = Replicates::new(&scene, &mesh, Method::Dept, config).unwrap();
     let settings = SensorSettings { gather_rays: 256, ..SensorSettings::default() };
     let target = 0.01;
     let run = replicates.run_to_accuracy(&sensors, &settings, target, |photons, _| photons < 40_000_000);

@@ -6,7 +6,9 @@ use glam::Vec3;
 use jnd_image::luminance;
 use jnd_lighting::density::DensityFilter;
 use jnd_lighting::sensors::direct_illuminance;
-use jnd_lighting::{Dept, DeptConfig, LightingMesh, RenderSettings, Sensor, SensorSettings, read_sensors};
+use jnd_lighting::{
+    Dept, DeptConfig, LightingMesh, PhotonTracing, RenderSettings, Sensor, SensorSettings, read_sensors,
+};
 use jnd_scene::{Light, Scene, SurfaceMaterial, axis_aligned_box};
 
 mod common;
@@ -233,19 +235,6 @@ fn grey_walls_absorb_what_the_light_emits() {
     assert!(relative.is_finite() && relative < 0.2, "relative error {relative}");
 }
 
-#[test]
-fn the_solution_does_not_depend_on_the_number_of_threads() {
-    let Some(scene) = bundled("cornell-box.gltf") else { return };
-    let run = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        pool.install(|| {
-            let (_, mesh) = solve(&scene, 0.05, 3 * 4096 + 100, None);
-            mesh.illuminance().to_vec()
-        })
-    };
-    assert_eq!(run(1), run(2));
-}
-
 /// A solver schedule on the Cornell box (coarse mesh, small batches) run on `threads`
 /// threads until `batches` photon batches: its element count and vertex values.
 fn scheduled(
@@ -254,36 +243,48 @@ fn scheduled(
     batches: u64,
     threads: usize,
 ) -> (usize, Vec<jnd_lighting::VertexIlluminance>) {
-    use jnd_lighting::{PhotonBudget, Solver, SolverConfig};
+    use jnd_lighting::{PhotonBudget, SolverConfig};
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     pool.install(|| {
         let mesh = LightingMesh::build(scene, 0.1);
-        let mut config = SolverConfig::for_mesh(method, &mesh, 5);
+        let mut config = SolverConfig::for_mesh(&mesh, 5);
         config.dept.photons_per_batch = 4096;
         config.ddl.max_level = 2;
-        let mut solver = Solver::new(scene, mesh, config).unwrap();
+        let mut solver = method.solver(scene, mesh, config).unwrap();
         solver.run::<()>(&mut PhotonBudget(batches * 4096), |_, _| std::ops::ControlFlow::Continue(())).unwrap();
         let mesh = solver.into_mesh();
         (mesh.leaves().count(), mesh.illuminance().to_vec())
     })
 }
 
+/// Every schedule gives the same bits at any thread count: photon batches draw from streams
+/// per chunk, the hybrid's switch-over is driven by work rather than the clock, and DDL's and
+/// SHR's passes are deterministic. By the end of the hybrid DDL owns the direct component
+/// (no variance at any vertex); DDL and SHR run to completion with no variance anywhere.
 #[test]
-fn the_ddl_idept_solution_does_not_depend_on_the_number_of_threads() {
+fn every_method_gives_the_same_solution_at_any_thread_count() {
+    use jnd_lighting::Method;
     let Some(scene) = bundled("cornell-box.gltf") else { return };
-    let one = scheduled(&scene, jnd_lighting::Method::DdlIdept, 6, 1);
-    assert!(one.0 > 500, "{} elements", one.0);
-    assert_eq!(one, scheduled(&scene, jnd_lighting::Method::DdlIdept, 6, 2));
-}
-
-/// The hybrid schedule is driven by work, not the clock: the same bits at any thread count;
-/// and by the end DDL owns the direct component (exact: no variance at any vertex).
-#[test]
-fn the_hybrid_solution_does_not_depend_on_the_number_of_threads() {
-    let Some(scene) = bundled("cornell-box.gltf") else { return };
-    let one = scheduled(&scene, jnd_lighting::Method::Hybrid, 40, 1);
-    assert!(one.1.iter().all(|s| s.direct.variance == 0.0), "DDL owns the direct light by the end");
-    assert_eq!(one, scheduled(&scene, jnd_lighting::Method::Hybrid, 40, 2));
+    for method in Method::ALL {
+        let batches = match method {
+            Method::Hybrid => 40,
+            // No photons: the budget never ends it.
+            Method::DdlShr => 1 << 40,
+            Method::Dept | Method::DdlIdept => 6,
+        };
+        let one = scheduled(&scene, method, batches, 1);
+        assert!(one.0 > 500, "{method}: {} elements", one.0);
+        assert_eq!(one, scheduled(&scene, method, batches, 2), "{method}");
+        let exact = |f: fn(&jnd_lighting::VertexIlluminance) -> f32| one.1.iter().all(|s| f(s) == 0.0);
+        match method {
+            Method::Hybrid => assert!(exact(|s| s.direct.variance), "DDL owns the direct light by the end"),
+            Method::DdlShr => {
+                assert!(exact(|s| s.direct.variance) && exact(|s| s.indirect.variance));
+                assert!(one.1.iter().any(|s| s.indirect.lux[0] > 0.0));
+            }
+            Method::Dept | Method::DdlIdept => {}
+        }
+    }
 }
 
 #[test]
@@ -305,13 +306,13 @@ fn a_pixel_traced_alone_has_the_bits_it_has_in_the_whole_image() {
 
 #[test]
 fn a_saved_solution_loads_as_the_same_mesh_and_renders_the_same_bits() {
-    use jnd_lighting::{PhotonBudget, Provenance, Solver, SolverConfig};
+    use jnd_lighting::{Method, PhotonBudget, Provenance, SolverConfig};
     let Some(scene) = bundled("cornell-box.gltf") else { return };
     let mesh = LightingMesh::build(&scene, 0.1);
-    let mut config = SolverConfig::for_mesh(jnd_lighting::Method::DdlIdept, &mesh, 5);
+    let mut config = SolverConfig::for_mesh(&mesh, 5);
     config.dept.photons_per_batch = 4096;
     config.ddl.max_level = 2;
-    let mut solver = Solver::new(&scene, mesh, config).unwrap();
+    let mut solver = Method::DdlIdept.solver(&scene, mesh, config).unwrap();
     solver.run::<()>(&mut PhotonBudget(6 * 4096), |_, _| std::ops::ControlFlow::Continue(())).unwrap();
     let mesh = solver.into_mesh();
     assert!(mesh.elements().iter().any(|e| e.level > 0), "the test needs a refined mesh");
@@ -344,17 +345,6 @@ fn a_saved_solution_loads_as_the_same_mesh_and_renders_the_same_bits() {
     let bin = common::workspace_scene("cornell-box.bin").unwrap();
     let err = LightingMesh::load(&scene, &bin).unwrap_err().to_string();
     assert!(err.contains("JNDLIGHT"), "{err}");
-}
-
-/// DDL and SHR are deterministic: run to completion, the same bits at any thread count, and
-/// no variance anywhere.
-#[test]
-fn the_ddl_shr_solution_does_not_depend_on_the_number_of_threads() {
-    let Some(scene) = bundled("cornell-box.gltf") else { return };
-    let one = scheduled(&scene, jnd_lighting::Method::DdlShr, 1 << 40, 1);
-    assert!(one.1.iter().all(|s| s.direct.variance == 0.0 && s.indirect.variance == 0.0));
-    assert!(one.1.iter().any(|s| s.indirect.lux[0] > 0.0));
-    assert_eq!(one, scheduled(&scene, jnd_lighting::Method::DdlShr, 1 << 40, 2));
 }
 
 /// Stratified points on an area light: a floor seen from straight above under a square

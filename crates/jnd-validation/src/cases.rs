@@ -11,7 +11,7 @@ use jnd_lighting::density::DensityFilter;
 use jnd_lighting::sensors::direct_illuminance;
 use jnd_lighting::{
     Dept, DeptConfig, Illuminance, LightingMesh, Method, PhotonBudget, Replicates, Sensor, SensorEstimate,
-    SensorSettings, Solver, SolverConfig, TimeLimit, read_sensors,
+    SensorSettings, SolverConfig, TimeLimit, read_sensors,
 };
 use jnd_scene::{Light, Material, MerlBrdf, Ray, Scene, SurfaceMaterial, axis_aligned_box};
 
@@ -291,8 +291,8 @@ pub(crate) fn solve(
     if let Some(f) = filter {
         config.filter = f;
     }
-    let config = SolverConfig { dept: config, ..SolverConfig::for_mesh(Method::Dept, &mesh, seed) };
-    let mut solver = Solver::new(scene, mesh, config)?;
+    let config = SolverConfig { dept: config, ..SolverConfig::for_mesh(&mesh, seed) };
+    let mut solver = Method::Dept.solver(scene, mesh, config)?;
     let Ok(_) =
         solver.run::<std::convert::Infallible>(&mut PhotonBudget(photons), |_, _| std::ops::ControlFlow::Continue(()));
     Ok(solver.into_mesh())
@@ -301,8 +301,8 @@ pub(crate) fn solve(
 /// Runs `--method ddl+shr` on `scene` to completion and returns the mesh.
 fn solve_shr(scene: &Scene, h: f32) -> Result<LightingMesh, ValidationError> {
     let mesh = LightingMesh::build(scene, h);
-    let config = SolverConfig::for_mesh(Method::DdlShr, &mesh, 1);
-    let mut solver = Solver::new(scene, mesh, config)?;
+    let config = SolverConfig::for_mesh(&mesh, 1);
+    let mut solver = Method::DdlShr.solver(scene, mesh, config)?;
     let Ok(_) = solver.run::<std::convert::Infallible>(&mut TimeLimit(std::time::Duration::from_secs(3600)), |_, _| {
         std::ops::ControlFlow::Continue(())
     });
@@ -321,11 +321,11 @@ fn lux_to_accuracy(
     seed: u64,
 ) -> Result<Vec<SensorEstimate>, ValidationError> {
     let mesh = LightingMesh::build(scene, h);
-    let mut config = SolverConfig::for_mesh(Method::Dept, &mesh, seed);
+    let mut config = SolverConfig::for_mesh(&mesh, seed);
     if let Some(f) = filter {
         config.dept.filter = f;
     }
-    let mut replicates = Replicates::new(scene, &mesh, config)?;
+    let mut replicates = Replicates::new(scene, &mesh, Method::Dept, config)?;
     let settings = SensorSettings { seed, ..SensorSettings::default() };
     Ok(replicates.run_to_accuracy(sensors, &settings, target, |n, _| n < photons).estimates)
 }

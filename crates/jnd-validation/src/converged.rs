@@ -229,8 +229,8 @@ fn jnd_image(
         height: IMAGE_SIZE,
         samples_per_pixel: spp,
         seed,
-        max_depth: 8,
         final_gather_rays: gather,
+        ..RenderSettings::default()
     };
     let image = render(scene, &mesh, &camera, &settings).beauty.luminance();
     Ok((image, started.elapsed().as_secs_f64()))

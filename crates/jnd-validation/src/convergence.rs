@@ -94,8 +94,8 @@ pub fn study(
     let view = |mesh: &LightingMesh| render_preview(&loaded, mesh, &camera, IMAGE_SIZE, IMAGE_SIZE).beauty.luminance();
     let run = |method: Method, seconds: f64, observe: &mut dyn FnMut(&Solver<'_>, &jnd_lighting::Progress)| {
         let mesh = LightingMesh::build(&loaded, LightingMesh::default_element_size(&loaded));
-        let config = SolverConfig::for_mesh(method, &mesh, effort.seed);
-        let mut solver = Solver::new(&loaded, mesh, config)?;
+        let config = SolverConfig::for_mesh(&mesh, effort.seed);
+        let mut solver = method.solver(&loaded, mesh, config)?;
         let mut stop = TimeLimit(Duration::from_secs_f64(seconds));
         let Ok(_) = solver.run::<std::convert::Infallible>(&mut stop, |s, p| {
             observe(s, p);

@@ -62,7 +62,7 @@ pub fn render_series(effort: &Effort, size: usize, spp: &[u32], reference_spp: u
     let camera = scene.camera(None).expect("a scene always has a camera");
     let shoot = |samples_per_pixel: u32, seed: u64| {
         let settings =
-            RenderSettings { width: size, height: size, samples_per_pixel, seed, max_depth: 8, final_gather_rays: 0 };
+            RenderSettings { width: size, height: size, samples_per_pixel, seed, ..RenderSettings::default() };
         render(&scene, &mesh, &camera, &settings).beauty.luminance()
     };
     // Its own pixel streams, so that no render shares samples with it.

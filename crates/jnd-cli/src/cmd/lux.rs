@@ -17,7 +17,7 @@ use serde_json::json;
 use jnd_lighting::{Reading, Replicates, SensorSettings, read_sensors};
 use jnd_scene::Scene;
 
-use super::solve::{PERCEPTUAL_TIME_CAP, SolveArgs, Stop, no_lights};
+use super::solve::{PERCEPTUAL_TIME_CAP, RunEnd, SolveArgs, Stop, no_lights};
 use crate::failure::{Failure, usage};
 use crate::sensor_table::SensorTable;
 
@@ -96,7 +96,8 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
     let started = Instant::now();
     let (bytes, summary) = if let Some(target) = target {
         let (mesh, config) = args.solve.mesh_and_config(&scene)?;
-        let mut replicates = Replicates::new(&scene, &mesh, config).map_err(|e| no_lights(e, &args.scene))?;
+        let mut replicates =
+            Replicates::new(&scene, &mesh, args.solve.method, config).map_err(|e| no_lights(e, &args.scene))?;
         let time = Duration::from_secs_f64(args.solve.time_limit.unwrap_or(PERCEPTUAL_TIME_CAP));
         let photons = args.solve.photons.unwrap_or(u64::MAX);
         let run = replicates.run_to_accuracy(sensors, &settings, target, |n, t| n < photons && t < time);
@@ -106,10 +107,9 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
             .map(|e| f64::from(e.lux_error) / f64::from(e.reading.lux()).max(1e-12))
             .fold(0.0f64, f64::max);
         let readings: Vec<Reading> = run.estimates.iter().map(|e| e.reading).collect();
-        let stop_reason = if run.reached { "every sensor within the target" } else { "budget ended before the target" };
         let summary = Summary {
             method: args.solve.method.name().into(),
-            stop_reason,
+            end: RunEnd::Accuracy { reached: run.reached },
             photons: run.photons,
             photon_seconds: run.elapsed.as_secs_f64(),
             readings,
@@ -121,7 +121,7 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
         let readings = read_sensors(&scene, &solution.mesh, sensors, &settings);
         let summary = Summary {
             method: solution.method,
-            stop_reason: solution.stop_reason,
+            end: solution.end,
             photons: solution.progress.photons,
             photon_seconds: solution.progress.elapsed.as_secs_f64(),
             largest_relative_error: None,
@@ -147,7 +147,7 @@ fn is_stdio(path: &Path) -> bool {
 /// What a run did, for the summary line and `--json`.
 struct Summary {
     method: String,
-    stop_reason: &'static str,
+    end: RunEnd,
     photons: u64,
     photon_seconds: f64,
     readings: Vec<Reading>,
@@ -167,7 +167,7 @@ impl Summary {
                 "method": self.method,
                 "seconds": seconds,
                 "photon_seconds": self.photon_seconds,
-                "stop_reason": self.stop_reason,
+                "stop_reason": self.end.code(),
                 "photons": self.photons,
                 "sensors": lux.len(),
                 "lux_min": if lux.is_empty() { None } else { Some(min) },
@@ -190,7 +190,7 @@ impl Summary {
                 self.method,
                 self.photons,
                 self.photon_seconds,
-                super::solve::stop_in_words(self.stop_reason)
+                self.end.words()
             );
             if lux.is_empty() {
                 eprintln!("  wrote {output}: no sensors");

@@ -4,6 +4,7 @@ use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use indicatif::ProgressBar;
+use jnd_hvs::{ImageSize, ViewingConditions};
 use jnd_image::DisplayModel;
 
 use crate::failure::{Failure, usage};
@@ -60,6 +61,43 @@ impl DisplayArgs {
             black_level: self.black_level,
             ..DisplayModel::default()
         })
+    }
+}
+
+/// How the observer sees the images a command judges (the VDP, the AQM, perceptual
+/// stopping): the display, the viewing distance, and the image's size on the display or its
+/// pixels per degree.
+#[derive(Debug, clap::Args)]
+pub struct ViewingArgs {
+    /// The display.
+    #[command(flatten)]
+    pub display: DisplayArgs,
+    /// Viewing distance (m).
+    #[arg(long, default_value_t = 0.5)]
+    pub viewing_distance: f64,
+    /// Diagonal of the display the image fills (m).
+    #[arg(long, default_value_t = 0.2, conflicts_with = "ppd")]
+    pub display_diagonal: f64,
+    /// Pixels per degree of visual angle, instead of distance and diagonal.
+    #[arg(long)]
+    pub ppd: Option<f64>,
+}
+
+impl ViewingArgs {
+    /// The viewing conditions, refusing impossible ones.
+    pub fn conditions(&self) -> Result<ViewingConditions, Failure> {
+        let display = self.display.model()?;
+        let viewing = ViewingConditions {
+            peak_luminance: display.peak_luminance,
+            black_level: display.black_level,
+            viewing_distance_m: self.viewing_distance,
+            size: match self.ppd {
+                Some(p) => ImageSize::PixelsPerDegree(p),
+                None => ImageSize::DisplayDiagonal(self.display_diagonal),
+            },
+        };
+        viewing.validate().map_err(usage)?;
+        Ok(viewing)
     }
 }
 

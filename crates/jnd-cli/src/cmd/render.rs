@@ -52,15 +52,17 @@ pub struct Args {
     /// The simulation.
     #[command(flatten)]
     pub solve: SolveArgs,
-    /// The display the PNG is for.
+    /// The display the PNG is for, and how the view is seen (perceptual stopping's
+    /// observer).
     #[command(flatten)]
-    pub display: super::DisplayArgs,
+    pub viewing: super::ViewingArgs,
 }
 
 /// Runs `jnd render`.
 pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> {
     let budget = args.solve.validate()?;
-    let display = args.display.model()?;
+    let display = args.viewing.display.model()?;
+    let viewing = args.viewing.conditions()?;
     if args.spp == 0 {
         return Err(usage("--spp must be at least 1"));
     }
@@ -100,7 +102,8 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
         (None, None) => (512, ((512.0 / aspect).round() as usize).max(1)),
     };
     super::check_image_size(width, height)?;
-    let view = solve::View { camera: camera.clone(), size: (width, height), keep_images: args.progress_dir.is_some() };
+    let keep_images = args.progress_dir.is_some();
+    let view = solve::View { camera: camera.clone(), size: (width, height), keep_images, viewing };
     let mut budget = budget.with_view(Some(view))?;
     let solution = args.solve.solution(&scene, &args.scene, &mut budget, |s, p| {
         if let Some(dir) = &args.progress_dir {
@@ -111,7 +114,7 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
         Ok(())
     })?;
     let progress = solution.progress;
-    let stop_reason = solution.stop_reason;
+    let end = solution.end;
     if let (Some(dir), Some(rule)) = (&args.progress_dir, &budget.perceptual) {
         for (t, image) in rule.images() {
             let path = dir.join(format!("perceptual-{:08}ms.exr", t.as_millis()));
@@ -136,8 +139,8 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
         height,
         samples_per_pixel: args.spp,
         seed: args.solve.seed,
-        max_depth: 8,
         final_gather_rays: args.final_gather,
+        ..RenderSettings::default()
     };
     let bar = super::progress_bar(0).with_style(
         ProgressStyle::with_template("{spinner} final pass [{bar:30}] {pos}/{len} tiles").map_err(|e| anyhow!(e))?,
@@ -161,7 +164,7 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
         ("photons", progress.photons.to_string()),
         ("spp", args.spp.to_string()),
         ("final_gather", args.final_gather.to_string()),
-        ("stop_reason", stop_reason.to_string()),
+        ("stop_reason", end.code().to_string()),
     ];
     let software = format!("jnd {}", env!("CARGO_PKG_VERSION"));
     jnd_image::write_exr_with_provenance(&args.output, &image.into_layers(), &software, &provenance)?;
@@ -173,7 +176,7 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
             "method": solution.method,
             "seconds": seconds,
             "photon_seconds": progress.elapsed.as_secs_f64(),
-            "stop_reason": stop_reason,
+            "stop_reason": end.code(),
             "photons": progress.photons,
             "steps": progress.steps,
             "batches": progress.batches,
@@ -201,7 +204,7 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
             solution.method,
             progress.photons,
             progress.elapsed.as_secs_f64(),
-            solve::stop_in_words(stop_reason),
+            end.words(),
             100.0 * progress.indirect_relative_error,
             mesh.vertices().len()
         );

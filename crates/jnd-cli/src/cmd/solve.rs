@@ -7,44 +7,22 @@ use std::time::Duration;
 
 use anyhow::anyhow;
 use indicatif::ProgressStyle;
+use jnd_hvs::{VdpConfig, ViewingConditions};
+use jnd_image::TumblinRushmeier;
 use jnd_lighting::{
-    AnyOf, EnergyTarget, Halt, LightingError, LightingMesh, Perceptual, PhotonBudget, Progress, Provenance, Solver,
-    SolverConfig, StopReason, StopRule, TimeLimit,
+    AnyOf, EnergyTarget, Halt, LightingError, LightingMesh, Method, Perceptual, PhotonBudget, Progress, Provenance,
+    Solver, SolverConfig, StopReason, StopRule, TimeLimit,
 };
 use jnd_scene::{Camera, Scene};
 
 use crate::failure::{Failure, usage};
 
-/// The global illumination methods of the `jnd render --method` flag.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum Method {
-    /// DEPT for direct, DDL then IDEPT, switched by the hybrid schedule.
-    Hybrid,
-    /// Density-estimation photon tracing, direct and indirect.
-    Dept,
-    /// Deterministic direct lighting with adaptive meshing, photon-traced indirect.
-    #[value(name = "ddl+idept")]
-    DdlIdept,
-    /// Deterministic direct lighting with adaptive meshing, hierarchical radiosity.
-    #[value(name = "ddl+shr")]
-    DdlShr,
-}
-
-impl Method {
-    /// The library's schedule.
-    fn schedule(self) -> jnd_lighting::Method {
-        match self {
-            Self::Dept => jnd_lighting::Method::Dept,
-            Self::DdlIdept => jnd_lighting::Method::DdlIdept,
-            Self::Hybrid => jnd_lighting::Method::Hybrid,
-            Self::DdlShr => jnd_lighting::Method::DdlShr,
-        }
-    }
-
-    /// The name on the command line and in reports.
-    pub fn name(self) -> &'static str {
-        self.schedule().name()
-    }
+/// The `--method` flag's parser: the library's methods, by name, with their summaries.
+fn method_value() -> impl clap::builder::TypedValueParser<Value = Method> {
+    let names = Method::ALL.map(|m| clap::builder::PossibleValue::new(m.name()).help(m.summary()));
+    clap::builder::TypedValueParser::try_map(clap::builder::PossibleValuesParser::new(names), |name| {
+        name.parse::<Method>()
+    })
 }
 
 /// When to stop.
@@ -64,7 +42,7 @@ pub enum Stop {
 #[derive(Debug, clap::Args)]
 pub struct SolveArgs {
     /// Global illumination method.
-    #[arg(long, value_enum, default_value_t = Method::Hybrid)]
+    #[arg(long, value_parser = method_value(), default_value_t = Method::Hybrid)]
     pub method: Method,
     /// Stopping condition.
     #[arg(long, value_enum, default_value_t = Stop::Time)]
@@ -106,24 +84,50 @@ pub struct Solution {
     pub mesh: LightingMesh,
     /// The run's figures (for a loaded solution, its photons only).
     pub progress: Progress,
-    /// Why the run stopped, or `loaded`.
-    pub stop_reason: &'static str,
+    /// How the run ended.
+    pub end: RunEnd,
     /// The method that made it.
     pub method: String,
 }
 
-/// What stopped a run, in words for the summary line (`--json` keeps the short name).
-pub fn stop_in_words(reason: &str) -> &str {
-    match reason {
-        "photons" => "stopped when the photon budget was spent",
-        "time" => "stopped at the time limit",
-        "energy" => "stopped when the indirect light reached its target error",
-        "perceptual" => "stopped when further work would make no visible difference",
-        "complete" => "stopped when every method had finished",
-        "observer" => "stopped by its observer",
-        "loaded" => "lighting loaded from the file",
-        "interrupted" => "interrupted",
-        words => words,
+/// How a command's lighting run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RunEnd {
+    /// A stopping rule (or the schedule's completion) ended it.
+    Stopped(StopReason),
+    /// Nothing ran: the solution was loaded from `--lighting`.
+    Loaded,
+    /// The user interrupted it (Ctrl-C); the solution so far was kept.
+    Interrupted,
+    /// A run to a stated accuracy (`jnd lux --target-error`), and whether every sensor
+    /// reached it before the budget ended.
+    Accuracy {
+        /// Every sensor within the target.
+        reached: bool,
+    },
+}
+
+impl RunEnd {
+    /// The code in `--json`'s `stop_reason`.
+    pub fn code(self) -> &'static str {
+        match self {
+            Self::Stopped(reason) => reason.code(),
+            Self::Loaded => "loaded",
+            Self::Interrupted => "interrupted",
+            Self::Accuracy { reached: true } => "accuracy",
+            Self::Accuracy { reached: false } => "budget",
+        }
+    }
+
+    /// The same, in words for the summary line.
+    pub fn words(self) -> &'static str {
+        match self {
+            Self::Stopped(reason) => reason.words(),
+            Self::Loaded => "lighting loaded from the file",
+            Self::Interrupted => "interrupted",
+            Self::Accuracy { reached: true } => "every sensor within the target",
+            Self::Accuracy { reached: false } => "budget ended before the target",
+        }
     }
 }
 
@@ -150,8 +154,35 @@ pub struct Budget {
     pub perceptual: Option<Perceptual>,
     /// The threshold of a perceptual rule still waiting for its view.
     awaiting_view: Option<f64>,
-    /// The bar's length and unit: photons, or milliseconds of tracing.
-    pub bar: (u64, &'static str),
+    /// The bar's length and unit.
+    pub bar: (u64, BarUnit),
+}
+
+/// What the progress bar of a lighting run counts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BarUnit {
+    /// Photons traced, against a photon budget.
+    Photons,
+    /// Milliseconds of tracing, against a time limit.
+    Milliseconds,
+}
+
+impl BarUnit {
+    /// The unit's name on the bar.
+    fn label(self) -> &'static str {
+        match self {
+            Self::Photons => "photons",
+            Self::Milliseconds => "ms",
+        }
+    }
+
+    /// The bar's position after `progress`.
+    fn position(self, progress: &Progress) -> u64 {
+        match self {
+            Self::Photons => progress.photons,
+            Self::Milliseconds => progress.elapsed.as_millis() as u64,
+        }
+    }
 }
 
 impl Budget {
@@ -160,18 +191,20 @@ impl Budget {
         let Some(threshold) = self.awaiting_view.take() else { return Ok(self) };
         let view = view.ok_or_else(|| usage("--stop perceptual judges an image: use it with `jnd render`"))?;
         let (w, h) = view.size;
-        let rule = Perceptual::new(view.camera, w, h, threshold, Duration::from_secs_f64(PERCEPTUAL_FIRST_IMAGE));
+        let operator = TumblinRushmeier { display: view.viewing.display(), scene_adaptation: None };
+        let rule = Perceptual::new(view.camera, w, h, threshold, Duration::from_secs_f64(PERCEPTUAL_FIRST_IMAGE))
+            .judged_by(VdpConfig { viewing: view.viewing, ..VdpConfig::default() }, Box::new(operator));
         self.perceptual = Some(if view.keep_images { rule.keeping_images() } else { rule });
         Ok(self)
     }
 }
 
 impl StopRule for Budget {
-    fn check(&mut self, solver: &Solver<'_>, progress: &Progress) -> Option<StopReason> {
-        if let Some(reason) = self.perceptual.as_mut().and_then(|p| p.check(solver, progress)) {
+    fn check(&mut self, scene: &Scene, mesh: &LightingMesh, progress: &Progress) -> Option<StopReason> {
+        if let Some(reason) = self.perceptual.as_mut().and_then(|p| p.check(scene, mesh, progress)) {
             return Some(reason);
         }
-        self.stop.check(solver, progress)
+        self.stop.check(scene, mesh, progress)
     }
 }
 
@@ -183,6 +216,8 @@ pub struct View {
     pub size: (usize, usize),
     /// Keep the images it compares.
     pub keep_images: bool,
+    /// How the observer sees it.
+    pub viewing: ViewingConditions,
 }
 
 impl SolveArgs {
@@ -211,7 +246,7 @@ impl SolveArgs {
         }
         let default_time = if self.stop == Stop::Perceptual { PERCEPTUAL_TIME_CAP } else { DEFAULT_TIME_LIMIT };
         let time = Duration::from_secs_f64(self.time_limit.unwrap_or(default_time));
-        let time_bar = (time.as_millis() as u64, "ms");
+        let time_bar = (time.as_millis() as u64, BarUnit::Milliseconds);
         Ok(match (self.stop, self.photons) {
             (Stop::Energy, _) => Budget {
                 stop: AnyOf(vec![
@@ -226,7 +261,7 @@ impl SolveArgs {
                 stop: AnyOf(vec![Box::new(PhotonBudget(n))]),
                 perceptual: None,
                 awaiting_view: (stop == Stop::Perceptual).then_some(self.stop_threshold),
-                bar: (n, "photons"),
+                bar: (n, BarUnit::Photons),
             },
             (stop, None) => Budget {
                 stop: AnyOf(vec![Box::new(TimeLimit(time))]),
@@ -249,18 +284,9 @@ impl SolveArgs {
     ) -> Result<Solution, Failure> {
         if let Some(file) = &self.lighting {
             let (mesh, provenance) = LightingMesh::load(scene, file).map_err(Failure::input)?;
-            let progress = Progress {
-                steps: 0,
-                batches: 0,
-                photons: provenance.photons,
-                shadow_rays: 0,
-                elapsed: Duration::ZERO,
-                indirect_rms_error: f32::INFINITY,
-                indirect_relative_error: f32::INFINITY,
-                elements: mesh.leaves().count(),
-                complete: true,
-            };
-            return Ok(Solution { mesh, progress, stop_reason: "loaded", method: provenance.method });
+            let progress =
+                Progress { photons: provenance.photons, complete: true, ..Progress::start(mesh.leaves().count()) };
+            return Ok(Solution { mesh, progress, end: RunEnd::Loaded, method: provenance.method });
         }
         let mut solver = self.solver(scene, path)?;
         let stop_reason = run(&mut solver, budget, after_step)?;
@@ -271,21 +297,21 @@ impl SolveArgs {
                 Provenance { method: self.method.name().into(), photons: progress.photons, seed: self.seed };
             mesh.save(scene, &provenance, file).map_err(Failure::input)?;
         }
-        let stop_reason = if crate::failure::interrupted() { "interrupted" } else { stop_reason.as_str() };
-        Ok(Solution { mesh, progress, stop_reason, method: self.method.name().into() })
+        let end = if crate::failure::interrupted() { RunEnd::Interrupted } else { RunEnd::Stopped(stop_reason) };
+        Ok(Solution { mesh, progress, end, method: self.method.name().into() })
     }
 
     /// The lighting mesh and the solver for `scene` (read from `path`).
     pub fn solver<'s>(&self, scene: &'s Scene, path: &Path) -> Result<Solver<'s>, Failure> {
         let (mesh, config) = self.mesh_and_config(scene)?;
-        Solver::new(scene, mesh, config).map_err(|e| no_lights(e, path))
+        self.method.solver(scene, mesh, config).map_err(|e| no_lights(e, path))
     }
 
     /// The lighting mesh the flags ask for and the solver's parameters.
     pub fn mesh_and_config(&self, scene: &Scene) -> Result<(LightingMesh, SolverConfig), Failure> {
         let h = self.element_size.unwrap_or_else(|| LightingMesh::default_element_size(scene));
         let mesh = LightingMesh::build(scene, h);
-        let mut config = SolverConfig::for_mesh(self.method.schedule(), &mesh, self.seed);
+        let mut config = SolverConfig::for_mesh(&mesh, self.seed);
         if let Some(n) = self.photons {
             config.dept.photons_per_batch = config.dept.photons_per_batch.min(n.min(u64::from(u32::MAX)) as u32);
         }
@@ -311,12 +337,13 @@ pub fn run(
     let (length, unit) = budget.bar;
     let bar = super::progress_bar(length).with_style(
         ProgressStyle::with_template(&format!(
-            "{{spinner}} photon tracing [{{bar:30}}] {{pos}}/{{len}} {unit} {{msg}}"
+            "{{spinner}} photon tracing [{{bar:30}}] {{pos}}/{{len}} {} {{msg}}",
+            unit.label()
         ))
         .map_err(|e| anyhow!(e))?,
     );
     let result = solver.run(budget, |s, p| {
-        bar.set_position(if unit == "photons" { p.photons } else { p.elapsed.as_millis() as u64 });
+        bar.set_position(unit.position(p));
         bar.set_message(format!("indirect ±{:.1} %", 100.0 * p.indirect_relative_error));
         if crate::failure::interrupted() {
             return ControlFlow::Break(Halt::Stop);

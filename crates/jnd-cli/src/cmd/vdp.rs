@@ -7,8 +7,8 @@ use std::time::Instant;
 use anyhow::anyhow;
 use clap::ValueEnum;
 use jnd_hvs::{
-    Adaptation, Contrast, CsfModel, Decomposition, ImageSize, LearningSlope, Masking, Vdp, VdpConfig, VdpError,
-    VdpOutput, VdpSummary, ViewingConditions,
+    Adaptation, Contrast, CsfModel, Decomposition, LearningSlope, Masking, Vdp, VdpConfig, VdpError, VdpOutput,
+    VdpSummary, ViewingConditions,
 };
 use jnd_image::{Exposure, GrayImage, ImageError, Layer, PixelEncoding, ReadLimits, THRESHOLD_1JND, TumblinRushmeier};
 use serde_json::json;
@@ -92,18 +92,9 @@ pub struct ComparisonArgs {
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
-    /// The display.
+    /// The observer.
     #[command(flatten)]
-    pub display: super::DisplayArgs,
-    /// Viewing distance (m).
-    #[arg(long, default_value_t = 0.5)]
-    pub viewing_distance: f64,
-    /// Diagonal of the display the image fills (m).
-    #[arg(long, default_value_t = 0.2, conflicts_with = "ppd")]
-    pub display_diagonal: f64,
-    /// Pixels per degree of visual angle, instead of distance and diagonal.
-    #[arg(long)]
-    pub ppd: Option<f64>,
+    pub viewing: super::ViewingArgs,
     /// How EXR/HDR inputs (scene luminance) are shown on the display before they are
     /// compared; both through the reference's adaptation. `none` takes them as display
     /// luminance. PNG/JPEG are display images already.
@@ -142,16 +133,7 @@ impl ComparisonArgs {
         {
             return Err(usage(format!("--fail-above must be a percentage within 0…100 (got {p})")));
         }
-        let viewing = ViewingConditions {
-            peak_luminance: self.display.peak_luminance,
-            black_level: self.display.black_level,
-            viewing_distance_m: self.viewing_distance,
-            size: match self.ppd {
-                Some(p) => ImageSize::PixelsPerDegree(p),
-                None => ImageSize::DisplayDiagonal(self.display_diagonal),
-            },
-        };
-        viewing.validate().map_err(usage)?;
+        let viewing = self.viewing.conditions()?;
         let mut outputs: Vec<(&Path, &[&str])> = Vec::new();
         if let Some(map) = &self.map {
             outputs.push((map, &["png"]));

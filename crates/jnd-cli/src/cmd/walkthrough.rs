@@ -2,7 +2,6 @@
 //! once on the view-independent mesh, keyframes ray traced and the frames between them
 //! derived by image-based rendering where the AQM says the shortcut cannot be seen.
 
-use std::collections::VecDeque;
 use std::fmt::Write as _;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
@@ -10,9 +9,9 @@ use std::time::Instant;
 
 use anyhow::anyhow;
 use indicatif::ProgressStyle;
-use jnd_hvs::{ImageSize, ViewingConditions};
 use jnd_ibr::{
-    Frame, OutputFrame, PixelTracer, Report, Statistics, TracedPixel, ViewDependence, Walkthrough, WalkthroughConfig,
+    Frame, OutputFrame, PixelTracer, Report, Statistics, TemporalWindow, TracedPixel, ViewDependence, Walkthrough,
+    WalkthroughConfig,
 };
 use jnd_image::{Layer, RgbImage, ToneMap, TumblinRushmeier};
 use jnd_lighting::{LightingMesh, RenderSettings, render, render_pixels};
@@ -75,15 +74,9 @@ pub struct Args {
     /// The simulation.
     #[command(flatten)]
     pub solve: SolveArgs,
-    /// The display the frames are for.
+    /// The display the frames are for and how they are seen (the AQM's observer).
     #[command(flatten)]
-    pub display: super::DisplayArgs,
-    /// Viewing distance (m).
-    #[arg(long, default_value_t = 0.5)]
-    pub viewing_distance: f64,
-    /// Diagonal of the display the frames fill (m).
-    #[arg(long, default_value_t = 0.2)]
-    pub display_diagonal: f64,
+    pub viewing: super::ViewingArgs,
 }
 
 /// The final pass as image-based rendering's tracer.
@@ -161,7 +154,7 @@ fn shard_frames(frames: &Range<usize>, every: usize, (i, n): (usize, usize)) -> 
 /// Runs `jnd walkthrough`.
 pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> {
     let budget = args.solve.validate()?;
-    let display = args.display.model()?;
+    let display = args.viewing.display.model()?;
     if args.spp == 0 {
         return Err(usage("--spp must be at least 1"));
     }
@@ -177,13 +170,7 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
             "--shard needs --lighting FILE (or --photons N): every shard must use the same lighting, which a time limit cannot promise",
         ));
     }
-    let viewing = ViewingConditions {
-        peak_luminance: display.peak_luminance,
-        black_level: display.black_level,
-        viewing_distance_m: args.viewing_distance,
-        size: ImageSize::DisplayDiagonal(args.display_diagonal),
-    };
-    viewing.validate().map_err(usage)?;
+    let viewing = args.viewing.conditions()?;
     if let Some(file) = &args.solve.save_lighting {
         let mut inputs = vec![args.scene.as_path()];
         inputs.extend(args.solve.lighting.as_deref());
@@ -224,7 +211,7 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
 
     // A perceptual stop judges the path's first frame, whatever the shard, so every shard
     // stops the lighting where a one-machine run does.
-    let view = solve::View { camera: cameras[0].clone(), size: (width, height), keep_images: false };
+    let view = solve::View { camera: cameras[0].clone(), size: (width, height), keep_images: false, viewing };
     let mut budget = budget.with_view(Some(view))?;
     let solution = args.solve.solution(&scene, &args.scene, &mut budget, |_, _| Ok(()))?;
     let lighting_seconds = started.elapsed().as_secs_f64();
@@ -234,8 +221,7 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
         height,
         samples_per_pixel: args.spp,
         seed: args.solve.seed,
-        max_depth: 8,
-        final_gather_rays: 0,
+        ..RenderSettings::default()
     };
     let tracer = FinalPass { scene: &scene, mesh: &solution.mesh, settings };
     // One adaptation for every frame (and every shard): the log-mean of the path's first
@@ -283,7 +269,7 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
         bar.set_message(format!("{:.0} % traced", s.percent(s.traced())));
         Ok(())
     };
-    let mut filter = TemporalWindow { radius: args.temporal_aa, frames: VecDeque::new(), written: 0, seconds: 0.0 };
+    let mut filter = TemporalWindow::new(args.temporal_aa);
     let view_dependent = |item: u32| tracer.view_dependence(item) != ViewDependence::Diffuse;
     let report = walkthrough.run(frames.clone(), check, |out| -> Result<(), Failure> {
         if crate::failure::interrupted() {
@@ -295,7 +281,13 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
         if args.temporal_aa == 0 {
             return write(out, &out.colour);
         }
-        filter.push(out.clone(), &cameras[out.index]);
+        let frame = Frame {
+            camera: cameras[out.index].clone(),
+            colour: out.colour.clone(),
+            depth: out.depth.clone(),
+            item: out.item.clone(),
+        };
+        filter.push(out.clone(), frame);
         filter.write_ready(false, &view_dependent, &mut write)
     })?;
     filter.write_ready(true, &view_dependent, &mut write)?;
@@ -311,20 +303,20 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
         &report,
         &frames,
         (width, height),
-        filter.seconds,
+        filter.filtering_time().as_secs_f64(),
         lighting_seconds,
         started.elapsed().as_secs_f64(),
     );
     summary["method"] = json!(solution.method);
     summary["photons"] = json!(solution.progress.photons);
-    summary["stop_reason"] = json!(solution.stop_reason);
+    summary["stop_reason"] = json!(solution.end.code());
     jnd_image::write_bytes_atomically(&args.output.join("frames.csv"), csv.as_bytes())?;
     let text = serde_json::to_string_pretty(&summary).map_err(|e| anyhow!(e))?;
     jnd_image::write_bytes_atomically(&args.output.join("walkthrough.json"), format!("{text}\n").as_bytes())?;
     if args.json {
         println!("{summary}");
     } else if !super::quiet() {
-        print_summary(args, &report, &frames, filter.seconds, &args.output);
+        print_summary(args, &report, &frames, filter.filtering_time().as_secs_f64(), &args.output);
     }
     Ok(())
 }
@@ -420,54 +412,6 @@ fn print_summary(args: &Args, report: &Report, frames: &Range<usize>, temporal_a
             "  frame {}: derived vs traced, AQM {:.2} %, VDP {:.2} % of pixels above 1 JND",
             c.index, c.aqm_percent, c.vdp_percent
         );
-    }
-}
-
-/// The frames around the next one to write, for `--temporal-aa`: each is written once the
-/// R frames after it have arrived (or the run has ended), filtered along the flow over the
-/// frames within R of it, and the R before the next stay for its window.
-struct TemporalWindow {
-    radius: usize,
-    frames: VecDeque<(OutputFrame, Frame)>,
-    /// How many of `frames` are written.
-    written: usize,
-    /// Time spent filtering.
-    seconds: f64,
-}
-
-impl TemporalWindow {
-    fn push(&mut self, out: OutputFrame, camera: &Camera) {
-        let frame = Frame {
-            camera: camera.clone(),
-            colour: out.colour.clone(),
-            depth: out.depth.clone(),
-            item: out.item.clone(),
-        };
-        self.frames.push_back((out, frame));
-    }
-
-    /// Writes the frames whose window is complete (all of them at the `end`).
-    fn write_ready(
-        &mut self,
-        end: bool,
-        view_dependent: &(impl Fn(u32) -> bool + Sync),
-        write: &mut impl FnMut(&OutputFrame, &RgbImage) -> Result<(), Failure>,
-    ) -> Result<(), Failure> {
-        while self.written < self.frames.len() && (end || self.frames.len() - 1 - self.written >= self.radius) {
-            let i = self.written;
-            let started = Instant::now();
-            let (first, last) = (i.saturating_sub(self.radius), (i + self.radius).min(self.frames.len() - 1));
-            let window: Vec<&Frame> = (first..=last).map(|k| &self.frames[k].1).collect();
-            let colour = jnd_ibr::antialias(&window, i - first, view_dependent);
-            self.seconds += started.elapsed().as_secs_f64();
-            write(&self.frames[i].0, &colour)?;
-            self.written += 1;
-            while self.written > self.radius {
-                self.frames.pop_front();
-                self.written -= 1;
-            }
-        }
-        Ok(())
     }
 }
 

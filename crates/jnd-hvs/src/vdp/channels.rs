@@ -13,24 +13,15 @@ use rayon::prelude::*;
 use rustfft::num_complex::Complex32;
 
 use super::plan::{BandPlan, Level, Plan, Workspace};
+use crate::fft2::OutRows;
 
 /// What a metric does with each channel's band values.
 pub(crate) trait ChannelSink: Sync {
     /// Adds the detection exponents of `lines[k][x0..x0 + out.len()]` — row `y` of the
-    /// level's grid of channel `first + k` (an index into the plan's channels; all of
-    /// `band`), the reference's band value in the real part and the test's in the imaginary
-    /// part — to `out`, channel by channel in that order.
-    #[allow(clippy::too_many_arguments)]
-    fn accumulate_rows(
-        &self,
-        first: usize,
-        band: &BandPlan,
-        level: &Level,
-        y: usize,
-        lines: &[&[Complex32]],
-        x0: usize,
-        out: &mut [f32],
-    );
+    /// level's grid of channel `channels.first + k` — the reference's band value in the real
+    /// part and the test's in the imaginary part — to `out`, channel by channel in that
+    /// order.
+    fn accumulate_rows(&self, channels: Channels<'_>, y: usize, lines: &[&[Complex32]], x0: usize, out: &mut [f32]);
 
     /// Whether the sink needs each band whole (for a spatial filter across rows) rather
     /// than row by row.
@@ -38,21 +29,24 @@ pub(crate) trait ChannelSink: Sync {
         false
     }
 
-    /// Adds the exponents of a whole band (`values`, the level's grid, row-major) to `out`,
-    /// whose rows `0..` are the level's rows `y0..` and columns the level's `x0..`.
-    #[allow(clippy::too_many_arguments)]
-    fn accumulate_band(
-        &self,
-        _channel: usize,
-        _band: &BandPlan,
-        _level: &Level,
-        _values: &[Complex32],
-        _origin: (usize, usize),
-        _out: &mut [f32],
-        _out_width: usize,
-    ) {
+    /// Adds the exponents of a whole band of channel `channel.first` (`values`, the level's
+    /// grid, row-major) to `out`, whose rows are the level's rows `out.first_row..` and
+    /// columns the level's `x0..`.
+    fn accumulate_band(&self, _channel: Channels<'_>, _values: &[Complex32], _out: OutRows<'_, f32>, _x0: usize) {
         unreachable!("a sink that asks for whole bands implements accumulate_band")
     }
+}
+
+/// Consecutive channels of one band handed to a sink: the first's index into the plan's
+/// channels, their band and its level.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Channels<'a> {
+    /// The first channel's index into the plan's channels.
+    pub first: usize,
+    /// The band of all of them.
+    pub band: &'a BandPlan,
+    /// The band's level.
+    pub level: &'a Level,
 }
 
 /// Runs every channel of `plan` through `sink`, leaving the summed exponent of the image
@@ -83,14 +77,17 @@ pub(crate) fn run_channels(plan: &Plan, ws: &mut Workspace, image_exponent: &mut
         let prepare = |g: usize, kx, row: Option<&mut [Complex32]>, mirror: Option<&mut [Complex32]>| {
             plan.fill_rows(&plan.channels[c + g], kx, row, mirror, spectrum)
         };
-        let buffers = (&mut channel[..], &mut second_channel[..]);
+        let buffers = [&mut channel[..], &mut second_channel[..]];
+        let channels = Channels { first: c, band, level };
+        let out = OutRows { values: out, width: out_width, first_row: y0 };
         if whole {
             let values = &mut band_values[..qw * qh];
-            inverse_group(plan, group, buffers, prepare, values, qw, 0, |_, lines, o| o.copy_from_slice(lines[0]));
-            sink.accumulate_band(c, band, level, values, (x0, y0), out, out_width);
+            let grid = OutRows { values: &mut *values, width: qw, first_row: 0 };
+            inverse_group(plan, group, buffers, prepare, grid, |_, lines, o| o.copy_from_slice(lines[0]));
+            sink.accumulate_band(channels, values, out, x0);
         } else {
-            inverse_group(plan, group, buffers, prepare, out, out_width, y0, |y, lines, o| {
-                sink.accumulate_rows(c, band, level, y, lines, x0, o)
+            inverse_group(plan, group, buffers, prepare, out, |y, lines, o| {
+                sink.accumulate_rows(channels, y, lines, x0, o)
             });
         }
     }
@@ -114,29 +111,27 @@ pub(crate) fn channel_groups(plan: &Plan, pairs: bool) -> impl Iterator<Item = s
     })
 }
 
-/// The inverse transforms of the channels of `group` (one, or two of one band, in
-/// `buffers`' first and second), through [`crate::fft2::Fft2::inverse_fused`] on their
-/// level's grid: `prepare(g, kx, row, mirror)` fills the group's channel g, and
+/// The inverse transforms of the channels of `group` (one, or two of one band, in the first
+/// and second of `buffers`), through [`crate::fft2::Fft2::inverse_fused`] on their level's
+/// grid: `prepare(g, kx, row, mirror)` fills the group's channel g, and
 /// `finish(y, lines, out_row)` takes row y of each.
-#[allow(clippy::too_many_arguments)]
 pub(crate) fn inverse_group<T: Send>(
     plan: &Plan,
     group: std::ops::Range<usize>,
-    (first, second): (&mut [Complex32], &mut [Complex32]),
+    buffers: [&mut [Complex32]; 2],
     prepare: impl Fn(usize, usize, Option<&mut [Complex32]>, Option<&mut [Complex32]>) + Sync,
-    out: &mut [T],
-    out_width: usize,
-    first_row: usize,
+    out: OutRows<'_, T>,
     finish: impl Fn(usize, &[&[Complex32]], &mut [T]) + Sync,
 ) {
+    let [first, second] = buffers;
     let level = &plan.levels[plan.bands[plan.channels[group.start].band].level];
     let rows = |c: usize| &plan.channels[c].rows[..];
     let fft = &level.fft;
     if group.len() == 2 {
         let rows = [rows(group.start), rows(group.start + 1)];
-        fft.inverse_fused([first, second], rows, prepare, out, out_width, first_row, |y, l, o| finish(y, &l, o));
+        fft.inverse_fused([first, second], rows, prepare, out, |y, l, o| finish(y, &l, o));
     } else {
-        fft.inverse_fused([first], [rows(group.start)], prepare, out, out_width, first_row, |y, l, o| finish(y, &l, o));
+        fft.inverse_fused([first], [rows(group.start)], prepare, out, |y, l, o| finish(y, &l, o));
     }
 }
 

@@ -23,10 +23,11 @@
 
 use rustfft::num_complex::Complex32;
 
-use super::channels::ChannelSink;
-use super::plan::{BandPlan, Coarse, Level, Plan, Workspace};
+use super::channels::{ChannelSink, Channels};
+use super::plan::{Coarse, Plan, Workspace};
 use super::{Contrast, DETECTION_GAIN, VdpConfig};
 use crate::csf::{CsfConditions, CsfTable};
+use crate::fft2::OutRows;
 use crate::masking::{self, Masking, elevation_fast, elevation_squared};
 use crate::nonlinearity::{Adaptation, contrast_gain, response, semi_saturation};
 use jnd_image::GrayImage;
@@ -268,16 +269,8 @@ pub(crate) fn band_sensitivities(config: &VdpConfig, plan: &Plan, ppd: f64) -> V
 }
 
 impl ChannelSink for Detection {
-    fn accumulate_rows(
-        &self,
-        first: usize,
-        band: &BandPlan,
-        level: &Level,
-        y: usize,
-        lines: &[&[Complex32]],
-        x0: usize,
-        out: &mut [f32],
-    ) {
+    fn accumulate_rows(&self, channels: Channels<'_>, y: usize, lines: &[&[Complex32]], x0: usize, out: &mut [f32]) {
+        let Channels { first, band, level } = channels;
         let slope = self.slopes[band.index];
         let (k1b, k2) = (self.k1b, self.k2);
         // Row by row, the normaliser is sampled in pieces into a buffer kept per thread (a
@@ -302,9 +295,10 @@ impl ChannelSink for Detection {
                     macro_rules! run {
                         ($mutual:literal, $power:literal) => {
                             if slope == 1.0 {
-                                accumulate::<$mutual, $power>(vals, g, outs, 1.0, k1b, k2, p)
+                                let unit = Elevation { slope: 1.0, k1b, k2 };
+                                accumulate::<$mutual, $power>(vals, g, outs, unit, p)
                             } else {
-                                accumulate::<$mutual, $power>(vals, g, outs, slope, k1b, k2, p)
+                                accumulate::<$mutual, $power>(vals, g, outs, Elevation { slope, k1b, k2 }, p)
                             }
                         };
                     }
@@ -327,16 +321,9 @@ impl ChannelSink for Detection {
         self.phase_uncertainty
     }
 
-    fn accumulate_band(
-        &self,
-        channel: usize,
-        band: &BandPlan,
-        level: &Level,
-        values: &[Complex32],
-        (x0, y0): (usize, usize),
-        out: &mut [f32],
-        out_width: usize,
-    ) {
+    fn accumulate_band(&self, channel: Channels<'_>, values: &[Complex32], out: OutRows<'_, f32>, x0: usize) {
+        let Channels { first: channel, band, level } = channel;
+        let OutRows { values: out, width: out_width, first_row: y0 } = out;
         let (qw, qh) = (level.fft.width, level.fft.height);
         let norm = &self.normalisers[self.normaliser_of_channel[channel]];
         let slope = self.slopes[band.index];
@@ -393,19 +380,26 @@ impl Power {
     }
 }
 
+/// A band's threshold elevation: its masking slope `s` and the model's `k1^b` and `k2`
+/// ([`elevation_fast`]).
+#[derive(Debug, Clone, Copy)]
+struct Elevation {
+    slope: f32,
+    k1b: f32,
+    k2: f32,
+}
+
 /// The inner loop, monomorphised on the masking rule and the channel exponent (1, 2, 3 for
 /// 3.5, 0 for any other `p`) so it vectorises.
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
 fn accumulate<const MUTUAL: bool, const POWER: u8>(
     band: &[Complex32],
     g: &[f32],
     exponent: &mut [f32],
-    slope: f32,
-    k1b: f32,
-    k2: f32,
+    elevation: Elevation,
     p: f32,
 ) {
+    let Elevation { slope, k1b, k2 } = elevation;
     for ((z, &g), e) in band.iter().zip(g).zip(exponent.iter_mut()) {
         let (c_ref, c_test) = (z.re * g, z.im * g);
         // T_e grows with |m|, so the smaller elevation is that of the smaller contrast.

@@ -278,9 +278,10 @@ impl Vdp {
             } else {
                 (&mut sink[..level.fft.len()], level.fft.width, 0)
             };
-            let buffers = (&mut ws.channel[..], &mut ws.second_channel[..]);
+            let buffers = [&mut ws.channel[..], &mut ws.second_channel[..]];
             let none = |_, _, _: Option<&mut [Complex32]>, _: Option<&mut [Complex32]>| {};
-            channels::inverse_group(&plan, group, buffers, none, out, out_width, first, |_, _, _| {});
+            let rows = crate::fft2::OutRows { values: out, width: out_width, first_row: first };
+            channels::inverse_group(&plan, group, buffers, none, rows, |_, _, _| {});
         }
         plan.return_workspace(ws);
     }

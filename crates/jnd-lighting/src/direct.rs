@@ -1,0 +1,182 @@
+//! Exact direct light at a point: what every method that does not sample it stochastically
+//! (deterministic direct lighting, the sensors, hierarchical radiosity's first shot, the
+//! exact-direct view) computes, and the one place that knows how each kind of light is
+//! seen.
+//!
+//! - Point, spot and goniometric lights: one shadow ray, `E = I(ω) cos θ / d²`.
+//! - Directional lights: one shadow ray to beyond the scene, `E = E⊥ cos θ`.
+//! - The same lights seen in planar mirrors: their images ([`jnd_scene::mirror_images`]),
+//!   `E = ρ I(ω') cos θ / d'²`, a shadow ray per segment of the reflected path.
+//! - Area lights: the triangle is clipped to the half-space in front of the point and its
+//!   unoccluded illuminance is Lambert's polygon formula, `E = π L F` with the
+//!   point-to-polygon configuration factor ([`configuration_factor`]; Howell's catalogue,
+//!   factor B-3); the share of it that reaches the point is estimated from stratified shadow
+//!   rays to the triangle, each weighted by its contribution `cos θ cos θ' / d²` (so a fully
+//!   visible or fully hidden source is exact).
+
+use std::f32::consts::PI;
+
+use glam::Vec3;
+use jnd_image::Rgb;
+use jnd_scene::{Light, LightSample, Scene};
+
+/// Whether the light sample `s` of `light` reaches `p` (unit normal `n`) unblocked: a shadow
+/// ray to the sample's point, or, for a directional light, to beyond the scene.
+pub(crate) fn unoccluded(scene: &Scene, p: Vec3, n: Vec3, light: &Light, s: &LightSample) -> bool {
+    match light {
+        Light::Directional { .. } => !scene.bvh().occluded_towards(p, n, s.direction, scene.distance_beyond(p)),
+        _ => !scene.bvh().occluded(p, n, s.point),
+    }
+}
+
+/// Direct illuminance at the point `p` with unit normal `n` from every light (lux, RGB),
+/// each area light sampled with `rays` stratified shadow feelers and, where it is partly
+/// hidden (a penumbra), again with `partial_rays`; with the number of shadow rays cast.
+pub(crate) fn direct_illuminance_refined(scene: &Scene, p: Vec3, n: Vec3, rays: u32, partial_rays: u32) -> (Rgb, u64) {
+    let mut e = [0.0f32; 3];
+    let mut cast = 0u64;
+    for light in scene.lights() {
+        let add = match light {
+            Light::Area { vertices, luminance: l, .. } => {
+                let (mut lit, visible, mut used) = area_illuminance(scene, p, n, vertices, *l, rays);
+                if visible > 0.0 && visible < 1.0 && partial_rays > rays {
+                    let (finer, _, more) = area_illuminance(scene, p, n, vertices, *l, partial_rays);
+                    (lit, used) = (finer, used + more);
+                }
+                cast += used;
+                lit
+            }
+            _ => {
+                let s = light.sample_towards(p, [0.5, 0.5]);
+                let cos = n.dot(s.direction);
+                if cos > 0.0 {
+                    cast += 1;
+                }
+                let blocked = cos <= 0.0 || !unoccluded(scene, p, n, light, &s);
+                let mut lit = if blocked { [0.0; 3] } else { s.illuminance.map(|x| x * cos) };
+                let mirrors = scene.planar_mirrors();
+                mirrors.images(scene, p, light, |image| {
+                    let cos = n.dot(image.direction);
+                    if cos > 0.0 {
+                        cast += 1 + image.reflections() as u64;
+                        if mirrors.visible(scene, p, n, &image) {
+                            lit = std::array::from_fn(|k| lit[k] + image.illuminance[k] * cos);
+                        }
+                    }
+                });
+                lit
+            }
+        };
+        for k in 0..3 {
+            e[k] += add[k];
+        }
+    }
+    (e, cast)
+}
+
+/// Illuminance from a Lambertian triangle of luminance `l`: Lambert's formula for the part
+/// in front of the sensor, times the visible share of it; with that share (1 when nothing
+/// is in front) and the shadow rays cast.
+fn area_illuminance(scene: &Scene, p: Vec3, n: Vec3, vertices: &[Vec3; 3], l: Rgb, rays: u32) -> (Rgb, f32, u64) {
+    let light_normal = (vertices[1] - vertices[0]).cross(vertices[2] - vertices[0]).normalize_or_zero();
+    if light_normal.dot(p - vertices[0]) <= 0.0 {
+        return ([0.0; 3], 1.0, 0);
+    }
+    let clipped = clip_above(vertices, p, n);
+    if clipped.len() < 3 {
+        return ([0.0; 3], 1.0, 0);
+    }
+    let f = configuration_factor(p, n, &clipped);
+    if f <= 0.0 {
+        return ([0.0; 3], 1.0, 0);
+    }
+    let tri = jnd_scene::Triangle::flat(*vertices, 0);
+    let side = (rays.max(1) as f32).sqrt().ceil() as u32;
+    let (mut seen, mut all, mut cast) = (0.0f64, 0.0f64, 0u64);
+    for i in 0..side {
+        for j in 0..side {
+            let q = tri.sample_uniform((i as f32 + 0.5) / side as f32, (j as f32 + 0.5) / side as f32);
+            let d = q - p;
+            let d2 = d.length_squared();
+            let w = f64::from((n.dot(d).max(0.0) * light_normal.dot(-d).max(0.0)) / (d2 * d2).max(1e-20));
+            if w <= 0.0 {
+                continue;
+            }
+            all += w;
+            cast += 1;
+            if !scene.bvh().occluded(p, n, q) {
+                seen += w;
+            }
+        }
+    }
+    let visible = if all > 0.0 { (seen / all) as f32 } else { 1.0 };
+    (l.map(|x| PI * x * f * visible), visible, cast)
+}
+
+/// The part of a convex polygon in front of the plane through `p` with normal `n`
+/// (Sutherland–Hodgman).
+pub fn clip_above(polygon: &[Vec3], p: Vec3, n: Vec3) -> Vec<Vec3> {
+    let height = |q: Vec3| n.dot(q - p);
+    let mut out = Vec::with_capacity(polygon.len() + 1);
+    for (i, &a) in polygon.iter().enumerate() {
+        let b = polygon[(i + 1) % polygon.len()];
+        let (ha, hb) = (height(a), height(b));
+        if ha > 0.0 {
+            out.push(a);
+        }
+        if (ha > 0.0) != (hb > 0.0) {
+            out.push(a + (b - a) * (ha / (ha - hb)));
+        }
+    }
+    out
+}
+
+/// The point-to-polygon configuration factor for a receiver at `p` with unit normal `n` and
+/// a polygon entirely in front of it (Lambert; e.g. Howell's catalogue, factor B-3):
+/// `F = (1/2π) |Σ_k γ_k n · (R_k × R_{k+1}) / |R_k × R_{k+1}||`, with `R_k` the vectors to the
+/// vertices and `γ_k` the angle between consecutive ones.
+pub fn configuration_factor(p: Vec3, n: Vec3, polygon: &[Vec3]) -> f32 {
+    let mut sum = 0.0f64;
+    for (i, &a) in polygon.iter().enumerate() {
+        let b = polygon[(i + 1) % polygon.len()];
+        let (ra, rb) = ((a - p).as_dvec3(), (b - p).as_dvec3());
+        let c = ra.cross(rb);
+        let len = c.length();
+        if len <= 0.0 {
+            continue;
+        }
+        let gamma = c.length().atan2(ra.dot(rb));
+        sum += gamma * n.as_dvec3().dot(c) / len;
+    }
+    (sum.abs() / (2.0 * std::f64::consts::PI)) as f32
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_unit_square_corner_factor_is_the_catalogues() {
+        // A 1 × 1 square parallel to the receiver at distance 1, normal through a corner.
+        let square =
+            [Vec3::new(0.0, 0.0, 1.0), Vec3::new(1.0, 0.0, 1.0), Vec3::new(1.0, 1.0, 1.0), Vec3::new(0.0, 1.0, 1.0)];
+        let f = configuration_factor(Vec3::ZERO, Vec3::Z, &square);
+        assert!((f - 0.138_532).abs() < 1e-5, "{f}");
+    }
+
+    #[test]
+    fn clipping_keeps_only_what_is_in_front() {
+        let tri = [Vec3::new(-1.0, 0.0, -1.0), Vec3::new(1.0, 0.0, -1.0), Vec3::new(0.0, 0.0, 1.0)];
+        let clipped = clip_above(&tri, Vec3::ZERO, Vec3::Z);
+        assert_eq!(clipped.len(), 3);
+        assert!(clipped.iter().all(|q| q.z >= -1e-6));
+        // A hemisphere-filling polygon has F → 1: a huge square just above the receiver.
+        let big = [
+            Vec3::new(-1e3, -1e3, 1.0),
+            Vec3::new(1e3, -1e3, 1.0),
+            Vec3::new(1e3, 1e3, 1.0),
+            Vec3::new(-1e3, 1e3, 1.0),
+        ];
+        assert!((configuration_factor(Vec3::ZERO, Vec3::Z, &big) - 1.0).abs() < 2e-3);
+    }
+}

@@ -1,0 +1,149 @@
+//! The interface every lighting method implements, apart from any method and from the
+//! solver that schedules them.
+//!
+//! Myszkowski (2002, §1.4) computes lighting with several methods at once, each writing the
+//! part of the mesh's illuminance it is best at: photon tracing (DEPT) writes both the
+//! direct and the indirect component at first; deterministic direct lighting (DDL) takes
+//! over the direct component while the photon tracer keeps refining the indirect one
+//! (IDEPT), or hierarchical radiosity (SHR) computes it. A [`LightingMethod`] declares the
+//! [`Components`] it writes and does one unit of work per [`LightingMethod::step`],
+//! reporting it in a [`StepReport`]; the solver adds the reports up into [`Progress`], which
+//! is what stopping rules judge.
+//!
+//! Two capabilities let a schedule compose methods without knowing them:
+//! [`PhotonTracing`] (a tracer that can hand its direct component over) and
+//! [`VertexDirect`] (a deterministic direct-light method that computes vertex by vertex).
+
+use std::time::Duration;
+
+use crate::mesh::{LightingMesh, Split};
+
+/// Which components of the illuminance a method writes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Components {
+    /// Light straight from the sources.
+    pub direct: bool,
+    /// Light after at least one reflection.
+    pub indirect: bool,
+}
+
+impl Components {
+    /// Both components.
+    pub const BOTH: Self = Self { direct: true, indirect: true };
+    /// The direct component only.
+    pub const DIRECT: Self = Self { direct: true, indirect: false };
+    /// The indirect component only.
+    pub const INDIRECT: Self = Self { direct: false, indirect: true };
+
+    /// Whether `self` and `other` share a component.
+    pub fn overlaps(self, other: Self) -> bool {
+        (self.direct && other.direct) || (self.indirect && other.indirect)
+    }
+}
+
+/// What one step of a method did.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct StepReport {
+    /// Photons traced.
+    pub photons: u64,
+    /// Shadow rays cast.
+    pub shadow_rays: u64,
+    /// Leaf elements the method wants split (each once); the solver splits them and
+    /// reports the splits to every method.
+    pub refine: Vec<u32>,
+}
+
+/// A lighting method the solver can run.
+pub trait LightingMethod {
+    /// Its name in reports (`dept`, `idept`, `ddl`, …).
+    fn name(&self) -> &'static str;
+
+    /// The components it writes now.
+    fn writes(&self) -> Components;
+
+    /// One unit of work, writing its components into `mesh`.
+    fn step(&mut self, mesh: &mut LightingMesh) -> StepReport;
+
+    /// Whether more steps would change nothing (a deterministic method that has converged).
+    fn is_complete(&self) -> bool {
+        false
+    }
+
+    /// Follows `splits` just made in `mesh` (per-element tables grow to the new elements).
+    fn follow_splits(&mut self, mesh: &LightingMesh, splits: &[Split]);
+
+    /// The RMS error of the indirect solution it maintains, absolute (lux) and relative,
+    /// when it estimates one.
+    fn indirect_error(&self) -> Option<(f32, f32)> {
+        None
+    }
+}
+
+/// A photon tracer a schedule can compose: its work so far, its error estimate, and a
+/// hand-over of its direct component to another method.
+pub trait PhotonTracing: LightingMethod {
+    /// Photon batches traced.
+    fn batches(&self) -> u64;
+
+    /// Rays cast so far (photon path segments).
+    fn rays(&self) -> u64;
+
+    /// The RMS error of its indirect estimate, absolute (lux) and relative; infinite before
+    /// it has one.
+    fn indirect_rms_error(&self) -> (f32, f32);
+
+    /// From now on writes the indirect component only (IDEPT): another method owns the
+    /// direct one.
+    fn hand_over_direct(&mut self);
+}
+
+/// A deterministic direct-light method that computes the mesh's vertices one by one.
+pub trait VertexDirect: LightingMethod {
+    /// Computes up to `count` vertices still without their exact value; returns the shadow
+    /// rays cast.
+    fn compute_pending(&mut self, mesh: &LightingMesh, count: usize) -> u64;
+
+    /// Whether every vertex of the mesh has its exact value.
+    fn vertices_done(&self) -> bool;
+}
+
+/// The state after a step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Progress {
+    /// Steps run.
+    pub steps: u64,
+    /// Photon batches traced.
+    pub batches: u64,
+    /// Photons traced.
+    pub photons: u64,
+    /// Shadow rays cast.
+    pub shadow_rays: u64,
+    /// Time spent in steps (not counting the observer's and the stop rules' work).
+    pub elapsed: Duration,
+    /// RMS error of the indirect illuminance over the mesh (lux); infinite until estimated.
+    pub indirect_rms_error: f32,
+    /// That error relative to the mean indirect illuminance.
+    pub indirect_relative_error: f32,
+    /// Leaf elements of the mesh.
+    pub elements: usize,
+    /// Whether every method is complete.
+    pub complete: bool,
+}
+
+impl Progress {
+    /// Before the first step, on a mesh of `elements` leaf elements: nothing traced, the
+    /// error unknown (infinite).
+    pub fn start(elements: usize) -> Self {
+        Self {
+            steps: 0,
+            batches: 0,
+            photons: 0,
+            shadow_rays: 0,
+            elapsed: Duration::ZERO,
+            indirect_rms_error: f32::INFINITY,
+            indirect_relative_error: f32::INFINITY,
+            elements,
+            complete: false,
+        }
+    }
+}
