@@ -552,6 +552,28 @@ fn render_with_ddl_refines_the_mesh_and_shr_completes() {
     assert!(error > 0.0 && error < 0.01, "{shr}");
 }
 
+/// `ddl+shr` carries no light through mirrors: on a mirror scene it says so, and goes on.
+#[test]
+fn ddl_shr_warns_that_mirrors_absorb_and_hybrid_does_not() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = bundled("mirror-hemisphere.gltf");
+    let out = dir.path().join("m.exr");
+    let run = |method: &str| {
+        let args = ["render", arg(&scene), "-o", arg(&out), "--method", method, "--photons", "65536"];
+        let o = jnd(&[&args[..], &["--width", "16", "--spp", "1", "--element-size", "0.5"]].concat());
+        assert!(o.status.success(), "{}", stderr(&o));
+        stderr(&o)
+    };
+    let warned = run("ddl+shr");
+    assert!(
+        warned.contains("warning:")
+            && warned.contains("mirror-hemisphere.gltf")
+            && warned.contains("diffuse surfaces only"),
+        "{warned}"
+    );
+    assert!(!run("hybrid").contains("warning:"));
+}
+
 #[test]
 fn lux_reads_inverse_square_direct_light_and_refuses_bad_points() {
     let dir = tempfile::tempdir().unwrap();

@@ -39,12 +39,13 @@
 
 use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 
+use glam::Vec3;
 use jnd_hvs::BrightnessJnd;
 use jnd_image::{DisplayModel, Rgb, luminance, tumblin_rushmeier_display_luminance};
 use jnd_scene::Scene;
 use rayon::prelude::*;
 
-use crate::direct::direct_illuminance_refined;
+use crate::direct::{RIM_NUDGE, direct_illuminance_refined, inside};
 use crate::mesh::{Estimate, LightingMesh, Split};
 use crate::method::{Components, LightingMethod, StepReport, VertexDirect};
 
@@ -123,6 +124,9 @@ pub struct Ddl<'s> {
     direct: Vec<Option<Rgb>>,
     /// Luminance of the diffuse reflectance per vertex.
     reflectance: Vec<f32>,
+    /// Per vertex, the sum of unit vectors into the leaves around it when it was made: where
+    /// a vertex on a rim is lit ([`inside`]).
+    inward: Vec<Vec3>,
     /// Vertices still to compute, in id order.
     pending: Vec<u32>,
     /// Direct illuminance at the midpoints of edges tried and not split yet.
@@ -139,6 +143,7 @@ impl<'s> Ddl<'s> {
             jnd: BrightnessJnd::new(f64::from(config.display.adaptation_luminance())),
             direct: Vec::new(),
             reflectance: Vec::new(),
+            inward: Vec::new(),
             pending: Vec::new(),
             trials: HashMap::default(),
             complete: false,
@@ -156,11 +161,14 @@ impl<'s> Ddl<'s> {
         }
         self.direct.resize(n, None);
         self.reflectance.resize(n, 0.0);
-        for (_, e) in mesh.leaves() {
+        self.inward.resize(n, Vec3::ZERO);
+        for (id, e) in mesh.leaves() {
             let rho = luminance(self.scene.material_of(e.triangle).material.diffuse_reflectance());
+            let centroid = mesh.centroid(id);
             for &v in &e.vertices {
                 if v as usize >= known {
                     self.reflectance[v as usize] = rho;
+                    self.inward[v as usize] += (centroid - mesh.vertices()[v as usize].position).normalize_or_zero();
                 }
             }
         }
@@ -193,6 +201,7 @@ impl<'s> Ddl<'s> {
         }
         // Exact direct light at the midpoints of edges nothing has split or tried yet.
         let (rays, partial) = (self.config.area_light_rays, self.config.penumbra_rays);
+        let nudge = RIM_NUDGE * mesh.element_size();
         let fresh: Vec<(u32, u32)> = edges
             .iter()
             .copied()
@@ -201,8 +210,10 @@ impl<'s> Ddl<'s> {
         let tried: Vec<(Rgb, u64)> = fresh
             .par_iter()
             .map(|&(p, q)| {
-                let at = 0.5 * (position(p) + position(q));
-                direct_illuminance_refined(self.scene, at, mesh.vertices()[p as usize].normal, rays, partial)
+                let normal = mesh.vertices()[p as usize].normal;
+                let (at, inward) =
+                    (0.5 * (position(p) + position(q)), 0.5 * (self.inward[p as usize] + self.inward[q as usize]));
+                direct_illuminance_refined(self.scene, inside(at, normal, inward, nudge), normal, rays, partial)
             })
             .collect();
         let cast = tried.iter().map(|t| t.1).sum();
@@ -349,11 +360,13 @@ impl VertexDirect for Ddl<'_> {
         let take = self.pending.len().min(count.max(1));
         let batch: Vec<u32> = self.pending.drain(..take).collect();
         let (rays, partial) = (self.config.area_light_rays, self.config.penumbra_rays);
+        let nudge = RIM_NUDGE * mesh.element_size();
         let values: Vec<(Rgb, u64)> = batch
             .par_iter()
             .map(|&v| {
                 let vertex = &mesh.vertices()[v as usize];
-                direct_illuminance_refined(self.scene, vertex.position, vertex.normal, rays, partial)
+                let at = inside(vertex.position, vertex.normal, self.inward[v as usize], nudge);
+                direct_illuminance_refined(self.scene, at, vertex.normal, rays, partial)
             })
             .collect();
         let mut cast = 0;

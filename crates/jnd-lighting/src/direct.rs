@@ -20,6 +20,20 @@ use glam::Vec3;
 use jnd_image::Rgb;
 use jnd_scene::{Light, LightSample, Scene};
 
+/// How far inside its elements a vertex on a surface's rim is lit, in element sizes. At a
+/// vertex on a concave edge the surface beside it lies in a plane through the point, where
+/// Lambert's formula gives nothing, and half the hemisphere looks out through that surface:
+/// the value a linear field needs there is the limit from inside its elements.
+pub(crate) const RIM_NUDGE: f32 = 1e-3;
+
+/// The point `nudge` from `p` along the part of `inward` (a sum of unit vectors into the
+/// elements around `p`) in the tangent plane of normal `n`. Only a vertex on a rim has a
+/// clear inward direction; inside a surface the vectors cancel and `p` stays.
+pub(crate) fn inside(p: Vec3, n: Vec3, inward: Vec3, nudge: f32) -> Vec3 {
+    let tangent = inward - n * n.dot(inward);
+    if tangent.length() < 0.25 { p } else { p + nudge * tangent.normalize() }
+}
+
 /// Whether the light sample `s` of `light` reaches `p` (unit normal `n`) unblocked: a shadow
 /// ray to the sample's point, or, for a directional light, to beyond the scene.
 pub(crate) fn unoccluded(scene: &Scene, p: Vec3, n: Vec3, light: &Light, s: &LightSample) -> bool {

@@ -74,6 +74,17 @@ impl Method {
         self != Self::DdlShr
     }
 
+    /// What this method leaves out of `scene`'s light, if anything: SHR transfers light
+    /// between diffuse surfaces only, so with `ddl+shr` mirrors and glass absorb what
+    /// reaches them (the direct light seen in planar mirrors is still DDL's).
+    pub fn limitation(self, scene: &Scene) -> Option<&'static str> {
+        let specular = scene.materials().iter().any(|m| m.material.kind() == jnd_scene::Kind::Specular);
+        (self == Self::DdlShr && specular).then_some(
+            "ddl+shr transfers light between diffuse surfaces only: its mirrors and glass absorb the indirect light \
+             (use hybrid or ddl+idept)",
+        )
+    }
+
     /// A solver for `scene` on `mesh` running this schedule with `config`'s parameters.
     ///
     /// # Errors

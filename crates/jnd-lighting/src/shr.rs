@@ -59,12 +59,9 @@ use jnd_image::{Rgb, luminance};
 use jnd_scene::Scene;
 use rayon::prelude::*;
 
-use crate::direct::{clip_above, configuration_factor, direct_illuminance_refined};
+use crate::direct::{RIM_NUDGE, clip_above, configuration_factor, direct_illuminance_refined, inside};
 use crate::mesh::{Estimate, LightingMesh, Split};
 use crate::method::{Components, LightingMethod, StepReport};
-
-/// How far a vertex on a surface's rim receives inside its elements, in element sizes.
-const RECEIVER_NUDGE: f32 = 1e-3;
 
 /// An element is cut in four for its shadow rays when its radius exceeds this share of its
 /// distance to the receiver: the shadow of a nearby occluder then falls across it in pieces.
@@ -247,7 +244,7 @@ impl<'s> Shr<'s> {
             receiving: (0..mesh.vertices().len() as u32).collect(),
             followers: Vec::new(),
             direct: Vec::new(),
-            on_plane: 0.25 * RECEIVER_NUDGE * mesh.element_size(),
+            on_plane: 0.25 * RIM_NUDGE * mesh.element_size(),
             received: Vec::new(),
             unshot: Vec::new(),
             reflectance: Vec::new(),
@@ -267,7 +264,7 @@ impl<'s> Shr<'s> {
                 inward[v as usize] += (c - mesh.vertices()[v as usize].position).normalize_or_zero();
             }
         }
-        let nudge = RECEIVER_NUDGE * mesh.element_size();
+        let nudge = RIM_NUDGE * mesh.element_size();
         shr.receivers =
             mesh.vertices().iter().zip(inward).map(|(v, d)| inside(v.position, v.normal, d, nudge)).collect();
         shr.received = vec![[0.0; 3]; mesh.vertices().len()];
@@ -512,14 +509,6 @@ impl<'s> Shr<'s> {
             s.indirect = Estimate { lux: *lux, samples: self.shots, variance: 0.0 };
         }
     }
-}
-
-/// The point `nudge` from `p` along the part of `inward` (a sum of unit vectors into the
-/// elements around `p`) in the tangent plane of normal `n`. Only a vertex on a rim has a
-/// clear inward direction; inside a surface the vectors cancel and `p` stays.
-fn inside(p: Vec3, n: Vec3, inward: Vec3, nudge: f32) -> Vec3 {
-    let tangent = inward - n * n.dot(inward);
-    if tangent.length() < 0.25 { p } else { p + nudge * tangent.normalize() }
 }
 
 impl ClusterTree {

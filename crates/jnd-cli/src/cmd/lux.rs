@@ -95,7 +95,7 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
         SensorSettings { area_light_rays: args.area_light_rays, gather_rays: args.gather_rays, seed: args.solve.seed };
     let started = Instant::now();
     let (bytes, summary) = if let Some(target) = target {
-        let (mesh, config) = args.solve.mesh_and_config(&scene)?;
+        let (mesh, config) = args.solve.mesh_and_config(&scene, &args.scene)?;
         let mut replicates =
             Replicates::new(&scene, &mesh, args.solve.method, config).map_err(|e| no_lights(e, &args.scene))?;
         let time = Duration::from_secs_f64(args.solve.time_limit.unwrap_or(PERCEPTUAL_TIME_CAP));

@@ -303,12 +303,18 @@ impl SolveArgs {
 
     /// The lighting mesh and the solver for `scene` (read from `path`).
     pub fn solver<'s>(&self, scene: &'s Scene, path: &Path) -> Result<Solver<'s>, Failure> {
-        let (mesh, config) = self.mesh_and_config(scene)?;
+        let (mesh, config) = self.mesh_and_config(scene, path)?;
         self.method.solver(scene, mesh, config).map_err(|e| no_lights(e, path))
     }
 
-    /// The lighting mesh the flags ask for and the solver's parameters.
-    pub fn mesh_and_config(&self, scene: &Scene) -> Result<(LightingMesh, SolverConfig), Failure> {
+    /// The lighting mesh the flags ask for and the solver's parameters for `scene` (read
+    /// from `path`), warning first when the method leaves part of its light out.
+    pub fn mesh_and_config(&self, scene: &Scene, path: &Path) -> Result<(LightingMesh, SolverConfig), Failure> {
+        if let Some(limitation) = self.method.limitation(scene)
+            && !super::quiet()
+        {
+            eprintln!("warning: {}: {limitation}", path.display());
+        }
         let h = self.element_size.unwrap_or_else(|| LightingMesh::default_element_size(scene));
         let mesh = LightingMesh::build(scene, h);
         let mut config = SolverConfig::for_mesh(&mesh, self.seed);
