@@ -10,7 +10,11 @@
 //! - `judge-cornell FILE.exr...`: judges renders of the bundled Cornell box (256², its own
 //!   camera) against the Mitsuba reference as the converged-image study does, and writes
 //!   beside each a picture of where it is brighter (red) or darker (blue) than the reference.
+//! - `building OUT_DIR [--triangles N] [--rooms R] [--lights L] [--fine]`: a generated office
+//!   floor of about N triangles (default 1 000 000), R rooms (64) and L lights (one a room),
+//!   for measuring memory and photon rate against scene size.
 
+mod building;
 mod gltf_writer;
 mod peers;
 mod scenes;
@@ -32,8 +36,9 @@ fn main() -> Result<()> {
             validate::mitsuba_scores(&workspace_root(), Path::new(dir))
         }
         Some("judge-cornell") if args.len() > 1 => validate::judge_cornell(&args[1..]),
+        Some("building") => building::run(&args[1..]),
         _ => bail!(
-            "usage: cargo xtask scenes | cargo xtask validate [--quick] [--merl FILE.binary] | cargo xtask meshing-theater | cargo xtask mitsuba-scores DIR | cargo xtask judge-cornell FILE.exr..."
+            "usage: cargo xtask scenes | cargo xtask validate [--quick] [--merl FILE.binary] | cargo xtask meshing-theater | cargo xtask mitsuba-scores DIR | cargo xtask judge-cornell FILE.exr... | cargo xtask building OUT_DIR [--triangles N] [--rooms R] [--lights L] [--fine]"
         ),
     }
 }

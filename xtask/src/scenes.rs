@@ -7,7 +7,7 @@ use anyhow::Result;
 
 use crate::gltf_writer::GltfWriter;
 
-type Tri = [[f32; 3]; 3];
+pub(crate) type Tri = [[f32; 3]; 3];
 
 const GENERATOR: &str = "jnd xtask scenes";
 
@@ -26,7 +26,7 @@ pub fn write_all(dir: &Path) -> Result<()> {
 }
 
 /// The twelve triangles of an axis-aligned block, normals facing out.
-fn block(min: [f32; 3], max: [f32; 3]) -> Vec<Tri> {
+pub(crate) fn block(min: [f32; 3], max: [f32; 3]) -> Vec<Tri> {
     let c = |i: usize| {
         [
             if i & 1 == 0 { min[0] } else { max[0] },
@@ -46,7 +46,7 @@ fn block(min: [f32; 3], max: [f32; 3]) -> Vec<Tri> {
 
 /// The inside of the box `min`–`max`, each face a grid of squares of about `cell` metres,
 /// normals facing in; returned per face (−x, +x, floor, ceiling, −z, +z).
-fn room_shell(min: [f32; 3], max: [f32; 3], cell: f32) -> Vec<Vec<Tri>> {
+pub(crate) fn room_shell(min: [f32; 3], max: [f32; 3], cell: f32) -> Vec<Vec<Tri>> {
     let centre = [(min[0] + max[0]) / 2.0, (min[1] + max[1]) / 2.0, (min[2] + max[2]) / 2.0];
     let mut faces = Vec::new();
     for (axis, at_max) in [(0usize, false), (0, true), (1, false), (1, true), (2, false), (2, true)] {
@@ -123,7 +123,7 @@ pub fn walkthrough(dir: &Path) -> Result<()> {
 
 /// The unit quaternion (x, y, z, w) of a turn of `yaw` degrees about +Y after a tilt of
 /// `pitch` degrees about +X.
-fn yaw_then_pitch(yaw: f32, pitch: f32) -> [f32; 4] {
+pub(crate) fn yaw_then_pitch(yaw: f32, pitch: f32) -> [f32; 4] {
     let (y, p) = (0.5 * yaw.to_radians(), 0.5 * pitch.to_radians());
     let (qy, qp) = ([0.0, y.sin(), 0.0, y.cos()], [p.sin(), 0.0, 0.0, p.cos()]);
     // qy · qp
@@ -401,7 +401,7 @@ pub fn analytic_cube(dir: &Path) -> Result<()> {
 /// Latitude–longitude patch of the unit sphere: polar angle θ from +y over [0, θ_max] in
 /// `n_theta` steps, azimuth φ (x = sin θ cos φ, z = sin θ sin φ) over [φ0, φ1] in `n_phi`
 /// steps; normals face the centre.
-fn sphere_patch(theta_max: f32, phi: (f32, f32), n_theta: usize, n_phi: usize) -> Vec<Tri> {
+pub(crate) fn sphere_patch(theta_max: f32, phi: (f32, f32), n_theta: usize, n_phi: usize) -> Vec<Tri> {
     let at = |i: usize, j: usize| {
         let t = theta_max * i as f32 / n_theta as f32;
         let p = phi.0 + (phi.1 - phi.0) * j as f32 / n_phi as f32;
