@@ -405,7 +405,10 @@ mod tests {
         Scene::new(axis_aligned_box(Vec3::splat(-1.0), Vec3::splat(1.0), true, 0), vec![grey()], vec![light], vec![])
     }
 
-    /// Direct light at every vertex equals `I cos θ / d²` for a point light inside a cube.
+    /// Direct light at every vertex equals `I cos θ / d²` for a point light inside a cube, to
+    /// within what lighting the cube's rim vertices from [`RIM_NUDGE`] element sizes inside
+    /// their elements moves it (0.5 mm here; `E = I h / d³` then changes by at most
+    /// `3 · 0.5 mm / d`, 0.15 % at the nearest edge, 1 m away).
     #[test]
     fn direct_light_at_vertices_is_exact_for_a_point_light() {
         let light_at = Vec3::new(0.2, 0.5, -0.1);
@@ -422,7 +425,7 @@ mod tests {
             let d = light_at - position(mesh, v as u32);
             let expected = 100.0 * vertex.normal.dot(d.normalize()).max(0.0) / d.length_squared();
             let got = s.direct.lux[0];
-            assert!((got - expected).abs() <= 1e-4 * expected.max(1.0), "vertex {v}: {got} lx, expected {expected}");
+            assert!((got - expected).abs() <= 2e-3 * expected.max(1.0), "vertex {v}: {got} lx, expected {expected}");
             assert_eq!(s.direct.variance, 0.0);
         }
     }

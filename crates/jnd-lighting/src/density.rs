@@ -48,11 +48,11 @@
 
 use rustc_hash::FxHashMap as HashMap;
 
-use glam::Vec3;
+use glam::{DVec3, Vec3};
 use jnd_image::Rgb;
 use rayon::prelude::*;
 
-use crate::mesh::{Estimate, LightingMesh, MeshVertex};
+use crate::mesh::{Estimate, FINE_ELEMENT, LightingMesh, MeshVertex, is_fine};
 
 /// The ridge of the local-linear fit, relative to the largest variance of the support's
 /// centroids about their mean.
@@ -98,7 +98,36 @@ pub enum Fit {
     Plane,
 }
 
-/// The buckets of one kind of photon (direct or indirect), per element.
+/// One element's bucket, or the sum of several: what the filter reads of the photons of one
+/// kind (direct or indirect) that landed there.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Bucket {
+    /// Luminous flux (lm, RGB): the mean over batches.
+    pub flux: [f64; 3],
+    /// Variance of that mean's luminous flux (lm²).
+    pub variance: f64,
+    /// Photons, all batches.
+    pub photons: u64,
+}
+
+impl Bucket {
+    fn add(&mut self, other: &Bucket) {
+        for k in 0..3 {
+            self.flux[k] += other.flux[k];
+        }
+        self.variance += other.variance;
+        self.photons += other.photons;
+    }
+}
+
+/// The buckets of every element (leaves and split elements alike), read one at a time, so
+/// that a tracer's running sums need no copy per estimate.
+pub trait ElementBuckets: Sync {
+    /// Element `element`'s bucket.
+    fn bucket(&self, element: usize) -> Bucket;
+}
+
+/// Buckets given as one slice per quantity.
 #[derive(Debug, Clone, Copy)]
 pub struct Buckets<'a> {
     /// Flux per element (lm, RGB): the mean over batches.
@@ -109,46 +138,102 @@ pub struct Buckets<'a> {
     pub variance: &'a [f64],
 }
 
-/// For every vertex, the elements of the uniform mesh (level 0) of its surface within the
-/// largest radius, nearest first. Photons are bucketed in the leaves, but the filter reaches
-/// at least 1.5 elements of the uniform mesh, so finer elements would only add cost: the
-/// estimate sums each uniform element's leaves ([`Buckets`] are per element, summed up the
-/// split tree by [`Neighbourhoods::estimate`]). Vertices that splits add are taken in by
-/// [`Neighbourhoods::extend`].
-#[derive(Debug, Clone)]
-pub struct Neighbourhoods {
-    near: Vec<Vec<(u32, f32)>>,
-    /// Per vertex, the distance to the nearest centroid of an element at its surface's
-    /// edge (or partly covered); +∞ when none is within the radius.
-    edge_distance: Vec<f32>,
-    /// Per element: at its surface's edge or partly covered.
-    at_edge: Vec<bool>,
-    /// Per element of the uniform mesh, its centroid and exposed area (m²): what a vertex's
-    /// fit reads of it besides its buckets.
-    support: Vec<(Vec3, f32)>,
-    radius: f32,
-    grid: CentroidGrid,
+impl ElementBuckets for Buckets<'_> {
+    fn bucket(&self, e: usize) -> Bucket {
+        Bucket { flux: self.flux[e], variance: self.variance[e], photons: self.photons[e] }
+    }
 }
 
-/// Uniform elements' ids and centroids by surface and grid cell: a vertex only ever looks
-/// at its own surface's.
+/// For every vertex, the *clusters* of its surface within the largest radius, nearest first:
+/// the buckets the filter reads.
+///
+/// A cluster is one element of the uniform mesh (level 0) or, where the model's triangles
+/// are *fine* (at most [`FINE_ELEMENT`] `= ½` element size `h` long), all the fine elements
+/// of one surface whose centroids share a grid cell of that size, read as one bucket at
+/// their area-weighted centroid. The filter's support is at least `1.5 h` wide, so
+/// it never resolves detail within a cell; a finely tessellated vase is then a few buckets,
+/// not a few thousand, and what a vertex stores is bounded by the radius in element sizes
+/// (about `2π (r/h)²` entries on a flat surface, fewer on a small object) whatever the
+/// model's tessellation. A cluster keeps a linear field exact: its flux `Σ A_e (a + b·c_e)`
+/// is `A (a + b·c)` at its area-weighted centroid `c`. A uniform element never joins a
+/// cluster (it is at least `h/2` long when its triangle was subdivided), so a model made of
+/// large triangles is filtered element by element, as before clusters.
+///
+/// Photons are bucketed in the leaves ([`Buckets`] are per element, summed up the split tree
+/// and into the clusters by [`Neighbourhoods::estimate`]). Vertices that splits add are
+/// taken in by [`Neighbourhoods::extend`].
+#[derive(Debug, Clone)]
+pub struct Neighbourhoods {
+    /// Every vertex's (cluster, distance) pairs, vertex `v`'s at `near[starts[v]..starts[v + 1]]`.
+    near: Vec<(u32, f32)>,
+    starts: Vec<usize>,
+    /// Per vertex, the distance to the nearest centroid of a cluster at its surface's edge
+    /// (or partly covered); +∞ when none is within the radius.
+    edge_distance: Vec<f32>,
+    clusters: Vec<Cluster>,
+    /// The level-0 elements of every cluster, ascending, cluster `c`'s at
+    /// `members[member_starts[c]..member_starts[c + 1]]`.
+    members: Vec<u32>,
+    member_starts: Vec<u32>,
+    radius: f32,
+    grid: CentroidGrid,
+    /// The clusters of the surfaces that have at most [`SMALL_SURFACE`] (an object's), by
+    /// surface: a vertex scans them all rather than the grid's 27 cells round it.
+    small: HashMap<u32, Vec<(u32, Vec3)>>,
+}
+
+/// What the filter reads of a cluster besides its buckets.
+#[derive(Debug, Clone, Copy)]
+struct Cluster {
+    centroid: Vec3,
+    /// The area light can reach (m²).
+    exposed_area: f32,
+    /// A member lies at its surface's edge or is partly covered.
+    at_edge: bool,
+}
+
+/// Clusters' ids and centroids by surface and grid cell: a vertex only ever looks at its own
+/// surface's.
 type CentroidGrid = HashMap<(u32, [i32; 3]), Vec<(u32, Vec3)>>;
 
+/// The most clusters a surface has to be scanned whole.
+const SMALL_SURFACE: usize = 32;
+
+/// Vertices whose neighbours are found at once: bounds the temporary lists.
+const VERTEX_CHUNK: usize = 1 << 16;
+
 impl Neighbourhoods {
-    /// Finds the neighbours within `radius` of every vertex of `mesh`.
+    /// Clusters the uniform elements of `mesh` and finds the neighbours within `radius` of
+    /// every vertex.
     pub fn new(mesh: &LightingMesh, radius: f32) -> Self {
+        let (clusters, members, member_starts) = clusters(mesh);
         let cell = radius.max(1e-6);
-        let mut grid = CentroidGrid::default();
-        let mut support = vec![(Vec3::ZERO, 0.0); mesh.elements().len()];
-        for (id, e) in mesh.elements().iter().enumerate() {
-            if e.parent.is_none() {
-                let c = mesh.centroid(id as u32);
-                grid.entry((e.surface, cell_of(c, cell))).or_default().push((id as u32, c));
-                support[id] = (c, e.area * e.exposed);
+        let surface_of = |id: usize| mesh.elements()[members[member_starts[id] as usize] as usize].surface;
+        let mut per_surface = vec![0usize; mesh.surface_count() as usize];
+        for id in 0..clusters.len() {
+            per_surface[surface_of(id) as usize] += 1;
+        }
+        let (mut grid, mut small) = (CentroidGrid::default(), HashMap::<u32, Vec<(u32, Vec3)>>::default());
+        for (id, c) in clusters.iter().enumerate() {
+            let surface = surface_of(id);
+            let entry = (id as u32, c.centroid);
+            if per_surface[surface as usize] <= SMALL_SURFACE {
+                small.entry(surface).or_default().push(entry);
+            } else {
+                grid.entry((surface, cell_of(c.centroid, cell))).or_default().push(entry);
             }
         }
-        let mut n =
-            Self { near: Vec::new(), edge_distance: Vec::new(), at_edge: at_edge(mesh), support, radius: cell, grid };
+        let mut n = Self {
+            near: Vec::new(),
+            starts: vec![0],
+            edge_distance: Vec::new(),
+            clusters,
+            members,
+            member_starts,
+            radius: cell,
+            grid,
+            small,
+        };
         n.extend(mesh);
         n
     }
@@ -158,96 +243,121 @@ impl Neighbourhoods {
         self.radius
     }
 
+    /// How many buckets the filter reads: clusters of uniform elements.
+    pub fn cluster_count(&self) -> usize {
+        self.clusters.len()
+    }
+
     /// Whether every vertex of `mesh` has its neighbours.
     pub fn covers(&self, mesh: &LightingMesh) -> bool {
-        self.near.len() >= mesh.vertices().len()
+        self.edge_distance.len() >= mesh.vertices().len()
+    }
+
+    /// Bytes held per vertex's neighbours and per cluster, all told.
+    pub fn heap_bytes(&self) -> usize {
+        self.near.capacity() * size_of::<(u32, f32)>()
+            + self.starts.capacity() * size_of::<usize>()
+            + self.member_starts.capacity() * size_of::<u32>()
+            + self.edge_distance.capacity() * size_of::<f32>()
+            + self.clusters.capacity() * size_of::<Cluster>()
+            + self.members.capacity() * size_of::<u32>()
+            + self
+                .grid
+                .values()
+                .chain(self.small.values())
+                .map(|list| list.capacity() * size_of::<(u32, Vec3)>())
+                .sum::<usize>()
     }
 
     /// Finds the neighbours of the vertices `mesh` has beyond those already known.
     pub fn extend(&mut self, mesh: &LightingMesh) {
-        let (radius, grid, at_edge) = (self.radius, &self.grid, &self.at_edge);
+        let known = self.edge_distance.len();
+        for first in (known..mesh.vertices().len()).step_by(VERTEX_CHUNK) {
+            let last = (first + VERTEX_CHUNK).min(mesh.vertices().len());
+            let found: Vec<(Vec<(u32, f32)>, f32)> =
+                mesh.vertices()[first..last].par_iter().map(|v| self.neighbours(v)).collect();
+            for (near, edge) in found {
+                self.near.extend_from_slice(&near);
+                self.starts.push(self.near.len());
+                self.edge_distance.push(edge);
+            }
+        }
+    }
+
+    /// The clusters of `v`'s surface within the radius, nearest first, and the distance to
+    /// the nearest one at an edge.
+    fn neighbours(&self, v: &MeshVertex) -> (Vec<(u32, f32)>, f32) {
+        let radius = self.radius;
         // A little wide, so that rounding never drops a centroid `distance < radius` keeps.
         let radius_squared = radius * radius * (1.0 + 4.0 * f32::EPSILON);
-        let added: Vec<(Vec<(u32, f32)>, f32)> = mesh.vertices()[self.near.len()..]
-            .par_iter()
-            .map(|v| {
-                let [x, y, z] = cell_of(v.position, radius);
-                let mut found = Vec::with_capacity(64);
-                for dx in -1..=1 {
-                    for dy in -1..=1 {
-                        for dz in -1..=1 {
-                            let Some(list) = grid.get(&(v.surface, [x + dx, y + dy, z + dz])) else { continue };
-                            for &(id, c) in list {
-                                // No root for the centroids that are clearly out.
-                                if c.distance_squared(v.position) < radius_squared {
-                                    let d = c.distance(v.position);
-                                    if d < radius {
-                                        found.push((id, d));
-                                    }
-                                }
-                            }
+        let mut found = Vec::with_capacity(64);
+        let mut take = |list: &[(u32, Vec3)]| {
+            for &(id, c) in list {
+                // No root for the centroids that are clearly out.
+                if c.distance_squared(v.position) < radius_squared {
+                    let d = c.distance(v.position);
+                    if d < radius {
+                        found.push((id, d));
+                    }
+                }
+            }
+        };
+        if let Some(list) = self.small.get(&v.surface) {
+            take(list);
+        } else {
+            let [x, y, z] = cell_of(v.position, radius);
+            for dx in -1..=1 {
+                for dy in -1..=1 {
+                    for dz in -1..=1 {
+                        if let Some(list) = self.grid.get(&(v.surface, [x + dx, y + dy, z + dz])) {
+                            take(list);
                         }
                     }
                 }
-                // Nearest first, ties by id: distinct ids make the order total, so an
-                // unstable sort gives the same order. Distances are never negative, so
-                // their bits order as they do.
-                found.sort_unstable_by_key(|&(id, d)| (u64::from(d.to_bits()) << 32) | u64::from(id));
-                found.shrink_to_fit();
-                let edge = found.iter().find(|&&(id, _)| at_edge[id as usize]).map_or(f32::INFINITY, |&(_, d)| d);
-                (found, edge)
-            })
-            .collect();
-        for (near, edge) in added {
-            self.near.push(near);
-            self.edge_distance.push(edge);
+            }
         }
+        // Nearest first, ties by id: distinct ids make the order total, so an unstable sort
+        // gives the same order. Distances are never negative, so their bits order as they do.
+        found.sort_unstable_by_key(|&(id, d)| (u64::from(d.to_bits()) << 32) | u64::from(id));
+        let edge = found.iter().find(|&&(id, _)| self.clusters[id as usize].at_edge).map_or(f32::INFINITY, |&(_, d)| d);
+        (found, edge)
     }
 
     /// The filtered estimate at every vertex, from `buckets` per element (leaves and the
     /// elements split above them alike; their sums go to the uniform element they descend
-    /// from).
+    /// from, and on to its cluster).
     pub fn estimate(
         &self,
         mesh: &LightingMesh,
-        buckets: Buckets<'_>,
+        buckets: &impl ElementBuckets,
         filter: &DensityFilter,
         fit: Fit,
     ) -> Vec<Estimate> {
-        let elements = mesh.elements();
-        // Elements split off after the neighbourhoods were found are never in a support; only
-        // their sums matter.
-        let mut cells: Vec<Cell> = (0..elements.len())
-            .into_par_iter()
-            .map(|e| {
-                let (centroid, exposed_area) = self.support.get(e).copied().unwrap_or((Vec3::ZERO, 0.0));
+        let cells: Vec<Cell> = self
+            .clusters
+            .par_iter()
+            .enumerate()
+            .map(|(c, cluster)| {
+                let mut total = Bucket::default();
+                for &m in &self.members[self.member_starts[c] as usize..self.member_starts[c + 1] as usize] {
+                    total.add(&subtree(mesh, buckets, m));
+                }
                 Cell {
-                    centroid,
-                    exposed_area,
-                    flux: buckets.flux[e],
-                    variance: buckets.variance[e],
-                    photons: buckets.photons[e],
+                    centroid: cluster.centroid,
+                    exposed_area: cluster.exposed_area,
+                    flux: total.flux,
+                    variance: total.variance,
+                    photons: total.photons,
                 }
             })
             .collect();
-        // Children come after their parents: adding from the last element back carries every
-        // leaf's sums up to its uniform element.
-        for e in (0..elements.len()).rev() {
-            if let Some(p) = elements[e].parent {
-                let (p, child) = (p as usize, cells[e]);
-                for k in 0..3 {
-                    cells[p].flux[k] += child.flux[k];
-                }
-                cells[p].photons += child.photons;
-                cells[p].variance += child.variance;
-            }
-        }
         let wanted = filter.photons_wanted();
-        self.near
-            .par_iter()
-            .zip(&self.edge_distance)
+        (0..self.edge_distance.len())
+            .into_par_iter()
             .zip(mesh.vertices())
-            .map(|((near, &edge_distance), vertex)| {
+            .map(|(v, vertex)| {
+                let near = &self.near[self.starts[v]..self.starts[v + 1]];
+                let edge_distance = self.edge_distance[v];
                 let mut count = 0.0;
                 let mut radius = filter.max_radius;
                 for &(id, d) in near {
@@ -263,10 +373,11 @@ impl Neighbourhoods {
                 // The plane widens its support until its noise is at most √2 times the
                 // kernel average's: any wider, and the curvature it cannot follow shows
                 // more than the noise it saves.
-                let (mut estimate, [mut photons, level_photons]) = local_linear(&cells, vertex, near, radius);
+                let mut plane = PlaneSums::new(&cells, vertex, near);
+                let (mut estimate, [mut photons, level_photons]) = plane.fit(radius);
                 while photons < PLANE_PHOTON_SHARE * level_photons && radius < filter.max_radius {
                     radius = (radius * RADIUS_STEP).min(filter.max_radius);
-                    (estimate, [photons, _]) = local_linear(&cells, vertex, near, radius);
+                    (estimate, [photons, _]) = plane.fit(radius);
                 }
                 estimate
             })
@@ -274,8 +385,81 @@ impl Neighbourhoods {
     }
 }
 
-/// What the filter reads of one uniform element, its split descendants' sums included: one
-/// cache line.
+/// The sum of the buckets of `element` and of every element split from it: its own, then
+/// its children's, the last first (the order the bits of an estimate depend on).
+fn subtree(mesh: &LightingMesh, buckets: &impl ElementBuckets, element: u32) -> Bucket {
+    let mut sum = buckets.bucket(element as usize);
+    if let Some(children) = mesh.elements()[element as usize].children {
+        for &c in children.iter().rev() {
+            sum.add(&subtree(mesh, buckets, c));
+        }
+    }
+    sum
+}
+
+/// The clusters of the uniform elements of `mesh` (see [`Neighbourhoods`]), numbered in
+/// the order of their first elements, and their members.
+fn clusters(mesh: &LightingMesh) -> (Vec<Cluster>, Vec<u32>, Vec<u32>) {
+    let elements = mesh.elements();
+    let cell = FINE_ELEMENT * mesh.element_size();
+    let at_edge = at_edge(mesh);
+    let position = |v: u32| mesh.vertices()[v as usize].position;
+    let mut cluster_of = vec![0u32; elements.len()];
+    let mut by_cell: HashMap<(u32, [i32; 3]), u32> = HashMap::default();
+    let mut count = 0u32;
+    let level_0 = (0..elements.len()).filter(|&id| elements[id].parent.is_none());
+    for id in level_0.clone() {
+        let e = &elements[id];
+        cluster_of[id] = if is_fine(e.vertices.map(position), mesh.element_size()) {
+            let next = count;
+            let c = *by_cell.entry((e.surface, cell_of(mesh.centroid(id as u32), cell))).or_insert(next);
+            count += u32::from(c == next);
+            c
+        } else {
+            count += 1;
+            count - 1
+        };
+    }
+    drop(by_cell);
+    let mut member_starts = vec![0u32; count as usize + 1];
+    for id in level_0.clone() {
+        member_starts[cluster_of[id] as usize + 1] += 1;
+    }
+    for c in 0..count as usize {
+        member_starts[c + 1] += member_starts[c];
+    }
+    let mut members = vec![0u32; member_starts[count as usize] as usize];
+    let mut next = member_starts.clone();
+    for id in level_0 {
+        let slot = &mut next[cluster_of[id] as usize];
+        members[*slot as usize] = id as u32;
+        *slot += 1;
+    }
+    let clusters = (0..count as usize)
+        .into_par_iter()
+        .map(|c| {
+            let ids = &members[member_starts[c] as usize..member_starts[c + 1] as usize];
+            let exposed = |&id: &u32| elements[id as usize].area * elements[id as usize].exposed;
+            let at_edge = ids.iter().any(|&id| at_edge[id as usize]);
+            if let [id] = ids {
+                // One element: its own centroid, bit for bit.
+                return Cluster { centroid: mesh.centroid(*id), exposed_area: exposed(id), at_edge };
+            }
+            let (mut weighted, mut area) = (DVec3::ZERO, 0.0f64);
+            for &id in ids {
+                let a = f64::from(elements[id as usize].area);
+                weighted += a * mesh.centroid(id).as_dvec3();
+                area += a;
+            }
+            let centroid = (weighted / area.max(f64::MIN_POSITIVE)).as_vec3();
+            Cluster { centroid, exposed_area: ids.iter().map(exposed).sum(), at_edge }
+        })
+        .collect();
+    (clusters, members, member_starts)
+}
+
+/// What the filter reads of one cluster, its elements' split descendants' sums included:
+/// one cache line.
 #[derive(Debug, Clone, Copy)]
 struct Cell {
     centroid: Vec3,
@@ -289,16 +473,17 @@ struct Cell {
 /// of it shares) or are partly covered.
 fn at_edge(mesh: &LightingMesh) -> Vec<bool> {
     let elements = mesh.elements();
-    let mut edges: HashMap<(u32, u32), u32> = HashMap::default();
-    let edges_of = |v: [u32; 3]| [(v[0], v[1]), (v[1], v[2]), (v[2], v[0])].map(|(a, b)| (a.min(b), a.max(b)));
-    for e in elements.iter().filter(|e| e.parent.is_none()) {
-        for edge in edges_of(e.vertices) {
-            *edges.entry(edge).or_default() += 1;
-        }
-    }
+    // Vertices are welded within a surface only, so an edge key is one surface's.
+    let edges_of = |v: [u32; 3]| {
+        [(v[0], v[1]), (v[1], v[2]), (v[2], v[0])].map(|(a, b)| (u64::from(a.min(b)) << 32) | u64::from(a.max(b)))
+    };
+    let mut edges: Vec<u64> =
+        elements.par_iter().filter(|e| e.parent.is_none()).flat_map_iter(|e| edges_of(e.vertices)).collect();
+    edges.par_sort_unstable();
+    let shared = |key: u64| edges.get(edges.partition_point(|&k| k < key) + 1) == Some(&key);
     elements
-        .iter()
-        .map(|e| e.parent.is_none() && (e.exposed < 1.0 || edges_of(e.vertices).iter().any(|edge| edges[edge] == 1)))
+        .par_iter()
+        .map(|e| e.parent.is_none() && (e.exposed < 1.0 || edges_of(e.vertices).iter().any(|&edge| !shared(edge))))
         .collect()
 }
 
@@ -332,87 +517,169 @@ fn ratio(cells: &[Cell], near: &[(u32, f32)], radius: f32) -> Estimate {
     Estimate { lux: flux.map(|f| (f / area) as f32), samples: photons, variance: (variance / (area * area)) as f32 }
 }
 
-/// The local-linear fit at `vertex` of the `cells` of `near` within `radius`, and the
-/// effective numbers of photons behind it and behind the kernel average over the same
-/// support, `(Σ ℓ N)² / Σ ℓ² N` for the fit's weights ℓ and the elements' photon counts N:
-/// a plane fitted to a one-sided support weighs the far side negatively and needs more
-/// photons for the same noise.
-fn local_linear(cells: &[Cell], vertex: &MeshVertex, near: &[(u32, f32)], radius: f32) -> (Estimate, [f64; 2]) {
-    let tangent = vertex.normal.any_orthonormal_vector();
-    let bitangent = vertex.normal.cross(tangent);
-    // Moments of the weighted exposed area (s), flux (f), variance (v) and photon counts
-    // (p, and q with the squared weights) over the offsets u (in radii) in the tangent
-    // plane.
-    let (mut s0, mut s1, mut s2) = (0.0f64, [0.0f64; 2], [0.0f64; 3]);
-    let (mut f0, mut f1) = ([0.0f64; 3], [[0.0f64; 2]; 3]);
-    let (mut v0, mut v1, mut v2) = (0.0f64, [0.0f64; 2], [0.0f64; 3]);
-    let (mut p0, mut p1) = (0.0f64, [0.0f64; 2]);
-    let (mut q0, mut q1, mut q2) = (0.0f64, [0.0f64; 2], [0.0f64; 3]);
-    let mut photons = 0u64;
-    for (cell, d) in supporting(cells, near, radius) {
-        let offset = (cell.centroid - vertex.position) / radius;
-        let u = [f64::from(offset.dot(tangent)), f64::from(offset.dot(bitangent))];
-        let uu = [u[0] * u[0], u[0] * u[1], u[1] * u[1]];
-        let w = f64::from(1.0 - (d / radius).powi(2));
-        let a = w * f64::from(cell.exposed_area);
-        s0 += a;
-        let v = w * w * cell.variance;
-        v0 += v;
-        let n = cell.photons as f64;
-        let (p, q) = (w * n, w * w * n);
-        p0 += p;
-        q0 += q;
-        for i in 0..2 {
-            s1[i] += a * u[i];
-            v1[i] += v * u[i];
-            p1[i] += p * u[i];
-            q1[i] += q * u[i];
+/// The moments of a support the local-linear fit reads: of the weighted exposed area (s),
+/// flux (f), variance (v) and photon counts (p, and q with the squared weights) over the
+/// offsets u (in radii) in the tangent plane, and the photons in it.
+struct Moments {
+    s0: f64,
+    s1: [f64; 2],
+    s2: [f64; 3],
+    f0: [f64; 3],
+    f1: [[f64; 2]; 3],
+    v0: f64,
+    v1: [f64; 2],
+    v2: [f64; 3],
+    p0: f64,
+    p1: [f64; 2],
+    q0: f64,
+    q1: [f64; 2],
+    q2: [f64; 3],
+    photons: u64,
+}
+
+/// Power sums over the cells of a vertex's support, kept raw (offsets in metres, no weight)
+/// so that the moments at any radius are a few products: the weight `w = 1 − d²/r²` and the
+/// offsets `u = o/r` are polynomials in `1/r`, and a widening support only adds cells. The
+/// plane's radius search then reads each cell once, however often it widens.
+struct PlaneSums<'c> {
+    cells: &'c [Cell],
+    near: &'c [(u32, f32)],
+    position: Vec3,
+    tangent: Vec3,
+    bitangent: Vec3,
+    /// `Σ X d^{2j} m_k` for the monomials `m = (1, o₀, o₁, o₀², o₀o₁, o₁²)` of the offset `o`:
+    /// exposed area (j < 2), variance and photon counts (j < 3).
+    area: [[f64; 6]; 2],
+    variance: [[f64; 6]; 3],
+    counts: [[f64; 6]; 3],
+    /// `Σ F_c d^{2j} m_k` per colour channel, for j < 2 and the first three monomials.
+    flux: [[[f64; 3]; 2]; 3],
+    photons: u64,
+    taken: usize,
+}
+
+impl<'c> PlaneSums<'c> {
+    fn new(cells: &'c [Cell], vertex: &MeshVertex, near: &'c [(u32, f32)]) -> Self {
+        let tangent = vertex.normal.any_orthonormal_vector();
+        Self {
+            cells,
+            near,
+            position: vertex.position,
+            tangent,
+            bitangent: vertex.normal.cross(tangent),
+            area: [[0.0; 6]; 2],
+            variance: [[0.0; 6]; 3],
+            counts: [[0.0; 6]; 3],
+            flux: [[[0.0; 3]; 2]; 3],
+            photons: 0,
+            taken: 0,
         }
-        for i in 0..3 {
-            s2[i] += a * uu[i];
-            v2[i] += v * uu[i];
-            q2[i] += q * uu[i];
+    }
+
+    /// Adds the cells light can reach nearer than `radius` not yet in the sums.
+    fn widen_to(&mut self, radius: f32) {
+        while let Some(&(id, d)) = self.near.get(self.taken).filter(|&&(_, d)| d < radius) {
+            self.taken += 1;
+            let cell = &self.cells[id as usize];
+            if cell.exposed_area <= 0.0 {
+                continue;
+            }
+            let offset = cell.centroid - self.position;
+            let o = [f64::from(offset.dot(self.tangent)), f64::from(offset.dot(self.bitangent))];
+            let m = [1.0, o[0], o[1], o[0] * o[0], o[0] * o[1], o[1] * o[1]];
+            let d2 = f64::from(d) * f64::from(d);
+            let powers = [1.0, d2, d2 * d2];
+            let (a, v, n) = (f64::from(cell.exposed_area), cell.variance, cell.photons as f64);
+            for k in 0..6 {
+                for j in 0..3 {
+                    if j < 2 {
+                        self.area[j][k] += a * powers[j] * m[k];
+                    }
+                    self.variance[j][k] += v * powers[j] * m[k];
+                    self.counts[j][k] += n * powers[j] * m[k];
+                }
+            }
+            for c in 0..3 {
+                for j in 0..2 {
+                    for k in 0..3 {
+                        self.flux[c][j][k] += cell.flux[c] * powers[j] * m[k];
+                    }
+                }
+            }
+            self.photons += cell.photons;
         }
-        for k in 0..3 {
-            let f = w * cell.flux[k];
-            f0[k] += f;
-            f1[k][0] += f * u[0];
-            f1[k][1] += f * u[1];
+    }
+
+    /// The moments of the support within `radius` (all of it taken in).
+    fn moments(&self, radius: f32) -> Moments {
+        let rho = 1.0 / f64::from(radius);
+        let rho2 = rho * rho;
+        // Monomial k of u = o/r from that of o.
+        let scale = [1.0, rho, rho, rho2, rho2, rho2];
+        let once = |x: &[[f64; 6]], k: usize| (x[0][k] - rho2 * x[1][k]) * scale[k];
+        let twice = |x: &[[f64; 6]; 3], k: usize| (x[0][k] - 2.0 * rho2 * x[1][k] + rho2 * rho2 * x[2][k]) * scale[k];
+        let flux = |c: usize, k: usize| (self.flux[c][0][k] - rho2 * self.flux[c][1][k]) * scale[k];
+        Moments {
+            s0: once(&self.area, 0),
+            s1: [once(&self.area, 1), once(&self.area, 2)],
+            s2: [once(&self.area, 3), once(&self.area, 4), once(&self.area, 5)],
+            f0: std::array::from_fn(|c| flux(c, 0)),
+            f1: std::array::from_fn(|c| [flux(c, 1), flux(c, 2)]),
+            v0: twice(&self.variance, 0),
+            v1: [twice(&self.variance, 1), twice(&self.variance, 2)],
+            v2: [twice(&self.variance, 3), twice(&self.variance, 4), twice(&self.variance, 5)],
+            p0: once(&self.counts, 0),
+            p1: [once(&self.counts, 1), once(&self.counts, 2)],
+            q0: twice(&self.counts, 0),
+            q1: [twice(&self.counts, 1), twice(&self.counts, 2)],
+            q2: [twice(&self.counts, 3), twice(&self.counts, 4), twice(&self.counts, 5)],
+            photons: self.photons,
         }
-        photons += cell.photons;
     }
-    if s0 <= 0.0 {
-        return (Estimate::default(), [0.0; 2]);
+
+    /// The local-linear fit within `radius`, and the effective numbers of photons behind it
+    /// and behind the kernel average over the same support, `(Σ ℓ N)² / Σ ℓ² N` for the
+    /// fit's weights ℓ and the cells' photon counts N: a plane fitted to a one-sided support
+    /// weighs the far side negatively and needs more photons for the same noise.
+    fn fit(&mut self, radius: f32) -> (Estimate, [f64; 2]) {
+        self.widen_to(radius);
+        let Moments { s0, s1, s2, f0, f1, v0, v1, v2, p0, p1, q0, q1, q2, photons } = self.moments(radius);
+        if s0 <= 0.0 {
+            return (Estimate::default(), [0.0; 2]);
+        }
+        // `g = (S₂ + λ I)⁻¹ S₁`. The ridge λ, a small share of the support's largest spread
+        // about its mean, shrinks a gradient across a direction the support hardly spans (a
+        // strip one element wide) towards zero instead of fitting it to noise, and leaves a
+        // well-spanned support (a corner's quarter disc) nearly unbiased.
+        let (c00, c01, c11) = (
+            s2[0] / s0 - (s1[0] / s0).powi(2),
+            s2[1] / s0 - s1[0] * s1[1] / (s0 * s0),
+            s2[2] / s0 - (s1[1] / s0).powi(2),
+        );
+        let spread = (c00 + c11) / 2.0 + (((c00 - c11) / 2.0).powi(2) + c01 * c01).sqrt();
+        let ridge = RIDGE * spread * s0;
+        let (m00, m01, m11) = (s2[0] + ridge, s2[1], s2[2] + ridge);
+        let det = m00 * m11 - m01 * m01;
+        if det <= 0.0 {
+            return (Estimate::default(), [0.0; 2]);
+        }
+        let g = [(m11 * s1[0] - m01 * s1[1]) / det, (m00 * s1[1] - m01 * s1[0]) / det];
+        let denominator = s0 - (g[0] * s1[0] + g[1] * s1[1]);
+        if denominator <= 0.0 {
+            return (Estimate::default(), [0.0; 2]);
+        }
+        let lux: Rgb =
+            std::array::from_fn(|k| ((f0[k] - (g[0] * f1[k][0] + g[1] * f1[k][1])) / denominator).max(0.0) as f32);
+        // Σ ℓ² X with the fit's weights ℓ = w (1 − g·u) / D, from the moments of w² X.
+        let squared = |m0: f64, m1: [f64; 2], m2: [f64; 3]| {
+            let quadratic = g[0] * g[0] * m2[0] + 2.0 * g[0] * g[1] * m2[1] + g[1] * g[1] * m2[2];
+            (m0 - 2.0 * (g[0] * m1[0] + g[1] * m1[1]) + quadratic).max(0.0)
+        };
+        let variance = squared(v0, v1, v2) / (denominator * denominator);
+        let plane_photons = (p0 - (g[0] * p1[0] + g[1] * p1[1])).powi(2) / squared(q0, q1, q2).max(f64::MIN_POSITIVE);
+        let level_photons = p0 * p0 / q0.max(f64::MIN_POSITIVE);
+        (Estimate { lux, samples: photons, variance: variance as f32 }, [plane_photons, level_photons])
     }
-    // `g = (S₂ + λ I)⁻¹ S₁`. The ridge λ, a small share of the support's largest spread
-    // about its mean, shrinks a gradient across a direction the support hardly spans (a
-    // strip one element wide) towards zero instead of fitting it to noise, and leaves a
-    // well-spanned support (a corner's quarter disc) nearly unbiased.
-    let (c00, c01, c11) =
-        (s2[0] / s0 - (s1[0] / s0).powi(2), s2[1] / s0 - s1[0] * s1[1] / (s0 * s0), s2[2] / s0 - (s1[1] / s0).powi(2));
-    let spread = (c00 + c11) / 2.0 + (((c00 - c11) / 2.0).powi(2) + c01 * c01).sqrt();
-    let ridge = RIDGE * spread * s0;
-    let (m00, m01, m11) = (s2[0] + ridge, s2[1], s2[2] + ridge);
-    let det = m00 * m11 - m01 * m01;
-    if det <= 0.0 {
-        return (Estimate::default(), [0.0; 2]);
-    }
-    let g = [(m11 * s1[0] - m01 * s1[1]) / det, (m00 * s1[1] - m01 * s1[0]) / det];
-    let denominator = s0 - (g[0] * s1[0] + g[1] * s1[1]);
-    if denominator <= 0.0 {
-        return (Estimate::default(), [0.0; 2]);
-    }
-    let lux: Rgb =
-        std::array::from_fn(|k| ((f0[k] - (g[0] * f1[k][0] + g[1] * f1[k][1])) / denominator).max(0.0) as f32);
-    // Σ ℓ² X with the fit's weights ℓ = w (1 − g·u) / D, from the moments of w² X.
-    let squared = |m0: f64, m1: [f64; 2], m2: [f64; 3]| {
-        let quadratic = g[0] * g[0] * m2[0] + 2.0 * g[0] * g[1] * m2[1] + g[1] * g[1] * m2[2];
-        (m0 - 2.0 * (g[0] * m1[0] + g[1] * m1[1]) + quadratic).max(0.0)
-    };
-    let variance = squared(v0, v1, v2) / (denominator * denominator);
-    let plane_photons = (p0 - (g[0] * p1[0] + g[1] * p1[1])).powi(2) / squared(q0, q1, q2).max(f64::MIN_POSITIVE);
-    let level_photons = p0 * p0 / q0.max(f64::MIN_POSITIVE);
-    (Estimate { lux, samples: photons, variance: variance as f32 }, [plane_photons, level_photons])
 }
 
 /// The grid cell of side `cell` holding `p`.
@@ -457,7 +724,7 @@ mod tests {
         let neighbourhoods = Neighbourhoods::new(&mesh, filter.max_radius);
         for fit in [Fit::Level, Fit::Plane] {
             let buckets = Buckets { flux: &flux, photons: &photons, variance: &variance };
-            let estimate = neighbourhoods.estimate(&mesh, buckets, &filter, fit);
+            let estimate = neighbourhoods.estimate(&mesh, &buckets, &filter, fit);
             let seen = mesh.vertices().iter().zip(&estimate).filter(|(v, _)| {
                 let reach = (v.position.x - 0.5).abs().max((v.position.z - 0.5).abs());
                 on_floor(v.position) && v.normal.y > 0.5 && reach > 0.2 - 1e-6
@@ -465,6 +732,41 @@ mod tests {
             for (v, e) in seen {
                 assert!((e.lux[0] - 100.0).abs() < 1.0, "{fit:?} at {}: {} lux", v.position, e.lux[0]);
             }
+        }
+    }
+
+    /// A square of 3 200 triangles 2.5 cm on a side, filtered at a 10 cm element size: its
+    /// triangles are read as 400 clusters of 5 cm (eight triangles each), and a linear field
+    /// is still reproduced at every vertex within 1 %.
+    #[test]
+    fn a_finely_tessellated_surface_is_read_in_clusters_and_keeps_a_linear_field() {
+        let n = 40;
+        let corner = |i: usize, j: usize| Vec3::new(i as f32 / n as f32, 0.0, j as f32 / n as f32);
+        let triangles: Vec<Triangle> = (0..n)
+            .flat_map(|i| (0..n).map(move |j| (i, j)))
+            .flat_map(|(i, j)| {
+                let [a, b, c, d] = [corner(i, j), corner(i + 1, j), corner(i + 1, j + 1), corner(i, j + 1)];
+                [Triangle::flat([a, c, b], 0), Triangle::flat([a, d, c], 0)]
+            })
+            .collect();
+        let grey = SurfaceMaterial::lambertian("grey", [0.5; 3], [0.0; 3]);
+        let mesh = LightingMesh::build(&Scene::new(triangles, vec![grey], Vec::new(), Vec::new()), 0.1);
+        assert_eq!(mesh.elements().len(), 3200);
+        let filter = DensityFilter::for_element_size(0.1);
+        let neighbourhoods = Neighbourhoods::new(&mesh, filter.max_radius);
+        assert_eq!(neighbourhoods.cluster_count(), 400);
+        let lux = |p: Vec3| 100.0 + 400.0 * f64::from(p.x) + 150.0 * f64::from(p.z);
+        let flux: Vec<[f64; 3]> = (0..mesh.elements().len())
+            .map(|e| [lux(mesh.centroid(e as u32)) * f64::from(mesh.elements()[e].area); 3])
+            .collect();
+        let photons = vec![1_000_000; flux.len()];
+        let variance = vec![0.0; flux.len()];
+        let buckets = Buckets { flux: &flux, photons: &photons, variance: &variance };
+        let estimate = neighbourhoods.estimate(&mesh, &buckets, &filter, Fit::Plane);
+        for (v, e) in mesh.vertices().iter().zip(&estimate) {
+            let exact = lux(v.position);
+            let relative = (f64::from(e.lux[0]) - exact).abs() / exact;
+            assert!(relative < 0.01, "at {}: {} lux for {exact}", v.position, e.lux[0]);
         }
     }
 
@@ -487,7 +789,7 @@ mod tests {
         let filter = DensityFilter::for_element_size(0.05);
         let estimate = Neighbourhoods::new(&mesh, filter.max_radius).estimate(
             &mesh,
-            Buckets { flux: &flux, photons: &photons, variance: &variance },
+            &Buckets { flux: &flux, photons: &photons, variance: &variance },
             &filter,
             Fit::Plane,
         );

@@ -33,12 +33,17 @@ use rand_pcg::Pcg64;
 use rayon::prelude::*;
 
 use crate::LightingError;
-use crate::density::{Buckets, DensityFilter, Fit, Neighbourhoods};
+use crate::density::{Bucket, DensityFilter, ElementBuckets, Fit, Neighbourhoods};
 use crate::mesh::{Estimate, LightingMesh, Split};
 use crate::method::{Components, LightingMethod, PhotonTracing, StepReport};
 
 /// Photons per random stream.
 pub const CHUNK_PHOTONS: u32 = 4096;
+
+/// Elements per photon of a batch, at least: every batch ends by re-estimating every vertex
+/// (a pass over every element), so a mesh of millions of elements gets batches large enough
+/// for tracing, not the estimate, to take most of the time.
+pub const ELEMENTS_PER_PHOTON: usize = 32;
 
 /// Parameters of the photon tracer.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -55,11 +60,13 @@ pub struct DeptConfig {
 }
 
 impl DeptConfig {
-    /// Defaults for a mesh: 2¹⁶ photons per batch, 100 bounces, the mesh's default filter.
+    /// Defaults for a mesh: 2¹⁶ photons per batch, or one per [`ELEMENTS_PER_PHOTON`]
+    /// elements in multiples of 2¹⁶ on a larger mesh; 100 bounces; the mesh's default filter.
     pub fn for_mesh(mesh: &LightingMesh, seed: u64) -> Self {
+        let photons = (mesh.elements().len() / ELEMENTS_PER_PHOTON).next_multiple_of(1 << 16).max(1 << 16);
         Self {
             seed,
-            photons_per_batch: 1 << 16,
+            photons_per_batch: photons.min(1 << 24) as u32,
             max_bounces: 100,
             filter: DensityFilter::for_element_size(mesh.element_size()),
         }
@@ -145,24 +152,26 @@ impl Accumulator {
             self.photons[p] = 0;
         }
     }
+}
 
-    /// Mean flux per batch and the variance of that mean, per element.
-    fn mean_and_variance(&self, batches: u64) -> (Vec<[f64; 3]>, Vec<f64>) {
-        let b = batches.max(1) as f64;
-        let mean: Vec<[f64; 3]> = self.sum.par_iter().map(|s| s.map(|x| x / b)).collect();
-        let variance = self
-            .sum
-            .par_iter()
-            .zip(&self.sum_sq)
-            .map(|(s, &sq)| {
-                if batches < 2 {
-                    return 0.0;
-                }
-                let m = f64::from(luminance(s.map(|x| (x / b) as f32)));
-                ((sq / b - m * m).max(0.0) * b / (b - 1.0)) / b
-            })
-            .collect();
-        (mean, variance)
+/// An accumulator's buckets after `batches` batches: the mean flux per batch and the
+/// variance of that mean, per element.
+struct Means<'a> {
+    accumulator: &'a Accumulator,
+    batches: u64,
+}
+
+impl ElementBuckets for Means<'_> {
+    fn bucket(&self, e: usize) -> Bucket {
+        let (batches, b) = (self.batches, self.batches.max(1) as f64);
+        let (sum, sum_sq) = (self.accumulator.sum[e], self.accumulator.sum_sq[e]);
+        let variance = if batches < 2 {
+            0.0
+        } else {
+            let m = f64::from(luminance(sum.map(|x| (x / b) as f32)));
+            ((sum_sq / b - m * m).max(0.0) * b / (b - 1.0)) / b
+        };
+        Bucket { flux: sum.map(|x| x / b), variance, photons: self.accumulator.photons[e] }
     }
 }
 
@@ -376,14 +385,8 @@ impl<'s> Dept<'s> {
             Arc::make_mut(&mut self.neighbourhoods).extend(mesh);
         }
         let filter = &self.config.filter;
-        let estimate = |a: &Accumulator, batches: u64, fit: Fit| {
-            let (mean, variance) = a.mean_and_variance(batches);
-            self.neighbourhoods.estimate(
-                mesh,
-                Buckets { flux: &mean, photons: &a.photons, variance: &variance },
-                filter,
-                fit,
-            )
+        let estimate = |accumulator: &Accumulator, batches: u64, fit: Fit| {
+            self.neighbourhoods.estimate(mesh, &Means { accumulator, batches }, filter, fit)
         };
         let direct = self.writes.direct.then(|| estimate(&self.direct, self.batches, Fit::Level));
         let indirect = estimate(&self.indirect, self.batches, Fit::Plane);

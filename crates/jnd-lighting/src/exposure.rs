@@ -17,48 +17,49 @@
 //! or nothing and settles it; only when it meets a back face do sixteen more rays, at
 //! grazing and at steep elevations all round, confirm that the point is enclosed.
 
+use std::sync::LazyLock;
+
 use glam::Vec3;
 use jnd_scene::{Ray, Scene};
 
 /// Elevations (radians above the surface) of the confirming probes, eight azimuths each.
 const PROBE_ELEVATIONS: [f32; 2] = [0.17, 0.79];
 
+/// The confirming probes in a frame whose third axis is the normal: `[t, b, n]` components.
+static CONFIRMING: LazyLock<[[f32; 3]; 16]> = LazyLock::new(|| {
+    std::array::from_fn(|i| {
+        let (elevation, k) = (PROBE_ELEVATIONS[i / 8], i % 8);
+        let azimuth = 0.37 + k as f32 * std::f32::consts::FRAC_PI_4;
+        [elevation.cos() * azimuth.cos(), elevation.cos() * azimuth.sin(), elevation.sin()]
+    })
+});
+
 /// The share of the triangle `corners` (facing `normal`) that light can reach: 0, ¼, ½, ¾
-/// or 1.
-pub(crate) fn exposed_share(scene: &Scene, corners: [Vec3; 3], normal: Vec3) -> f32 {
+/// or 1; a *fine* element (a model triangle below the mesh's resolution) is probed once, at
+/// its centroid, and is 0 or 1.
+pub(crate) fn exposed_share(scene: &Scene, corners: [Vec3; 3], normal: Vec3, fine: bool) -> f32 {
     let [a, b, c] = corners;
+    if fine {
+        return if covered(scene, (a + b + c) / 3.0, normal) { 0.0 } else { 1.0 };
+    }
     let (ab, bc, ca) = ((a + b) / 2.0, (b + c) / 2.0, (c + a) / 2.0);
     let points = [(a + ab + ca) / 3.0, (b + ab + bc) / 3.0, (c + bc + ca) / 3.0, (ab + bc + ca) / 3.0];
-    let (first, confirming) = probes(normal);
-    points.iter().filter(|&&p| !covered(scene, p, normal, first, &confirming)).count() as f32 / 4.0
-}
-
-/// The probe along `normal` and the confirming ones round it. All are off the axes and
-/// diagonals, so that no probe runs exactly along an edge of an axis-aligned scene, where a
-/// ray can slip between two triangles.
-fn probes(normal: Vec3) -> (Vec3, Vec<Vec3>) {
-    let t = normal.any_orthonormal_vector();
-    let b = normal.cross(t);
-    let confirming = PROBE_ELEVATIONS
-        .iter()
-        .flat_map(|&elevation| {
-            (0..8).map(move |k| {
-                let azimuth = 0.37 + k as f32 * std::f32::consts::FRAC_PI_4;
-                elevation.cos() * (azimuth.cos() * t + azimuth.sin() * b) + elevation.sin() * normal
-            })
-        })
-        .collect();
-    ((normal + 0.011 * t + 0.007 * b).normalize(), confirming)
+    points.iter().filter(|&&p| !covered(scene, p, normal)).count() as f32 / 4.0
 }
 
 /// `true` when every probe from `point` (on a surface facing `normal`) meets the back of a
-/// surface: `first`, which settles almost every point, then the `confirming` ones.
-fn covered(scene: &Scene, point: Vec3, normal: Vec3, first: Vec3, confirming: &[Vec3]) -> bool {
+/// surface: the one near the normal, which settles almost every point, then the confirming
+/// ones round it. All are off the axes and diagonals, so that no probe runs exactly along an
+/// edge of an axis-aligned scene, where a ray can slip between two triangles.
+fn covered(scene: &Scene, point: Vec3, normal: Vec3) -> bool {
+    let t = normal.any_orthonormal_vector();
+    let b = normal.cross(t);
     let origin = point + scene.bvh().epsilon() * normal;
     let meets_back = |direction: Vec3| {
         scene.bvh().closest_hit(&Ray::new(origin, direction)).is_some_and(|h| h.geometric_normal.dot(direction) > 0.0)
     };
-    meets_back(first) && confirming.iter().all(|&d| meets_back(d))
+    meets_back((normal + 0.011 * t + 0.007 * b).normalize())
+        && CONFIRMING.iter().all(|&[x, y, z]| meets_back(x * t + y * b + z * normal))
 }
 
 #[cfg(test)]

@@ -44,6 +44,19 @@ use rayon::prelude::*;
 /// Faces whose normals differ by more than this do not share vertices (degrees).
 pub const CREASE_ANGLE_DEG: f32 = 30.0;
 
+/// The longest a *fine* element is, in element sizes: a model triangle below the mesh's
+/// resolution (a subdivided triangle's elements are longer than half the element size, so
+/// only a triangle the mesh leaves whole can be fine). A fine element's exposure is probed
+/// once, and density estimation reads fine elements in clusters of this size: a finely
+/// tessellated object costs what its size, not its tessellation, asks for.
+pub const FINE_ELEMENT: f32 = 0.5;
+
+/// Whether the triangle `corners` is a fine element of a mesh of element size `h`.
+pub(crate) fn is_fine(corners: [Vec3; 3], h: f32) -> bool {
+    let [a, b, c] = corners;
+    a.distance(b).max(b.distance(c)).max(c.distance(a)) <= FINE_ELEMENT * h
+}
+
 /// Largest subdivision of one scene triangle per edge (`n ≤ 1024`, about a million elements).
 const MAX_SUBDIVISION: u32 = 1024;
 
@@ -246,11 +259,9 @@ impl LightingMesh {
         }
         elements.par_iter_mut().for_each(|e| {
             let corners = e.vertices.map(|v| vertices[v as usize].position);
-            e.exposed = crate::exposure::exposed_share(
-                scene,
-                corners,
-                scene.triangles()[e.triangle as usize].geometric_normal(),
-            );
+            let fine = is_fine(corners, element_size);
+            let normal = scene.triangles()[e.triangle as usize].geometric_normal();
+            e.exposed = crate::exposure::exposed_share(scene, corners, normal, fine);
         });
         let mut mesh = Self {
             illuminance: vec![VertexIlluminance::default(); vertices.len()],

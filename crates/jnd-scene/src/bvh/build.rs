@@ -63,7 +63,11 @@ impl Tree {
 /// obvhs' highest-quality binary build (its "very slow" preset: pre-splits of large
 /// triangles, PLOC, then reinsertion tried once for every node, the step that matters most
 /// here). On the 21 000-triangle theatre it takes about 40 ms and traces incoherent rays
-/// 1.5–1.8 times as fast as its "slow" preset, which reinserts a fifth of the nodes.
+/// 1.5–1.8 times as fast as its "slow" preset, which reinserts a fifth of the nodes. Beyond
+/// [`REINSERTED_NODES`] nodes reinsertion is tried for that many, the largest first (obvhs
+/// orders its candidates by area): a building's millions of small triangles gain little
+/// from it, and the build stays linear in the scene. PLOC and reinsertion run on every core
+/// (obvhs' `parallel` feature); the tree does not depend on how many there are.
 fn binary_tree(corners: &[[Vec3; 3]]) -> Bvh2 {
     let params = BvhBuildParams::very_slow_build();
     let triangles: Vec<obvhs::triangle::Triangle> = corners
@@ -75,6 +79,7 @@ fn binary_tree(corners: &[[Vec3; 3]]) -> Bvh2 {
     let mean = aabbs.iter().map(Aabb::half_area).sum::<f32>() / aabbs.len() as f32;
     let mut indices: Vec<u32> = (0..corners.len() as u32).collect();
     split_aabbs_preset(&mut aabbs, &mut indices, &triangles, mean, largest);
+    drop(triangles);
     let mut bvh2 = PlocBuilder::with_capacity(aabbs.len()).build(
         params.ploc_search_distance,
         &aabbs,
@@ -82,10 +87,15 @@ fn binary_tree(corners: &[[Vec3; 3]]) -> Bvh2 {
         params.sort_precision,
         params.search_depth_threshold,
     );
+    drop(aabbs);
     bvh2.uses_spatial_splits = true;
-    ReinsertionOptimizer::default().run(&mut bvh2, params.reinsertion_batch_ratio, None);
+    let ratio = params.reinsertion_batch_ratio.min(REINSERTED_NODES as f32 / bvh2.nodes.len().max(1) as f32);
+    ReinsertionOptimizer::default().run(&mut bvh2, ratio, None);
     bvh2
 }
+
+/// The most nodes reinsertion is tried for.
+const REINSERTED_NODES: usize = 1_000_000;
 
 fn aabb_of(c: &[Vec3; 3]) -> Aabb {
     let (a, b, d) = (Vec3A::from(c[0]), Vec3A::from(c[1]), Vec3A::from(c[2]));
