@@ -276,6 +276,10 @@ impl Neighbourhoods {
             let last = (first + VERTEX_CHUNK).min(mesh.vertices().len());
             let found: Vec<(Vec<(u32, f32)>, f32)> =
                 mesh.vertices()[first..last].par_iter().map(|v| self.neighbours(v)).collect();
+            // One allocation for a mesh of one chunk; amortised growth beyond.
+            self.near.reserve(found.iter().map(|(near, _)| near.len()).sum());
+            self.starts.reserve(found.len());
+            self.edge_distance.reserve(found.len());
             for (near, edge) in found {
                 self.near.extend_from_slice(&near);
                 self.starts.push(self.near.len());
