@@ -739,6 +739,24 @@ mod tests {
         }
     }
 
+    /// The plane fit of exact buckets of `100 + 400 x + 150 z` lux reproduces it at every
+    /// vertex of `mesh` within 1 %.
+    fn assert_reproduces_a_linear_field(mesh: &LightingMesh, neighbourhoods: &Neighbourhoods, filter: &DensityFilter) {
+        let lux = |p: Vec3| 100.0 + 400.0 * f64::from(p.x) + 150.0 * f64::from(p.z);
+        let flux: Vec<[f64; 3]> = (0..mesh.elements().len())
+            .map(|e| [lux(mesh.centroid(e as u32)) * f64::from(mesh.elements()[e].area); 3])
+            .collect();
+        let photons = vec![1_000_000; flux.len()];
+        let variance = vec![0.0; flux.len()];
+        let buckets = Buckets { flux: &flux, photons: &photons, variance: &variance };
+        let estimate = neighbourhoods.estimate(mesh, &buckets, filter, Fit::Plane);
+        for (v, e) in mesh.vertices().iter().zip(&estimate) {
+            let exact = lux(v.position);
+            let relative = (f64::from(e.lux[0]) - exact).abs() / exact;
+            assert!(relative < 0.01, "at {}: {} lux for {exact}", v.position, e.lux[0]);
+        }
+    }
+
     /// A square of 3 200 triangles 2.5 cm on a side, filtered at a 10 cm element size: its
     /// triangles are read as 400 clusters of 5 cm (eight triangles each), and a linear field
     /// is still reproduced at every vertex within 1 %.
@@ -759,19 +777,7 @@ mod tests {
         let filter = DensityFilter::for_element_size(0.1);
         let neighbourhoods = Neighbourhoods::new(&mesh, filter.max_radius);
         assert_eq!(neighbourhoods.cluster_count(), 400);
-        let lux = |p: Vec3| 100.0 + 400.0 * f64::from(p.x) + 150.0 * f64::from(p.z);
-        let flux: Vec<[f64; 3]> = (0..mesh.elements().len())
-            .map(|e| [lux(mesh.centroid(e as u32)) * f64::from(mesh.elements()[e].area); 3])
-            .collect();
-        let photons = vec![1_000_000; flux.len()];
-        let variance = vec![0.0; flux.len()];
-        let buckets = Buckets { flux: &flux, photons: &photons, variance: &variance };
-        let estimate = neighbourhoods.estimate(&mesh, &buckets, &filter, Fit::Plane);
-        for (v, e) in mesh.vertices().iter().zip(&estimate) {
-            let exact = lux(v.position);
-            let relative = (f64::from(e.lux[0]) - exact).abs() / exact;
-            assert!(relative < 0.01, "at {}: {} lux for {exact}", v.position, e.lux[0]);
-        }
+        assert_reproduces_a_linear_field(&mesh, &neighbourhoods, &filter);
     }
 
     /// A linear illuminance field is reproduced at every vertex of a square, its edges and
@@ -784,23 +790,7 @@ mod tests {
         let triangles = vec![Triangle::flat([c[0], c[2], c[1]], 0), Triangle::flat([c[0], c[3], c[2]], 0)];
         let grey = SurfaceMaterial::lambertian("grey", [0.5; 3], [0.0; 3]);
         let mesh = LightingMesh::build(&Scene::new(triangles, vec![grey], Vec::new(), Vec::new()), 0.05);
-        let lux = |p: Vec3| 100.0 + 400.0 * f64::from(p.x) + 150.0 * f64::from(p.z);
-        let flux: Vec<[f64; 3]> = (0..mesh.elements().len())
-            .map(|e| [lux(mesh.centroid(e as u32)) * f64::from(mesh.elements()[e].area); 3])
-            .collect();
-        let photons = vec![1_000_000; flux.len()];
-        let variance = vec![0.0; flux.len()];
         let filter = DensityFilter::for_element_size(0.05);
-        let estimate = Neighbourhoods::new(&mesh, filter.max_radius).estimate(
-            &mesh,
-            &Buckets { flux: &flux, photons: &photons, variance: &variance },
-            &filter,
-            Fit::Plane,
-        );
-        for (v, e) in mesh.vertices().iter().zip(&estimate) {
-            let exact = lux(v.position);
-            let relative = (f64::from(e.lux[0]) - exact).abs() / exact;
-            assert!(relative < 0.01, "at {}: {} lux for {exact}", v.position, e.lux[0]);
-        }
+        assert_reproduces_a_linear_field(&mesh, &Neighbourhoods::new(&mesh, filter.max_radius), &filter);
     }
 }

@@ -76,7 +76,7 @@ pub struct RenderSettings {
 }
 
 impl Default for RenderSettings {
-    /// The seed's default view: 512 × 512 pixels, 16 samples per pixel, seed 1, eight
+    /// The default view: 512 × 512 pixels, 16 samples per pixel, seed 1, eight
     /// specular or glossy bounces, indirect light read from the mesh.
     fn default() -> Self {
         Self { width: 512, height: 512, samples_per_pixel: 16, seed: 1, max_depth: 8, final_gather_rays: 0 }

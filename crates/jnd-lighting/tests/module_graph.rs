@@ -1,5 +1,5 @@
 //! The crate's module spine, checked from its sources: the modules' `crate::` references
-//! (outside their tests) form no cycle; every lighting method imports the method interface
+//! (their unit tests included) form no cycle; every lighting method imports the method interface
 //! and neither the solver, the schedule nor another method.
 
 use std::collections::{BTreeMap, BTreeSet};
@@ -8,7 +8,7 @@ use std::path::Path;
 /// The files that implement a lighting method.
 const METHODS: [&str; 4] = ["dept", "ddl", "shr", "hybrid"];
 
-/// Each module of `src/` (lib.rs aside) and the modules its code outside `#[cfg(test)]` names
+/// Each module of `src/` (lib.rs aside) and the modules its code, unit tests included, names
 /// as `crate::module`.
 fn module_graph() -> BTreeMap<String, BTreeSet<String>> {
     let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
@@ -18,8 +18,7 @@ fn module_graph() -> BTreeMap<String, BTreeSet<String>> {
         let name = path.file_stem().unwrap().to_string_lossy().into_owned();
         if path.extension().is_some_and(|e| e == "rs") && name != "lib" {
             let text = std::fs::read_to_string(&path).unwrap();
-            let code = text.split("#[cfg(test)]").next().unwrap_or_default().to_owned();
-            sources.insert(name, code);
+            sources.insert(name, text);
         }
     }
     let modules: BTreeSet<String> = sources.keys().cloned().collect();
