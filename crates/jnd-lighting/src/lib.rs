@@ -12,6 +12,7 @@ mod error;
 mod exposure;
 pub mod final_pass;
 pub mod hybrid;
+mod lightcuts;
 pub mod lighting_file;
 pub mod mesh;
 pub mod method;

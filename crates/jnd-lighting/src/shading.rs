@@ -13,6 +13,7 @@ use jnd_image::{Rgb, luminance};
 use jnd_scene::{Hit, Kind, Material, Ray, Scene};
 use rand::{Rng, RngExt};
 
+use crate::lightcuts::{CutSize, Lit, Pick, direct_from_tree};
 use crate::mesh::LightingMesh;
 
 /// Luminance split by where its light came from (cd/m², RGB).
@@ -221,12 +222,13 @@ impl Tracer<'_> {
                 }
             }
             DirectLight::Exact => {
-                let (e, _) = crate::direct::direct_illuminance_refined(
+                let (e, _) = crate::direct::direct_illuminance_drawn(
                     scene,
                     it.hit.point,
                     it.geometric,
                     EXACT_RAYS.0,
                     EXACT_RAYS.1,
+                    rng,
                 );
                 let rho = it.material.diffuse_reflectance();
                 for k in 0..3 {
@@ -324,71 +326,69 @@ impl Tracer<'_> {
 const EXACT_RAYS: (u32, u32) = (4, 16);
 
 /// Up to this many lights every light gets a shadow ray per sample; beyond, the sample
-/// picks this many of them.
-const SHADOW_RAYS_PER_SAMPLE: usize = 16;
+/// reads them through a lightcut.
+const EVERY_LIGHT_PER_SAMPLE_UP_TO: usize = 16;
 
-/// Where a shadow ray goes: to a light, or along the reflected path to its image in a
-/// planar mirror.
-enum Target {
-    Light(usize, jnd_scene::LightSample),
-    Image(jnd_scene::MirrorImage),
-}
+/// The final pass's cut: drawn representatives (unbiased), Walter et al.'s 2 %, at most 64
+/// nodes (on the theatre's 581 lights, 16 samples per pixel: the noise of a sample that
+/// weighs every light, in three quarters of its time; at 16 nodes four times the noise).
+const SAMPLE_CUT: CutSize = CutSize { relative_error: 0.02, max_clusters: 64 };
 
-/// `Σ_lights f E⊥ cos θ`, over the lights and their images in planar mirrors. With few, one
-/// shadow ray (path) to each. With many (a theatre's hundreds of downlights),
-/// [`SHADOW_RAYS_PER_SAMPLE`] of them drawn with probability proportional to their
-/// unoccluded contribution `w_j`, each visible one adding its contribution divided by
-/// `K p_j`: unbiased, and exact but for visibility when the occlusion is uniform.
+/// `Σ_lights f E⊥ cos θ`, over the lights and their images in planar mirrors, a shadow ray
+/// (path) to each. Beyond [`EVERY_LIGHT_PER_SAMPLE_UP_TO`] lights with a position (a theatre's
+/// hundreds of downlights, a building's thousand luminaires), those come from a lightcut
+/// whose representatives are drawn ([`crate::lightcuts`]): unbiased, and exact where the
+/// lights near the point are resolved one by one.
 fn direct_luminance(scene: &Scene, it: &Interaction, light_sample: Option<[f32; 2]>, rng: &mut impl Rng) -> Rgb {
     let p = it.hit.point;
     let lights = scene.lights();
     let mirrors = scene.planar_mirrors();
-    let mut candidates = Vec::with_capacity(lights.len());
-    let mut consider = |target: Target, direction: Vec3, illuminance: Rgb| {
+    let tree = scene.light_tree();
+    let mut out = [0.0f32; 3];
+    // f E⊥ cos θ for a light or image seen along `direction`, when it is in front.
+    let reflected = |direction: Vec3, illuminance: Rgb| -> Option<(Rgb, f32)> {
         let cos = it.normal.dot(direction);
         if cos <= 0.0 || direction.dot(it.geometric) <= 0.0 || luminance(illuminance) <= 0.0 {
-            return;
+            return None;
         }
         let f = it.material.eval(it.wo, direction, it.normal);
-        let contribution: Rgb = std::array::from_fn(|k| f[k] * illuminance[k] * cos);
-        let weight = luminance(contribution);
-        if weight > 0.0 {
-            candidates.push((target, contribution, weight));
+        Some((std::array::from_fn(|k| f[k] * illuminance[k] * cos), luminance(illuminance) * cos))
+    };
+    let mut add = |x: Rgb| out = std::array::from_fn(|k| out[k] + x[k]);
+    let many = tree.len() > EVERY_LIGHT_PER_SAMPLE_UP_TO;
+    let mut point = || light_sample.unwrap_or_else(|| [rng.random(), rng.random()]);
+    let from_tree = |light: u32, u: [f32; 2]| {
+        let light = &lights[light as usize];
+        let s = light.sample_towards(p, u);
+        match reflected(s.direction, s.illuminance) {
+            Some((value, illuminance)) if crate::direct::unoccluded(scene, p, it.geometric, light, &s) => {
+                Lit { value, illuminance }
+            }
+            _ => Lit { value: [0.0; 3], illuminance: 0.0 },
         }
     };
-    for (j, light) in lights.iter().enumerate() {
-        let s = light.sample_towards(p, light_sample.unwrap_or_else(|| [rng.random(), rng.random()]));
-        consider(Target::Light(j, s), s.direction, s.illuminance);
-        mirrors.images(scene, p, light, |image| consider(Target::Image(image), image.direction, image.illuminance));
-    }
-    let visible = |target: &Target| match target {
-        Target::Light(j, s) => crate::direct::unoccluded(scene, p, it.geometric, &lights[*j], s),
-        Target::Image(image) => mirrors.visible(scene, p, it.geometric, image),
-    };
-    let mut out = [0.0f32; 3];
-    if candidates.len() <= SHADOW_RAYS_PER_SAMPLE {
-        for (target, c, _) in &candidates {
-            if visible(target) {
-                out = std::array::from_fn(|k| out[k] + c[k]);
+    for light in lights {
+        let in_tree = !matches!(light, jnd_scene::Light::Directional { .. });
+        if !(many && in_tree) {
+            let s = light.sample_towards(p, point());
+            if let Some((c, _)) = reflected(s.direction, s.illuminance)
+                && crate::direct::unoccluded(scene, p, it.geometric, light, &s)
+            {
+                add(c);
             }
         }
-        return out;
+        mirrors.images(scene, p, light, |image| {
+            if let Some((c, _)) = reflected(image.direction, image.illuminance)
+                && mirrors.visible(scene, p, it.geometric, &image)
+            {
+                add(c);
+            }
+        });
     }
-    let total: f32 = candidates.iter().map(|c| c.2).sum();
-    for _ in 0..SHADOW_RAYS_PER_SAMPLE {
-        let mut pick = rng.random::<f32>() * total;
-        let index = candidates
-            .iter()
-            .position(|c| {
-                pick -= c.2;
-                pick < 0.0
-            })
-            .unwrap_or(candidates.len() - 1);
-        let (target, c, w) = &candidates[index];
-        if visible(target) {
-            let scale = total / (w * SHADOW_RAYS_PER_SAMPLE as f32);
-            out = std::array::from_fn(|k| out[k] + c[k] * scale);
-        }
+    if many {
+        let u = point();
+        let mut draw = || rng.random::<f32>();
+        add(direct_from_tree(tree, p, it.geometric, SAMPLE_CUT, Pick::Drawn(&mut draw), |j| from_tree(j, u)));
     }
     out
 }

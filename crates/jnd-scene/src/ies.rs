@@ -178,6 +178,11 @@ impl IesProfile {
         }
     }
 
+    /// The largest intensity (cd) in the table, which interpolation never exceeds.
+    pub fn max_candela(&self) -> f64 {
+        self.candela.iter().flatten().copied().fold(0.0, f64::max)
+    }
+
     /// Intensity (cd) towards local direction `d` (unit; nadir −Z, C = 0° along +X, C = 90°
     /// along +Y).
     pub fn candela_towards(&self, d: Vec3) -> f64 {

@@ -144,6 +144,30 @@ impl Light {
         }
     }
 
+    /// The box the light shines from: its position, or its triangle's box; `None` for a
+    /// directional light.
+    pub fn bounds(&self) -> Option<crate::Bounds> {
+        match self {
+            Self::Point { position, .. } | Self::Spot { position, .. } | Self::Goniometric { position, .. } => {
+                Some(crate::Bounds { min: *position, max: *position })
+            }
+            Self::Area { vertices, .. } => crate::Bounds::around(*vertices),
+            Self::Directional { .. } => None,
+        }
+    }
+
+    /// The largest luminous intensity (cd, luminance) in any direction: the axial
+    /// intensity of a point or spot light, an IES profile's largest candela times its tint,
+    /// `L A` (along the normal) for a Lambertian triangle; 0 for a directional light.
+    pub fn max_intensity(&self) -> f32 {
+        match self {
+            Self::Point { intensity, .. } | Self::Spot { intensity, .. } => luminance(*intensity),
+            Self::Goniometric { profile, tint, .. } => profile.max_candela() as f32 * luminance(*tint),
+            Self::Area { vertices, luminance: l, .. } => luminance(*l) * Triangle::flat(*vertices, 0).area(),
+            Self::Directional { .. } => 0.0,
+        }
+    }
+
     /// Luminous intensity (cd per channel) of a point light towards unit `d`.
     pub(crate) fn intensity_towards(&self, d: Vec3) -> Rgb {
         match self {

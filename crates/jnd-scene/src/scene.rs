@@ -5,7 +5,7 @@ use std::sync::Arc;
 use glam::Vec2;
 use jnd_image::{Rgb, luminance};
 
-use crate::{Bounds, Bvh, Camera, CameraPath, Light, Material, PlanarMirrors, Texture, Triangle};
+use crate::{Bounds, Bvh, Camera, CameraPath, Light, LightTree, Material, PlanarMirrors, Texture, Triangle};
 
 /// A material as the scene uses it: its name, how it scatters, and what it emits.
 #[derive(Debug, Clone, PartialEq)]
@@ -93,6 +93,7 @@ pub struct Scene {
     triangles: Vec<Triangle>,
     materials: Vec<SurfaceMaterial>,
     lights: Vec<Light>,
+    light_tree: LightTree,
     cameras: Vec<Camera>,
     camera_paths: Vec<CameraPath>,
     bvh: Bvh,
@@ -122,7 +123,8 @@ impl Scene {
         let bounds = Bounds::around(triangles.iter().flat_map(|t| t.vertices))
             .unwrap_or(Bounds { min: glam::Vec3::ZERO, max: glam::Vec3::ZERO });
         let mirrors = PlanarMirrors::new(&triangles, &materials);
-        Self { triangles, materials, lights, cameras, camera_paths: Vec::new(), bvh, bounds, mirrors }
+        let light_tree = LightTree::build(&lights);
+        Self { triangles, materials, lights, light_tree, cameras, camera_paths: Vec::new(), bvh, bounds, mirrors }
     }
 
     /// A distance from `p` beyond everything in the scene (m): how far a shadow ray towards a
@@ -154,6 +156,11 @@ impl Scene {
     /// The lights, area lights last.
     pub fn lights(&self) -> &[Light] {
         &self.lights
+    }
+
+    /// The tree over the lights that have a position, for choosing among many.
+    pub fn light_tree(&self) -> &LightTree {
+        &self.light_tree
     }
 
     /// The scene with `paths` as its animated cameras.
