@@ -4,14 +4,14 @@
 //! from a spreadsheet or a lighting program's grid can keep its own columns (a sensor's
 //! name, its room): every other column is passed through to the output unchanged. Lines
 //! starting with `#` are comments; blank lines are skipped. The output appends
-//! `lux,direct_lux,indirect_lux` (and `lux_error` when the run states its error); columns of
-//! those names already in the input (a previous run's output fed back in) are replaced.
+//! `lux,direct_lux,indirect_lux,lux_error`; columns of those names already in the input (a
+//! previous run's output fed back in) are replaced.
 
 use std::io::Read;
 
 use anyhow::{Context as _, anyhow};
 use glam::Vec3;
-use jnd_lighting::{Reading, Sensor, SensorEstimate};
+use jnd_lighting::{Sensor, SensorEstimate};
 
 /// The columns every sensor file has: position (m) and the sensing surface's normal.
 pub const SENSOR_COLUMNS: [&str; 6] = ["x", "y", "z", "nx", "ny", "nz"];
@@ -81,30 +81,18 @@ impl SensorTable {
         Ok(table)
     }
 
-    /// The output file: the passed-through columns and each sensor's reading.
-    pub fn write_readings(&self, readings: &[Reading]) -> Vec<u8> {
-        self.write(readings, None)
-    }
-
-    /// The output file with each reading's 95 % error (`lux_error`, lux).
+    /// The output file: the passed-through columns, each sensor's reading and its 95 %
+    /// error (`lux_error`, lux).
     pub fn write_estimates(&self, estimates: &[SensorEstimate]) -> Vec<u8> {
-        let readings: Vec<Reading> = estimates.iter().map(|e| e.reading).collect();
-        let errors: Vec<f32> = estimates.iter().map(|e| e.lux_error).collect();
-        self.write(&readings, Some(&errors))
-    }
-
-    fn write(&self, readings: &[Reading], errors: Option<&[f32]>) -> Vec<u8> {
-        let written = if errors.is_some() { &READING_COLUMNS[..] } else { &READING_COLUMNS[..3] };
-        let header = self.kept_header.iter().map(String::as_str).chain(written.iter().copied());
+        let header = self.kept_header.iter().map(String::as_str).chain(READING_COLUMNS);
         let mut rows = vec![header.map(String::from).collect::<Vec<_>>()];
-        for (k, (kept, r)) in self.kept_rows.iter().zip(readings).enumerate() {
+        for (kept, e) in self.kept_rows.iter().zip(estimates) {
             let mut row = kept.clone();
+            let r = e.reading;
             row.extend(
-                [r.lux(), jnd_image::luminance(r.direct), jnd_image::luminance(r.indirect)].map(|x| format!("{x:.6}")),
+                [r.lux(), jnd_image::luminance(r.direct), jnd_image::luminance(r.indirect), e.lux_error]
+                    .map(|x| format!("{x:.6}")),
             );
-            if let Some(e) = errors {
-                row.push(format!("{:.6}", e[k]));
-            }
             rows.push(row);
         }
         let mut out = Vec::new();
@@ -137,6 +125,7 @@ fn describe(e: &csv::Error) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use jnd_lighting::Reading;
 
     fn read(text: &str) -> anyhow::Result<SensorTable> {
         SensorTable::read(text.as_bytes())
@@ -147,19 +136,19 @@ mod tests {
         let table =
             read("# a grid on the desk\nname, NZ, x,y,z,nx,ny,room\n\ndesk 1, 1, 1,2,3,0,0,A\n# end\n").unwrap();
         assert_eq!(table.sensors, vec![Sensor { position: Vec3::new(1.0, 2.0, 3.0), normal: Vec3::Z }]);
-        let reading = Reading { direct: [300.0; 3], indirect: [50.0; 3] };
-        let out = String::from_utf8(table.write_readings(&[reading])).unwrap();
+        let reading = SensorEstimate { reading: Reading { direct: [300.0; 3], indirect: [50.0; 3] }, lux_error: 1.5 };
+        let out = String::from_utf8(table.write_estimates(&[reading])).unwrap();
         assert_eq!(
             out,
-            "name,NZ,x,y,z,nx,ny,room,lux,direct_lux,indirect_lux\ndesk 1,1,1,2,3,0,0,A,350.000000,300.000000,50.000000\n"
+            "name,NZ,x,y,z,nx,ny,room,lux,direct_lux,indirect_lux,lux_error\ndesk 1,1,1,2,3,0,0,A,350.000000,300.000000,50.000000,1.500000\n"
         );
         // A previous output read back in has its readings replaced, not doubled.
         let again = read(&out).unwrap();
-        let twice = String::from_utf8(again.write_readings(&[reading])).unwrap();
+        let twice = String::from_utf8(again.write_estimates(&[reading])).unwrap();
         assert_eq!(twice, out);
         // A sensor named like a comment stays a sensor.
         let hashed = read("name,x,y,z,nx,ny,nz\n\"#1\",0,0,0,0,1,0\n").unwrap();
-        let written = hashed.write_readings(&[reading]);
+        let written = hashed.write_estimates(&[reading]);
         assert_eq!(read(std::str::from_utf8(&written).unwrap()).unwrap().sensors.len(), 1);
     }
 

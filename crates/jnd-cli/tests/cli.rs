@@ -586,7 +586,7 @@ fn lux_reads_inverse_square_direct_light_and_refuses_bad_points() {
     assert!(o.status.success(), "{}", stderr(&o));
     let text = std::fs::read_to_string(&out).unwrap();
     let mut lines = text.lines();
-    assert_eq!(lines.next(), Some("x,y,z,nx,ny,nz,lux,direct_lux,indirect_lux"));
+    assert_eq!(lines.next(), Some("x,y,z,nx,ny,nz,lux,direct_lux,indirect_lux,lux_error"));
     let expected = [100.0, 100.0 * 1.0 / 1.5f32.powf(1.5), 100.0 / 1.13f32.powf(1.5)];
     for (line, e) in lines.zip(expected) {
         let v: Vec<f32> = line.split(',').map(|f| f.parse().unwrap()).collect();
@@ -630,7 +630,7 @@ fn lux_reads_and_writes_standard_streams_and_passes_columns_through() {
     assert!(o.status.success(), "{}", stderr(&o));
     let text = String::from_utf8(o.stdout).unwrap();
     let mut lines = text.lines();
-    assert_eq!(lines.next(), Some("name,nz,ny,nx,z,y,x,lux,direct_lux,indirect_lux"));
+    assert_eq!(lines.next(), Some("name,nz,ny,nx,z,y,x,lux,direct_lux,indirect_lux,lux_error"));
     let row: Vec<&str> = lines.next().unwrap().split(',').collect();
     assert_eq!(&row[..7], ["middle", "0", "1", "0", "0", "-1", "0"]);
     let direct: f32 = row[8].parse().unwrap();
@@ -650,6 +650,37 @@ fn lux_reads_and_writes_standard_streams_and_passes_columns_through() {
     let o = jnd(&["lux", arg(&scene), "--points", arg(&points), "-o", "-", "--json"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("standard output"));
+}
+
+/// What a new user gets from `jnd lux` with no flag but the files: every sensor of the
+/// bundled office within 1 % of Radiance's reading (rtrace -I, the reference's own spread
+/// 0.1–0.3 %), and every row its stated error, within the 1 % the run aims at.
+#[test]
+fn lux_by_default_reaches_every_office_sensor_within_a_percent_of_radiance() {
+    let reference = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../jnd-validation/data/radiance-office.csv"),
+    )
+    .unwrap();
+    let radiance: Vec<f64> = reference
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .skip(1)
+        .map(|l| l.split(',').nth(6).unwrap().parse().unwrap())
+        .collect();
+    let (scene, points) = (bundled("office.gltf"), bundled("office-sensors.csv"));
+    let o = jnd(&["lux", arg(&scene), "--points", arg(&points), "-o", "-"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("every sensor within the target"), "{}", stderr(&o));
+    let text = String::from_utf8(o.stdout).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("x,y,z,nx,ny,nz,lux,direct_lux,indirect_lux,lux_error"));
+    let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|f| f.parse().unwrap()).collect()).collect();
+    assert_eq!(rows.len(), radiance.len());
+    for (row, r) in rows.iter().zip(&radiance) {
+        let (lux, error) = (row[6], row[9]);
+        assert!(error > 0.0 && error <= 0.01 * lux, "{lux} ± {error}");
+        assert!((lux / r - 1.0).abs() <= 0.01, "{lux} lx against Radiance's {r}");
+    }
 }
 
 #[test]

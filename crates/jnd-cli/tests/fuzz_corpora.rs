@@ -63,7 +63,8 @@ fn read_as(target: &str, bytes: &[u8], dir: &Path) {
         }
         "sensors" => {
             if let Ok(table) = sensor_table::SensorTable::read(bytes) {
-                let written = table.write_readings(&vec![jnd_lighting::Reading::default(); table.sensors.len()]);
+                let blank = jnd_lighting::SensorEstimate { reading: jnd_lighting::Reading::default(), lux_error: 0.0 };
+                let written = table.write_estimates(&vec![blank; table.sensors.len()]);
                 let again = sensor_table::SensorTable::read(written.as_slice()).expect("jnd reads its own output");
                 assert_eq!(again.sensors.len(), table.sensors.len());
             }

@@ -32,7 +32,7 @@ use crate::LightingError;
 use crate::density::Neighbourhoods;
 use crate::mesh::LightingMesh;
 use crate::schedule::{Method, SolverConfig};
-use crate::sensors::{Reading, Sensor, SensorSettings, direct_illuminance, gathered_indirect};
+use crate::sensors::{Reading, Sensor, SensorEstimate, SensorSettings, direct_illuminance, gathered_indirect};
 use crate::solver::Solver;
 
 /// Independent solutions behind an error estimate.
@@ -45,21 +45,12 @@ pub const MAX_GATHER_GROWTH: u32 = 64;
 const STUDENT_T_975: f64 = 2.364_624;
 const _: () = assert!(REPLICATES == 8, "STUDENT_T_975 is the quantile for 7 degrees of freedom");
 
-/// A sensor's reading and its error.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SensorEstimate {
-    /// The mean over the replicates.
-    pub reading: Reading,
-    /// Half-width of the 95 % confidence interval of the total illuminance (lux).
-    pub lux_error: f32,
-}
-
 /// How a run to accuracy ended.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Accuracy {
     /// Every sensor's estimate at the end.
     pub estimates: Vec<SensorEstimate>,
-    /// Whether every sensor reached the target.
+    /// Whether every sensor reached the target (`false` without one).
     pub reached: bool,
     /// Photons traced, all replicates together.
     pub photons: u64,
@@ -136,7 +127,7 @@ impl<'s> Replicates<'s> {
                     .map(|(r, mesh)| {
                         let stream = (r * sensors.len() + i) as u128;
                         let mut rng = rand_pcg::Pcg64::new(state, stream);
-                        gathered_indirect(self.scene, mesh, s, settings.gather_rays, &mut rng)
+                        gathered_indirect(self.scene, mesh, s, settings.gather_rays, &mut rng).illuminance
                     })
                     .collect();
                 let n = indirect.len() as f64;
@@ -154,13 +145,14 @@ impl<'s> Replicates<'s> {
     }
 
     /// Steps until every sensor's error is at most `target` times its reading, reading the
-    /// sensors whenever the photons have doubled; `go_on(photons, elapsed)` ends the run
-    /// early when it returns `false` (a time limit, a photon budget).
+    /// sensors whenever the photons have doubled; without a target, until the budget ends,
+    /// reading them once. `go_on(photons, elapsed)` ends the run early when it returns
+    /// `false` (a time limit, a photon budget).
     pub fn run_to_accuracy(
         &mut self,
         sensors: &[Sensor],
         settings: &SensorSettings,
-        target: f32,
+        target: Option<f32>,
         mut go_on: impl FnMut(u64, Duration) -> bool,
     ) -> Accuracy {
         let start = Instant::now();
@@ -173,9 +165,10 @@ impl<'s> Replicates<'s> {
             let photons = self.photons();
             // Judged once every replicate has traced photons: before, indirect light is absent.
             let traced = self.solvers.iter().all(|s| s.progress().photons > 0);
-            if (traced && photons >= next_check) || !go_on(photons, start.elapsed()) {
+            let judge = target.is_some() && traced && photons >= next_check;
+            if judge || !go_on(photons, start.elapsed()) || self.complete() {
                 let estimates = self.read_with_direct(sensors, &settings, &direct);
-                let reached = estimates.iter().all(|e| e.lux_error <= target * e.reading.lux());
+                let reached = target.is_some_and(|t| estimates.iter().all(|e| e.lux_error <= t * e.reading.lux()));
                 if reached || !go_on(photons, start.elapsed()) || self.complete() {
                     return Accuracy { estimates, reached, photons, elapsed: start.elapsed() };
                 }

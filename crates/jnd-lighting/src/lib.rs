@@ -24,7 +24,7 @@ pub mod solver;
 pub mod stop;
 mod streams;
 
-pub use crate::accuracy::{Accuracy, REPLICATES, Replicates, SensorEstimate};
+pub use crate::accuracy::{Accuracy, REPLICATES, Replicates};
 pub use crate::ddl::{Criterion, Ddl, DdlConfig, IndirectEstimate};
 pub use crate::dept::{Dept, DeptConfig};
 pub use crate::error::LightingError;
@@ -37,7 +37,7 @@ pub use crate::lighting_file::{LightingFileError, Provenance};
 pub use crate::mesh::{Estimate, Illuminance, LightingMesh, Split, VertexIlluminance};
 pub use crate::method::{Components, LightingMethod, PhotonTracing, Progress, StepReport, VertexDirect};
 pub use crate::schedule::{Method, SolverConfig, UnknownMethod};
-pub use crate::sensors::{Reading, Sensor, SensorSettings, read_sensors};
+pub use crate::sensors::{Reading, Sensor, SensorEstimate, SensorSettings, read_sensors, read_sensors_with_errors};
 pub use crate::shr::{Shr, ShrConfig};
 pub use crate::solver::{Halt, Observation, Solver};
 pub use crate::stop::{

@@ -73,20 +73,58 @@ impl Default for SensorSettings {
     }
 }
 
+/// A sensor's reading and its error.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SensorEstimate {
+    /// The reading (a mean over replicates, or one solution's).
+    pub reading: Reading,
+    /// Half-width of the 95 % confidence interval of the total illuminance (lux).
+    pub lux_error: f32,
+}
+
+/// The two-sided 95 % quantile of the normal distribution.
+const NORMAL_975: f64 = 1.959_964;
+
 /// Reads every sensor: exact direct light, indirect gathered over `mesh`.
 pub fn read_sensors(scene: &Scene, mesh: &LightingMesh, sensors: &[Sensor], settings: &SensorSettings) -> Vec<Reading> {
+    read_sensors_with_errors(scene, mesh, sensors, settings).into_iter().map(|e| e.reading).collect()
+}
+
+/// [`read_sensors`] with each reading's 95 % error as far as one solution can know it: the
+/// gather's own, `1.96 σ/√N` of its rays' readings (independent rays' variance, which
+/// stratification only lowers). The noise of the photons behind `mesh` is fixed in it and
+/// not seen; replicate solutions ([`crate::accuracy`]) see it.
+pub fn read_sensors_with_errors(
+    scene: &Scene,
+    mesh: &LightingMesh,
+    sensors: &[Sensor],
+    settings: &SensorSettings,
+) -> Vec<SensorEstimate> {
     let state = crate::streams::sensor_state(settings.seed);
     sensors
         .par_iter()
         .enumerate()
         .map(|(i, s)| {
             let mut rng = Pcg64::new(state, i as u128);
-            Reading {
-                direct: direct_illuminance(scene, s, settings.area_light_rays),
-                indirect: gathered_indirect(scene, mesh, s, settings.gather_rays, &mut rng),
+            let gathered = gathered_indirect(scene, mesh, s, settings.gather_rays, &mut rng);
+            SensorEstimate {
+                reading: Reading {
+                    direct: direct_illuminance(scene, s, settings.area_light_rays),
+                    indirect: gathered.illuminance,
+                },
+                lux_error: (NORMAL_975 * gathered.variance.sqrt()) as f32,
             }
         })
         .collect()
+}
+
+/// A gather's indirect illuminance and the variance of its luminous part.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Gathered {
+    /// `π · mean L` (lux, RGB).
+    pub illuminance: Rgb,
+    /// The variance of the mean's luminance (lux²), from the rays' spread.
+    pub variance: f64,
 }
 
 /// Direct illuminance at a sensor from every light (lux, RGB).
@@ -102,13 +140,14 @@ pub(crate) fn gathered_indirect(
     sensor: &Sensor,
     rays: u32,
     rng: &mut Pcg64,
-) -> Rgb {
+) -> Gathered {
     let side = (rays.max(1) as f32).sqrt().ceil() as u32;
     let origin = sensor.position + scene.bvh().epsilon() * sensor.normal;
     let tracer = Tracer { scene, mesh };
     // Emitters are direct light, which the sensor computes exactly.
     let gather = Path { depth: 8, emission: Emission::LeftOut, direct: DirectLight::Exact, strata: None };
     let mut sum = [0.0f64; 3];
+    let mut squares = 0.0f64;
     for i in 0..side {
         for j in 0..side {
             let (r1, r2) =
@@ -119,8 +158,12 @@ pub(crate) fn gathered_indirect(
             for k in 0..3 {
                 sum[k] += f64::from(seen[k]);
             }
+            squares += (std::f64::consts::PI * f64::from(luminance(seen))).powi(2);
         }
     }
     let count = f64::from(side * side);
-    sum.map(|s| (std::f64::consts::PI * s / count) as f32)
+    let illuminance = sum.map(|s| (std::f64::consts::PI * s / count) as f32);
+    let mean = f64::from(luminance(illuminance));
+    let variance = if count > 1.0 { (squares / count - mean * mean).max(0.0) / (count - 1.0) } else { 0.0 };
+    Gathered { illuminance, variance }
 }

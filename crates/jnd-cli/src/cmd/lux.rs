@@ -1,8 +1,11 @@
 //! `jnd lux SCENE --points POINTS.csv -o OUT.csv`: what lux meters at sensor points read.
 //!
-//! With `--target-error E`, the run goes on until every sensor's reading is within E
-//! (relative, 95 % confidence) by its own error estimate (replicate solutions; see
-//! `jnd_lighting::accuracy`), and the output gains a `lux_error` column.
+//! By default the run goes on until every sensor's reading is within 1 % (relative, 95 %
+//! confidence) by its own error estimate (replicate solutions; see
+//! `jnd_lighting::accuracy`), or 600 s; `--target-error E` asks for another accuracy, and
+//! `--time-limit` or `--photons` alone bound the run instead. Every row has its `lux_error`:
+//! from the replicates, or, for one solution (`--lighting`, `--save-lighting`, `--stop
+//! energy`), the gather's own.
 //!
 //! `-` as the points or the output is standard input or output, as Radiance's `rtrace`
 //! reads points and writes values, so `jnd lux` sits in a pipeline.
@@ -14,7 +17,7 @@ use std::time::{Duration, Instant};
 use anyhow::anyhow;
 use serde_json::json;
 
-use jnd_lighting::{Reading, Replicates, SensorSettings, read_sensors};
+use jnd_lighting::{Reading, Replicates, SensorEstimate, SensorSettings, StopReason, read_sensors_with_errors};
 use jnd_scene::Scene;
 
 use super::solve::{PERCEPTUAL_TIME_CAP, RunEnd, SolveArgs, Stop, no_lights};
@@ -31,8 +34,8 @@ pub struct Args {
     /// `-` reads standard input.
     #[arg(long, value_name = "POINTS.csv")]
     pub points: PathBuf,
-    /// Output CSV: the input's columns plus `lux,direct_lux,indirect_lux` (and `lux_error`
-    /// with --target-error). `-` writes standard output.
+    /// Output CSV: the input's columns plus `lux,direct_lux,indirect_lux,lux_error` (the
+    /// reading's 95 % error, lux). `-` writes standard output.
     #[arg(short, long, value_name = "OUT.csv")]
     pub output: PathBuf,
     /// Print a JSON summary on standard output instead of the summary line.
@@ -94,41 +97,54 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
     let settings =
         SensorSettings { area_light_rays: args.area_light_rays, gather_rays: args.gather_rays, seed: args.solve.seed };
     let started = Instant::now();
-    let (bytes, summary) = if let Some(target) = target {
+    let one_solution =
+        args.solve.lighting.is_some() || args.solve.save_lighting.is_some() || args.solve.stop != Stop::Time;
+    let bounded = args.solve.time_limit.is_some() || args.solve.photons.is_some();
+    let target = target.or((!bounded && !one_solution).then_some(DEFAULT_TARGET_ERROR));
+    let (estimates, summary) = if !one_solution {
         let (mesh, config) = args.solve.mesh_and_config(&scene, &args.scene)?;
         let mut replicates =
             Replicates::new(&scene, &mesh, args.solve.method, config).map_err(|e| no_lights(e, &args.scene))?;
-        let time = Duration::from_secs_f64(args.solve.time_limit.unwrap_or(PERCEPTUAL_TIME_CAP));
+        let time = args.solve.time_limit.unwrap_or(if target.is_some() || args.solve.photons.is_none() {
+            PERCEPTUAL_TIME_CAP
+        } else {
+            f64::INFINITY
+        });
         let photons = args.solve.photons.unwrap_or(u64::MAX);
-        let run = replicates.run_to_accuracy(sensors, &settings, target, |n, t| n < photons && t < time);
-        let worst = run
-            .estimates
-            .iter()
-            .map(|e| f64::from(e.lux_error) / f64::from(e.reading.lux()).max(1e-12))
-            .fold(0.0f64, f64::max);
-        let readings: Vec<Reading> = run.estimates.iter().map(|e| e.reading).collect();
+        let limit = Duration::try_from_secs_f64(time).unwrap_or(Duration::MAX);
+        let run = replicates.run_to_accuracy(sensors, &settings, target, |n, t| n < photons && t < limit);
+        let end = match target {
+            Some(_) => RunEnd::Accuracy { reached: run.reached },
+            None if run.photons >= photons => RunEnd::Stopped(StopReason::Photons),
+            None => RunEnd::Stopped(StopReason::Time),
+        };
         let summary = Summary {
             method: args.solve.method.name().into(),
-            end: RunEnd::Accuracy { reached: run.reached },
+            end,
             photons: run.photons,
             photon_seconds: run.elapsed.as_secs_f64(),
-            readings,
-            largest_relative_error: Some(worst),
+            readings: run.estimates.iter().map(|e| e.reading).collect(),
+            largest_relative_error: largest_relative_error(&run.estimates),
+            target_error: target,
+            target_reached: target.map(|_| run.reached),
         };
-        (table.write_estimates(&run.estimates), summary)
+        (run.estimates, summary)
     } else {
         let solution = args.solve.solution(&scene, &args.scene, &mut budget, |_, _| Ok(()))?;
-        let readings = read_sensors(&scene, &solution.mesh, sensors, &settings);
+        let estimates = read_sensors_with_errors(&scene, &solution.mesh, sensors, &settings);
         let summary = Summary {
             method: solution.method,
             end: solution.end,
             photons: solution.progress.photons,
             photon_seconds: solution.progress.elapsed.as_secs_f64(),
-            largest_relative_error: None,
-            readings,
+            readings: estimates.iter().map(|e| e.reading).collect(),
+            largest_relative_error: largest_relative_error(&estimates),
+            target_error: None,
+            target_reached: None,
         };
-        (table.write_readings(&summary.readings), summary)
+        (estimates, summary)
     };
+    let bytes = table.write_estimates(&estimates);
     if to_stdout {
         super::write_stdout(&bytes)?;
     } else {
@@ -137,6 +153,14 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
     let output = if to_stdout { "standard output".into() } else { args.output.display().to_string() };
     summary.report(args, &output, started.elapsed().as_secs_f64());
     Ok(())
+}
+
+/// The accuracy `jnd lux` runs to when no budget is given: every sensor within 1 % (95 %).
+const DEFAULT_TARGET_ERROR: f32 = 0.01;
+
+/// The largest sensor's 95 % error relative to its reading.
+fn largest_relative_error(estimates: &[SensorEstimate]) -> f64 {
+    estimates.iter().map(|e| f64::from(e.lux_error) / f64::from(e.reading.lux()).max(1e-12)).fold(0.0f64, f64::max)
 }
 
 /// `-`, the conventional name of standard input or output.
@@ -151,12 +175,24 @@ struct Summary {
     photons: u64,
     photon_seconds: f64,
     readings: Vec<Reading>,
-    /// With --target-error: the largest sensor's 95 % error relative to its reading.
-    largest_relative_error: Option<f64>,
+    /// The largest sensor's 95 % error relative to its reading.
+    largest_relative_error: f64,
+    /// The accuracy run to, if any.
+    target_error: Option<f32>,
+    /// With a target: whether every sensor reached it.
+    target_reached: Option<bool>,
 }
 
 impl Summary {
     fn report(&self, args: &Args, output: &str, seconds: f64) {
+        if let (Some(target), Some(false)) = (self.target_error, self.target_reached) {
+            eprintln!(
+                "warning: {}: the budget ended before every sensor was within {:.2} %: the largest error is {:.2} % (95 %)",
+                args.scene.display(),
+                100.0 * target,
+                100.0 * self.largest_relative_error
+            );
+        }
         let lux: Vec<f64> = self.readings.iter().map(|r| f64::from(r.lux())).collect();
         let min = lux.iter().copied().fold(f64::INFINITY, f64::min);
         let max = lux.iter().copied().fold(f64::NEG_INFINITY, f64::max);
@@ -173,17 +209,15 @@ impl Summary {
                 "lux_min": if lux.is_empty() { None } else { Some(min) },
                 "lux_mean": if lux.is_empty() { None } else { Some(mean) },
                 "lux_max": if lux.is_empty() { None } else { Some(max) },
-                "target_error": args.solve.target_error,
+                "target_error": self.target_error,
+                "target_reached": self.target_reached,
                 "largest_relative_error": self.largest_relative_error,
                 "seed": args.solve.seed,
                 "output": output,
             });
             println!("{v}");
         } else if !super::quiet() {
-            let error = self
-                .largest_relative_error
-                .map(|e| format!("; the largest sensor error is {:.2} % (95 %)", 100.0 * e))
-                .unwrap_or_default();
+            let error = format!("; the largest sensor error is {:.2} % (95 %)", 100.0 * self.largest_relative_error);
             eprintln!(
                 "{}: {}, {} photons in {:.1} s ({}){error}",
                 args.scene.display(),
