@@ -56,6 +56,9 @@ enum Command {
     Render(cmd::render::Args),
     /// Illuminance (lux) at sensor points, direct and indirect.
     Lux(cmd::lux::Args),
+    /// Merge the partial solutions of a sharded photon-tracing run (`render --shard`) into
+    /// the lighting solution one machine would have made, bit for bit.
+    Merge(cmd::merge::Args),
     /// Print a shell completion script for bash, zsh, fish, elvish or PowerShell.
     Completions(cmd::shell::CompletionArgs),
     /// Print the manual page (roff), or write one per subcommand into a folder.
@@ -81,6 +84,7 @@ fn main() -> ExitCode {
         Command::Walkthrough(args) => done(cmd::walkthrough::run(&args, &scenes)),
         Command::Render(args) => done(cmd::render::run(&args, &scenes)),
         Command::Lux(args) => done(cmd::lux::run(&args, &scenes)),
+        Command::Merge(args) => done(cmd::merge::run(&args, &scenes)),
         Command::Completions(args) => done(cmd::shell::completions(&args, Cli::command())),
         Command::Man(args) => done(cmd::shell::man(&args, Cli::command())),
     };

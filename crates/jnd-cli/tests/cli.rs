@@ -155,7 +155,8 @@ fn every_subcommand_has_help() {
     }
 }
 
-const SUBCOMMANDS: [&str; 9] = ["info", "tonemap", "vdp", "aqm", "render", "lux", "walkthrough", "completions", "man"];
+const SUBCOMMANDS: [&str; 10] =
+    ["info", "tonemap", "vdp", "aqm", "render", "lux", "merge", "walkthrough", "completions", "man"];
 
 /// Completions and manual pages come from the parser itself, so they name every flag.
 #[test]
@@ -650,6 +651,62 @@ fn lux_reads_and_writes_standard_streams_and_passes_columns_through() {
     let o = jnd(&["lux", arg(&scene), "--points", arg(&points), "-o", "-", "--json"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("standard output"));
+}
+
+/// Photon tracing across machines: three shards of a DEPT run, traced apart and merged in
+/// any order, give the bytes of the lighting solution one run saves; partials that are not
+/// one run's every shard once are refused, naming the file.
+#[test]
+fn three_merged_shards_are_the_bytes_of_one_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = bundled("cornell-box.gltf");
+    let at = |name: &str| dir.path().join(name);
+    let run = ["--method", "dept", "--photons", "300000", "--seed", "5"];
+    let (one_exr, one_lighting) = (at("one.exr"), at("one.lighting"));
+    let mut one = vec!["render", arg(&scene), "-o", arg(&one_exr), "--width", "8", "--spp", "1"];
+    one.extend(["--save-lighting", arg(&one_lighting)].iter().chain(&run));
+    assert!(jnd(&one).status.success());
+    for i in 0..3 {
+        let (shard, part) = (format!("{i}/3"), at(&format!("part-{i}.lighting")));
+        let mut args = vec!["render", arg(&scene), "--shard", &shard, "--save-partial", arg(&part)];
+        args.extend(run);
+        let o = jnd(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    let parts = [at("part-2.lighting"), at("part-0.lighting"), at("part-1.lighting")];
+    let merge = |parts: &[&Path], out: &Path| {
+        let mut args = vec!["merge"];
+        args.extend(parts.iter().map(|p| arg(p)));
+        args.extend(["-o", arg(out)]);
+        jnd(&args)
+    };
+    let o = merge(&[&parts[0], &parts[1], &parts[2]], &at("merged.lighting"));
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(std::fs::read(at("merged.lighting")).unwrap(), std::fs::read(at("one.lighting")).unwrap());
+
+    std::fs::write(at("kept.lighting"), b"keep me").unwrap();
+    assert_refused(
+        &["merge", arg(&parts[0]), arg(&parts[1]), "-o", arg(&at("kept.lighting"))],
+        "shard 1 of 3 is missing",
+        &at("kept.lighting"),
+    );
+    assert_refused(
+        &["merge", arg(&parts[0]), arg(&parts[0]), arg(&parts[1]), "-o", arg(&at("kept.lighting"))],
+        "is also",
+        &at("kept.lighting"),
+    );
+    assert_refused(
+        &["merge", arg(&at("one.lighting")), "-o", arg(&at("kept.lighting"))],
+        "one.lighting",
+        &at("kept.lighting"),
+    );
+    let part = at("hybrid.lighting");
+    assert_refused(
+        &["render", arg(&scene), "--shard", "0/3", "--save-partial", arg(&part), "--photons", "1000"],
+        "--method dept",
+        &part,
+    );
+    assert_refused(&["render", arg(&scene), "--shard", "3/3", "--save-partial", arg(&part)], "0 to K", &part);
 }
 
 /// What a new user gets from `jnd lux` with no flag but the files: every sensor of the

@@ -73,6 +73,30 @@ impl DeptConfig {
     }
 }
 
+/// What one batch deposited: per element, direct and indirect buckets apart.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TracedBatch {
+    /// The batch's number in its run.
+    pub index: u64,
+    /// Rays it cast.
+    pub rays: u64,
+    /// Direct buckets, by element.
+    pub direct: Vec<BucketSum>,
+    /// Indirect buckets, by element.
+    pub indirect: Vec<BucketSum>,
+}
+
+/// One element's bucket in one batch.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BucketSum {
+    /// The element.
+    pub element: u32,
+    /// The photons' flux, summed in the order they were traced (lm, RGB).
+    pub flux: [f64; 3],
+    /// How many photons.
+    pub photons: u64,
+}
+
 /// Per-element sums over batches of one kind of bucket.
 #[derive(Debug, Clone, Default)]
 struct Accumulator {
@@ -100,6 +124,28 @@ impl Accumulator {
             *b += f64::from(f);
         }
         self.batch_photons[e] += 1;
+    }
+
+    /// An accumulator for one batch's deposits only.
+    fn one_batch(elements: usize) -> Self {
+        Self { batch: vec![[0.0; 3]; elements], batch_photons: vec![0; elements], ..Self::default() }
+    }
+
+    /// The current batch's sums, element by element where it deposited.
+    fn batch_sums(&self) -> Vec<BucketSum> {
+        (0..self.batch.len())
+            .filter(|&e| self.batch_photons[e] > 0)
+            .map(|e| BucketSum { element: e as u32, flux: self.batch[e], photons: self.batch_photons[e] })
+            .collect()
+    }
+
+    /// Makes `sums` the current batch (it was empty).
+    fn set_batch(&mut self, sums: &[BucketSum]) {
+        for s in sums {
+            let e = s.element as usize;
+            self.batch[e] = s.flux;
+            self.batch_photons[e] = s.photons;
+        }
     }
 
     /// Folds the current batch into the sums.
@@ -341,12 +387,52 @@ impl<'s> Dept<'s> {
     /// Traces one batch onto `mesh` and updates the components it writes; returns the
     /// photons traced.
     pub fn run_batch(&mut self, mesh: &mut LightingMesh) -> u64 {
-        let batch = self.batches;
+        let (deposits, rays) = self.deposits(mesh, self.batches);
+        self.rays += rays;
+        for d in deposits.iter().flatten() {
+            if d.indirect { self.indirect.add(d.element, d.flux) } else { self.direct.add(d.element, d.flux) }
+        }
+        self.direct.close_batch();
+        self.indirect.close_batch();
+        self.batches += 1;
+        self.update_vertices(mesh);
+        u64::from(self.config.photons_per_batch)
+    }
+
+    /// Traces batch `batch` alone, as [`Dept::run_batch`] would as its `batch`-th, and
+    /// returns what it deposits (a shard of a run across machines; see [`crate::shard`]).
+    pub fn trace_batch(&self, mesh: &LightingMesh, batch: u64) -> TracedBatch {
+        let (deposits, rays) = self.deposits(mesh, batch);
+        let mut direct = Accumulator::one_batch(mesh.elements().len());
+        let mut indirect = Accumulator::one_batch(mesh.elements().len());
+        for d in deposits.iter().flatten() {
+            if d.indirect { indirect.add(d.element, d.flux) } else { direct.add(d.element, d.flux) }
+        }
+        TracedBatch { index: batch, rays, direct: direct.batch_sums(), indirect: indirect.batch_sums() }
+    }
+
+    /// Folds a batch traced by [`Dept::trace_batch`] into the sums, as [`Dept::run_batch`]
+    /// does, without updating the vertices: the same additions in the same order, so
+    /// batches folded in their order give the sums of one run.
+    ///
+    /// # Panics
+    /// When `traced` is not the next batch of the run.
+    pub fn add_traced(&mut self, traced: &TracedBatch) {
+        assert_eq!(traced.index, self.batches, "batches are folded in their order");
+        self.direct.set_batch(&traced.direct);
+        self.indirect.set_batch(&traced.indirect);
+        self.direct.close_batch();
+        self.indirect.close_batch();
+        self.rays += traced.rays;
+        self.batches += 1;
+    }
+
+    /// Batch `batch`'s deposits, chunk by chunk in photon order, and the rays it cast.
+    fn deposits(&self, mesh: &LightingMesh, batch: u64) -> (Vec<Vec<Deposit>>, u64) {
         let n = self.config.photons_per_batch;
         let chunks = n.div_ceil(CHUNK_PHOTONS);
         let scale = 1.0 / n as f32;
-        let target: &LightingMesh = mesh;
-        let deposits: Vec<(Vec<Deposit>, u64)> = (0..chunks)
+        let traced: Vec<(Vec<Deposit>, u64)> = (0..chunks)
             .into_par_iter()
             .map(|chunk| {
                 let mut rng = Pcg64::new(
@@ -361,21 +447,14 @@ impl<'s> Dept<'s> {
                     if let Some((photon, point_like)) = self.emitters.emit(self.scene, u) {
                         let photon = Photon { flux: photon.flux.map(|f| f * scale), ..photon };
                         let max_bounces = self.config.max_bounces;
-                        rays += trace(self.scene, target, photon, point_like, max_bounces, &mut rng, &mut out);
+                        rays += trace(self.scene, mesh, photon, point_like, max_bounces, &mut rng, &mut out);
                     }
                 }
                 (out, rays)
             })
             .collect();
-        self.rays += deposits.iter().map(|d| d.1).sum::<u64>();
-        for d in deposits.iter().flat_map(|d| &d.0) {
-            if d.indirect { self.indirect.add(d.element, d.flux) } else { self.direct.add(d.element, d.flux) }
-        }
-        self.direct.close_batch();
-        self.indirect.close_batch();
-        self.batches += 1;
-        self.update_vertices(mesh);
-        u64::from(n)
+        let rays = traced.iter().map(|d| d.1).sum();
+        (traced.into_iter().map(|d| d.0).collect(), rays)
     }
 
     /// Recomputes the estimates of the components it writes from the buckets (each batch

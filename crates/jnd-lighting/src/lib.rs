@@ -19,6 +19,7 @@ pub mod method;
 pub mod schedule;
 pub mod sensors;
 mod shading;
+pub mod shard;
 pub mod shr;
 pub mod solver;
 pub mod stop;

@@ -93,7 +93,7 @@ pub fn read_sensors(scene: &Scene, mesh: &LightingMesh, sensors: &[Sensor], sett
 /// [`read_sensors`] with each reading's 95 % error as far as one solution can know it: the
 /// gather's own, `1.96 σ/√N` of its rays' readings (independent rays' variance, which
 /// stratification only lowers). The noise of the photons behind `mesh` is fixed in it and
-/// not seen; replicate solutions ([`crate::accuracy`]) see it.
+/// not seen; replicate solutions (the `accuracy` module) see it.
 pub fn read_sensors_with_errors(
     scene: &Scene,
     mesh: &LightingMesh,

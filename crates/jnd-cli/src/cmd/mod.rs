@@ -179,6 +179,7 @@ pub fn refuse_negative(path: &Path, image: &jnd_image::RgbImage) -> Result<(), F
 pub mod aqm;
 pub mod info;
 pub mod lux;
+pub mod merge;
 pub mod render;
 pub mod shell;
 pub mod solve;

@@ -1,12 +1,13 @@
 //! `jnd render SCENE -o OUT.exr`: simulate the light, then ray trace the image.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::anyhow;
 use indicatif::ProgressStyle;
 use jnd_image::{ToneMap, TumblinRushmeier, luminance};
-use jnd_lighting::{RenderSettings, Rendering, render_preview, render_with_progress};
+use jnd_lighting::shard::Partial;
+use jnd_lighting::{Method, RenderSettings, Rendering, render_preview, render_with_progress};
 use jnd_scene::{Camera, Scene};
 use serde_json::json;
 
@@ -20,8 +21,15 @@ pub struct Args {
     pub scene: PathBuf,
     /// Output EXR with layers beauty, direct, indirect (cd/m²), depth (m), object_id,
     /// triangle_id, material_id; the header records the software, method, seed and samples.
-    #[arg(short, long, value_name = "OUT.exr")]
-    pub output: PathBuf,
+    #[arg(short, long, value_name = "OUT.exr", required_unless_present = "shard")]
+    pub output: Option<PathBuf>,
+    /// Trace only shard I of K (from 0) of a DEPT run's photon batches (`--method dept
+    /// --photons N`) and write them to --save-partial, for `jnd merge`; no image is made.
+    #[arg(long, value_name = "I/K", value_parser = parse_shard, requires = "save_partial", conflicts_with_all = ["output", "png", "lighting", "save_lighting"])]
+    pub shard: Option<(u32, u32)>,
+    /// Where --shard writes its partial solution.
+    #[arg(long, value_name = "PART.lighting", requires = "shard")]
+    pub save_partial: Option<PathBuf>,
     /// Also write the beauty layer tone-mapped for the display (Tumblin–Rushmeier).
     #[arg(long, value_name = "OUT.png")]
     pub png: Option<PathBuf>,
@@ -58,8 +66,23 @@ pub struct Args {
     pub viewing: super::ViewingArgs,
 }
 
+/// `I/K` with `I < K`.
+fn parse_shard(text: &str) -> Result<(u32, u32), String> {
+    let (i, k) = text.split_once('/').ok_or("expected I/K, such as 0/3")?;
+    let (i, k): (u32, u32) =
+        (i.trim().parse().map_err(|e| format!("I: {e}"))?, k.trim().parse().map_err(|e| format!("K: {e}"))?);
+    if i >= k {
+        return Err(format!("shard {i} of {k}: shards are numbered 0 to K − 1"));
+    }
+    Ok((i, k))
+}
+
 /// Runs `jnd render`.
 pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> {
+    if let (Some(shard), Some(part)) = (args.shard, &args.save_partial) {
+        return run_shard(args, shard, part, scenes);
+    }
+    let output = args.output.as_deref().expect("clap asks for -o unless --shard is given");
     let budget = args.solve.validate()?;
     let display = args.viewing.display.model()?;
     let viewing = args.viewing.conditions()?;
@@ -69,7 +92,7 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
     if args.width == Some(0) || args.height == Some(0) {
         return Err(usage("--width and --height must be at least 1 pixel"));
     }
-    let mut outputs: Vec<(&std::path::Path, &[&str])> = vec![(&args.output, &["exr"])];
+    let mut outputs: Vec<(&std::path::Path, &[&str])> = vec![(output, &["exr"])];
     if let Some(png) = &args.png {
         outputs.push((png, &["png"]));
     }
@@ -167,7 +190,7 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
         ("stop_reason", end.code().to_string()),
     ];
     let software = format!("jnd {}", env!("CARGO_PKG_VERSION"));
-    jnd_image::write_exr_with_provenance(&args.output, &image.into_layers(), &software, &provenance)?;
+    jnd_image::write_exr_with_provenance(output, &image.into_layers(), &software, &provenance)?;
     let seconds = started.elapsed().as_secs_f64();
     let mesh = &solution.mesh;
     if args.json {
@@ -193,7 +216,7 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
             "spp": args.spp,
             "final_gather": args.final_gather,
             "seed": args.solve.seed,
-            "output": args.output.display().to_string(),
+            "output": output.display().to_string(),
             "png": args.png.as_ref().map(|p| p.display().to_string()),
         });
         println!("{v}");
@@ -209,7 +232,7 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
             mesh.vertices().len()
         );
         let png = args.png.as_ref().map(|p| format!(" and {}", p.display())).unwrap_or_default();
-        println!("  wrote {}{png} ({width}×{height}, {} spp) in {seconds:.1} s", args.output.display(), args.spp);
+        println!("  wrote {}{png} ({width}×{height}, {} spp) in {seconds:.1} s", output.display(), args.spp);
     }
     Ok(())
 }
@@ -236,4 +259,46 @@ fn black_image_cause(scene: &Scene, camera: &Camera, image: &Rendering) -> Optio
 /// JSON has no infinity: an error not yet estimated is `null`.
 fn finite(x: f32) -> Option<f32> {
     x.is_finite().then_some(x)
+}
+
+/// `jnd render --shard I/K --save-partial PART.lighting`: one shard's photon batches.
+fn run_shard(args: &Args, shard: (u32, u32), part: &Path, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> {
+    args.solve.validate()?;
+    if args.solve.method != Method::Dept {
+        return Err(usage("--shard splits photon batches, which only `--method dept` traces alone: add --method dept"));
+    }
+    let Some(photons) = args.solve.photons else {
+        return Err(usage("--shard needs --photons N: every shard traces its share of the same N photons"));
+    };
+    super::check_outputs(&[args.scene.as_path()], &[(part, &["lighting"])])?;
+    let started = Instant::now();
+    let scene = Scene::load_with(&args.scene, scenes)?;
+    let (mesh, config) = args.solve.mesh_and_config(&scene, &args.scene)?;
+    let partial = Partial::trace(&scene, &args.scene, &mesh, config.dept, photons, shard)
+        .map_err(|e| solve::no_lights(e, &args.scene))?;
+    partial.save(part).map_err(Failure::input)?;
+    let seconds = started.elapsed().as_secs_f64();
+    if args.json {
+        let v = json!({
+            "scene": args.scene.display().to_string(),
+            "shard": shard.0,
+            "shards": shard.1,
+            "batches": partial.batches(),
+            "photons": partial.batches() * u64::from(config.dept.photons_per_batch),
+            "seed": args.solve.seed,
+            "seconds": seconds,
+            "output": part.display().to_string(),
+        });
+        println!("{v}");
+    } else if !super::quiet() {
+        eprintln!(
+            "{}: shard {} of {}: {} of the run's batches traced in {seconds:.1} s; wrote {}",
+            args.scene.display(),
+            shard.0,
+            shard.1,
+            partial.batches(),
+            part.display()
+        );
+    }
+    Ok(())
 }
