@@ -50,7 +50,7 @@ const _: () = assert!(REPLICATES == 8, "STUDENT_T_975 is the quantile for 7 degr
 pub struct Accuracy {
     /// Every sensor's estimate at the end.
     pub estimates: Vec<SensorEstimate>,
-    /// Whether every sensor reached the target (`false` without one).
+    /// Whether every sensor reached the target.
     pub reached: bool,
     /// Photons traced, all replicates together.
     pub photons: u64,
@@ -145,14 +145,13 @@ impl<'s> Replicates<'s> {
     }
 
     /// Steps until every sensor's error is at most `target` times its reading, reading the
-    /// sensors whenever the photons have doubled; without a target, until the budget ends,
-    /// reading them once. `go_on(photons, elapsed)` ends the run early when it returns
-    /// `false` (a time limit, a photon budget).
+    /// sensors whenever the photons have doubled; `go_on(photons, elapsed)` ends the run
+    /// early when it returns `false` (a time limit, a photon budget).
     pub fn run_to_accuracy(
         &mut self,
         sensors: &[Sensor],
         settings: &SensorSettings,
-        target: Option<f32>,
+        target: f32,
         mut go_on: impl FnMut(u64, Duration) -> bool,
     ) -> Accuracy {
         let start = Instant::now();
@@ -165,10 +164,9 @@ impl<'s> Replicates<'s> {
             let photons = self.photons();
             // Judged once every replicate has traced photons: before, indirect light is absent.
             let traced = self.solvers.iter().all(|s| s.progress().photons > 0);
-            let judge = target.is_some() && traced && photons >= next_check;
-            if judge || !go_on(photons, start.elapsed()) || self.complete() {
+            if (traced && photons >= next_check) || !go_on(photons, start.elapsed()) {
                 let estimates = self.read_with_direct(sensors, &settings, &direct);
-                let reached = target.is_some_and(|t| estimates.iter().all(|e| e.lux_error <= t * e.reading.lux()));
+                let reached = estimates.iter().all(|e| e.lux_error <= target * e.reading.lux());
                 if reached || !go_on(photons, start.elapsed()) || self.complete() {
                     return Accuracy { estimates, reached, photons, elapsed: start.elapsed() };
                 }

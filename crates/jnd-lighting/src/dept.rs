@@ -400,7 +400,7 @@ impl<'s> Dept<'s> {
     }
 
     /// Traces batch `batch` alone, as [`Dept::run_batch`] would as its `batch`-th, and
-    /// returns what it deposits (a shard of a run across machines; see [`crate::shard`]).
+    /// returns what it deposits: a shard of a run across machines.
     pub fn trace_batch(&self, mesh: &LightingMesh, batch: u64) -> TracedBatch {
         let (deposits, rays) = self.deposits(mesh, batch);
         let mut direct = Accumulator::one_batch(mesh.elements().len());

@@ -28,7 +28,7 @@ fn the_stated_error_covers_the_true_error_in_a_diffuse_sphere() {
     let mut replicates = Replicates::new(&scene, &mesh, Method::Dept, config).unwrap();
     let settings = SensorSettings { gather_rays: 256, ..SensorSettings::default() };
     let target = 0.01;
-    let run = replicates.run_to_accuracy(&sensors, &settings, Some(target), |photons, _| photons < 40_000_000);
+    let run = replicates.run_to_accuracy(&sensors, &settings, target, |photons, _| photons < 40_000_000);
     assert!(run.reached, "1 % was reached within the budget: {:?}", run.estimates);
     for (s, e) in sensors.iter().zip(&run.estimates) {
         let indirect = jnd_image::luminance(e.reading.indirect);
@@ -71,7 +71,7 @@ fn covered_share(scene: &Scene, h: f32, sensors: &[Sensor], exact: impl Fn(&Sens
     let config = SolverConfig::for_mesh(&mesh, 3);
     let mut replicates = Replicates::new(scene, &mesh, Method::Hybrid, config).unwrap();
     let settings = SensorSettings { gather_rays: 256, ..SensorSettings::default() };
-    let run = replicates.run_to_accuracy(sensors, &settings, Some(0.01), |photons, _| photons < 40_000_000);
+    let run = replicates.run_to_accuracy(sensors, &settings, 0.01, |photons, _| photons < 40_000_000);
     assert!(run.reached, "1 % within the budget");
     let covered = sensors.iter().zip(&run.estimates).filter(|(s, e)| (e.reading.lux() - exact(s)).abs() <= e.lux_error);
     covered.count() as f64 / sensors.len() as f64

@@ -327,7 +327,7 @@ fn lux_to_accuracy(
     }
     let mut replicates = Replicates::new(scene, &mesh, Method::Dept, config)?;
     let settings = SensorSettings { seed, ..SensorSettings::default() };
-    Ok(replicates.run_to_accuracy(sensors, &settings, Some(target), |n, _| n < photons).estimates)
+    Ok(replicates.run_to_accuracy(sensors, &settings, target, |n, _| n < photons).estimates)
 }
 
 /// The relative error (95 %) the cases that state their error run to.

@@ -2,10 +2,11 @@
 //!
 //! By default the run goes on until every sensor's reading is within 1 % (relative, 95 %
 //! confidence) by its own error estimate (replicate solutions; see
-//! `jnd_lighting::accuracy`), or 600 s; `--target-error E` asks for another accuracy, and
-//! `--time-limit` or `--photons` alone bound the run instead. Every row has its `lux_error`:
-//! from the replicates, or, for one solution (`--lighting`, `--save-lighting`, `--stop
-//! energy`), the gather's own.
+//! `jnd_lighting::accuracy`), or 600 s; `--target-error E` asks for another accuracy.
+//! `--time-limit` or `--photons` alone bound one solution's run instead, as do `--lighting`,
+//! `--save-lighting` and `--stop energy`. Every row has its `lux_error`: the replicates'
+//! 95 % error, or, for one solution, its gather's own (the photon noise fixed in the
+//! solution is not in it; `lux_error_covers` in `--json` says which).
 //!
 //! `-` as the points or the output is standard input or output, as Radiance's `rtrace`
 //! reads points and writes values, so `jnd lux` sits in a pipeline.
@@ -17,7 +18,7 @@ use std::time::{Duration, Instant};
 use anyhow::anyhow;
 use serde_json::json;
 
-use jnd_lighting::{Reading, Replicates, SensorEstimate, SensorSettings, StopReason, read_sensors_with_errors};
+use jnd_lighting::{Reading, Replicates, SensorEstimate, SensorSettings, read_sensors_with_errors};
 use jnd_scene::Scene;
 
 use super::solve::{PERCEPTUAL_TIME_CAP, RunEnd, SolveArgs, Stop, no_lights};
@@ -41,7 +42,8 @@ pub struct Args {
     /// Print a JSON summary on standard output instead of the summary line.
     #[arg(long)]
     pub json: bool,
-    /// Rays per sensor gathering the indirect light from the mesh.
+    /// Rays per sensor gathering the indirect light from the mesh (per replicate when
+    /// running to an accuracy, which doubles them as it goes).
     #[arg(long, default_value_t = 1024)]
     pub gather_rays: u32,
     /// Shadow rays per area-light triangle for the direct light.
@@ -101,32 +103,24 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
         args.solve.lighting.is_some() || args.solve.save_lighting.is_some() || args.solve.stop != Stop::Time;
     let bounded = args.solve.time_limit.is_some() || args.solve.photons.is_some();
     let target = target.or((!bounded && !one_solution).then_some(DEFAULT_TARGET_ERROR));
-    let (estimates, summary) = if !one_solution {
+    let (estimates, summary) = if let Some(target) = target {
         let (mesh, config) = args.solve.mesh_and_config(&scene, &args.scene)?;
         let mut replicates =
             Replicates::new(&scene, &mesh, args.solve.method, config).map_err(|e| no_lights(e, &args.scene))?;
-        let time = args.solve.time_limit.unwrap_or(if target.is_some() || args.solve.photons.is_none() {
-            PERCEPTUAL_TIME_CAP
-        } else {
-            f64::INFINITY
-        });
-        let photons = args.solve.photons.unwrap_or(u64::MAX);
+        let time = args.solve.time_limit.unwrap_or(PERCEPTUAL_TIME_CAP);
         let limit = Duration::try_from_secs_f64(time).unwrap_or(Duration::MAX);
+        let photons = args.solve.photons.unwrap_or(u64::MAX);
         let run = replicates.run_to_accuracy(sensors, &settings, target, |n, t| n < photons && t < limit);
-        let end = match target {
-            Some(_) => RunEnd::Accuracy { reached: run.reached },
-            None if run.photons >= photons => RunEnd::Stopped(StopReason::Photons),
-            None => RunEnd::Stopped(StopReason::Time),
-        };
         let summary = Summary {
             method: args.solve.method.name().into(),
-            end,
+            end: RunEnd::Accuracy { reached: run.reached },
             photons: run.photons,
             photon_seconds: run.elapsed.as_secs_f64(),
             readings: run.estimates.iter().map(|e| e.reading).collect(),
             largest_relative_error: largest_relative_error(&run.estimates),
-            target_error: target,
-            target_reached: target.map(|_| run.reached),
+            target_error: Some(target),
+            target_reached: Some(run.reached),
+            error_covers: "replicates",
         };
         (run.estimates, summary)
     } else {
@@ -141,6 +135,7 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
             largest_relative_error: largest_relative_error(&estimates),
             target_error: None,
             target_reached: None,
+            error_covers: "gather",
         };
         (estimates, summary)
     };
@@ -181,6 +176,8 @@ struct Summary {
     target_error: Option<f32>,
     /// With a target: whether every sensor reached it.
     target_reached: Option<bool>,
+    /// What `lux_error` covers: the spread of replicate solutions, or one solution's gather.
+    error_covers: &'static str,
 }
 
 impl Summary {
@@ -212,12 +209,15 @@ impl Summary {
                 "target_error": self.target_error,
                 "target_reached": self.target_reached,
                 "largest_relative_error": self.largest_relative_error,
+                "lux_error_covers": self.error_covers,
                 "seed": args.solve.seed,
                 "output": output,
             });
             println!("{v}");
         } else if !super::quiet() {
-            let error = format!("; the largest sensor error is {:.2} % (95 %)", 100.0 * self.largest_relative_error);
+            let covers = if self.error_covers == "gather" { ", the gather's alone" } else { "" };
+            let error =
+                format!("; the largest sensor error is {:.2} % (95 %{covers})", 100.0 * self.largest_relative_error);
             eprintln!(
                 "{}: {}, {} photons in {:.1} s ({}){error}",
                 args.scene.display(),
