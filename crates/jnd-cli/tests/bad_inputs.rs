@@ -81,6 +81,17 @@ fn every_bad_input_gets_a_clear_error_and_the_table_is_current() {
             ]),
         },
         Case {
+            what: "a spot whose innerConeAngle equals its outerConeAngle",
+            args: v(&[
+                "info",
+                &cube("cone.gltf", &|doc| {
+                    doc["extensions"]["KHR_lights_punctual"]["lights"][0] = serde_json::json!({
+                        "type": "spot", "intensity": 100.0, "spot": {"innerConeAngle": 0.5, "outerConeAngle": 0.5}
+                    })
+                }),
+            ]),
+        },
+        Case {
             what: "a buffer URI that is not percent-encoding",
             args: v(&[
                 "info",

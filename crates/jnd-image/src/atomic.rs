@@ -7,7 +7,7 @@
 //! removed when it is dropped, on an error and on a panic alike. A process that is told to
 //! stop at once (a second interrupt) can remove the temporary files still being written with
 //! [`remove_pending_outputs`] before it exits, since no destructor runs then. One that is
-//! killed outright (SIGKILL, a power cut) cannot: the next write of the same target removes
+//! killed outright (SIGKILL, a power cut) cannot: the next write into the same folder removes
 //! the temporary files whose process no longer runs (on Linux, where `/proc` tells; elsewhere
 //! they are left).
 
@@ -59,10 +59,10 @@ where
     let dir = output_directory(path)?;
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     let io_err = |source| ImageError::Write { path: path.to_path_buf(), source };
-    remove_stale_temporaries(&dir, &name);
+    remove_stale_temporaries(&dir);
     let prefix = format!(".{name}.{}.", std::process::id());
     let mut builder = tempfile::Builder::new();
-    builder.prefix(&prefix).suffix(".tmp");
+    builder.prefix(&prefix).suffix(".tmp").rand_bytes(TEMPORARY_RANDOM_CHARS);
     // Outputs are readable by everyone and writable by their owner, as files a shell makes
     // are (temporary files are private by default).
     #[cfg(unix)]
@@ -77,22 +77,27 @@ where
     Ok(())
 }
 
-/// Removes `.NAME.PID.*.tmp` files in `dir` left by processes that no longer run.
-fn remove_stale_temporaries(dir: &Path, name: &str) {
+/// Removes the temporaries of outputs in `dir` (`.NAME.PID.XXXXXX.tmp`, any name) left by
+/// processes that no longer run: a write killed before it finished.
+fn remove_stale_temporaries(dir: &Path) {
     let Ok(entries) = std::fs::read_dir(dir) else { return };
-    let prefix = format!(".{name}.");
     for entry in entries.flatten() {
         let file = entry.file_name();
-        let Some(rest) = file.to_str().and_then(|f| f.strip_prefix(&prefix)).and_then(|r| r.strip_suffix(".tmp"))
-        else {
+        let Some(rest) = file.to_str().and_then(|f| f.strip_prefix('.')).and_then(|r| r.strip_suffix(".tmp")) else {
             continue;
         };
-        let Some(pid) = rest.split_once('.').and_then(|(pid, _)| pid.parse::<u32>().ok()) else { continue };
-        if pid != std::process::id() && !process_runs(pid) {
+        let Some((head, random)) = rest.rsplit_once('.') else { continue };
+        let Some((_, pid)) = head.rsplit_once('.') else { continue };
+        let Ok(pid) = pid.parse::<u32>() else { continue };
+        let ours = random.len() == TEMPORARY_RANDOM_CHARS && random.chars().all(|c| c.is_ascii_alphanumeric());
+        if ours && pid != std::process::id() && !process_runs(pid) {
             let _ = std::fs::remove_file(entry.path());
         }
     }
 }
+
+/// The random characters of a temporary's name.
+const TEMPORARY_RANDOM_CHARS: usize = 6;
 
 /// Whether process `pid` runs; `true` where that cannot be told, so nothing is removed.
 fn process_runs(pid: u32) -> bool {

@@ -86,6 +86,14 @@ pub enum ImageError {
         /// The layers the file has.
         available: Vec<String>,
     },
+    /// No layer of an EXR file holds an image: colour (R, G, B) or luminance (Y).
+    #[error("{}: no layer holds an image (channels R, G, B or Y); the file has: {}", path.display(), available.join(", "))]
+    NoImageLayer {
+        /// The file.
+        path: PathBuf,
+        /// The layers the file has.
+        available: Vec<String>,
+    },
     /// Layers to be written in one EXR file must share their size and have distinct names.
     #[error("{}: {reason}", path.display())]
     BadLayers {

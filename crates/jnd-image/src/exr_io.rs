@@ -282,6 +282,11 @@ pub fn list_exr_layers(path: &Path) -> Result<Vec<LayerInfo>> {
 
 /// Reads every layer of an EXR file.
 pub fn read_exr_layers(path: &Path, limits: &ReadLimits) -> Result<Vec<Layer>> {
+    Ok(read_layers_and_channels(path, limits)?.into_iter().map(|(layer, _)| layer).collect())
+}
+
+/// Every layer of an EXR file with the names of its channels.
+fn read_layers_and_channels(path: &Path, limits: &ReadLimits) -> Result<Vec<(Layer, Vec<String>)>> {
     let (bytes, _) = open_exr(path, limits)?;
     let image = x::read()
         .no_deep_data()
@@ -306,22 +311,31 @@ pub fn read_exr_layers(path: &Path, limits: &ReadLimits) -> Result<Vec<Layer>> {
                 }
                 _ => LayerPixels::Gray(Image::from_pixels(w, h, plane(members[0])).map_err(|e| corrupt(path, e))?),
             };
-            out.push(Layer { name, pixels });
+            out.push((Layer { name, pixels }, members.iter().map(|&i| names[i].clone()).collect()));
         }
     }
     Ok(out)
 }
 
-/// Reads one layer: the one named `name`, or the first when `name` is `None`.
+/// Reads one layer: the one named `name`, or, when `name` is `None`, the first that holds
+/// an image (channels R, G, B, or one channel Y): a file of alpha and depth alone is not
+/// read as luminance.
 pub fn read_exr_layer(path: &Path, name: Option<&str>, limits: &ReadLimits) -> Result<Layer> {
-    let mut layers = read_exr_layers(path, limits)?;
+    let mut layers = read_layers_and_channels(path, limits)?;
+    let names = || layers.iter().map(|(l, _)| l.name.clone()).collect::<Vec<_>>();
+    let short = |c: &String| c.rsplit_once('.').map_or(c.clone(), |(_, s)| s.to_string());
     let index = match name {
-        None => 0,
-        Some(n) => layers.iter().position(|l| l.name == n).ok_or_else(|| ImageError::NoSuchLayer {
+        None => layers
+            .iter()
+            .position(|(l, channels)| {
+                matches!(l.pixels, LayerPixels::Rgb(_)) || channels.iter().map(short).eq(["Y".to_string()])
+            })
+            .ok_or_else(|| ImageError::NoImageLayer { path: path.to_path_buf(), available: names() })?,
+        Some(n) => layers.iter().position(|(l, _)| l.name == n).ok_or_else(|| ImageError::NoSuchLayer {
             path: path.to_path_buf(),
             name: n.to_string(),
-            available: layers.iter().map(|l| l.name.clone()).collect(),
+            available: names(),
         })?,
     };
-    Ok(layers.swap_remove(index))
+    Ok(layers.swap_remove(index).0)
 }

@@ -319,8 +319,9 @@ fn nan_pixels_are_read_and_reported() {
     assert_eq!((nf.nan_pixels, nf.infinite_pixels, nf.first), (1, 1, (3, 1)));
 }
 
-/// A process killed outright leaves its temporary file behind; the next write of the same
-/// target removes it when its process no longer runs, and leaves everything else alone.
+/// A process killed outright leaves its temporary file behind; the next write into the same
+/// folder, of any target, removes it when its process no longer runs, and leaves a running
+/// process's alone.
 #[test]
 fn the_next_write_removes_temporary_files_of_processes_that_are_gone() {
     let dir = tempfile::tempdir().unwrap();
@@ -338,5 +339,27 @@ fn the_next_write_removes_temporary_files_of_processes_that_are_gone() {
     .unwrap();
     assert_eq!(std::fs::read(&target).unwrap(), b"new");
     assert_eq!(!stale.exists(), cfg!(target_os = "linux"), "the killed process's file");
-    assert!(own.exists() && other.exists(), "a running process's file and another target's");
+    assert_eq!(!other.exists(), cfg!(target_os = "linux"), "the killed process's file of another target");
+    assert!(own.exists(), "a running process's file");
+}
+
+/// A file of alpha and depth alone (another program's mask) holds no image: read as one, it
+/// is refused with its layers named, not tone-mapped as if its alpha were luminance.
+#[test]
+fn an_exr_of_alpha_and_depth_alone_is_not_read_as_luminance() {
+    use exr::prelude as x;
+    use exr::prelude::WritableImage;
+    let dir = tmp();
+    let path = dir.path().join("mask.exr");
+    let plane = |v: f32| x::FlatSamples::F32(vec![v; 16]);
+    let channels = x::AnyChannels::sort(x::SmallVec::from_vec(vec![
+        x::AnyChannel::new("A", plane(1.0)),
+        x::AnyChannel::new("Z", plane(3.0)),
+    ]));
+    let layer = x::Layer::new((4, 4), x::LayerAttributes::default(), x::Encoding::UNCOMPRESSED, channels);
+    x::Image::from_layer(layer).write().to_file(&path).unwrap();
+    let message = read_image(&path, &ReadLimits::default()).unwrap_err().to_string();
+    assert!(message.contains("no layer holds an image") && message.contains("A, Z"), "{message}");
+    // Asked for by name, such a layer is still read.
+    assert!(read_exr_layer(&path, Some("Z"), &ReadLimits::default()).is_ok());
 }

@@ -608,6 +608,20 @@ impl Importer<'_> {
         Ok(match light.kind() {
             Kind::Point => Light::Point { position, intensity: colour },
             Kind::Directional => Light::Directional { direction, illuminance: colour },
+            Kind::Spot { inner_cone_angle, outer_cone_angle }
+                if !(0.0 <= inner_cone_angle
+                    && inner_cone_angle < outer_cone_angle
+                    && outer_cone_angle <= std::f32::consts::FRAC_PI_2) =>
+            {
+                return Err(SceneError::Light {
+                    path: self.path.to_path_buf(),
+                    element,
+                    reason: format!(
+                        "spot cone angles inner {inner_cone_angle} and outer {outer_cone_angle} rad: KHR_lights_punctual \
+                         asks for 0 ≤ inner < outer ≤ π/2 (in Blender, a spot's Blend above 0)"
+                    ),
+                });
+            }
             Kind::Spot { inner_cone_angle, outer_cone_angle } => Light::Spot {
                 position,
                 direction,
