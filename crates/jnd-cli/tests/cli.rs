@@ -167,17 +167,19 @@ fn completions_and_manual_pages_cover_every_subcommand() {
         let script = String::from_utf8(o.stdout).unwrap();
         assert!(SUBCOMMANDS.iter().all(|s| script.contains(s)) && script.contains("--target-error"), "{shell}");
     }
-    let dir = tempfile::tempdir().unwrap();
-    let o = jnd(&["man", "--out-dir", arg(dir.path())]);
+    let root = tempfile::tempdir().unwrap();
+    // A folder that does not exist yet is made.
+    let dir = root.path().join("man/man1");
+    let o = jnd(&["man", "--out-dir", arg(&dir)]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let lux = std::fs::read_to_string(dir.path().join("jnd-lux.1")).unwrap();
+    let lux = std::fs::read_to_string(dir.join("jnd-lux.1")).unwrap();
     assert!(lux.starts_with(".ie") && lux.contains(".TH jnd-lux 1") && lux.contains("\\-\\-points"), "{lux}");
     for sub in SUBCOMMANDS {
-        assert!(dir.path().join(format!("jnd-{sub}.1")).is_file(), "{sub}");
+        assert!(dir.join(format!("jnd-{sub}.1")).is_file(), "{sub}");
     }
     let top = jnd(&["man"]);
-    assert_eq!(top.stdout, std::fs::read(dir.path().join("jnd.1")).unwrap());
-    assert_eq!(jnd(&["man", "--out-dir", arg(&dir.path().join("jnd.1"))]).status.code(), Some(2));
+    assert_eq!(top.stdout, std::fs::read(dir.join("jnd.1")).unwrap());
+    assert_eq!(jnd(&["man", "--out-dir", arg(&dir.join("jnd.1"))]).status.code(), Some(2));
 }
 
 /// A 128×128 pair in cd/m²: a uniform 40 cd/m² field, and the same with a bright blob.
@@ -249,6 +251,8 @@ fn vdp_refuses_mismatched_and_non_finite_images() {
     write_exr(&small, &[Layer::gray("y", GrayImage::new(64, 128, 40.0))]).unwrap();
     let map = d.join("map.png");
     assert_refused(&["vdp", arg(&a), arg(&small), "--map", arg(&map)], "small.exr is 64×128", &map);
+    // The help's range of Daly's learning slope is the one accepted.
+    assert_refused(&["vdp", arg(&a), arg(&a), "--map", arg(&map), "--learning-slope", "2"], "0.65…1", &map);
     assert!(stderr(&jnd(&["vdp", arg(&a), arg(&small)])).contains("reference.exr is 128×128"));
 
     let nan = d.join("nan.exr");

@@ -221,14 +221,18 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
         });
         println!("{v}");
     } else if !super::quiet() {
+        let error = if progress.indirect_relative_error.is_finite() {
+            format!("indirect RMS error {:.2} %", 100.0 * progress.indirect_relative_error)
+        } else {
+            "indirect error not yet estimated (one batch)".to_string()
+        };
         println!(
-            "{}: {}, {} photons in {:.1} s ({}), indirect RMS error {:.2} %, {} vertices",
+            "{}: {}, {} photons in {:.1} s ({}), {error}, {} vertices",
             args.scene.display(),
             solution.method,
             progress.photons,
             progress.elapsed.as_secs_f64(),
             end.words(),
-            100.0 * progress.indirect_relative_error,
             mesh.vertices().len()
         );
         let png = args.png.as_ref().map(|p| format!(" and {}", p.display())).unwrap_or_default();

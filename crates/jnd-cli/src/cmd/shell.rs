@@ -35,9 +35,11 @@ pub fn man(args: &ManArgs, command: clap::Command) -> Result<(), Failure> {
     let Some(dir) = &args.out_dir else {
         return super::write_stdout(&page(command)?);
     };
-    if !dir.is_dir() {
+    if dir.exists() && !dir.is_dir() {
         return Err(crate::failure::usage(format!("{}: not a folder", dir.display())));
     }
+    std::fs::create_dir_all(dir)
+        .map_err(|e| Failure::input(anyhow!("{}: cannot create the folder: {e}", dir.display())))?;
     for sub in command.get_subcommands() {
         // `jnd-render.1`, whose synopsis reads `jnd render …`.
         let name = format!("jnd-{}", sub.get_name());

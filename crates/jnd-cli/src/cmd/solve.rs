@@ -34,7 +34,8 @@ pub enum Stop {
     /// time limit).
     Energy,
     /// When the view's image no longer changes visibly between t/2 and t (VDP below
-    /// --stop-threshold), or at the time limit.
+    /// --stop-threshold), or at the time limit (`render` and `walkthrough`: `lux` has no
+    /// view).
     Perceptual,
 }
 
@@ -349,8 +350,11 @@ pub fn run(
         .map_err(|e| anyhow!(e))?,
     );
     let result = solver.run(budget, |s, p| {
-        bar.set_position(unit.position(p));
-        bar.set_message(format!("indirect ±{:.1} %", 100.0 * p.indirect_relative_error));
+        // The last batch ends past the limit: the bar stops at its end.
+        bar.set_position(unit.position(p).min(length));
+        if p.indirect_relative_error.is_finite() {
+            bar.set_message(format!("indirect ±{:.1} %", 100.0 * p.indirect_relative_error));
+        }
         if crate::failure::interrupted() {
             return ControlFlow::Break(Halt::Stop);
         }

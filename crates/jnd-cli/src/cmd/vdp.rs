@@ -356,8 +356,8 @@ pub struct Args {
 
 impl Args {
     fn config(&self) -> Result<VdpConfig, Failure> {
-        if !(0.1..=2.0).contains(&self.learning_slope) {
-            return Err(usage(format!("--learning-slope must be within 0.1…2 (got {})", self.learning_slope)));
+        if !(0.65..=1.0).contains(&self.learning_slope) {
+            return Err(usage(format!("--learning-slope must be within 0.65…1 (got {})", self.learning_slope)));
         }
         let viewing = self.comparison.validate()?;
         Ok(VdpConfig {
