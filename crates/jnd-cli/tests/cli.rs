@@ -438,6 +438,10 @@ fn quiet_prints_nothing_but_writes_and_threads_must_be_positive() {
     assert!(out.status.success(), "{}", stderr(&out));
     assert!(out.stdout.is_empty() && out.stderr.is_empty(), "{}{}", String::from_utf8_lossy(&out.stdout), stderr(&out));
     assert!(exr.is_file());
+    // Without --quiet, one batch's summary says its indirect error is not known yet.
+    let out = jnd(&["render", arg(&scene), "-o", arg(&exr), "--photons", "20000", "--width", "16"]);
+    let summary = String::from_utf8_lossy(&out.stdout);
+    assert!(summary.contains("not yet estimated") && !summary.contains("inf"), "{summary}");
     let out = jnd(&["render", arg(&scene), "-o", arg(&exr), "--threads", "0"]);
     assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
     assert!(stderr(&out).contains("--threads"), "{}", stderr(&out));
