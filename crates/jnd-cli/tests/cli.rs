@@ -57,6 +57,10 @@ fn tonemap_writes_a_png_that_keeps_the_order_of_luminance() {
         let row: Vec<f32> = (0..64).map(|x| shown[(x, 8)][1]).collect();
         assert!(row.windows(2).all(|w| w[0] <= w[1]) && row[0] < row[63], "{op}: {row:?}");
     }
+    // `-o -` writes the same PNG to standard output, for a pipeline.
+    let out = jnd(&["tonemap", arg(&exr), "-o", "-", "--operator", "exposure"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert_eq!(out.stdout, std::fs::read(dir.path().join("exposure.png")).unwrap());
 }
 
 /// Runs a failing command and checks exit code 2, a message naming `names`, and that

@@ -23,8 +23,8 @@ pub use crate::image::{
     ShapeError, luminance,
 };
 pub use crate::read::{
-    DecodedImage, Format, PixelEncoding, RADIANCE_EFFICACY, ReadLimits, read_image, read_image_layer, read_luminance,
-    write_png,
+    DecodedImage, Format, PixelEncoding, RADIANCE_EFFICACY, ReadLimits, encode_png, read_image, read_image_layer,
+    read_luminance, write_png,
 };
 pub use crate::tonemap::{
     Exposure, ToneMap, TumblinRushmeier, Ward, displayed_luminance, stevens_brightness,

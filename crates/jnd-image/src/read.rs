@@ -263,14 +263,17 @@ fn decode_raw(path: &Path, dec: impl ImageDecoder, limits: &ReadLimits, format: 
 
 /// Writes an 8-bit sRGB PNG, atomically.
 pub fn write_png(path: &Path, image: &crate::DisplayImage) -> Result<()> {
+    crate::write_atomically(path, |w| encode_png(w, image, path))
+}
+
+/// Encodes an 8-bit sRGB PNG into `out` (standard output, a buffer); errors name `path`.
+pub fn encode_png(out: &mut impl std::io::Write, image: &crate::DisplayImage, path: &Path) -> Result<()> {
     use image::ImageEncoder;
     let bytes: Vec<u8> = image.pixels().iter().flatten().copied().collect();
-    crate::write_atomically(path, |w| {
-        image::codecs::png::PngEncoder::new(w)
-            .write_image(&bytes, image.width() as u32, image.height() as u32, image::ExtendedColorType::Rgb8)
-            .map_err(|e| match e {
-                image::ImageError::IoError(source) => ImageError::Write { path: path.to_path_buf(), source },
-                other => ImageError::Corrupt { path: path.to_path_buf(), format: "PNG", source: Box::new(other) },
-            })
-    })
+    image::codecs::png::PngEncoder::new(out)
+        .write_image(&bytes, image.width() as u32, image.height() as u32, image::ExtendedColorType::Rgb8)
+        .map_err(|e| match e {
+            image::ImageError::IoError(source) => ImageError::Write { path: path.to_path_buf(), source },
+            other => ImageError::Corrupt { path: path.to_path_buf(), format: "PNG", source: Box::new(other) },
+        })
 }

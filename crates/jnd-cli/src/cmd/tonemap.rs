@@ -23,7 +23,7 @@ pub enum Operator {
 pub struct Args {
     /// Scene-referred input in cd/m² (.exr or .hdr).
     pub input: PathBuf,
-    /// Output PNG (8-bit sRGB).
+    /// Output PNG (8-bit sRGB); `-` writes it to standard output.
     #[arg(short, long)]
     pub output: PathBuf,
     /// The operator.
@@ -55,7 +55,10 @@ pub fn run(args: &Args, limits: &ReadLimits) -> Result<(), Failure> {
     if let Some(l) = args.adaptation_luminance.filter(|l| !(*l > 0.0 && l.is_finite())) {
         return Err(usage(format!("--adaptation-luminance must be positive (got {l})")));
     }
-    super::check_outputs(&[&args.input], &[(&args.output, &["png"])])?;
+    let to_stdout = args.output.as_os_str() == "-";
+    if !to_stdout {
+        super::check_outputs(&[&args.input], &[(&args.output, &["png"])])?;
+    }
     let input = jnd_image::read_image_layer(&args.input, args.layer.as_deref(), limits)?;
     if input.encoding != PixelEncoding::SceneLinear {
         return Err(Failure::input(anyhow!(
@@ -79,6 +82,11 @@ pub fn run(args: &Args, limits: &ReadLimits) -> Result<(), Failure> {
         }
         .tone_map(&input.rgb),
     };
+    if to_stdout {
+        let mut png = Vec::new();
+        jnd_image::encode_png(&mut png, &shown, &args.output)?;
+        return super::write_stdout(&png);
+    }
     jnd_image::write_png(&args.output, &shown)?;
     Ok(())
 }
