@@ -64,7 +64,7 @@ pub(crate) const DRAWN_CUT: CutSize = CutSize { relative_error: 0.02, max_cluste
 /// hidden (a penumbra), again with `partial_rays`; with the number of shadow rays cast.
 /// Beyond [`EVERY_LIGHT_UP_TO`] lights, through a cut of fixed representatives.
 pub(crate) fn direct_illuminance_refined(scene: &Scene, p: Vec3, n: Vec3, rays: u32, partial_rays: u32) -> (Rgb, u64) {
-    direct_illuminance_with(scene, p, n, (rays, partial_rays), BOUNDED_CUT, Pick::Brightest)
+    direct_illuminance_with(scene, p, n, AreaLightRays { rays, partial_rays }, BOUNDED_CUT, Pick::Brightest)
 }
 
 /// [`direct_illuminance_refined`] with the lightcut's representatives drawn from `rng`: an
@@ -78,14 +78,14 @@ pub(crate) fn direct_illuminance_drawn(
     rng: &mut impl Rng,
 ) -> (Rgb, u64) {
     let mut u = || rng.random::<f32>();
-    direct_illuminance_with(scene, p, n, (rays, partial_rays), DRAWN_CUT, Pick::Drawn(&mut u))
+    direct_illuminance_with(scene, p, n, AreaLightRays { rays, partial_rays }, DRAWN_CUT, Pick::Drawn(&mut u))
 }
 
 fn direct_illuminance_with(
     scene: &Scene,
     p: Vec3,
     n: Vec3,
-    (rays, partial_rays): (u32, u32),
+    rays: AreaLightRays,
     cut: CutSize,
     pick: Pick<'_>,
 ) -> (Rgb, u64) {
@@ -96,13 +96,13 @@ fn direct_illuminance_with(
     let mut add = |x: Rgb| e = std::array::from_fn(|k| e[k] + x[k]);
     // A light and its images, in the order a light-by-light sum has always taken.
     let with_images = |light: &Light, cast: &mut u64| {
-        let mut lit = light_illuminance(scene, p, n, light, (rays, partial_rays), cast);
+        let mut lit = light_illuminance(scene, p, n, light, rays, cast);
         add_mirror_images(scene, p, n, light, &mut lit, cast);
         lit
     };
     if tree.len() > EVERY_LIGHT_UP_TO {
         let mut from_tree = direct_from_tree(tree, p, n, cut, pick, |j| {
-            Lit::illuminance(light_illuminance(scene, p, n, &lights[j as usize], (rays, partial_rays), &mut cast))
+            Lit::illuminance(light_illuminance(scene, p, n, &lights[j as usize], rays, &mut cast))
         });
         for light in lights {
             if matches!(light, Light::Directional { .. }) {
@@ -120,15 +120,16 @@ fn direct_illuminance_with(
     (e, cast)
 }
 
+/// Shadow rays per area light, and where it is partly hidden.
+#[derive(Debug, Clone, Copy)]
+struct AreaLightRays {
+    rays: u32,
+    partial_rays: u32,
+}
+
 /// One light's direct illuminance at `p` (normal `n`), counting the shadow rays in `cast`.
-fn light_illuminance(
-    scene: &Scene,
-    p: Vec3,
-    n: Vec3,
-    light: &Light,
-    (rays, partial_rays): (u32, u32),
-    cast: &mut u64,
-) -> Rgb {
+fn light_illuminance(scene: &Scene, p: Vec3, n: Vec3, light: &Light, rays: AreaLightRays, cast: &mut u64) -> Rgb {
+    let AreaLightRays { rays, partial_rays } = rays;
     match light {
         Light::Area { vertices, luminance: l, .. } => {
             let (mut lit, visible, mut used) = area_illuminance(scene, p, n, vertices, *l, rays);
@@ -253,7 +254,16 @@ mod tests {
         scene
             .lights()
             .iter()
-            .map(|l| jnd_image::luminance(light_illuminance(scene, p, n, l, (16, 16), &mut cast)))
+            .map(|l| {
+                jnd_image::luminance(light_illuminance(
+                    scene,
+                    p,
+                    n,
+                    l,
+                    AreaLightRays { rays: 16, partial_rays: 16 },
+                    &mut cast,
+                ))
+            })
             .sum()
     }
 

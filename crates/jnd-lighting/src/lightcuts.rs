@@ -110,9 +110,11 @@ impl<T> Ord for Open<T> {
     }
 }
 
-/// A node's bound at the receiver; 0 for a leaf, which is exact.
-fn error_bound(tree: &LightTree, node: u32, p: Vec3, n: Vec3) -> f32 {
-    if tree.node(node).is_leaf() { 0.0 } else { tree.illuminance_bound(node, p, n) }
+/// A node's error bound at the receiver (0 for a leaf, which is exact); `None` when none of
+/// its lights can reach it.
+fn error_bound(tree: &LightTree, node: u32, p: Vec3, n: Vec3) -> Option<f32> {
+    let bound = tree.illuminance_bound(node, p, n);
+    (bound > 0.0).then(|| if tree.node(node).is_leaf() { 0.0 } else { bound })
 }
 
 /// The fixed cut: brightest representatives, judged by the estimates themselves.
@@ -126,11 +128,11 @@ fn fixed_cut(tree: &LightTree, p: Vec3, n: Vec3, size: CutSize, mut lit: impl Fn
     };
     let mut cut: BinaryHeap<Open<Known>> = BinaryHeap::new();
     let mut total = 0.0f64;
-    if tree.illuminance_bound(root, p, n) > 0.0 {
+    if let Some(bound) = error_bound(tree, root, p, n) {
         let r = tree.brightest(root);
         let known = estimate(root, r, lit(r.light));
         total += f64::from(known.2.illuminance);
-        cut.push(Open { bound: error_bound(tree, root, p, n), node: root, known });
+        cut.push(Open { bound, node: root, known });
     }
     let mut done = Vec::new();
     while let Some(top) = cut.peek() {
@@ -141,18 +143,19 @@ fn fixed_cut(tree: &LightTree, p: Vec3, n: Vec3, size: CutSize, mut lit: impl Fn
         let Open { node, known: (r, own, guess), .. } = cut.pop().expect("peeked");
         total -= f64::from(guess.illuminance);
         for child in tree.children(node).expect("a node with a bound is inner") {
+            let bound = error_bound(tree, child, p, n);
             let known = if tree.contains(child, r.position) {
                 estimate(child, r, own)
-            } else if tree.illuminance_bound(child, p, n) > 0.0 {
+            } else if bound.is_some() {
                 let r = tree.brightest(child);
                 estimate(child, r, lit(r.light))
             } else {
                 continue;
             };
             total += f64::from(known.2.illuminance);
-            match error_bound(tree, child, p, n) {
-                0.0 => done.push(known.2.value),
-                bound => cut.push(Open { bound, node: child, known }),
+            match bound {
+                Some(bound) if bound > 0.0 => cut.push(Open { bound, node: child, known }),
+                _ => done.push(known.2.value),
             }
         }
     }
@@ -169,16 +172,16 @@ fn drawn_cut(
     mut lit: impl FnMut(u32) -> Lit,
 ) -> Rgb {
     let Some(root) = tree.root() else { return [0.0; 3] };
-    // The cut's open nodes, its leaves, and its total importance.
-    type Cut = (BinaryHeap<Open<()>>, Vec<u32>, f64);
+    // The cut's open nodes with their importance, its leaves, and its total importance.
+    type Cut = (BinaryHeap<Open<f32>>, Vec<u32>, f64);
     let enter = |node: u32, (cut, leaves, total): &mut Cut| {
-        if tree.illuminance_bound(node, p, n) <= 0.0 {
-            return;
-        }
-        *total += f64::from(importance(tree, node, p, n));
-        match error_bound(tree, node, p, n) {
-            0.0 => leaves.push(node),
-            bound => cut.push(Open { bound, node, known: () }),
+        let Some(bound) = error_bound(tree, node, p, n) else { return };
+        let weight = importance(tree, node, p, n);
+        *total += f64::from(weight);
+        if bound > 0.0 {
+            cut.push(Open { bound, node, known: weight });
+        } else {
+            leaves.push(node);
         }
     };
     let mut state: Cut = (BinaryHeap::new(), Vec::new(), 0.0);
@@ -189,8 +192,8 @@ fn drawn_cut(
         {
             break;
         }
-        let node = state.0.pop().expect("peeked").node;
-        state.2 -= f64::from(importance(tree, node, p, n));
+        let Open { node, known: weight, .. } = state.0.pop().expect("peeked");
+        state.2 -= f64::from(weight);
         for child in tree.children(node).expect("a node with a bound is inner") {
             enter(child, &mut state);
         }
@@ -210,8 +213,7 @@ fn drawn_cut(
 /// bound is.
 fn importance(tree: &LightTree, node: u32, p: Vec3, n: Vec3) -> f32 {
     let m = tree.node(node);
-    let (min, max) = (m.bounds.min, m.bounds.max);
-    let facing = (n * (min - p)).max(n * (max - p)).element_sum();
+    let facing = m.facing(p, n);
     if facing <= 0.0 {
         return 0.0;
     }

@@ -113,36 +113,16 @@ impl LightingMesh {
                 out.extend_from_slice(&est.variance.to_le_bytes());
             }
         }
-        let crc = crc32fast::hash(&out);
-        out.extend_from_slice(&crc.to_le_bytes());
-        jnd_image::write_bytes_atomically(path, &out).map_err(|e| LightingFileError::Invalid {
-            path: path.to_path_buf(),
-            reason: format!("cannot write the lighting solution: {e}"),
-        })
+        write_checked(path, out, "lighting solution")
     }
 
     /// Reads a solution written by [`save`](Self::save) for `scene`.
     pub fn load(scene: &Scene, path: &Path) -> Result<(LightingMesh, Provenance), LightingFileError> {
         let bad = |reason: String| LightingFileError::Invalid { path: path.to_path_buf(), reason };
-        let meta =
-            std::fs::metadata(path).map_err(|source| LightingFileError::Io { path: path.to_path_buf(), source })?;
-        if !meta.is_file() {
-            return Err(bad("not a regular file".into()));
-        }
-        let bytes = std::fs::read(path).map_err(|source| LightingFileError::Io { path: path.to_path_buf(), source })?;
-        if bytes.len() < 16 || &bytes[..8] != MAGIC {
-            return Err(bad("not a jnd lighting solution (no JNDLIGHT header)".into()));
-        }
-        let (body, tail) = bytes.split_at(bytes.len() - 4);
-        if crc32fast::hash(body).to_le_bytes() != tail {
-            return Err(bad("the checksum does not match: the file is damaged or truncated".into()));
-        }
-        let mut r = Reader { bytes: body, at: 8 };
+        let body = read_checked(path, MAGIC, FORMAT_VERSION, "lighting solution")?;
+        let body = body.as_slice();
+        let mut r = Reader { bytes: body, at: HEADER_BYTES };
         let short = || bad("the file ends early".into());
-        let version = r.u32().ok_or_else(short)?;
-        if version != FORMAT_VERSION {
-            return Err(bad(format!("format version {version}; this jnd reads version {FORMAT_VERSION}")));
-        }
         if r.u64().ok_or_else(short)? != scene_digest(scene) {
             return Err(bad("the solution was computed for another scene (or another version of this one)".into()));
         }
@@ -185,6 +165,48 @@ impl LightingMesh {
         }
         Ok((mesh, provenance))
     }
+}
+
+/// Magic and format version: where a checked file's own fields begin.
+pub(crate) const HEADER_BYTES: usize = 12;
+
+/// Appends the CRC-32 of `out` and writes it to `path` atomically; errors name `what`.
+pub(crate) fn write_checked(path: &Path, mut out: Vec<u8>, what: &str) -> Result<(), LightingFileError> {
+    let crc = crc32fast::hash(&out);
+    out.extend_from_slice(&crc.to_le_bytes());
+    jnd_image::write_bytes_atomically(path, &out).map_err(|e| LightingFileError::Invalid {
+        path: path.to_path_buf(),
+        reason: format!("cannot write the {what}: {e}"),
+    })
+}
+
+/// The body of a file that [`write_checked`] wrote (its checksum off), once it is a
+/// regular file that starts with `magic` and `version` and whose checksum holds.
+pub(crate) fn read_checked(
+    path: &Path,
+    magic: &[u8; 8],
+    version: u32,
+    what: &str,
+) -> Result<Vec<u8>, LightingFileError> {
+    let bad = |reason: String| LightingFileError::Invalid { path: path.to_path_buf(), reason };
+    let io = |source| LightingFileError::Io { path: path.to_path_buf(), source };
+    if !std::fs::metadata(path).map_err(io)?.is_file() {
+        return Err(bad("not a regular file".into()));
+    }
+    let mut bytes = std::fs::read(path).map_err(io)?;
+    if bytes.len() < HEADER_BYTES + 4 || &bytes[..8] != magic {
+        let name = String::from_utf8_lossy(magic);
+        return Err(bad(format!("not a jnd {what} (no {name} header)")));
+    }
+    let tail = bytes.split_off(bytes.len() - 4);
+    if crc32fast::hash(&bytes).to_le_bytes()[..] != tail[..] {
+        return Err(bad("the checksum does not match: the file is damaged or truncated".into()));
+    }
+    let found = u32::from_le_bytes(bytes[8..12].try_into().expect("four bytes"));
+    if found != version {
+        return Err(bad(format!("{what} format version {found}; this jnd reads version {version}")));
+    }
+    Ok(bytes)
 }
 
 /// Little-endian fields from a byte slice.

@@ -26,7 +26,9 @@ use std::path::{Path, PathBuf};
 use jnd_scene::Scene;
 
 use crate::dept::{BucketSum, Dept, DeptConfig, TracedBatch};
-use crate::lighting_file::{LightingFileError, Provenance, Reader, scene_digest};
+use crate::lighting_file::{
+    HEADER_BYTES, LightingFileError, Provenance, Reader, read_checked, scene_digest, write_checked,
+};
 use crate::mesh::LightingMesh;
 
 const MAGIC: &[u8; 8] = b"JNDSHARD";
@@ -209,12 +211,7 @@ impl Partial {
                 }
             }
         }
-        let crc = crc32fast::hash(&out);
-        out.extend_from_slice(&crc.to_le_bytes());
-        jnd_image::write_bytes_atomically(path, &out).map_err(|e| LightingFileError::Invalid {
-            path: path.to_path_buf(),
-            reason: format!("cannot write the partial solution: {e}"),
-        })
+        write_checked(path, out, "partial solution")
     }
 
     /// Reads a partial written by [`Partial::save`].
@@ -223,22 +220,10 @@ impl Partial {
     /// When the file cannot be read, is not a partial of this format, or is damaged.
     pub fn load(path: &Path) -> Result<Self, LightingFileError> {
         let bad = |reason: String| LightingFileError::Invalid { path: path.to_path_buf(), reason };
-        let bytes = std::fs::read(path).map_err(|source| LightingFileError::Io { path: path.to_path_buf(), source })?;
-        if bytes.len() < 16 || &bytes[..8] != MAGIC {
-            return Err(bad("not a jnd partial solution (no JNDSHARD header)".into()));
-        }
-        let (body, tail) = bytes.split_at(bytes.len() - 4);
-        if crc32fast::hash(body).to_le_bytes() != tail {
-            return Err(bad("the checksum does not match: the file is damaged or truncated".into()));
-        }
-        let mut r = Reader { bytes: body, at: 8 };
+        let body = read_checked(path, MAGIC, PARTIAL_FORMAT_VERSION, "partial solution")?;
+        let body = body.as_slice();
+        let mut r = Reader { bytes: body, at: HEADER_BYTES };
         let short = || bad("the file ends early".into());
-        let version = r.u32().ok_or_else(short)?;
-        if version != PARTIAL_FORMAT_VERSION {
-            return Err(bad(format!(
-                "partial format version {version}; this jnd reads version {PARTIAL_FORMAT_VERSION}"
-            )));
-        }
         let (digest, element_size) = (r.u64().ok_or_else(short)?, r.f32().ok_or_else(short)?);
         let (vertices, elements) = (r.u32().ok_or_else(short)?, r.u32().ok_or_else(short)?);
         let (seed, photons, photons_per_batch) =

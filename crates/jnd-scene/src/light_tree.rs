@@ -46,6 +46,12 @@ impl LightNode {
     pub fn is_leaf(&self) -> bool {
         self.count == 1
     }
+
+    /// `max_q n·(q − p)` over the node's box, a linear function: each axis at its better
+    /// end. At most 0 when the box lies behind the receiver's plane.
+    pub fn facing(&self, p: Vec3, n: Vec3) -> f32 {
+        (n * (self.bounds.min - p)).max(n * (self.bounds.max - p)).element_sum()
+    }
 }
 
 /// A binary tree over the lights that have a position (all but directional ones).
@@ -199,9 +205,7 @@ impl LightTree {
         let node = self.node(node);
         let Bounds { min, max } = node.bounds;
         let d_min = (min - p).max(p - max).max(Vec3::ZERO).length();
-        // max over the box of n·(q − p), a linear function: each axis at its better end.
-        let (lo, hi) = (n * (min - p), n * (max - p));
-        let facing = lo.max(hi).element_sum();
+        let facing = node.facing(p, n);
         if facing <= 0.0 {
             return 0.0;
         }
