@@ -246,14 +246,15 @@ fn noise_study(effort: &Effort) -> Result<NoiseStudy> {
     for v in &study.viewings {
         let spearman: Vec<String> = v.spearman.iter().map(|r| format!("{r:+.3}")).collect();
         println!(
-            "{:<22} {:>4}  {:5.1} ppd  % > 1 JND from {:.1} to {:.1}  Spearman {}  span {}",
+            "{:<22} {:>4}  {:5.1} ppd  % > 1 JND from {:.1} to {:.1}  Spearman {}  clearly visible ≥ {}  invisible ≤ {}",
             "noise",
             if v.passes() { "pass" } else { "FAIL" },
             v.pixels_per_degree,
             v.rows.first().map_or(0.0, |r| r.percent_above_threshold),
             v.rows.last().map_or(0.0, |r| r.percent_above_threshold),
             spearman.join(" "),
-            v.span_percent.map_or("n/a".to_owned(), |s| format!("{s:.1} points"))
+            v.clearly_visible.as_ref().map_or("n/a".to_owned(), |c| format!("{:.1} %", c.1)),
+            v.invisible.as_ref().map_or("n/a".to_owned(), |c| format!("{:.1} %", c.1))
         );
     }
     println!("{:<22} ({:.1} s)", "noise", started.elapsed().as_secs_f64());

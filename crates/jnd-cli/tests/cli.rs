@@ -215,6 +215,9 @@ fn vdp_json_agrees_with_its_maps() {
         "percent_above_threshold",
         "percent_above_2jnd",
         "max_probability",
+        "fixation_probability",
+        "detection_probability",
+        "pooled_jnd",
         "seconds",
     ] {
         assert!(v.get(key).is_some(), "missing {key}: {v}");
@@ -226,12 +229,14 @@ fn vdp_json_agrees_with_its_maps() {
 
     let layers = jnd_image::read_exr_layers(&exr, &Default::default()).unwrap();
     let names: Vec<_> = layers.iter().map(|l| l.name.as_str()).collect();
-    assert_eq!(names, ["probability", "reference", "test"]);
+    assert_eq!(names, ["probability", "fixation", "reference", "test"]);
     let p = layers[0].pixels.to_gray();
     let above = 100.0 * p.pixels().iter().filter(|&&x| x > 0.75).count() as f64 / p.pixels().len() as f64;
     assert!((above - v["percent_above_threshold"].as_f64().unwrap()).abs() < 1e-9);
     let max = p.pixels().iter().copied().fold(0.0f32, f32::max);
     assert!((f64::from(max) - v["max_probability"].as_f64().unwrap()).abs() < 1e-6);
+    let fixation = layers[1].pixels.to_gray().pixels().iter().copied().fold(0.0f32, f32::max);
+    assert!((f64::from(fixation) - v["fixation_probability"].as_f64().unwrap()).abs() < 1e-6);
     assert!(above > 0.5 && above < 50.0, "the blob is visible and local: {above} %");
 
     let heat = jnd_image::read_image(&png, &Default::default()).unwrap().rgb;

@@ -40,7 +40,7 @@ fn main() -> Result<(), jnd_hvs::VdpError> {
     println!("{:>6} {:>12} {:>12} {:>7}", "cpd", "VDP c(0.75)", "CSF 1/S", "ratio");
     for cpd in [1.0, 2.0, 3.0, 4.0, 5.3, 8.0, 10.7, 12.0, 16.0] {
         let peak = |c: f64| -> Result<f64, jnd_hvs::VdpError> {
-            Ok(vdp.compare(&reference, &gabor(n, ppd, cpd, c, l0))?.summary.max_probability)
+            Ok(vdp.compare(&reference, &gabor(n, ppd, cpd, c, l0))?.summary.fixation_probability)
         };
         let (mut lo, mut hi) = (1e-5f64, 0.5f64);
         for _ in 0..30 {

@@ -222,7 +222,8 @@ impl Aqm {
         vdp::channels::run_channels(&plan, &mut ws, &mut exponent, &sink);
         plan.return_workspace(ws);
 
-        let pooled = vdp::pooling::pool(exponent, reference, test, ppd, &self.config.pooling);
+        let gate = detection::least_visible_contrast(shared, mean_luminance);
+        let pooled = vdp::pooling::pool(exponent, reference, test, ppd, &self.config.pooling, gate);
         Ok(vdp::output(pooled, ppd, mean_luminance))
     }
 }

@@ -39,7 +39,7 @@ fn threshold(largest_probability: impl Fn(f64) -> f64) -> f64 {
 fn aqm_threshold(aqm: &Aqm, cpd: f64, velocity: (f32, f32)) -> f64 {
     let reference = GrayImage::new(N, N, L0);
     let v = ImageVelocity::uniform(N, N, velocity);
-    threshold(|c| aqm.compare(&reference, &gabor(cpd, c), &v).unwrap().summary.max_probability)
+    threshold(|c| aqm.compare(&reference, &gabor(cpd, c), &v).unwrap().summary.fixation_probability)
 }
 
 fn db(x: f64) -> f64 {
@@ -58,7 +58,7 @@ fn at_zero_velocity_the_aqm_judges_as_the_static_model_does() {
     let reference = GrayImage::new(N, N, L0);
     for cpd in [1.0, 2.0, 4.0, 8.0, 12.0] {
         let a = aqm_threshold(&aqm, cpd, (0.0, 0.0));
-        let s = threshold(|c| vdp.compare(&reference, &gabor(cpd, c)).unwrap().summary.max_probability);
+        let s = threshold(|c| vdp.compare(&reference, &gabor(cpd, c)).unwrap().summary.fixation_probability);
         println!("{cpd} cpd: AQM {:.2} dB, static {:.2} dB", db(a), db(s));
         assert!((db(a) - db(s)).abs() < 0.5, "{cpd} cpd: AQM {a}, static {s}");
     }

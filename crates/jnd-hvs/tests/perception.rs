@@ -32,8 +32,8 @@ fn uniform() -> GrayImage {
     GrayImage::new(N, N, FIELD as f32)
 }
 
-fn max_p(vdp: &Vdp, reference: &GrayImage, test: &GrayImage) -> f64 {
-    vdp.compare(reference, test).unwrap().summary.max_probability
+fn fixation_p(vdp: &Vdp, reference: &GrayImage, test: &GrayImage) -> f64 {
+    vdp.compare(reference, test).unwrap().summary.fixation_probability
 }
 
 #[test]
@@ -65,7 +65,7 @@ fn threshold(vdp: &Vdp, stimulus: impl Fn(f64) -> GrayImage) -> f64 {
     let (mut lo, mut hi) = (1e-4f64.ln(), 1f64.ln());
     for _ in 0..14 {
         let mid = 0.5 * (lo + hi);
-        if max_p(vdp, &background, &stimulus(mid.exp())) < 0.75 { lo = mid } else { hi = mid }
+        if fixation_p(vdp, &background, &stimulus(mid.exp())) < 0.75 { lo = mid } else { hi = mid }
     }
     (0.5 * (lo + hi)).exp()
 }
@@ -78,7 +78,7 @@ fn db(ratio: f64) -> f64 {
 fn a_gabor_at_half_the_measured_threshold_is_missed_and_at_twice_it_is_seen() {
     let vdp = Vdp::new(modelfest_config());
     let t = MODELFEST_4CPD;
-    let p = |c: f64| max_p(&vdp, &uniform(), &add_gabor(&uniform(), MODELFEST_PPD, 4.0, 0.0, 0.5, c));
+    let p = |c: f64| fixation_p(&vdp, &uniform(), &add_gabor(&uniform(), MODELFEST_PPD, 4.0, 0.0, 0.5, c));
     assert!(p(0.5 * t) < 0.5, "half threshold: P = {}", p(0.5 * t));
     assert!(p(2.0 * t) > 0.9, "twice threshold: P = {}", p(2.0 * t));
     let mut prev = 0.0;
@@ -146,8 +146,8 @@ fn a_4_cpd_gabor_is_more_visible_than_a_24_cpd_one_at_equal_contrast() {
     let ppd = 64.0;
     let vdp = Vdp::new(config(ppd));
     let c = 0.02;
-    let low = max_p(&vdp, &uniform(), &add_gabor(&uniform(), ppd, 4.0, 0.0, 0.5, c));
-    let high = max_p(&vdp, &uniform(), &add_gabor(&uniform(), ppd, 24.0, 0.0, 0.5, c));
+    let low = fixation_p(&vdp, &uniform(), &add_gabor(&uniform(), ppd, 4.0, 0.0, 0.5, c));
+    let high = fixation_p(&vdp, &uniform(), &add_gabor(&uniform(), ppd, 24.0, 0.0, 0.5, c));
     assert!(low > 0.9 && high < 0.5, "4 cpd: {low}, 24 cpd: {high}");
 }
 
@@ -155,7 +155,7 @@ fn a_4_cpd_gabor_is_more_visible_than_a_24_cpd_one_at_equal_contrast() {
 fn a_grating_of_the_same_frequency_masks_more_than_an_orthogonal_one() {
     let vdp = Vdp::new(config(PPD));
     let c = 2.0 * csf_threshold(4.0, PPD);
-    let on = |mask: &GrayImage| max_p(&vdp, mask, &add_gabor(mask, PPD, 4.0, 0.0, 0.5, c));
+    let on = |mask: &GrayImage| fixation_p(&vdp, mask, &add_gabor(mask, PPD, 4.0, 0.0, 0.5, c));
     let plain = on(&uniform());
     let parallel = on(&grating(N, PPD, 4.0, 0.0, FIELD, 0.5));
     let orthogonal = on(&grating(N, PPD, 4.0, std::f64::consts::FRAC_PI_2, FIELD, 0.5));
@@ -227,7 +227,7 @@ fn every_variant_sees_a_strong_gabor_and_misses_a_faint_one() {
     ];
     for v in variants {
         let vdp = Vdp::new(v);
-        let (s, f) = (max_p(&vdp, &uniform(), &strong), max_p(&vdp, &uniform(), &faint));
+        let (s, f) = (fixation_p(&vdp, &uniform(), &strong), fixation_p(&vdp, &uniform(), &faint));
         assert!(s > 0.9 && f < 0.5, "{v:?}: strong {s}, faint {f}");
     }
 }

@@ -41,7 +41,7 @@ use std::collections::BTreeMap;
 use std::ops::Range;
 use std::time::{Duration, Instant};
 
-use jnd_hvs::{Aqm, AqmConfig, ImageVelocity, Pooling, Vdp, VdpConfig, ViewingConditions};
+use jnd_hvs::{Aqm, AqmConfig, CsfModel, ImageVelocity, Vdp, VdpConfig, ViewingConditions};
 use jnd_image::{GrayImage, RgbImage, THRESHOLD_1JND, THRESHOLD_2JND, ToneMap};
 use jnd_scene::Camera;
 use rayon::prelude::*;
@@ -66,10 +66,9 @@ pub struct WalkthroughConfig {
     pub specular_share: f64,
     /// A segment is split when more than this share of its unmasked pixels differ (0.10).
     pub split_share: f64,
-    /// The metric and its viewing conditions. By default with Daly's per-pixel
-    /// probabilities (no pooling aperture): the split rule measures the *area* that differs
-    /// visibly, and an aperture would count one local artifact for every pixel of the
-    /// 2° disc around it.
+    /// The metric and its viewing conditions. The split rule reads its local map: it
+    /// measures the *area* that differs visibly, which a map pooled over an aperture would
+    /// spread over every pixel of the 2° disc around one local artifact.
     pub aqm: AqmConfig,
 }
 
@@ -82,21 +81,17 @@ impl Default for WalkthroughConfig {
             specular_probability: THRESHOLD_2JND,
             specular_share: 0.25,
             split_share: 0.10,
-            aqm: per_pixel(AqmConfig::default()),
+            aqm: AqmConfig::default(),
         }
     }
 }
 
-/// `config` with Daly's per-pixel probabilities.
-fn per_pixel(config: AqmConfig) -> AqmConfig {
-    AqmConfig { pooling: Pooling { aperture_sigma_deg: 0.0, ..config.pooling }, ..config }
-}
-
 impl WalkthroughConfig {
-    /// The default thresholds for a display seen under `viewing`.
-    pub fn for_viewing(viewing: ViewingConditions) -> Self {
+    /// The default thresholds for a display seen under `viewing` by an observer with the
+    /// contrast sensitivity `csf`.
+    pub fn for_viewing(viewing: ViewingConditions, csf: CsfModel) -> Self {
         let default = Self::default();
-        Self { aqm: AqmConfig { viewing, ..default.aqm }, ..default }
+        Self { aqm: AqmConfig { viewing, static_csf: csf, ..default.aqm }, ..default }
     }
 }
 
@@ -253,8 +248,12 @@ impl<'a, T: PixelTracer> Walkthrough<'a, T> {
         config: WalkthroughConfig,
         operator: &'a (dyn ToneMap + Sync),
     ) -> Self {
-        let vdp =
-            Vdp::new(VdpConfig { viewing: config.aqm.viewing, pooling: config.aqm.pooling, ..VdpConfig::default() });
+        let vdp = Vdp::new(VdpConfig {
+            viewing: config.aqm.viewing,
+            csf: config.aqm.static_csf,
+            pooling: config.aqm.pooling,
+            ..VdpConfig::default()
+        });
         Self { tracer, cameras, aqm: Aqm::new(config.aqm), vdp, config, operator }
     }
 

@@ -42,5 +42,5 @@ pub use crate::sensors::{Reading, Sensor, SensorEstimate, SensorSettings, read_s
 pub use crate::shr::{Shr, ShrConfig};
 pub use crate::solver::{Halt, Observation, Solver};
 pub use crate::stop::{
-    AnyOf, EnergyTarget, Perceptual, PerceptualCheck, PhotonBudget, StopReason, StopRule, TimeLimit,
+    AnyOf, EnergyTarget, Extrapolation, Perceptual, PerceptualCheck, PhotonBudget, StopReason, StopRule, TimeLimit,
 };

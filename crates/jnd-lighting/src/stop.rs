@@ -9,8 +9,23 @@
 //! `t_k = t_0 · 2^k` the view is rendered from the mesh (the illumination-map preview) and
 //! compared by the VDP, as displayed through the Tumblin–Rushmeier operator, with the image
 //! of `t_(k−1) = t_k / 2`, which the later one contains (half of its photons are shared).
-//! The run stops when fewer than a threshold percentage of pixels differ visibly (P > 0.75):
-//! further work, at the rate so far, would no longer be seen. Every comparison is recorded.
+//! The run stops when fewer than a threshold percentage of pixels of the local map differ
+//! visibly (P > 0.75) between the image and the converged one, as extrapolated from the
+//! last two differences. Every comparison is recorded.
+//!
+//! **The converged image, extrapolated.** With `D_k = I(t_k) − I(t_(k−1))`, the photon noise
+//! of `D_k` and `D_(k−1)` is uncorrelated (each half of a run's photons is an independent
+//! sample), and the noise of `I(t_k)` against the converged image is as large as that of
+//! `D_k`; a systematic change (refinement, a bias that shrinks as photons come) shrinks
+//! by some ratio `r` per doubling and is correlated from one difference to the next. The
+//! regression `r̂ = ⟨D_k, D_(k−1)⟩ / ⟨D_(k−1), D_(k−1)⟩` (on log luminance, clamped to
+//! 0 … 0.9) measures that ratio, and the systematic change still to come is the geometric
+//! series `Σ_(j>k) D_j ≈ D_k r̂ / (1 − r̂)`. The rule compares `I(t_k)` with
+//! `I(t_k) + D_k / (1 − r̂)`: the noise term (as large as `D_k`) and the systematic
+//! remainder added in full, so the estimate errs on the far side — for pure noise
+//! (`r̂ = 0`) it is the difference to `I(t_(k−1))` again, for a change that halves at every
+//! doubling the distance of `I(t_(k−1))` to the converged image, for one that barely decays
+//! up to ten times `D_k`. The first comparison has no earlier difference and takes `r̂ = 0`.
 
 use std::time::Duration;
 
@@ -111,8 +126,11 @@ pub struct PerceptualCheck {
     pub seconds: f64,
     /// Photons traced by then.
     pub photons: u64,
-    /// Percent of pixels with P > 0.75 between the image at `seconds` and at half of it.
+    /// Percent of pixels with P > 0.75 between the image at `seconds` and the converged
+    /// image extrapolated from it.
     pub percent_above_threshold: f64,
+    /// The factor `1 / (1 − r̂)` by which the last difference was extrapolated.
+    pub extrapolation: f64,
     /// Relative RMS error of the indirect solution then.
     pub indirect_relative_error: f32,
 }
@@ -127,6 +145,8 @@ pub struct Perceptual {
     operator: Box<dyn ToneMap>,
     /// The luminance of the last image.
     previous: Option<GrayImage>,
+    /// The converged image, as extrapolated from the last images.
+    extrapolation: Extrapolation,
     checks: Vec<PerceptualCheck>,
     keep_images: bool,
     images: Vec<(Duration, RgbImage)>,
@@ -146,6 +166,7 @@ impl Perceptual {
             vdp: Vdp::new(VdpConfig::default()),
             operator: Box::new(TumblinRushmeier::default()),
             previous: None,
+            extrapolation: Extrapolation::default(),
             checks: Vec::new(),
             keep_images: false,
             images: Vec::new(),
@@ -191,16 +212,59 @@ impl Perceptual {
         }
         let previous = self.previous.replace(luminance)?;
         let later = self.previous.as_ref()?;
-        let compared = self.vdp.compare_displayed(self.operator.as_ref(), later, &previous);
+        let (converged, extrapolation) = self.extrapolation.converged(later, &previous);
+        let compared = self.vdp.compare_displayed(self.operator.as_ref(), later, &converged);
         let percent = compared.ok()?.summary.percent_above_threshold;
         self.checks.push(PerceptualCheck {
             seconds: progress.elapsed.as_secs_f64(),
             photons: progress.photons,
             percent_above_threshold: percent,
+            extrapolation,
             indirect_relative_error: progress.indirect_relative_error,
         });
         (percent < self.threshold_percent).then_some(StopReason::Perceptual)
     }
+}
+
+/// The converged image extrapolated from images at doubling times (see the module's
+/// documentation), remembering the last difference.
+#[derive(Debug, Clone, Default)]
+pub struct Extrapolation {
+    previous_difference: Option<Vec<f32>>,
+}
+
+impl Extrapolation {
+    /// The converged image estimated from `later` (cd/m², at time t) and `earlier` (at t/2),
+    /// and the factor `1 / (1 − r̂)` applied to their difference.
+    pub fn converged(&mut self, later: &GrayImage, earlier: &GrayImage) -> (GrayImage, f64) {
+        let difference = log_difference(later, earlier);
+        let decay = self.previous_difference.as_ref().map_or(0.0, |d| decay_ratio(&difference, d));
+        self.previous_difference = Some(difference);
+        let factor = 1.0 / (1.0 - decay);
+        let converged = GrayImage::from_fn(later.width(), later.height(), |x, y| {
+            let (t, half) = (later[(x, y)], earlier[(x, y)]);
+            (t + factor as f32 * (t - half)).max(0.0)
+        });
+        (converged, factor)
+    }
+}
+
+/// `ln(a + ε) − ln(b + ε)` per pixel, ε a thousandth of the pair's mean.
+fn log_difference(a: &GrayImage, b: &GrayImage) -> Vec<f32> {
+    let n = a.pixels().len().max(1) as f64;
+    let mean = a.pixels().iter().chain(b.pixels()).map(|&v| f64::from(v.max(0.0))).sum::<f64>() / (2.0 * n);
+    let eps = (1e-3 * mean).max(1e-9) as f32;
+    a.pixels().iter().zip(b.pixels()).map(|(&x, &y)| (x.max(0.0) + eps).ln() - (y.max(0.0) + eps).ln()).collect()
+}
+
+/// The regression of `later` on `earlier`, `⟨later, earlier⟩ / ⟨earlier, earlier⟩`, clamped
+/// to 0 … 0.9: the share of a difference that the next doubling repeats.
+fn decay_ratio(later: &[f32], earlier: &[f32]) -> f64 {
+    let (dot, norm) = later
+        .iter()
+        .zip(earlier)
+        .fold((0.0, 0.0), |(d, n), (&l, &e)| (d + f64::from(l) * f64::from(e), n + f64::from(e) * f64::from(e)));
+    if norm > 0.0 { (dot / norm).clamp(0.0, 0.9) } else { 0.0 }
 }
 
 impl std::fmt::Debug for Perceptual {
@@ -302,5 +366,54 @@ mod tests {
         assert!(checks.windows(2).all(|w| w[1].percent_above_threshold <= w[0].percent_above_threshold), "{checks:?}");
         assert_eq!(stopped_at, Some(32.0), "{checks:?}");
         assert!(checks[..checks.len() - 1].iter().all(|c| c.percent_above_threshold > 1.0), "{checks:?}");
+    }
+
+    fn hash_noise(i: usize, k: u64) -> f32 {
+        let mut z = (i as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ k.wrapping_mul(0xc2b2_ae3d_27d4_eb4f);
+        z = (z ^ (z >> 31)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        ((z >> 40) as f32 / (1u64 << 24) as f32) - 0.5
+    }
+
+    /// A change that halves at every doubling, `I_k = C (1 + 0.2 · 0.5^k · pattern)`: the
+    /// measured decay is 0.5, and the extrapolated image is no nearer to `I_k` than the
+    /// converged `C` is (the estimate never promises more than is there) and no farther
+    /// than `I_(k−1)` is.
+    #[test]
+    fn a_systematic_change_is_extrapolated_to_at_least_its_converged_value() {
+        let converged = GrayImage::from_fn(64, 64, |x, y| 10.0 + (x + y) as f32 * 0.1);
+        let at = |k: i32| {
+            GrayImage::from_fn(64, 64, |x, y| {
+                converged[(x, y)] * (1.0 + 0.2 * 0.5f32.powi(k) * 2.0 * hash_noise(y * 64 + x, 7))
+            })
+        };
+        let mut extrapolation = Extrapolation::default();
+        let (_, first) = extrapolation.converged(&at(1), &at(0));
+        assert_eq!(first, 1.0, "no decay is known at the first comparison");
+        let (estimate, factor) = extrapolation.converged(&at(2), &at(1));
+        assert!((factor - 2.0).abs() < 0.05, "decay 0.5 gives 1 / (1 − 0.5): {factor}");
+        let distance = |a: &GrayImage, b: &GrayImage| {
+            a.pixels().iter().zip(b.pixels()).map(|(x, y)| f64::from((x - y).abs())).sum::<f64>()
+        };
+        let (now, estimated) = (distance(&at(2), &converged), distance(&at(2), &estimate));
+        assert!(estimated >= 0.99 * now && estimated <= 1.01 * distance(&at(1), &converged), "{estimated} vs {now}");
+    }
+
+    /// Photon noise: each image the mean of twice as many independent samples as the last,
+    /// the later containing the earlier. Successive differences are uncorrelated, so the
+    /// decay is about 0 and the estimate is the last difference again.
+    #[test]
+    fn photon_noise_is_not_extrapolated() {
+        let n = 128 * 128;
+        let image = |k: u32| {
+            let samples = 1u64 << k;
+            let values = (0..n)
+                .map(|i| 20.0 * (1.0 + (0..samples).map(|s| hash_noise(i, s)).sum::<f32>() / samples as f32))
+                .collect();
+            GrayImage::from_pixels(128, 128, values).unwrap()
+        };
+        let mut extrapolation = Extrapolation::default();
+        extrapolation.converged(&image(3), &image(2));
+        let (_, factor) = extrapolation.converged(&image(4), &image(3));
+        assert!((1.0..1.1).contains(&factor), "uncorrelated noise barely extrapolates: {factor}");
     }
 }

@@ -11,8 +11,9 @@
 //! 5 % and 1 % are its figures of merit.
 //!
 //! The same runs compare the stopping rules (§1.4.3). The perceptual rule stops at the first
-//! image that differs visibly from the one of half its time in fewer than 1 % of pixels
-//! ([`Curve::perceptual_stop`]). An energy rule stops when the indirect solution's relative
+//! image that differs visibly in fewer than 1 % of pixels from the converged image it
+//! extrapolates from that image and the one of half its time ([`Curve::perceptual_stop`],
+//! [`jnd_lighting::Extrapolation`]). An energy rule stops when the indirect solution's relative
 //! RMS error reaches a threshold; to promise a visible quality (fewer than 1 % of pixels
 //! visibly different from the converged image) on every scene it must use the smallest of
 //! the errors at which each scene first reaches that quality ([`energy_comparison`]).
@@ -22,7 +23,7 @@ use std::time::Duration;
 
 use jnd_hvs::{Vdp, VdpConfig};
 use jnd_image::{GrayImage, TumblinRushmeier};
-use jnd_lighting::{LightingMesh, Method, Solver, SolverConfig, TimeLimit, render_preview};
+use jnd_lighting::{Extrapolation, LightingMesh, Method, Solver, SolverConfig, TimeLimit, render_preview};
 
 use crate::cases::{Effort, load};
 use crate::error::ValidationError;
@@ -39,8 +40,8 @@ pub struct Point {
     pub photons: u64,
     /// Percent of pixels above one JND against the converged image.
     pub percent_above_threshold: f64,
-    /// Percent of pixels above one JND against the previous image (of about half the time),
-    /// as the perceptual rule judges.
+    /// Percent of pixels above one JND against the converged image the perceptual rule
+    /// extrapolates from this image and the previous one (none for the first).
     pub percent_against_previous: Option<f64>,
     /// Relative RMS error of the indirect solution then.
     pub indirect_relative_error: f32,
@@ -130,10 +131,11 @@ pub fn study(
         let own = (method == Method::DdlShr && complete).then(|| view(&last));
         let reference = own.as_ref().unwrap_or(&converged);
         let mut points = Vec::new();
+        let mut extrapolation = Extrapolation::default();
         for (k, (t, photons, error, image)) in images.iter().enumerate() {
             let percent_against_previous = match k {
                 0 => None,
-                _ => Some(judge(image, &images[k - 1].3)?),
+                _ => Some(judge(image, &extrapolation.converged(image, &images[k - 1].3).0)?),
             };
             points.push(Point {
                 seconds: *t,

@@ -10,7 +10,7 @@
 //! fixed bandwidth, Gaussian blobs and an edge, with the mean of log₁₀ sensitivity over
 //! 16 observers × 4 thresholds each, as published.
 //!
-//! The predicted threshold is the peak contrast at which the VDP's largest pooled
+//! The predicted threshold is the peak contrast at which the VDP's fixation
 //! probability — an observer looking at the stimulus, as in the experiment — reaches 0.75,
 //! found by bisection on log contrast. Thresholds are compared in dB (`20 log₁₀ c`), after
 //! one offset common to all stimuli (the experiment's 2IFC criterion and duration are not the
@@ -147,9 +147,9 @@ pub fn viewing(base: VdpConfig) -> VdpConfig {
     }
 }
 
-/// The peak contrast at which `vdp`'s largest pooled probability reaches 0.75.
+/// The peak contrast at which `vdp`'s fixation probability reaches 0.75.
 pub fn predicted_threshold(vdp: &Vdp, stimulus: &Stimulus) -> Result<f64, VdpError> {
-    threshold_of(stimulus, |background, test| Ok(vdp.compare(background, test)?.summary.max_probability))
+    threshold_of(stimulus, |background, test| Ok(vdp.compare(background, test)?.summary.fixation_probability))
 }
 
 /// The peak contrast at which `largest_probability(background, stimulus)` — a metric's
@@ -204,7 +204,7 @@ pub fn fit_aqm(config: AqmConfig, stimuli: &[Stimulus]) -> Result<Fit, Validatio
         ..config
     });
     let still = ImageVelocity::uniform(IMAGE_SIZE, IMAGE_SIZE, (0.0, 0.0));
-    fit_with(stimuli, |s| threshold_of(s, |b, t| Ok(aqm.compare(b, t, &still)?.summary.max_probability)))
+    fit_with(stimuli, |s| threshold_of(s, |b, t| Ok(aqm.compare(b, t, &still)?.summary.fixation_probability)))
 }
 
 fn fit_with(

@@ -1,9 +1,9 @@
 //! The VDP on rendering noise: does it fall with samples per pixel, rank a render series as
-//! other metrics do, and span its range where the difference goes from clearly visible to
-//! invisible?
+//! other metrics do, and does its local map mark the image where the peers call the noise
+//! clearly visible and leave it blank where they call it invisible?
 //!
 //! One lighting mesh of the Cornell box (DEPT, fixed photons and seed) is ray traced at
-//! 1, 2, 4 … 256 samples per pixel and at [`REFERENCE_SPP`] for the reference: the
+//! 1, 2, 4 … 2048 samples per pixel and at [`REFERENCE_SPP`] for the reference: the
 //! differences are the final pass's Monte Carlo noise alone, as a progressive renderer
 //! produces them. Both images are judged as displayed, through the Tumblin–Rushmeier
 //! operator with the reference's adaptation, under three viewing conditions (the image's
@@ -24,11 +24,11 @@ use crate::cases::{Effort, load, solve};
 use crate::error::ValidationError;
 use crate::modelfest;
 
-/// Samples per pixel of the series.
-pub const SERIES_SPP: [u32; 9] = [1, 2, 4, 8, 16, 32, 64, 128, 256];
+/// Samples per pixel of the series: out to where both peers call the noise invisible.
+pub const SERIES_SPP: [u32; 12] = [1, 2, 4, 8, 16, 32, 64, 128, 256, 512, 1024, 2048];
 
 /// Samples per pixel of the reference.
-pub const REFERENCE_SPP: u32 = 4096;
+pub const REFERENCE_SPP: u32 = 8192;
 
 /// The side of the square images (pixels).
 pub const IMAGE_SIZE: usize = 256;
@@ -37,12 +37,15 @@ pub const IMAGE_SIZE: usize = 256;
 const PHOTONS: u64 = 4_000_000;
 
 /// A pair's Spearman correlation with each peer must reach this magnitude.
-pub const MIN_SPEARMAN: f64 = 0.9;
+pub const MIN_SPEARMAN: f64 = 0.95;
 
-/// Between the spp where both peers call the difference clearly visible and the one where
-/// both call it invisible, the share of pixels above one JND must fall by at least this
-/// many percentage points.
-pub const MIN_SPAN_PERCENT: f64 = 75.0;
+/// Wherever every peer calls the noise invisible, at most this percentage of pixels may be
+/// above one JND in the local map.
+pub const MAX_PERCENT_INVISIBLE: f64 = 1.0;
+
+/// Wherever every peer calls the noise clearly visible, at least this percentage of pixels
+/// must be above one JND.
+pub const MIN_PERCENT_CLEARLY_VISIBLE: f64 = 50.0;
 
 /// Renders of one lighting solution at increasing samples per pixel, as displayed.
 #[derive(Debug, Clone)]
@@ -155,13 +158,12 @@ pub struct Viewing {
     pub strictly_falling: bool,
     /// Spearman correlation of `pooled_jnd` with each peer's score.
     pub spearman: Vec<f64>,
-    /// The largest spp both peers call clearly visible and the smallest both call
-    /// invisible, when the series has them.
-    pub clearly_visible_spp: Option<u32>,
-    /// See `clearly_visible_spp`.
-    pub invisible_spp: Option<u32>,
-    /// The fall of `percent_above_threshold` between those two (percentage points).
-    pub span_percent: Option<f64>,
+    /// The renders every peer calls clearly visible: their spp and the smallest share of
+    /// pixels above one JND among them.
+    pub clearly_visible: Option<(Vec<u32>, f64)>,
+    /// The renders every peer calls invisible: their spp and the largest share of pixels
+    /// above one JND among them.
+    pub invisible: Option<(Vec<u32>, f64)>,
 }
 
 impl Viewing {
@@ -169,7 +171,8 @@ impl Viewing {
     pub fn passes(&self) -> bool {
         self.strictly_falling
             && self.spearman.iter().all(|r| r.abs() >= MIN_SPEARMAN)
-            && self.span_percent.is_none_or(|s| s >= MIN_SPAN_PERCENT)
+            && self.clearly_visible.as_ref().is_none_or(|(_, p)| *p >= MIN_PERCENT_CLEARLY_VISIBLE)
+            && self.invisible.as_ref().is_none_or(|(_, p)| *p <= MAX_PERCENT_INVISIBLE)
     }
 }
 
@@ -235,21 +238,14 @@ fn judge(
     let spearman =
         (0..peers.len()).map(|k| spearman(&ours, &rows.iter().map(|r| r.peers[k]).collect::<Vec<_>>())).collect();
     let all = |row: &Row, f: &dyn Fn(&Anchors, f64) -> bool| anchors.iter().zip(&row.peers).all(|(a, &s)| f(a, s));
-    let clearly = rows.iter().rev().find(|r| all(r, &|a, s| s > a.clearly_visible_above));
-    let invisible = rows.iter().find(|r| all(r, &|a, s| s < a.invisible_below));
-    let span_percent = match (clearly, invisible) {
-        (Some(c), Some(i)) if c.spp < i.spp => Some(c.percent_above_threshold - i.percent_above_threshold),
-        _ => None,
+    let verdict = |called: &dyn Fn(&Row) -> bool, worst: fn(f64, f64) -> f64| {
+        let chosen: Vec<&Row> = rows.iter().filter(|r| called(r)).collect();
+        let percent = chosen.iter().map(|r| r.percent_above_threshold).reduce(worst)?;
+        Some((chosen.iter().map(|r| r.spp).collect(), percent))
     };
-    Ok(Viewing {
-        pixels_per_degree: ppd,
-        strictly_falling,
-        spearman,
-        clearly_visible_spp: clearly.map(|r| r.spp),
-        invisible_spp: invisible.map(|r| r.spp),
-        span_percent,
-        rows,
-    })
+    let clearly_visible = verdict(&|r| all(r, &|a, s| s > a.clearly_visible_above), f64::min);
+    let invisible = verdict(&|r| all(r, &|a, s| s < a.invisible_below), f64::max);
+    Ok(Viewing { pixels_per_degree: ppd, strictly_falling, spearman, clearly_visible, invisible, rows })
 }
 
 /// Spearman's rank correlation (ties take their mean rank).

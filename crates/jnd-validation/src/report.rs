@@ -560,14 +560,14 @@ pub fn modelfest_table(fit: &crate::modelfest::Fit) -> String {
 /// verdict.
 pub fn noise_section(study: &NoiseStudy) -> String {
     let mut md = format!(
-        "The Cornell box's final pass at 1 … 256 samples per pixel over one lighting mesh, against {} spp, \
+        "The Cornell box's final pass at 1 … 2048 samples per pixel over one lighting mesh, against {} spp, \
          {}² pixels, judged as displayed (Tumblin–Rushmeier, 100 cd/m² display) under three viewing conditions. \
          Peers: {}, oriented so that larger is more visible; each peer's verdicts are anchored on its own scores for \
          the ModelFest Gabors 1–10 at their measured thresholds (invisible below the median) and at four times them \
          (clearly visible above the median). Passing needs the pooled JND to fall strictly, a \
-         Spearman correlation of at least {} in magnitude with every peer, and, where the series holds both, a fall \
-         of at least {} percentage points in the share of pixels above one JND between the last spp every peer \
-         calls clearly visible and the first every peer calls invisible.\n\n",
+         Spearman correlation of at least {} in magnitude with every peer, at least {} % of pixels above one JND in \
+         the local map wherever every peer calls the noise clearly visible, and at most {} % wherever every peer \
+         calls it invisible.\n\n",
         noise::REFERENCE_SPP,
         noise::IMAGE_SIZE,
         study
@@ -581,7 +581,8 @@ pub fn noise_section(study: &NoiseStudy) -> String {
             .collect::<Vec<_>>()
             .join(", "),
         noise::MIN_SPEARMAN,
-        noise::MIN_SPAN_PERCENT
+        noise::MIN_PERCENT_CLEARLY_VISIBLE,
+        noise::MAX_PERCENT_INVISIBLE
     );
     for v in &study.viewings {
         let _ = write!(
@@ -607,16 +608,21 @@ pub fn noise_section(study: &NoiseStudy) -> String {
             md.push('\n');
         }
         let spearman: Vec<String> = study.peers.iter().zip(&v.spearman).map(|(p, r)| format!("{p} {r:+.3}")).collect();
-        let spp = |s: Option<u32>| s.map_or("none in the series".to_owned(), |s| s.to_string());
+        let verdict = |v: &Option<(Vec<u32>, f64)>, worst: &str| match v {
+            None => "none in the series".to_owned(),
+            Some((spp, p)) => format!(
+                "{} spp ({worst} {p:.2} % above one JND)",
+                spp.iter().map(u32::to_string).collect::<Vec<_>>().join(", ")
+            ),
+        };
         let _ = write!(
             md,
-            "\nPooled JND strictly falling: {}. Spearman: {}. Clearly visible to every peer up to: {}; invisible to \
-             every peer from: {}; span {}. **{}**\n\n",
+            "\nPooled JND strictly falling: {}. Spearman: {}. Clearly visible to every peer: {}; invisible to every \
+             peer: {}. **{}**\n\n",
             if v.strictly_falling { "yes" } else { "no" },
             if spearman.is_empty() { "no peers".to_owned() } else { spearman.join(", ") },
-            spp(v.clearly_visible_spp),
-            spp(v.invisible_spp),
-            v.span_percent.map_or("not applicable".to_owned(), |s| format!("{s:.1} points")),
+            verdict(&v.clearly_visible, "least"),
+            verdict(&v.invisible, "most"),
             if v.passes() { "pass" } else { "FAIL" }
         );
     }
@@ -627,7 +633,7 @@ fn noise_plot(path: &Path, study: &NoiseStudy) -> PlotResult {
     let root = SVGBackend::new(path, (960, 400)).into_drawing_area();
     root.fill(&WHITE)?;
     let (left, right) = root.split_horizontally(480);
-    let spp_range = (0.7f64..400.0).log_scale();
+    let spp_range = (0.7f64..3000.0).log_scale();
     let colours = [BLUE, RED, GREEN, MAGENTA];
     let mut share = ChartBuilder::on(&left)
         .caption("Pixels visibly different from the reference", ("sans-serif", 16))

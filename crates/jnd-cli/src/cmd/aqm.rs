@@ -102,7 +102,8 @@ pub fn run(args: &Args, limits: &ReadLimits) -> Result<ExitCode, Failure> {
             pair.reference.height()
         )));
     }
-    let aqm = Aqm::new(AqmConfig { viewing, eye, ..AqmConfig::default() });
+    let aqm =
+        Aqm::new(AqmConfig { viewing, static_csf: c.viewing.csf(), eye, pooling: c.pooling(), ..AqmConfig::default() });
     let out = aqm.compare(&pair.reference, &pair.test, &velocity).map_err(|e| c.failure(e))?;
     let tonemap = pair.tonemap.clone();
     let mean_speed =

@@ -4,7 +4,7 @@ use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use indicatif::ProgressBar;
-use jnd_hvs::{ImageSize, ViewingConditions};
+use jnd_hvs::{CsfModel, ImageSize, ViewingConditions};
 use jnd_image::DisplayModel;
 
 use crate::failure::{Failure, usage};
@@ -81,6 +81,20 @@ pub struct ViewingArgs {
     /// Pixels per degree of visual angle, instead of distance and diagonal.
     #[arg(long)]
     pub ppd: Option<f64>,
+    /// Contrast sensitivity function of the observer.
+    #[arg(long, value_enum, default_value_t = CsfArg::Daly)]
+    pub csf: CsfArg,
+}
+
+/// CSF choices.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum CsfArg {
+    /// Daly (1993).
+    Daly,
+    /// Barten (1992), with luminance adaptation.
+    Barten,
+    /// Mannos and Sakrison (1974), without luminance adaptation.
+    MannosSakrison,
 }
 
 impl ViewingArgs {
@@ -98,6 +112,30 @@ impl ViewingArgs {
         };
         viewing.validate().map_err(usage)?;
         Ok(viewing)
+    }
+
+    /// The observer's contrast sensitivity function.
+    pub fn csf(&self) -> CsfModel {
+        match self.csf {
+            CsfArg::Daly => CsfModel::Daly,
+            CsfArg::Barten => CsfModel::Barten,
+            CsfArg::MannosSakrison => CsfModel::MannosSakrison,
+        }
+    }
+
+    /// The viewing as every judging command reports it (`"viewing"` in its JSON), with the
+    /// pixels per degree of the image judged.
+    pub fn json(&self, pixels_per_degree: f64) -> serde_json::Value {
+        use clap::ValueEnum;
+        serde_json::json!({
+            "pixels_per_degree": pixels_per_degree,
+            "ppd_given": self.ppd.is_some(),
+            "viewing_distance_m": self.viewing_distance,
+            "display_diagonal_m": if self.ppd.is_some() { None } else { Some(self.display_diagonal) },
+            "peak_luminance": self.display.peak_luminance,
+            "black_level": self.display.black_level,
+            "csf": self.csf.to_possible_value().map(|v| v.get_name().to_owned()),
+        })
     }
 }
 

@@ -126,7 +126,8 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
     };
     super::check_image_size(width, height)?;
     let keep_images = args.progress_dir.is_some();
-    let view = solve::View { camera: camera.clone(), size: (width, height), keep_images, viewing };
+    let view =
+        solve::View { camera: camera.clone(), size: (width, height), keep_images, viewing, csf: args.viewing.csf() };
     let mut budget = budget.with_view(Some(view))?;
     let solution = args.solve.solution(&scene, &args.scene, &mut budget, |s, p| {
         if let Some(dir) = &args.progress_dir {
@@ -153,6 +154,7 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
                 "seconds": c.seconds,
                 "photons": c.photons,
                 "percent_above_threshold": c.percent_above_threshold,
+                "extrapolation": c.extrapolation,
                 "indirect_relative_error": finite(c.indirect_relative_error),
             })
         })
@@ -211,6 +213,7 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
             "mesh_elements": mesh.leaves().count(),
             "element_size": mesh.element_size(),
             "camera": camera.name,
+            "viewing": args.viewing.json(viewing.pixels_per_degree(width, height)),
             "width": width,
             "height": height,
             "spp": args.spp,

@@ -7,7 +7,7 @@ use std::time::Duration;
 
 use anyhow::anyhow;
 use indicatif::ProgressStyle;
-use jnd_hvs::{VdpConfig, ViewingConditions};
+use jnd_hvs::{CsfModel, VdpConfig, ViewingConditions};
 use jnd_image::TumblinRushmeier;
 use jnd_lighting::{
     AnyOf, EnergyTarget, Halt, LightingError, LightingMesh, Method, Perceptual, PhotonBudget, Progress, Provenance,
@@ -194,7 +194,7 @@ impl Budget {
         let (w, h) = view.size;
         let operator = TumblinRushmeier { display: view.viewing.display(), scene_adaptation: None };
         let rule = Perceptual::new(view.camera, w, h, threshold, Duration::from_secs_f64(PERCEPTUAL_FIRST_IMAGE))
-            .judged_by(VdpConfig { viewing: view.viewing, ..VdpConfig::default() }, Box::new(operator));
+            .judged_by(VdpConfig { viewing: view.viewing, csf: view.csf, ..VdpConfig::default() }, Box::new(operator));
         self.perceptual = Some(if view.keep_images { rule.keeping_images() } else { rule });
         Ok(self)
     }
@@ -219,6 +219,8 @@ pub struct View {
     pub keep_images: bool,
     /// How the observer sees it.
     pub viewing: ViewingConditions,
+    /// The observer's contrast sensitivity.
+    pub csf: CsfModel,
 }
 
 impl SolveArgs {

@@ -7,24 +7,13 @@ use std::time::Instant;
 use anyhow::anyhow;
 use clap::ValueEnum;
 use jnd_hvs::{
-    Adaptation, Contrast, CsfModel, Decomposition, LearningSlope, Masking, Vdp, VdpConfig, VdpError, VdpOutput,
+    Adaptation, Contrast, Decomposition, LearningSlope, Masking, Pooling, Vdp, VdpConfig, VdpError, VdpOutput,
     VdpSummary, ViewingConditions,
 };
 use jnd_image::{Exposure, GrayImage, ImageError, Layer, PixelEncoding, ReadLimits, THRESHOLD_1JND, TumblinRushmeier};
 use serde_json::json;
 
 use crate::failure::{Failure, usage};
-
-/// CSF choices.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum CsfArg {
-    /// Daly (1993).
-    Daly,
-    /// Barten (1992), with luminance adaptation.
-    Barten,
-    /// Mannos and Sakrison (1974), without luminance adaptation.
-    MannosSakrison,
-}
 
 /// Decomposition choices.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -83,10 +72,13 @@ pub struct ComparisonArgs {
     pub reference: PathBuf,
     /// The test (target) image, of the same size.
     pub test: PathBuf,
-    /// Write the probability map as a heat map over the dimmed reference (PNG).
+    /// Write the local probability map (where a difference would be seen) as a heat map over
+    /// the dimmed reference (PNG).
     #[arg(long, value_name = "MAP.png")]
     pub map: Option<PathBuf>,
-    /// Write the raw probabilities and both luminances as EXR layers.
+    /// Write the local probabilities (`probability`), the fixation map (`fixation`: an
+    /// observer looking at each pixel, pooled over the aperture around it) and both
+    /// luminances as EXR layers.
     #[arg(long, value_name = "MAP.exr")]
     pub map_exr: Option<PathBuf>,
     /// Print one JSON object instead of text.
@@ -223,6 +215,11 @@ impl ComparisonArgs {
         }
     }
 
+    /// Pooling as the VDP's default, with the fixation map when the EXR map is written.
+    pub fn pooling(&self) -> Pooling {
+        Pooling { fixation_map: self.map_exr.is_some(), ..VdpConfig::default().pooling }
+    }
+
     /// Writes the heat map and the EXR map the flags ask for.
     pub fn write_maps(&self, viewing: &ViewingConditions, pair: DisplayedPair, out: &VdpOutput) -> Result<(), Failure> {
         if let Some(path) = &self.map {
@@ -231,14 +228,10 @@ impl ComparisonArgs {
             jnd_image::write_png(path, &jnd_image::heat_map(&out.probability, Some(&background)))?;
         }
         if let Some(path) = &self.map_exr {
-            jnd_image::write_exr(
-                path,
-                &[
-                    Layer::gray("probability", out.probability.clone()),
-                    Layer::gray("reference", pair.reference),
-                    Layer::gray("test", pair.test),
-                ],
-            )?;
+            let mut layers = vec![Layer::gray("probability", out.probability.clone())];
+            layers.extend(out.fixation.clone().map(|f| Layer::gray("fixation", f)));
+            layers.extend([Layer::gray("reference", pair.reference), Layer::gray("test", pair.test)]);
+            jnd_image::write_exr(path, &layers)?;
         }
         Ok(())
     }
@@ -257,8 +250,10 @@ impl ComparisonArgs {
             "percent_above_2jnd": s.percent_above_2jnd,
             "percent_above_95": s.percent_above_95,
             "max_probability": s.max_probability,
+            "fixation_probability": s.fixation_probability,
             "detection_probability": s.detection_probability,
             "pooled_jnd": s.pooled_jnd,
+            "viewing": self.viewing.json(s.pixels_per_degree),
             "seconds": seconds,
         })
     }
@@ -302,8 +297,8 @@ impl ComparisonArgs {
         println!("  P > 0.75   (1 JND): {:8.3} % of pixels", s.percent_above_threshold);
         println!("  P > 0.9375 (2 JND): {:8.3} % of pixels", s.percent_above_2jnd);
         println!(
-            "  max P: {:.4}   whole image: P {:.4}, {:.3} JND   ({seconds:.3} s)",
-            s.max_probability, s.detection_probability, s.pooled_jnd
+            "  max P: {:.4}   fixating the most visible place: P {:.4}   whole image: P {:.4}, {:.3} JND   ({seconds:.3} s)",
+            s.max_probability, s.fixation_probability, s.detection_probability, s.pooled_jnd
         );
     }
 
@@ -328,9 +323,6 @@ pub struct Args {
     /// The inputs, viewing conditions and outputs.
     #[command(flatten)]
     pub comparison: ComparisonArgs,
-    /// Contrast sensitivity function.
-    #[arg(long, value_enum, default_value_t = CsfArg::Daly)]
-    pub csf: CsfArg,
     /// Channel decomposition.
     #[arg(long, value_enum, default_value_t = DecompositionArg::Cortex)]
     pub decomposition: DecompositionArg,
@@ -362,11 +354,7 @@ impl Args {
         let viewing = self.comparison.validate()?;
         Ok(VdpConfig {
             viewing,
-            csf: match self.csf {
-                CsfArg::Daly => CsfModel::Daly,
-                CsfArg::Barten => CsfModel::Barten,
-                CsfArg::MannosSakrison => CsfModel::MannosSakrison,
-            },
+            csf: self.comparison.viewing.csf(),
             decomposition: match self.decomposition {
                 DecompositionArg::Cortex => Decomposition::Cortex,
                 DecompositionArg::Laplacian => Decomposition::LaplacianPyramid,
@@ -390,6 +378,7 @@ impl Args {
                 LearningSlope::Uniform(self.learning_slope)
             },
             phase_uncertainty: self.phase_uncertainty,
+            pooling: self.comparison.pooling(),
             ..VdpConfig::default()
         })
     }
@@ -418,7 +407,6 @@ pub fn run(args: &Args, limits: &ReadLimits) -> Result<ExitCode, Failure> {
         let mut v = c.summary_json(s, seconds);
         v["config"] = json!({
             "tonemap": tonemap,
-            "csf": spelling(args.csf),
             "decomposition": spelling(args.decomposition),
             "adaptation": spelling(args.adaptation),
             "contrast": spelling(args.contrast),

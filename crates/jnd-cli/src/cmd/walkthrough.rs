@@ -211,7 +211,13 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
 
     // A perceptual stop judges the path's first frame, whatever the shard, so every shard
     // stops the lighting where a one-machine run does.
-    let view = solve::View { camera: cameras[0].clone(), size: (width, height), keep_images: false, viewing };
+    let view = solve::View {
+        camera: cameras[0].clone(),
+        size: (width, height),
+        keep_images: false,
+        viewing,
+        csf: args.viewing.csf(),
+    };
     let mut budget = budget.with_view(Some(view))?;
     let solution = args.solve.solution(&scene, &args.scene, &mut budget, |_, _| Ok(()))?;
     let lighting_seconds = started.elapsed().as_secs_f64();
@@ -232,7 +238,7 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
     let config = WalkthroughConfig {
         fps: args.fps,
         keyframe_every: args.keyframe_every,
-        ..WalkthroughConfig::for_viewing(viewing)
+        ..WalkthroughConfig::for_viewing(viewing, args.viewing.csf())
     };
     let walkthrough = Walkthrough::new(&tracer, cameras.clone(), config, &operator);
 
@@ -343,6 +349,9 @@ fn summary_json(
         "height": height,
         "spp": args.spp,
         "fps": args.fps,
+        "viewing": args.viewing.json(
+            args.viewing.conditions().map_or(f64::NAN, |v| v.pixels_per_degree(width, height))
+        ),
         "keyframe_every": args.keyframe_every,
         "keyframes": report.keyframes,
         "table": {

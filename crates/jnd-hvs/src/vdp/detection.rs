@@ -176,6 +176,19 @@ pub(crate) fn prepare(
     Detection::new(config, plan, normalisers, plan.channels.iter().map(|c| c.band).collect())
 }
 
+/// The lowest contrast `config`'s observer detects at any spatial frequency at adaptation
+/// luminance `l` (cd/m²): `1 / (gain · max_ρ S(ρ))`, the CSF's peak with the model's
+/// calibration gain. A pixel whose own difference is fainter than this cannot be where a
+/// difference is seen, whatever the channels' responses spread there.
+pub(crate) fn least_visible_contrast(config: &VdpConfig, l: f64) -> f32 {
+    let conditions = csf_conditions(config, l);
+    let peak = (0..=240)
+        .map(|i| 10f64.powf(-1.0 + 3.0 * f64::from(i) / 240.0))
+        .map(|rho| config.csf.sensitivity(rho, 0.0, &conditions))
+        .fold(0.0, f64::max);
+    (1.0 / (f64::from(DETECTION_GAIN) * peak.max(1e-9))) as f32
+}
+
 /// The conditions of `config`'s CSF at adaptation luminance `l` (cd/m²).
 pub(crate) fn csf_conditions(config: &VdpConfig, l: f64) -> CsfConditions {
     CsfConditions {

@@ -4,16 +4,17 @@
 //! techniques" (2002, §1.3) uses it, with spatial pooling added (Watson and Ahumada 2005).
 //!
 //! Given a reference (mask) and a test (target) image in cd/m², the VDP predicts for every
-//! pixel the probability that an observer looking there sees a difference. Three stages,
-//! each a module:
+//! pixel the probability that an observer sees a difference there (the local map), and
+//! pooled over space whether an observer would notice one at all. Three stages, each a
+//! module:
 //!
 //! 1. `plan` — per image size: padding, decimated FFT grids, the decomposition's filters.
 //! 2. `detection` and `channels` — the amplitude nonlinearity with the chosen
 //!    [`Adaptation`]; the CSF on the spectrum; per channel ([`Decomposition`]) one inverse
 //!    FFT, normalised contrast, threshold elevation by masking ([`Masking`]) and the
 //!    psychometric exponent `Σ_k |ΔC_k / T_e,k|^3.5`, summed over channels.
-//! 3. `pooling` — Minkowski pooling over an aperture in visual degrees: the map and the
-//!    image's detection probability.
+//! 3. `pooling` — the local map (channels pooled per pixel), and Minkowski pooling over
+//!    space for the fixation and whole-image answers.
 //!
 //! Cost is bound by FFTs. Both images travel through one complex FFT (reference in the real
 //! part, test in the imaginary part: the filters are real and even, so each inverse FFT
@@ -94,6 +95,7 @@ impl Default for VdpConfig {
                 channel_exponent: CHANNEL_EXPONENT,
                 exponent: POOLING_EXPONENT,
                 aperture_sigma_deg: APERTURE_SIGMA_DEG,
+                fixation_map: false,
             },
         }
     }
@@ -101,7 +103,7 @@ impl Default for VdpConfig {
 
 /// Scales normalised contrasts so that the predicted thresholds of the ModelFest stimuli
 /// (Watson and Ahumada 2005) agree with the measured ones on average (P = 0.75 of the
-/// pooled detection probability taken as threshold).
+/// fixation probability taken as threshold).
 pub const DETECTION_GAIN: f32 = 1.98;
 
 /// Default σ of the adaptation low-pass, degrees.
@@ -175,15 +177,19 @@ pub struct VdpSummary {
     pub pixels_per_degree: f64,
     /// The mean luminance of the pair, where the CSF is evaluated (cd/m²).
     pub adaptation_luminance: f64,
-    /// Percent of pixels with P > 0.75 (one JND): the figure stopping rules use.
+    /// Percent of pixels whose local probability exceeds 0.75 (one JND): the figure
+    /// stopping rules use.
     pub percent_above_threshold: f64,
-    /// Percent of pixels with P > 0.9375 (two JND).
+    /// Percent of pixels with local P > 0.9375 (two JND).
     pub percent_above_2jnd: f64,
-    /// Percent of pixels with P > 0.95, as the classic VDP reports.
+    /// Percent of pixels with local P > 0.95, as the classic VDP reports.
     pub percent_above_95: f64,
-    /// The largest probability of the map: an observer looking where the difference is
-    /// most visible.
+    /// The largest probability of the local map.
     pub max_probability: f64,
+    /// The probability that an observer fixating where the difference is most visible sees
+    /// it, pooling over the aperture around the point of fixation: the answer of a
+    /// detection experiment (ModelFest thresholds are predicted from it).
+    pub fixation_probability: f64,
     /// The probability that an observer free to look over the whole image sees a
     /// difference (pooling over all of it).
     pub detection_probability: f64,
@@ -197,8 +203,11 @@ pub struct VdpSummary {
 /// A probability map and its summary.
 #[derive(Debug, Clone, PartialEq)]
 pub struct VdpOutput {
-    /// Probability of detection per pixel, 0…1.
+    /// Probability of detection per pixel (the local map), 0…1.
     pub probability: GrayImage,
+    /// The probability of detection for an observer fixating each pixel (pooled over the
+    /// aperture), when [`Pooling::fixation_map`] asks for it.
+    pub fixation: Option<GrayImage>,
     /// The summary.
     pub summary: VdpSummary,
 }
@@ -316,7 +325,8 @@ impl Vdp {
         channels::run_channels(&plan, &mut ws, &mut exponent, &sink);
         plan.return_workspace(ws);
 
-        let pooled = pooling::pool(exponent, reference, test, ppd, &self.config.pooling);
+        let gate = detection::least_visible_contrast(&self.config, mean_luminance);
+        let pooled = pooling::pool(exponent, reference, test, ppd, &self.config.pooling, gate);
         Ok(output(pooled, ppd, mean_luminance))
     }
 }
@@ -364,10 +374,11 @@ pub(crate) fn output(pooled: pooling::Pooled, ppd: f64, mean_luminance: f64) -> 
         percent_above_2jnd: share(above[1]),
         percent_above_95: share(above[2]),
         max_probability: f64::from(max),
+        fixation_probability: pooled.fixation_probability,
         detection_probability: pooled.detection_probability,
         pooled_jnd: pooled.pooled_jnd,
     };
-    VdpOutput { probability, summary }
+    VdpOutput { probability, fixation: pooled.fixation, summary }
 }
 
 pub(crate) fn validate(reference: &GrayImage, test: &GrayImage) -> Result<(), VdpError> {

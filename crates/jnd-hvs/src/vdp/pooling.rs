@@ -1,28 +1,38 @@
-//! The VDP's last stage: pooling over space, from per-pixel detection exponents to the
-//! probability map and the image's detection probability.
+//! The VDP's last stage: from per-pixel detection exponents to the local probability map
+//! and the pooled answers.
 //!
-//! Observers detect a pattern of larger area at lower contrast: probability summation over
-//! space (Robson and Graham, "Probability summation and regional variation in contrast
-//! sensitivity across the visual field", Vision Research 21, 1981), which Watson and
-//! Ahumada ("A standard model for foveal detection of spatial contrast", Journal of Vision
-//! 5(9), 2005) fit to the ModelFest thresholds as Minkowski pooling over space. Per pixel the
-//! channels are first pooled by probability summation, `d(x) = (Σ_k |ΔC_k/T_e,k|^β)^(1/β)`;
-//! then, with exponent `β_s` ([`SpatialPooling::exponent`]) over an aperture `w` of
-//! σ_a degrees ([`SpatialPooling::aperture_sigma_deg`]) around the point of fixation x,
+//! Two questions, two answers. *Where* would an observer see a difference? Daly's map: per
+//! pixel the channels are pooled by probability summation,
+//! `d(x) = (Σ_k |ΔC_k/T_e,k|^β_c)^(1/β_c)`, and `P_local(x) = 1 − exp(−d(x)^β)` with β = 3.5.
+//! No spatial summation enters it. The channels' impulse responses spread a small
+//! difference's response over about a wavelength of the bands it falls in, so one gate
+//! keeps the map where the difference is: a pixel whose own contrast `|ΔL| / L̄` is below
+//! the least contrast the observer detects at any frequency (the CSF's peak with the
+//! calibration gain) is not marked. Stopping rules, keyframe masks and `--fail-above` read
+//! this map.
 //!
-//! `Q(x) = ( Σ_y w(x − y) d(y)^β_s ΔA / (2π σ_a²) )^(1/β_s)`,  `P(x) = 1 − exp(−Q(x)^β)`
+//! *Would anyone notice?* Observers detect a pattern of larger area at lower contrast:
+//! probability summation over space (Robson and Graham, "Probability summation and regional
+//! variation in contrast sensitivity across the visual field", Vision Research 21, 1981),
+//! which Watson and Ahumada ("A standard model for foveal detection of spatial contrast",
+//! Journal of Vision 5(9), 2005) fit to the ModelFest thresholds as Minkowski pooling over
+//! space with exponent `β_s` ([`Pooling::exponent`]). With an aperture `w` of σ_a degrees
+//! ([`Pooling::aperture_sigma_deg`]) around a point of fixation x,
 //!
-//! with ΔA a pixel's area in deg², so the result does not depend on resolution: a pattern
+//! `Q(x) = ( Σ_y w(x − y) d(y)^β_s ΔA / (2π σ_a²) )^(1/β_s)`,  `P_fix(x) = 1 − exp(−Q(x)^β)`
+//!
+//! with ΔA a pixel's area in deg², so the answer does not depend on resolution: a pattern
 //! much smaller than the aperture is detected at a contrast that falls as its area to the
-//! power `−1/β_s`, one much larger at the contrast of a uniform field. `P(x)` is the map:
-//! the probability that an observer looking at x sees a difference there. Its maximum is
-//! the probability for an observer who looks where the difference is most visible (as in a
-//! detection experiment), and [`VdpSummary::detection_probability`](super::VdpSummary)
-//! pools the whole image (an observer free to look everywhere): `P = 1 − exp(−Q_image^β)`
-//! with `Q_image` the sum taken over every pixel, reported as
+//! power `−1/β_s`, one much larger at the contrast of a uniform field. `P_fix(x)` is the
+//! probability that an observer fixating x sees a difference somewhere around it; its
+//! maximum ([`VdpSummary::fixation_probability`](super::VdpSummary)) is the answer of a
+//! detection experiment, where the observer looks at the stimulus — the figure ModelFest
+//! thresholds are predicted from. [`VdpSummary::detection_probability`](super::VdpSummary)
+//! pools the whole image (an observer free to look everywhere):
+//! `P = 1 − exp(−Q_image^β)` with `Q_image` the sum taken over every pixel, reported as
 //! [`VdpSummary::pooled_jnd`](super::VdpSummary), the difference in JNDs, which unlike the
-//! probabilities does not saturate above threshold. An aperture of 0 gives
-//! Daly's per-pixel map, `P = 1 − exp(−d^β)`.
+//! probabilities does not saturate above threshold. The fixation map itself is a layer on
+//! request ([`Pooling::fixation_map`]).
 //!
 //! Pixels whose two input luminances agree to 10⁻⁴ (relative above 1 cd/m², absolute below)
 //! contribute nothing, so identical images give P = 0 everywhere, exactly.
@@ -45,35 +55,41 @@ pub struct Pooling {
     /// The Minkowski exponent `β_s` over space (Watson and Ahumada 2005 fit 2 … 4).
     pub exponent: f64,
     /// σ of the Gaussian aperture over which a fixating observer pools, in degrees of
-    /// visual angle; 0 for Daly's per-pixel probabilities.
+    /// visual angle; 0 pools nothing (the fixation answer is then the local map's).
     pub aperture_sigma_deg: f64,
+    /// Also return the fixation map `P_fix(x)` at full resolution.
+    pub fixation_map: bool,
 }
 
-/// The pooled map and the image-level figures.
+/// The local map and the pooled answers.
 pub(crate) struct Pooled {
     pub probability: GrayImage,
+    pub fixation: Option<GrayImage>,
+    pub fixation_probability: f64,
     pub detection_probability: f64,
     pub pooled_jnd: f64,
 }
 
-/// Pools the per-pixel exponents `exponent` (`Σ_k |ΔC_k/T_e,k|^β`, image-sized) in place
-/// into the probability map.
+/// Pools the per-pixel exponents `exponent` (`Σ_k |ΔC_k/T_e,k|^β_c`, image-sized) in place
+/// into the local probability map, and over space into the pooled answers.
 ///
 /// The aperture is at least a few pixels wide (σ_a = 1° is 16 pixels at 16 pixels/degree), so
-/// `Q` is smooth: it is pooled on a grid decimated by up to 8 that keeps σ_a at 4 cells or
-/// more (box averages first, the Gaussian narrowed by their own spread), where `P` is
-/// evaluated, and sampled back bilinearly. Against pooling at full resolution this changes
-/// `P` by under 1 % and saves a blur, a power and an exponential per pixel.
+/// `Q(x)` is smooth: it is pooled on a grid decimated by up to 8 that keeps σ_a at 4 cells or
+/// more (box averages first, the Gaussian narrowed by their own spread), where `P_fix` is
+/// evaluated, and sampled back bilinearly when its map is asked for (bilinear samples never
+/// exceed the grid's largest value, so the map's maximum is the grid's). Against pooling at
+/// full resolution this changes `P_fix` by under 1 %.
 pub(crate) fn pool(
     mut exponent: Vec<f32>,
     reference: &GrayImage,
     test: &GrayImage,
     ppd: f64,
     pooling: &Pooling,
+    least_visible_contrast: f32,
 ) -> Pooled {
     let (w, h) = (reference.width(), reference.height());
     let q = (pooling.exponent / pooling.channel_exponent) as f32;
-    // d^β_s = e^(β_s/β), zero where the inputs agree.
+    // d^β_s = e^(β_s/β_c), zero where the inputs agree.
     let power = |e: f32| if q == 1.5 { e * e.sqrt() } else { e.powf(q) };
     exponent.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
         let (r, t) = (reference.row(y), test.row(y));
@@ -90,21 +106,40 @@ pub(crate) fn pool(
     let whole = rows.iter().sum::<f64>() * pixel_share;
     let pooled_jnd = whole.powf(1.0 / pooling.exponent);
     let detection_probability = 1.0 - (-pooled_jnd.powf(BETA)).exp();
+    // P = 1 − exp(−(Q^β_s)^(β/β_s)).
     let back = (BETA / pooling.exponent) as f32;
     let probability = |v: f32| if v > 0.0 { 1.0 - (-v.powf(back)).exp() } else { 0.0 };
-    if aperture_px > 0.0 {
+    let fixation = (aperture_px > 0.0).then(|| {
         let f = ((aperture_px / 4.0) as usize).clamp(1, 8);
         let (cw, ch) = (w.div_ceil(f), h.div_ceil(f));
         let mut coarse = box_average(&exponent, w, f, cw, ch);
         let coarse_sigma = (aperture_px * aperture_px - ((f * f) as f64 - 1.0) / 12.0).sqrt() / f as f64;
         gaussian_blur(&mut coarse, cw, ch, coarse_sigma, Edges::Zero);
         coarse.par_iter_mut().for_each(|v| *v = probability(*v));
-        upsample(&coarse, cw, ch, f, &mut exponent, w);
-    } else {
-        exponent.par_iter_mut().for_each(|v| *v = probability(*v));
-    }
+        let max = coarse.par_iter().copied().reduce(|| 0.0, f32::max);
+        let map = pooling.fixation_map.then(|| {
+            let mut full = vec![0f32; w * h];
+            upsample(&coarse, cw, ch, f, &mut full, w);
+            GrayImage::from_pixels(w, h, full).expect("the fixation map is image-sized")
+        });
+        (max, map)
+    });
+    exponent.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+        let (r, t) = (reference.row(y), test.row(y));
+        for ((v, &a), &b) in row.iter_mut().zip(r).zip(t) {
+            let contrast = (a - b).abs() / (0.5 * (a + b)).max(f32::MIN_POSITIVE);
+            *v = if contrast < least_visible_contrast { 0.0 } else { probability(*v) };
+        }
+    });
     let probability = GrayImage::from_pixels(w, h, exponent).expect("the exponent map is image-sized");
-    Pooled { probability, detection_probability, pooled_jnd }
+    let (fixation_probability, fixation) = match fixation {
+        Some((max, map)) => (f64::from(max), map),
+        None => (
+            f64::from(probability.pixels().par_iter().copied().reduce(|| 0.0, f32::max)),
+            pooling.fixation_map.then(|| probability.clone()),
+        ),
+    };
+    Pooled { probability, fixation, fixation_probability, detection_probability, pooled_jnd }
 }
 
 /// Means of `f × f` boxes of a `width`-wide image (pixels beyond its edge count as zero).
