@@ -35,7 +35,6 @@ fn every_bad_input_gets_a_clear_error_and_the_table_is_current() {
     let d = dir.path();
     let s = |p: &Path| p.to_str().unwrap().to_string();
     let cube = |name: &str, edit: &dyn Fn(&mut serde_json::Value)| s(&edited(d, "analytic-cube.gltf", name, edit));
-    let room_with = |name: &str, edit: &dyn Fn(&mut serde_json::Value)| s(&edited(d, "point-room.gltf", name, edit));
     let negative = d.join("negative.exr");
     let mut img = RgbImage::new(8, 8, [1.0; 3]);
     img[(2, 3)] = [-1.0, 0.0, 0.0];
@@ -52,22 +51,6 @@ fn every_bad_input_gets_a_clear_error_and_the_table_is_current() {
         Case {
             what: "a node that is its own child",
             args: v(&["info", &cube("own-child.gltf", &|doc| doc["nodes"][0]["children"] = serde_json::json!([0]))]),
-        },
-        Case {
-            what: "a camera with yfov 0",
-            args: v(&[
-                "info",
-                &room_with("yfov0.gltf", &|doc| doc["cameras"][0]["perspective"]["yfov"] = serde_json::json!(0.0)),
-            ]),
-        },
-        Case {
-            what: "a camera aspectRatio of 10⁻⁶",
-            args: v(&[
-                "info",
-                &room_with("aspect.gltf", &|doc| {
-                    doc["cameras"][0]["perspective"]["aspectRatio"] = serde_json::json!(1e-6)
-                }),
-            ]),
         },
         Case {
             what: "a light of 10³⁸ cd",

@@ -1044,3 +1044,66 @@ fn an_interrupted_render_writes_the_light_computed_so_far_and_exits_130() {
         std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
     assert_eq!(names, ["cornell.exr"], "no temporary file is left");
 }
+
+/// A plan view is an orthographic camera: the file with one (and one camera jnd cannot use)
+/// loads with a warning naming the skipped camera, `info` describes both kinds, and the plan
+/// renders looking straight down from its znear plane, 0.1 m below the ceiling: every pixel
+/// sees a surface at most 2.9 m below that plane (the floor where nothing stands on it) and
+/// none sees the ceiling; all but a few pixels of it are lit after one second.
+#[test]
+fn an_orthographic_plan_view_renders_and_an_unusable_camera_is_skipped() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(bundled("point-room.gltf")).unwrap()).unwrap();
+    let cameras = doc["cameras"].as_array_mut().unwrap();
+    cameras.push(serde_json::json!({"type": "orthographic", "orthographic": {"xmag": 2.5, "ymag": 2.0, "znear": 7.1, "zfar": 20.0}}));
+    cameras.push(serde_json::json!({"type": "perspective", "perspective": {"yfov": 0.0, "znear": 0.1}}));
+    let nodes = doc["nodes"].as_array_mut().unwrap();
+    let (plan, broken) = (nodes.len(), nodes.len() + 1);
+    nodes.push(serde_json::json!({"name": "plan", "camera": 1, "translation": [2.5, 10.0, 2.0], "rotation": [-0.70710677, 0.0, 0.0, 0.70710677]}));
+    nodes.push(serde_json::json!({"name": "broken", "camera": 2}));
+    doc["scenes"][0]["nodes"].as_array_mut().unwrap().extend([serde_json::json!(plan), serde_json::json!(broken)]);
+    std::fs::copy(bundled("point-room.bin"), dir.path().join("point-room.bin")).unwrap();
+    let scene = dir.path().join("plan.gltf");
+    std::fs::write(&scene, serde_json::to_string(&doc).unwrap()).unwrap();
+
+    let info = jnd(&["info", arg(&scene), "--json"]);
+    assert!(info.status.success(), "{}", stderr(&info));
+    assert!(stderr(&info).contains("warning") && stderr(&info).contains("\"broken\" skipped"), "{}", stderr(&info));
+    let v: serde_json::Value = serde_json::from_slice(&info.stdout).unwrap();
+    let views = v["camera_views"].as_array().unwrap();
+    assert_eq!(views.len(), 2, "{v}");
+    let plan_view = views.iter().find(|c| c["name"] == "plan").unwrap();
+    assert_eq!(plan_view["kind"], "orthographic");
+    assert!((plan_view["height_m"].as_f64().unwrap() - 4.0).abs() < 1e-6, "{plan_view}");
+    assert!((plan_view["aspect_ratio"].as_f64().unwrap() - 1.25).abs() < 1e-6, "{plan_view}");
+
+    let out = dir.path().join("plan.exr");
+    let o = jnd(&[
+        "render",
+        arg(&scene),
+        "--camera",
+        "plan",
+        "--width",
+        "50",
+        "--spp",
+        "1",
+        "--time-limit",
+        "1",
+        "-o",
+        arg(&out),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let layers = jnd_image::read_exr_layers(&out, &Default::default()).unwrap();
+    let depth = layers.iter().find(|l| l.name == "depth").unwrap().pixels.to_gray();
+    assert_eq!((depth.width(), depth.height()), (50, 40), "the plan's aspect gives the height");
+    assert!(
+        depth.pixels().iter().all(|&d| d.is_finite() && d > 0.5 && d < 2.9 + 1e-3),
+        "nothing above the plane, nothing below the floor"
+    );
+    let floor = depth.pixels().iter().filter(|&&d| (d - 2.9).abs() < 1e-3).count();
+    assert!(floor > depth.pixels().len() / 3, "the floor is most of the plan: {floor} pixels");
+    let beauty = layers.iter().find(|l| l.name == "beauty").unwrap().pixels.to_gray();
+    let dark = beauty.pixels().iter().filter(|&&l| l <= 0.0).count();
+    assert!(dark * 100 < beauty.pixels().len(), "the plan is lit: {dark} dark pixels");
+}

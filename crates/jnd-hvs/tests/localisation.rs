@@ -101,3 +101,29 @@ fn a_step_on_the_left_half_is_not_marked_on_the_right() {
         }
     }
 }
+
+/// Probability summation: an observer fixating a pixel sees a difference there no more often
+/// than one anywhere around it.
+#[test]
+fn the_local_map_never_exceeds_the_fixation_map() {
+    let mut config = VdpConfig {
+        viewing: ViewingConditions { size: ImageSize::PixelsPerDegree(30.0), ..Default::default() },
+        ..VdpConfig::default()
+    };
+    config.pooling.fixation_map = true;
+    let field = GrayImage::new(N, N, grey());
+    let test = GrayImage::from_fn(N, N, |x, y| {
+        let speckle = ((x * 7919 + y * 104_729) % 97) as f32 / 97.0 - 0.5;
+        grey() * (1.0 + 0.2 * speckle * if x < N / 2 { 1.0 } else { 0.3 })
+    });
+    let out = Vdp::new(config).compare(&field, &test).unwrap();
+    let fixation = out.fixation.expect("asked for");
+    assert!(out.probability.pixels().iter().zip(fixation.pixels()).all(|(l, f)| l <= f));
+    assert!(
+        out.summary.percent_above_threshold > 1.0,
+        "the speckle is visible: {}",
+        out.summary.percent_above_threshold
+    );
+    let max = fixation.pixels().iter().copied().fold(0.0f32, f32::max);
+    assert_eq!(f64::from(max), out.summary.fixation_probability);
+}

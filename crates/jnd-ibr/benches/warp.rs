@@ -10,7 +10,13 @@ use jnd_image::{GrayImage, RgbImage};
 use jnd_scene::Camera;
 
 fn camera(position: Vec3, yaw: f32) -> Camera {
-    Camera::from_world("c".into(), Mat4::from_rotation_translation(Quat::from_rotation_y(yaw), position), 1.0, None)
+    let projection = jnd_scene::Projection::Perspective { vertical_fov: 1.0 };
+    Camera::from_world(
+        "c".into(),
+        Mat4::from_rotation_translation(Quat::from_rotation_y(yaw), position),
+        projection,
+        None,
+    )
 }
 
 fn frame(w: usize, h: usize) -> Frame {

@@ -54,7 +54,7 @@ pub fn antialias(window: &[&Frame], centre: usize, view_dependent: impl Fn(u32) 
             let (mut sum, mut weight) = (own, 1.0f32);
             for (other, other_view, wk) in &others {
                 let Some((at, _)) = other_view.project(p) else { continue };
-                let distance = (p - other.camera.position).length();
+                let distance = other_view.distance(p);
                 if at.x < 0.0 || at.y < 0.0 || at.x >= w as f32 || at.y >= h as f32 {
                     continue;
                 }

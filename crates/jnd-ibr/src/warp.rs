@@ -195,7 +195,7 @@ pub fn warp(frame: &Frame, camera: &Camera) -> Warped {
         .into_par_iter()
         .map(|i| {
             let p = world_point(frame, &source_view, i % w, i / w);
-            target_view.project(p).map(|(px, _)| (px, (p - camera.position).length()))
+            target_view.project(p).map(|(px, _)| (px, target_view.distance(p)))
         })
         .collect();
     let luminance = frame.colour.luminance();
@@ -303,7 +303,7 @@ pub fn warp(frame: &Frame, camera: &Camera) -> Warped {
             // The distance to the point seen at the exact source position, so the target's
             // depth is as smooth as the surface (silhouettes read it).
             let r = source_view.ray(source[t].x, source[t].y);
-            *d = (r.origin + distance * r.direction - camera.position).length();
+            *d = target_view.distance(r.origin + distance * r.direction);
         }
     });
     // Background seen by the source stays +∞ for the depth readers.

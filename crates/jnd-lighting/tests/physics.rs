@@ -113,7 +113,7 @@ fn the_final_gather_neither_loses_nor_double_counts_light_in_a_furnace() {
         position: Vec3::new(0.3, -0.2, 0.9),
         forward,
         up: (Vec3::Y - forward.y * forward).normalize(),
-        vertical_fov: 1.2,
+        projection: jnd_scene::Projection::Perspective { vertical_fov: 1.2 },
         aspect_ratio: None,
     };
     for rays in [0, 4] {
@@ -367,7 +367,7 @@ fn points_on_area_lights_are_stratified_over_a_pixels_samples() {
         position: Vec3::new(0.0, 0.9, 0.0),
         forward: Vec3::NEG_Y,
         up: Vec3::Z,
-        vertical_fov: 1.0,
+        projection: jnd_scene::Projection::Perspective { vertical_fov: 1.0 },
         aspect_ratio: None,
     };
     let variance = |spp: u32| {

@@ -184,7 +184,7 @@ impl CameraPath {
     /// The camera at time `t` seconds.
     pub fn at(&self, t: f32) -> Camera {
         let world = self.chain.iter().fold(Mat4::IDENTITY, |m, n| m * n.local(t));
-        Camera::from_world(self.camera.name.clone(), world, self.camera.vertical_fov, self.camera.aspect_ratio)
+        Camera::from_world(self.camera.name.clone(), world, self.camera.projection, self.camera.aspect_ratio)
     }
 
     /// The camera of frame `frame` at `fps` frames per second.
@@ -256,7 +256,8 @@ mod tests {
             )),
             scale: None,
         };
-        let camera = Camera::from_world("c".into(), Mat4::IDENTITY, 1.0, None);
+        let camera =
+            Camera::from_world("c".into(), Mat4::IDENTITY, crate::Projection::Perspective { vertical_fov: 1.0 }, None);
         let path = CameraPath { camera, chain: vec![parent, child] };
         assert!(path.is_animated());
         assert_eq!(path.duration(), 4.0);

@@ -7,8 +7,12 @@
 //! A `baseColorTexture` is sRGB-decoded and multiplies the base colour factor, and an
 //! `emissiveTexture` the emissive factor, as the specification says, each with its
 //! sampler's wrap modes and its KHR_texture_transform ([`crate::texture`]); a texture read
-//! with another set than TEXCOORD_0 is refused, as is an orthographic camera (jnd renders
-//! perspective views), rather than either being silently ignored.
+//! with another set than TEXCOORD_0 is refused rather than silently ignored. Perspective
+//! and orthographic cameras are read (an orthographic one's rays start on its `znear`
+//! plane, so a plan view can look down through a ceiling; `zfar` is not applied); a camera
+//! jnd cannot use (a field of view outside (0, 3.1), a magnification of 0, a degenerate
+//! transform) is skipped with a warning naming it ([`Scene::warnings`]), never a reason to
+//! refuse the file.
 //!
 //! Extensions: KHR_lights_punctual (candela, lux), KHR_materials_emissive_strength
 //! (luminance = emissiveFactor × strength, cd/m²), KHR_materials_transmission and
@@ -28,9 +32,51 @@ use glam::{Mat3, Mat4, Quat, Vec2, Vec3};
 use crate::camera_path::{CameraPath, Interpolation, Keyframes, NodeMotion};
 use crate::scene::SurfaceMaterial;
 use crate::{
-    Camera, IesProfile, Light, LoadOptions, Material, Scene, SceneError, Texture, Triangle, Wrap, light_colour, scale,
-    texture_transform,
+    Camera, IesProfile, Light, LoadOptions, Material, Projection, Scene, SceneError, Texture, Triangle, Wrap,
+    light_colour, scale, texture_transform,
 };
+
+/// The camera of glTF camera `cam` on a node with world transform `world`, or why jnd
+/// cannot use it.
+fn camera(name: String, cam: &gltf::Camera<'_>, world: Mat4) -> Result<Camera, String> {
+    let camera = match cam.projection() {
+        gltf::camera::Projection::Perspective(p) => {
+            let yfov = p.yfov();
+            if !(yfov.is_finite() && yfov > 0.0 && yfov < 3.1) {
+                return Err(format!("its yfov {yfov} rad is outside (0, 3.1)"));
+            }
+            if let Some(a) = p.aspect_ratio().filter(|a| !(a.is_finite() && (0.01..=100.0).contains(a))) {
+                return Err(format!("its aspectRatio {a} is outside [0.01, 100]"));
+            }
+            Camera::from_world(name, world, Projection::Perspective { vertical_fov: yfov }, p.aspect_ratio())
+        }
+        gltf::camera::Projection::Orthographic(o) => {
+            let (xmag, ymag, znear) = (o.xmag(), o.ymag(), o.znear());
+            if !(xmag.is_finite()
+                && ymag.is_finite()
+                && xmag > 0.0
+                && ymag > 0.0
+                && xmag / ymag <= 100.0
+                && ymag / xmag <= 100.0)
+            {
+                return Err(format!(
+                    "its xmag {xmag} and ymag {ymag} must be positive, within a factor of 100 of each other"
+                ));
+            }
+            if !(znear.is_finite() && znear >= 0.0) {
+                return Err(format!("its znear {znear} must be a distance of 0 or more"));
+            }
+            let mut camera =
+                Camera::from_world(name, world, Projection::Orthographic { half_height: ymag }, Some(xmag / ymag));
+            camera.position += znear * camera.forward;
+            camera
+        }
+    };
+    if !(camera.position.is_finite() && camera.forward.is_finite() && camera.up.is_finite()) {
+        return Err("its transform is degenerate (a scale of 0?): it has no viewing direction".into());
+    }
+    Ok(camera)
+}
 
 /// The largest coordinate accepted (m), after the node transforms: far beyond any building,
 /// and far enough below f32's range that bounding boxes and ray distances stay finite.
@@ -256,6 +302,7 @@ impl Importer<'_> {
         let mut triangles = Vec::new();
         let mut lights = Vec::new();
         let mut cameras = Vec::new();
+        let mut warnings = Vec::new();
         let roots: Vec<gltf::Node<'_>> = match doc.default_scene().or_else(|| doc.scenes().next()) {
             Some(s) => s.nodes().collect(),
             // Without a scene, every node that is nobody's child.
@@ -290,31 +337,12 @@ impl Importer<'_> {
             if let Some(l) = self.ies_light(&node, world)? {
                 lights.push(l);
             }
-            if let Some(cam) = node.camera()
-                && let gltf::camera::Projection::Orthographic(_) = cam.projection()
-            {
-                return Err(node_error(
-                    "has an orthographic camera; jnd renders perspective cameras only (remove it or make it perspective)",
-                ));
-            }
-            if let Some(cam) = node.camera()
-                && let gltf::camera::Projection::Perspective(p) = cam.projection()
-            {
+            if let Some(cam) = node.camera() {
                 let name = node.name().or(cam.name()).map_or_else(|| format!("camera {}", node.index()), String::from);
-                let yfov = p.yfov();
-                if !(yfov.is_finite() && yfov > 0.0 && yfov < 3.1) {
-                    return Err(node_error(&format!("camera yfov {yfov} rad: it must lie in (0, 3.1)")));
+                match camera(name.clone(), &cam, world) {
+                    Ok(camera) => cameras.push((node.index(), camera)),
+                    Err(reason) => warnings.push(format!("camera {name:?} skipped: {reason}")),
                 }
-                if let Some(a) = p.aspect_ratio().filter(|a| !(a.is_finite() && (0.01..=100.0).contains(a))) {
-                    return Err(node_error(&format!("camera aspectRatio {a}: it must lie in [0.01, 100]")));
-                }
-                let camera = Camera::from_world(name, world, yfov, p.aspect_ratio());
-                if !(camera.position.is_finite() && camera.forward.is_finite() && camera.up.is_finite()) {
-                    return Err(node_error(
-                        "the camera's transform is degenerate (a scale of 0?): it has no viewing direction",
-                    ));
-                }
-                cameras.push((node.index(), camera));
             }
             stack.extend(node.children().map(|c| (c, world)));
         }
@@ -323,7 +351,8 @@ impl Importer<'_> {
         }
         let paths = self.camera_paths(doc, &cameras)?;
         Ok(Scene::new(triangles, materials, lights, cameras.into_iter().map(|(_, c)| c).collect())
-            .with_camera_paths(paths))
+            .with_camera_paths(paths)
+            .with_warnings(warnings))
     }
 
     /// The cameras whose node chain is animated, with the channels of the file's animations

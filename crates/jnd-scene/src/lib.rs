@@ -20,7 +20,7 @@ mod scene;
 mod texture;
 
 pub use crate::bvh::{Bvh, Hit, Ray};
-pub use crate::camera::{Camera, View};
+pub use crate::camera::{Camera, Projection, View};
 pub use crate::camera_path::{CameraPath, Interpolation, Keyframes};
 pub use crate::error::SceneError;
 pub use crate::geometry::{Bounds, Triangle, axis_aligned_box, quad};

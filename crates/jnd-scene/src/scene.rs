@@ -96,6 +96,7 @@ pub struct Scene {
     light_tree: LightTree,
     cameras: Vec<Camera>,
     camera_paths: Vec<CameraPath>,
+    warnings: Vec<String>,
     bvh: Bvh,
     bounds: Bounds,
     mirrors: PlanarMirrors,
@@ -124,7 +125,18 @@ impl Scene {
             .unwrap_or(Bounds { min: glam::Vec3::ZERO, max: glam::Vec3::ZERO });
         let mirrors = PlanarMirrors::new(&triangles, &materials);
         let light_tree = LightTree::build(&lights);
-        Self { triangles, materials, lights, light_tree, cameras, camera_paths: Vec::new(), bvh, bounds, mirrors }
+        Self {
+            triangles,
+            materials,
+            lights,
+            light_tree,
+            cameras,
+            camera_paths: Vec::new(),
+            warnings: Vec::new(),
+            bvh,
+            bounds,
+            mirrors,
+        }
     }
 
     /// A distance from `p` beyond everything in the scene (m): how far a shadow ray towards a
@@ -167,6 +179,17 @@ impl Scene {
     pub fn with_camera_paths(mut self, paths: Vec<CameraPath>) -> Self {
         self.camera_paths = paths;
         self
+    }
+
+    /// The scene with what its importer skipped, said for the user.
+    pub fn with_warnings(mut self, warnings: Vec<String>) -> Self {
+        self.warnings = warnings;
+        self
+    }
+
+    /// What the importer skipped and why (a camera jnd cannot use), one sentence each.
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
     }
 
     /// The animated cameras of the file.

@@ -90,7 +90,10 @@ fn check_exported_scene(scene: &Scene, efficacy: f32) {
     let [w, h] = [0, 1].map(|k| f(&e["camera"]["resolution"][k]));
     let horizontal_half = (0.5 * f(&e["camera"]["sensor_width_mm"]) / f(&e["camera"]["lens_mm"])).atan();
     let vertical_fov = 2.0 * (horizontal_half.tan() * h / w).atan();
-    assert!(close(camera.vertical_fov, vertical_fov, 1e-5), "vertical field of view {}", camera.vertical_fov);
+    let jnd_scene::Projection::Perspective { vertical_fov: fov } = camera.projection else {
+        panic!("a perspective camera")
+    };
+    assert!(close(fov, vertical_fov, 1e-5), "vertical field of view {fov}");
     assert!(close(camera.aspect_ratio.unwrap(), w / h, 1e-5));
 }
 

@@ -302,7 +302,7 @@ fn a_base_colour_texture_multiplies_the_factor() {
 
 /// Samplers' wrap modes and KHR_texture_transform are applied, an emissive texture
 /// multiplies the emission (its area light emits the texture's mean over the triangle), and
-/// what jnd cannot honour (a second UV set, an orthographic camera) is refused by name.
+/// what jnd cannot honour (a second UV set) is refused by name.
 #[test]
 fn samplers_texture_transforms_and_emissive_textures_are_read() {
     let dir = tempfile::tempdir().unwrap();
@@ -337,13 +337,36 @@ fn samplers_texture_transforms_and_emissive_textures_are_read() {
     second["materials"][0]["emissiveTexture"] = json!({"index": 0, "texCoord": 1});
     let err = Scene::load(&write(dir.path(), "second.gltf", &second)).unwrap_err().to_string();
     assert!(err.contains("second.gltf") && err.contains("TEXCOORD_1"), "{err}");
-    let mut ortho = doc;
-    ortho["cameras"] =
-        json!([{"type": "orthographic", "orthographic": {"xmag": 1.0, "ymag": 1.0, "znear": 0.1, "zfar": 10.0}}]);
-    ortho["nodes"].as_array_mut().unwrap().push(json!({"camera": 0, "name": "plan view"}));
-    ortho["scenes"][0]["nodes"].as_array_mut().unwrap().push(json!(1));
-    let err = Scene::load(&write(dir.path(), "ortho.gltf", &ortho)).unwrap_err().to_string();
-    assert!(err.contains("ortho.gltf") && err.contains("plan view") && err.contains("orthographic"), "{err}");
+}
+
+/// An orthographic camera is read (its half-height, aspect and znear plane); a camera jnd
+/// cannot use is skipped with a warning naming it, and the file still loads.
+#[test]
+fn orthographic_cameras_are_read_and_unusable_cameras_skipped() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut doc = textured_triangle(dir.path());
+    doc["cameras"] = json!([
+        {"type": "orthographic", "orthographic": {"xmag": 2.0, "ymag": 1.0, "znear": 0.5, "zfar": 10.0}},
+        {"type": "perspective", "perspective": {"yfov": 0.0, "znear": 0.1}},
+    ]);
+    let nodes = doc["nodes"].as_array_mut().unwrap();
+    nodes.push(json!({"camera": 0, "name": "plan view", "translation": [0.0, 0.0, 5.0]}));
+    nodes.push(json!({"camera": 1, "name": "broken"}));
+    doc["scenes"][0]["nodes"].as_array_mut().unwrap().extend([json!(1), json!(2)]);
+    let scene = Scene::load(&write(dir.path(), "ortho.gltf", &doc)).unwrap();
+    let plan = scene.camera(Some("plan view")).expect("the orthographic camera is kept");
+    assert_eq!(plan.projection, jnd_scene::Projection::Orthographic { half_height: 1.0 });
+    assert_eq!(plan.aspect_ratio, Some(2.0));
+    assert!((plan.position - Vec3::new(0.0, 0.0, 4.5)).length() < 1e-6, "rays start on the znear plane");
+    let ray = plan.ray(0.0, 50.0, 200, 100);
+    assert!((ray.origin - Vec3::new(-2.0, 0.0, 4.5)).length() < 1e-5 && (ray.direction - Vec3::NEG_Z).length() < 1e-6);
+    assert!(scene.camera(Some("broken")).is_none());
+    assert_eq!(scene.warnings().len(), 1, "{:?}", scene.warnings());
+    assert!(
+        scene.warnings()[0].contains("\"broken\"") && scene.warnings()[0].contains("yfov"),
+        "{:?}",
+        scene.warnings()
+    );
 }
 
 /// A MERL file of a constant BRDF ρ/π (the format's channel scales undone).
@@ -398,7 +421,7 @@ fn the_bundled_walkthrough_moves_its_camera_through_the_keys() {
 }
 
 #[test]
-fn node_cycles_and_impossible_cameras_are_refused_naming_the_node() {
+fn node_cycles_are_refused_and_impossible_cameras_skipped_naming_the_node() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     // A node that is its own child, and two nodes that are each other's.
@@ -425,18 +448,25 @@ fn node_cycles_and_impossible_cameras_are_refused_naming_the_node() {
         doc["scenes"][0]["nodes"] = json!([0, 1]);
         doc
     };
+    // A camera jnd cannot use is skipped with a warning naming it; the file still loads.
+    let skipped = |name: &str, doc: &Value| {
+        let scene = Scene::load(&write(d, name, doc)).unwrap();
+        assert!(scene.cameras().is_empty(), "{name}");
+        assert_eq!(scene.warnings().len(), 1, "{name}: {:?}", scene.warnings());
+        scene.warnings()[0].clone()
+    };
     for (name, yfov) in [("zero", 0.0), ("negative", -1.0), ("pi", std::f64::consts::PI), ("huge", 1e39)] {
         let doc = camera(json!({"yfov": yfov, "znear": 0.1}), json!({"name": "cam"}));
-        let msg = load_err(d, &format!("yfov-{name}.gltf"), &doc);
+        let msg = skipped(&format!("yfov-{name}.gltf"), &doc);
         assert!(msg.contains("\"cam\"") && msg.contains("yfov"), "{msg}");
     }
     for (name, aspect) in [("tiny", 1e-6), ("negative", -1.0)] {
         let doc = camera(json!({"yfov": 0.8, "znear": 0.1, "aspectRatio": aspect}), json!({"name": "cam"}));
-        let msg = load_err(d, &format!("aspect-{name}.gltf"), &doc);
+        let msg = skipped(&format!("aspect-{name}.gltf"), &doc);
         assert!(msg.contains("aspectRatio"), "{msg}");
     }
     let doc = camera(json!({"yfov": 0.8, "znear": 0.1}), json!({"name": "flat", "scale": [0.0, 0.0, 0.0]}));
-    let msg = load_err(d, "scale0.gltf", &doc);
+    let msg = skipped("scale0.gltf", &doc);
     assert!(msg.contains("\"flat\"") && msg.contains("degenerate"), "{msg}");
 }
 

@@ -178,8 +178,8 @@ fn summary(
 
 /// `jnd info SCENE.gltf`.
 fn scene_info(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> {
-    use jnd_scene::{Kind, Light, Scene};
-    let scene = Scene::load_with(&args.file, scenes)?;
+    use jnd_scene::{Kind, Light, Projection};
+    let scene = super::load_scene(&args.file, scenes)?;
     let mut kinds = [0usize; 3];
     let mut emissive = 0;
     let used: std::collections::BTreeSet<u32> = scene.triangles().iter().map(|t| t.material).collect();
@@ -218,6 +218,12 @@ fn scene_info(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failur
     count[3] = emitters.len();
     let b = scene.bounds();
     let cameras: Vec<&str> = scene.cameras().iter().map(|c| c.name.as_str()).collect();
+    let describe = |c: &jnd_scene::Camera| match c.projection {
+        Projection::Perspective { vertical_fov } => {
+            format!("perspective, {:.1}° vertical field of view", vertical_fov.to_degrees())
+        }
+        Projection::Orthographic { half_height } => format!("orthographic, {:.3} m high", 2.0 * half_height),
+    };
     if args.json {
         let lights: Vec<_> = (0..5)
             .filter(|&k| count[k] > 0)
@@ -238,6 +244,25 @@ fn scene_info(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failur
                 "lights": lights,
                 "total_lumens": scene.total_flux(),
                 "cameras": cameras,
+                "camera_views": scene.cameras().iter().map(|c| {
+                    let mut v = json!({
+                        "name": c.name,
+                        "position": c.position.to_array(),
+                        "forward": c.forward.to_array(),
+                        "aspect_ratio": c.aspect_ratio,
+                    });
+                    match c.projection {
+                        Projection::Perspective { vertical_fov } => {
+                            v["kind"] = json!("perspective");
+                            v["vertical_fov_deg"] = json!(vertical_fov.to_degrees());
+                        }
+                        Projection::Orthographic { half_height } => {
+                            v["kind"] = json!("orthographic");
+                            v["height_m"] = json!(2.0 * half_height);
+                        }
+                    }
+                    v
+                }).collect::<Vec<_>>(),
                 "bounds": {"min": b.min.to_array(), "max": b.max.to_array()},
             })
         );
@@ -256,10 +281,12 @@ fn scene_info(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failur
         }
     }
     println!("  total flux: {:.1} lm", scene.total_flux());
-    println!(
-        "  cameras: {}",
-        if cameras.is_empty() { "none (a default camera frames the scene)".into() } else { cameras.join(", ") }
-    );
+    if scene.cameras().is_empty() {
+        println!("  cameras: none (a default camera frames the scene)");
+    }
+    for c in scene.cameras() {
+        println!("  camera {:?}: {}", c.name, describe(c));
+    }
     println!(
         "  bounds: ({:.3}, {:.3}, {:.3}) to ({:.3}, {:.3}, {:.3}) m",
         b.min.x, b.min.y, b.min.z, b.max.x, b.max.y, b.max.z

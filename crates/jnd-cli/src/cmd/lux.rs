@@ -19,7 +19,6 @@ use anyhow::anyhow;
 use serde_json::json;
 
 use jnd_lighting::{Reading, Replicates, SensorEstimate, SensorSettings, read_sensors_with_errors};
-use jnd_scene::Scene;
 
 use super::solve::{PERCEPTUAL_TIME_CAP, RunEnd, SolveArgs, Stop, no_lights};
 use crate::failure::{Failure, usage};
@@ -95,7 +94,7 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
     read.map_err(|e| Failure::input(anyhow!("{points}: cannot read the sensor points: {e}")))?;
     let table = SensorTable::read(text.as_slice()).map_err(|e| Failure::input(anyhow!("{points}: {e:#}")))?;
     let sensors = &table.sensors;
-    let scene = Scene::load_with(&args.scene, scenes)?;
+    let scene = super::load_scene(&args.scene, scenes)?;
     let settings =
         SensorSettings { area_light_rays: args.area_light_rays, gather_rays: args.gather_rays, seed: args.solve.seed };
     let started = Instant::now();

@@ -7,7 +7,6 @@ use std::path::PathBuf;
 
 use anyhow::anyhow;
 use jnd_lighting::shard::Partial;
-use jnd_scene::Scene;
 
 use crate::failure::Failure;
 
@@ -35,7 +34,7 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
         .map(|p| Partial::load(p).map(|part| (p.clone(), part)).map_err(Failure::input))
         .collect::<Result<Vec<_>, _>>()?;
     let scene_path = args.scene.clone().unwrap_or_else(|| parts[0].1.scene.clone());
-    let scene = Scene::load_with(&scene_path, scenes)
+    let scene = super::load_scene(&scene_path, scenes)
         .map_err(|e| Failure::input(anyhow!("{}: the shards' scene: {e}", scene_path.display())))?;
     let (mesh, provenance) = Partial::merge(&scene, &parts).map_err(|e| Failure::input(anyhow!(e)))?;
     mesh.save(&scene, &provenance, &args.output).map_err(Failure::input)?;

@@ -139,6 +139,18 @@ impl ViewingArgs {
     }
 }
 
+/// Loads the scene at `path`, printing what its importer skipped (a camera jnd cannot use)
+/// as warnings naming the file.
+pub fn load_scene(path: &Path, options: &jnd_scene::LoadOptions) -> Result<jnd_scene::Scene, jnd_scene::SceneError> {
+    let scene = jnd_scene::Scene::load_with(path, options)?;
+    if !quiet() {
+        for warning in scene.warnings() {
+            eprintln!("warning: {}: {warning}", path.display());
+        }
+    }
+    Ok(scene)
+}
+
 /// The largest image `render` and `walkthrough` make: 2²⁶ pixels (64 Mpx; the final pass
 /// keeps about 60 bytes per pixel), at most 65 536 on a side.
 pub const MAX_RENDER_PIXELS: usize = 1 << 26;

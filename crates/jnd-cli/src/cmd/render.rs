@@ -107,7 +107,7 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
             .map_err(|e| Failure::input(anyhow!("{}: cannot create the progress directory: {e}", dir.display())))?;
     }
     let started = Instant::now();
-    let scene = Scene::load_with(&args.scene, scenes)?;
+    let scene = super::load_scene(&args.scene, scenes)?;
     let camera = scene.camera(args.camera.as_deref()).ok_or_else(|| {
         let names: Vec<&str> = scene.cameras().iter().map(|c| c.name.as_str()).collect();
         Failure::input(anyhow!(
@@ -279,7 +279,7 @@ fn run_shard(args: &Args, shard: (u32, u32), part: &Path, scenes: &jnd_scene::Lo
     };
     super::check_outputs(&[args.scene.as_path()], &[(part, &["lighting"])])?;
     let started = Instant::now();
-    let scene = Scene::load_with(&args.scene, scenes)?;
+    let scene = super::load_scene(&args.scene, scenes)?;
     let (mesh, config) = args.solve.mesh_and_config(&scene, &args.scene)?;
     let partial = Partial::trace(&scene, &args.scene, &mesh, config.dept, photons, shard)
         .map_err(|e| solve::no_lights(e, &args.scene))?;

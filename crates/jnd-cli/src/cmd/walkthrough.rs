@@ -177,7 +177,7 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
         super::check_outputs(&inputs, &[(file, &["lighting"])])?;
     }
     let started = Instant::now();
-    let scene = Scene::load_with(&args.scene, scenes)?;
+    let scene = super::load_scene(&args.scene, scenes)?;
     let path = scene.camera_path(args.camera.as_deref()).ok_or_else(|| {
         let names: Vec<&str> = scene.camera_paths().iter().map(|p| p.camera.name.as_str()).collect();
         Failure::input(anyhow!(

@@ -4,12 +4,14 @@
 //! Two questions, two answers. *Where* would an observer see a difference? Daly's map: per
 //! pixel the channels are pooled by probability summation,
 //! `d(x) = (Σ_k |ΔC_k/T_e,k|^β_c)^(1/β_c)`, and `P_local(x) = 1 − exp(−d(x)^β)` with β = 3.5.
-//! No spatial summation enters it. The channels' impulse responses spread a small
-//! difference's response over about a wavelength of the bands it falls in, so one gate
-//! keeps the map where the difference is: a pixel whose own contrast `|ΔL| / L̄` is below
-//! the least contrast the observer detects at any frequency (the CSF's peak with the
-//! calibration gain) is not marked. Stopping rules, keyframe masks and `--fail-above` read
-//! this map.
+//! No spatial summation enters it, and two bounds keep it where the difference is and no
+//! likelier than the region around it. The channels' impulse responses spread a small
+//! difference's response over about a wavelength of the bands it falls in, so a pixel whose
+//! own contrast `|ΔL| / L̄` is below the least contrast the observer detects at any frequency
+//! (the CSF's peak with the calibration gain) is not marked. And an observer fixating x sees
+//! a difference at x no more often than one anywhere around x: by probability summation
+//! `P_local(x) ≤ P_fix(x)`, the fixation map below. Stopping rules, keyframe masks and
+//! `--fail-above` read this map.
 //!
 //! *Would anyone notice?* Observers detect a pattern of larger area at lower contrast:
 //! probability summation over space (Robson and Graham, "Probability summation and regional
@@ -71,14 +73,14 @@ pub(crate) struct Pooled {
 }
 
 /// Pools the per-pixel exponents `exponent` (`Σ_k |ΔC_k/T_e,k|^β_c`, image-sized) in place
-/// into the local probability map, and over space into the pooled answers.
+/// into the local probability map, and over space into the pooled answers; pixels fainter
+/// than `least_visible_contrast` are not marked.
 ///
 /// The aperture is at least a few pixels wide (σ_a = 1° is 16 pixels at 16 pixels/degree), so
 /// `Q(x)` is smooth: it is pooled on a grid decimated by up to 8 that keeps σ_a at 4 cells or
 /// more (box averages first, the Gaussian narrowed by their own spread), where `P_fix` is
-/// evaluated, and sampled back bilinearly when its map is asked for (bilinear samples never
-/// exceed the grid's largest value, so the map's maximum is the grid's). Against pooling at
-/// full resolution this changes `P_fix` by under 1 %.
+/// evaluated, and sampled back bilinearly. Against pooling at full resolution this changes
+/// `P_fix` by under 1 %.
 pub(crate) fn pool(
     mut exponent: Vec<f32>,
     reference: &GrayImage,
@@ -109,6 +111,7 @@ pub(crate) fn pool(
     // P = 1 − exp(−(Q^β_s)^(β/β_s)).
     let back = (BETA / pooling.exponent) as f32;
     let probability = |v: f32| if v > 0.0 { 1.0 - (-v.powf(back)).exp() } else { 0.0 };
+    // The fixation map at full resolution (without an aperture, the local map bounds itself).
     let fixation = (aperture_px > 0.0).then(|| {
         let f = ((aperture_px / 4.0) as usize).clamp(1, 8);
         let (cw, ch) = (w.div_ceil(f), h.div_ceil(f));
@@ -116,29 +119,24 @@ pub(crate) fn pool(
         let coarse_sigma = (aperture_px * aperture_px - ((f * f) as f64 - 1.0) / 12.0).sqrt() / f as f64;
         gaussian_blur(&mut coarse, cw, ch, coarse_sigma, Edges::Zero);
         coarse.par_iter_mut().for_each(|v| *v = probability(*v));
-        let max = coarse.par_iter().copied().reduce(|| 0.0, f32::max);
-        let map = pooling.fixation_map.then(|| {
-            let mut full = vec![0f32; w * h];
-            upsample(&coarse, cw, ch, f, &mut full, w);
-            GrayImage::from_pixels(w, h, full).expect("the fixation map is image-sized")
-        });
-        (max, map)
+        let mut full = vec![0f32; w * h];
+        upsample(&coarse, cw, ch, f, &mut full, w);
+        full
     });
     exponent.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
         let (r, t) = (reference.row(y), test.row(y));
-        for ((v, &a), &b) in row.iter_mut().zip(r).zip(t) {
+        let bound = fixation.as_ref().map(|f| &f[y * w..][..w]);
+        for (x, ((v, &a), &b)) in row.iter_mut().zip(r).zip(t).enumerate() {
             let contrast = (a - b).abs() / (0.5 * (a + b)).max(f32::MIN_POSITIVE);
-            *v = if contrast < least_visible_contrast { 0.0 } else { probability(*v) };
+            let local = if contrast < least_visible_contrast { 0.0 } else { probability(*v) };
+            *v = bound.map_or(local, |f| local.min(f[x]));
         }
     });
     let probability = GrayImage::from_pixels(w, h, exponent).expect("the exponent map is image-sized");
-    let (fixation_probability, fixation) = match fixation {
-        Some((max, map)) => (f64::from(max), map),
-        None => (
-            f64::from(probability.pixels().par_iter().copied().reduce(|| 0.0, f32::max)),
-            pooling.fixation_map.then(|| probability.clone()),
-        ),
-    };
+    let fixation = fixation.map(|f| GrayImage::from_pixels(w, h, f).expect("the fixation map is image-sized"));
+    let largest = |map: &GrayImage| f64::from(map.pixels().par_iter().copied().reduce(|| 0.0, f32::max));
+    let fixation_probability = largest(fixation.as_ref().unwrap_or(&probability));
+    let fixation = if pooling.fixation_map { Some(fixation.unwrap_or_else(|| probability.clone())) } else { None };
     Pooled { probability, fixation, fixation_probability, detection_probability, pooled_jnd }
 }
 

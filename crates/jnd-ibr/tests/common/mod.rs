@@ -12,7 +12,7 @@ pub fn camera(position: Vec3, yaw: f32) -> Camera {
     Camera::from_world(
         "c".into(),
         Mat4::from_rotation_translation(Quat::from_rotation_y(yaw), position),
-        60f32.to_radians(),
+        jnd_scene::Projection::Perspective { vertical_fov: 60f32.to_radians() },
         None,
     )
 }
