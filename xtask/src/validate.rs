@@ -29,34 +29,6 @@ pub fn run(root: &Path, args: &[String]) -> Result<()> {
     }
     let effort = Effort { quick, scenes: root.join("scenes"), seed: 1, merl };
     let started = Instant::now();
-    if std::env::var_os("CONV_ONLY").is_some() {
-        let n = noise_study(&effort)?;
-        for v in &n.viewings {
-            for r in &v.rows {
-                println!("{:?}", r);
-            }
-        }
-        let curves = convergence_study(&effort)?;
-        for c in &curves {
-            for p in &c.points {
-                println!(
-                    "{} {} {:.2} {:.3} {:?} {:.4}",
-                    c.scene,
-                    c.method.name(),
-                    p.seconds,
-                    p.percent_above_threshold,
-                    p.percent_against_previous,
-                    p.indirect_relative_error
-                );
-            }
-        }
-        for m in [Method::Dept, Method::Hybrid] {
-            for r in jnd_validation::convergence::energy_comparison(&curves, m) {
-                println!("{} {:?}", m.name(), r);
-            }
-        }
-        return Ok(());
-    }
     let mut outcomes = Vec::new();
     for case in all_cases() {
         let outcome = case.run(&effort).with_context(|| format!("case {}", case.name))?;

@@ -31,6 +31,23 @@ pub struct SensorTable {
 }
 
 impl SensorTable {
+    /// The table of a calculation grid's points: their row and column, position and normal.
+    pub fn of_grid(grid: &jnd_lighting::Grid) -> Self {
+        let kept_header = ["grid_row", "grid_column"].into_iter().chain(SENSOR_COLUMNS).map(String::from).collect();
+        let kept_rows = grid
+            .sensors
+            .iter()
+            .zip(&grid.cells)
+            .map(|(s, &(r, c))| {
+                let (p, n) = (s.position, s.normal);
+                let mut row = vec![r.to_string(), c.to_string()];
+                row.extend([p.x, p.y, p.z, n.x, n.y, n.z].map(|v| format!("{v:.4}")));
+                row
+            })
+            .collect();
+        Self { sensors: grid.sensors.clone(), kept_header, kept_rows }
+    }
+
     /// Reads a sensor file. Errors name the line and the column.
     pub fn read(input: impl Read) -> anyhow::Result<Self> {
         let mut reader = csv::ReaderBuilder::new().comment(Some(b'#')).trim(csv::Trim::All).from_reader(input);

@@ -1107,3 +1107,45 @@ fn an_orthographic_plan_view_renders_and_an_unusable_camera_is_skipped() {
     let dark = beauty.pixels().iter().filter(|&&l| l <= 0.0).count();
     assert!(dark * 100 < beauty.pixels().len(), "the plan is lit: {dark} dark pixels");
 }
+
+/// `jnd lux --grid` on the bundled office: the work plane's Em, Emin, Emax and U0 with their
+/// errors, and the grid's Em is the mean of the same points read through `--points`.
+#[test]
+fn a_work_plane_grid_reports_its_uniformity_and_agrees_with_its_points() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = bundled("office.gltf");
+    let (grid_csv, points_csv) = (dir.path().join("grid.csv"), dir.path().join("points-out.csv"));
+    let o =
+        jnd(&["lux", arg(&scene), "--grid", "plane:z=0.8", "--target-error", "0.02", "-o", arg(&grid_csv), "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let g = &v["grid"];
+    for key in ["em", "emin", "emax", "u0", "ud", "em_error", "emin_error", "u0_error"] {
+        assert!(g[key].as_f64().is_some_and(f64::is_finite), "{key}: {g}");
+    }
+    let (em, emin, emax, u0) = (
+        g["em"].as_f64().unwrap(),
+        g["emin"].as_f64().unwrap(),
+        g["emax"].as_f64().unwrap(),
+        g["u0"].as_f64().unwrap(),
+    );
+    assert!(emin > 0.0 && emin <= em && em <= emax, "{g}");
+    assert!((u0 - emin / em).abs() < 1e-9, "{g}");
+    // The 6 × 5 m office less 0.5 m: EN 12464-1's cells of 0.2 · 5^log10(5) = 0.61 m.
+    assert_eq!((g["columns"].as_u64(), g["rows"].as_u64()), (Some(9), Some(7)), "{g}");
+
+    let text = std::fs::read_to_string(&grid_csv).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    assert_eq!(&header[..8], ["grid_row", "grid_column", "x", "y", "z", "nx", "ny", "nz"]);
+    let points: String =
+        text.lines().map(|l| l.split(',').skip(2).take(6).collect::<Vec<_>>().join(",") + "\n").collect();
+    let points_file = dir.path().join("points.csv");
+    std::fs::write(&points_file, points).unwrap();
+    let o = jnd(&["lux", arg(&scene), "--points", arg(&points_file), "--target-error", "0.02", "-o", arg(&points_csv)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let read = std::fs::read_to_string(&points_csv).unwrap();
+    let lux: Vec<f64> = read.lines().skip(1).map(|l| l.split(',').nth(6).unwrap().parse().unwrap()).collect();
+    assert_eq!(lux.len() as u64, g["points"].as_u64().unwrap());
+    let mean = lux.iter().sum::<f64>() / lux.len() as f64;
+    assert!((mean - em).abs() < 0.005 * em, "grid Em {em} against the points' mean {mean}");
+}

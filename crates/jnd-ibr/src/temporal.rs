@@ -144,7 +144,12 @@ mod tests {
     #[test]
     fn a_window_writes_each_frame_once_in_order_when_its_neighbours_are_there() {
         let (w, h) = (12, 8);
-        let camera = jnd_scene::Camera::from_world("c".into(), glam::Mat4::IDENTITY, 1.0, None);
+        let camera = jnd_scene::Camera::from_world(
+            "c".into(),
+            glam::Mat4::IDENTITY,
+            jnd_scene::Projection::Perspective { vertical_fov: 1.0 },
+            None,
+        );
         let frame = |level: f32| Frame {
             camera: camera.clone(),
             colour: RgbImage::from_fn(w, h, |x, y| [level + (x + y) as f32; 3]),

@@ -11,6 +11,7 @@ pub mod direct;
 mod error;
 mod exposure;
 pub mod final_pass;
+pub mod grid;
 pub mod hybrid;
 mod lightcuts;
 pub mod lighting_file;
@@ -33,6 +34,7 @@ pub use crate::final_pass::{
     Pixel, RenderSettings, Rendering, element_levels, render, render_exact_direct, render_pixels, render_preview,
     render_with_progress,
 };
+pub use crate::grid::{Grid, GridError, GridErrors, GridSummary, WorkPlane, en12464_spacing};
 pub use crate::hybrid::{Hybrid, HybridConfig};
 pub use crate::lighting_file::{LightingFileError, Provenance};
 pub use crate::mesh::{Estimate, Illuminance, LightingMesh, Split, VertexIlluminance};

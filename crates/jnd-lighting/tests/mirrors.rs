@@ -192,7 +192,12 @@ fn a_planar_mirror_pixel_unfolds_to_the_virtual_scene_behind_the_mirror() {
         Vec::new(),
     );
     let mesh = LightingMesh::build(&scene, 0.5);
-    let camera = jnd_scene::Camera::from_world("c".into(), glam::Mat4::IDENTITY, 70f32.to_radians(), None);
+    let camera = jnd_scene::Camera::from_world(
+        "c".into(),
+        glam::Mat4::IDENTITY,
+        jnd_scene::Projection::Perspective { vertical_fov: 70f32.to_radians() },
+        None,
+    );
     let (w, h) = (24, 24);
     let settings = jnd_lighting::RenderSettings {
         width: w,

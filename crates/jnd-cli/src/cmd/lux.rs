@@ -1,4 +1,6 @@
-//! `jnd lux SCENE --points POINTS.csv -o OUT.csv`: what lux meters at sensor points read.
+//! `jnd lux SCENE --points POINTS.csv -o OUT.csv`: what lux meters at sensor points read;
+//! `--grid plane:z=H` lays a calculation grid on a work plane instead and reports its
+//! Em, Emin, Emax, U0 and Ud (`jnd_lighting::grid`).
 //!
 //! By default the run goes on until every sensor's reading is within 1 % (relative, 95 %
 //! confidence) by its own error estimate (replicate solutions; see
@@ -18,7 +20,9 @@ use std::time::{Duration, Instant};
 use anyhow::anyhow;
 use serde_json::json;
 
-use jnd_lighting::{Reading, Replicates, SensorEstimate, SensorSettings, read_sensors_with_errors};
+use jnd_lighting::{
+    Grid, GridSummary, Reading, Replicates, SensorEstimate, SensorSettings, WorkPlane, read_sensors_with_errors,
+};
 
 use super::solve::{PERCEPTUAL_TIME_CAP, RunEnd, SolveArgs, Stop, no_lights};
 use crate::failure::{Failure, usage};
@@ -32,8 +36,20 @@ pub struct Args {
     /// Sensors: CSV whose header names the columns `x,y,z,nx,ny,nz` (metres; the sensing
     /// surface's normal) in any order; other columns pass through, `#` starts a comment.
     /// `-` reads standard input.
-    #[arg(long, value_name = "POINTS.csv")]
-    pub points: PathBuf,
+    #[arg(long, value_name = "POINTS.csv", required_unless_present = "grid", conflicts_with = "grid")]
+    pub points: Option<PathBuf>,
+    /// A calculation grid instead of points: a horizontal work plane `plane:z=HEIGHT` (m,
+    /// along the scene's up axis, glTF's +Y), over the scene's plan less `--grid-margin`,
+    /// with cells of EN 12464-1's size `0.2 · 5^log10(d)` m (`d` the longer side) unless
+    /// `--grid-spacing` says; its Em, Emin, Emax, U0 and Ud are reported.
+    #[arg(long, value_name = "plane:z=HEIGHT")]
+    pub grid: Option<String>,
+    /// The grid's largest cell (m).
+    #[arg(long, requires = "grid")]
+    pub grid_spacing: Option<f32>,
+    /// The band left out along the plan's edges (m), as a wall zone.
+    #[arg(long, requires = "grid", default_value_t = 0.5)]
+    pub grid_margin: f32,
     /// Output CSV: the input's columns plus `lux,direct_lux,indirect_lux,lux_error` (the
     /// reading's 95 % error, lux). `-` writes standard output.
     #[arg(short, long, value_name = "OUT.csv")]
@@ -70,7 +86,8 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
             "--target-error runs independent replicate solutions: it cannot use --lighting or --save-lighting",
         ));
     }
-    let (to_stdout, from_stdin) = (is_stdio(&args.output), is_stdio(&args.points));
+    let from_stdin = args.points.as_deref().is_some_and(is_stdio);
+    let to_stdout = is_stdio(&args.output);
     if to_stdout && args.json {
         return Err(usage("--json and `-o -` would both write standard output: name an output file"));
     }
@@ -82,19 +99,31 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
         outputs.push((file, &["lighting"]));
     }
     let inputs: Vec<&Path> =
-        [args.scene.as_path(), args.points.as_path()].into_iter().filter(|p| !is_stdio(p)).collect();
+        [Some(args.scene.as_path()), args.points.as_deref()].into_iter().flatten().filter(|p| !is_stdio(p)).collect();
     super::check_outputs(&inputs, &outputs)?;
-    let points = if from_stdin { "standard input".into() } else { args.points.display().to_string() };
-    let mut text = Vec::new();
-    let read = if from_stdin {
-        std::io::stdin().lock().read_to_end(&mut text)
-    } else {
-        std::fs::File::open(&args.points).and_then(|mut f| f.read_to_end(&mut text))
+    let plane = args.grid.as_deref().map(str::parse::<WorkPlane>).transpose().map_err(usage)?;
+    let (table, grid, scene) = match (plane, &args.points) {
+        (Some(plane), _) => {
+            let scene = super::load_scene(&args.scene, scenes)?;
+            let grid = Grid::over(&scene, plane, args.grid_margin, args.grid_spacing)
+                .map_err(|e| Failure::input(anyhow!("{}: {e}", args.scene.display())))?;
+            (SensorTable::of_grid(&grid), Some(grid), scene)
+        }
+        (None, Some(path)) => {
+            let points = if from_stdin { "standard input".into() } else { path.display().to_string() };
+            let mut text = Vec::new();
+            let read = if from_stdin {
+                std::io::stdin().lock().read_to_end(&mut text)
+            } else {
+                std::fs::File::open(path).and_then(|mut f| f.read_to_end(&mut text))
+            };
+            read.map_err(|e| Failure::input(anyhow!("{points}: cannot read the sensor points: {e}")))?;
+            let table = SensorTable::read(text.as_slice()).map_err(|e| Failure::input(anyhow!("{points}: {e:#}")))?;
+            (table, None, super::load_scene(&args.scene, scenes)?)
+        }
+        (None, None) => return Err(usage("give the sensors as --points POINTS.csv or a --grid")),
     };
-    read.map_err(|e| Failure::input(anyhow!("{points}: cannot read the sensor points: {e}")))?;
-    let table = SensorTable::read(text.as_slice()).map_err(|e| Failure::input(anyhow!("{points}: {e:#}")))?;
     let sensors = &table.sensors;
-    let scene = super::load_scene(&args.scene, scenes)?;
     let settings =
         SensorSettings { area_light_rays: args.area_light_rays, gather_rays: args.gather_rays, seed: args.solve.seed };
     let started = Instant::now();
@@ -145,7 +174,8 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
         jnd_image::write_bytes_atomically(&args.output, &bytes)?;
     }
     let output = if to_stdout { "standard output".into() } else { args.output.display().to_string() };
-    summary.report(args, &output, started.elapsed().as_secs_f64());
+    let grid = grid.map(|g| (g, GridSummary::of(&estimates)));
+    summary.report(args, &output, started.elapsed().as_secs_f64(), grid.as_ref());
     Ok(())
 }
 
@@ -180,7 +210,7 @@ struct Summary {
 }
 
 impl Summary {
-    fn report(&self, args: &Args, output: &str, seconds: f64) {
+    fn report(&self, args: &Args, output: &str, seconds: f64, grid: Option<&(Grid, Option<GridSummary>)>) {
         if let (Some(target), Some(false)) = (self.target_error, self.target_reached) {
             eprintln!(
                 "warning: {}: the budget ended before every sensor was within {:.2} %: the largest error is {:.2} % (95 %)",
@@ -194,7 +224,7 @@ impl Summary {
         let max = lux.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let mean = lux.iter().sum::<f64>() / lux.len().max(1) as f64;
         if args.json {
-            let v = json!({
+            let mut v = json!({
                 "scene": args.scene.display().to_string(),
                 "method": self.method,
                 "seconds": seconds,
@@ -212,6 +242,27 @@ impl Summary {
                 "seed": args.solve.seed,
                 "output": output,
             });
+            if let Some((g, s)) = grid {
+                v["grid"] = json!({
+                    "plane": g.plane.spec,
+                    "height_m": g.plane.height,
+                    "columns": g.columns,
+                    "rows": g.rows,
+                    "spacing_m": [g.spacing.0, g.spacing.1],
+                    "margin_m": args.grid_margin,
+                    "points": g.sensors.len(),
+                    "em": s.map(|s| s.mean),
+                    "emin": s.map(|s| s.min),
+                    "emax": s.map(|s| s.max),
+                    "u0": s.map(|s| s.uniformity),
+                    "ud": s.map(|s| s.diversity),
+                    "em_error": s.map(|s| s.errors.mean),
+                    "emin_error": s.map(|s| s.errors.min),
+                    "emax_error": s.map(|s| s.errors.max),
+                    "u0_error": s.map(|s| s.errors.uniformity),
+                    "ud_error": s.map(|s| s.errors.diversity),
+                });
+            }
             println!("{v}");
         } else if !super::quiet() {
             let covers = if self.error_covers == "gather" { ", the gather's alone" } else { "" };
@@ -231,6 +282,28 @@ impl Summary {
                 eprintln!(
                     "  wrote {output}: {} sensors, {min:.1} … {max:.1} lx (mean {mean:.1}) in {seconds:.1} s",
                     lux.len()
+                );
+            }
+            if let Some((g, Some(s))) = grid {
+                let e = &s.errors;
+                eprintln!(
+                    "  grid {}: {} × {} points, cells {:.2} × {:.2} m: Em {:.1} ± {:.1} lx, Emin {:.1} ± {:.1}, \
+                     Emax {:.1} ± {:.1}, U0 {:.3} ± {:.3}, Ud {:.3} ± {:.3} (95 %)",
+                    g.plane.spec,
+                    g.columns,
+                    g.rows,
+                    g.spacing.0,
+                    g.spacing.1,
+                    s.mean,
+                    e.mean,
+                    s.min,
+                    e.min,
+                    s.max,
+                    e.max,
+                    s.uniformity,
+                    e.uniformity,
+                    s.diversity,
+                    e.diversity
                 );
             }
         }

@@ -503,7 +503,12 @@ mod tests {
             RenderSettings { width: 64, height: 64, samples_per_pixel: 4, seed: 3, max_depth: 4, final_gather_rays: 0 };
         let tracer = FinalPass { scene: &scene, mesh: &mesh, settings };
         let camera = |x: f32| {
-            Camera::from_world("c".into(), Mat4::from_translation(Vec3::new(x, 0.0, 0.0)), 40f32.to_radians(), None)
+            Camera::from_world(
+                "c".into(),
+                Mat4::from_translation(Vec3::new(x, 0.0, 0.0)),
+                jnd_scene::Projection::Perspective { vertical_fov: 40f32.to_radians() },
+                None,
+            )
         };
         let (key, target) = (camera(0.0), camera(0.15));
         let keyframe = tracer.trace_frame(&key);
