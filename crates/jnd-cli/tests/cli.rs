@@ -1115,8 +1115,20 @@ fn a_work_plane_grid_reports_its_uniformity_and_agrees_with_its_points() {
     let dir = tempfile::tempdir().unwrap();
     let scene = bundled("office.gltf");
     let (grid_csv, points_csv) = (dir.path().join("grid.csv"), dir.path().join("points-out.csv"));
-    let o =
-        jnd(&["lux", arg(&scene), "--grid", "plane:z=0.8", "--target-error", "0.02", "-o", arg(&grid_csv), "--json"]);
+    let plan = dir.path().join("plan.png");
+    let o = jnd(&[
+        "lux",
+        arg(&scene),
+        "--grid",
+        "plane:z=0.8",
+        "--target-error",
+        "0.02",
+        "-o",
+        arg(&grid_csv),
+        "--json",
+        "--plan",
+        arg(&plan),
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let g = &v["grid"];
@@ -1148,4 +1160,32 @@ fn a_work_plane_grid_reports_its_uniformity_and_agrees_with_its_points() {
     assert_eq!(lux.len() as u64, g["points"].as_u64().unwrap());
     let mean = lux.iter().sum::<f64>() / lux.len() as f64;
     assert!((mean - em).abs() < 0.005 * em, "grid Em {em} against the points' mean {mean}");
+
+    // The plan: its legend's bar shows the scale's colour at every tick, and at each grid
+    // point off an isolux line the plan's colour is that of the point's reading.
+    let picture = jnd_image::read_image(&plan, &Default::default()).unwrap().rgb;
+    let code = |x: usize, y: usize| picture[(x, y)].map(|v| (jnd_image::srgb_encode(v) * 255.0).round() as i32);
+    let (w, h) = (picture.width(), picture.height() - 2 * jnd_image::FALSE_COLOUR_LEGEND_HEIGHT);
+    let scale = jnd_image::FalseColourScale::linear_to(emax as f32, jnd_image::Quantity::Illuminance);
+    let near = |a: [i32; 3], b: [u8; 3]| a.iter().zip(b).all(|(&a, b)| (a - i32::from(b)).abs() <= 1);
+    for tick in scale.ticks() {
+        let x = (scale.position(tick) * (w - 1) as f32).round() as usize;
+        assert!(near(code(x, h + 5), scale.colour(tick)), "legend at {tick} lx: {:?}", code(x, h + 5));
+    }
+    let (columns, rows) = (g["columns"].as_u64().unwrap() as usize, g["rows"].as_u64().unwrap() as usize);
+    let (sx, sz) = (g["spacing_m"][0].as_f64().unwrap(), g["spacing_m"][1].as_f64().unwrap());
+    let metres = sx / (w / columns) as f64;
+    assert_eq!(h, (rows as f64 * sz / metres).round() as usize, "square pixels");
+    let mut checked = 0;
+    for line in text.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        let (r, c, reading): (usize, usize, f32) =
+            (f[0].parse().unwrap(), f[1].parse().unwrap(), f[8].parse().unwrap());
+        let (x, y) = (((c as f64 + 0.5) * sx / metres) as usize, ((r as f64 + 0.5) * sz / metres) as usize);
+        if code(x, y) != [255, 255, 255] {
+            assert!(near(code(x, y), scale.colour(reading)), "point {r},{c}: {reading} lx shown as {:?}", code(x, y));
+            checked += 1;
+        }
+    }
+    assert!(checked > 40, "{checked} points checked on the plan");
 }

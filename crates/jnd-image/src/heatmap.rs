@@ -103,9 +103,17 @@ fn draw_legend(out: &mut DisplayImage, top: usize) {
     }
 }
 
-/// 3×5 pixel glyphs for digits and the decimal point, one row per 3-bit number.
+/// 3×5 pixel glyphs for digits, the decimal point and the letters of the units, one row
+/// per 3-bit number.
 fn glyph(c: char) -> [u8; 5] {
     match c {
+        ' ' => [0, 0, 0, 0, 0],
+        'l' => [4, 4, 4, 4, 6],
+        'x' => [0, 5, 2, 5, 5],
+        'c' => [0, 7, 4, 4, 7],
+        'd' => [1, 1, 7, 5, 7],
+        'm' => [0, 7, 7, 5, 5],
+        '/' => [1, 1, 2, 4, 4],
         '0' => [7, 5, 5, 5, 7],
         '1' => [2, 6, 2, 2, 7],
         '2' => [7, 1, 7, 4, 7],
@@ -120,7 +128,8 @@ fn glyph(c: char) -> [u8; 5] {
     }
 }
 
-fn draw_text(out: &mut DisplayImage, x0: usize, y0: usize, text: &str) {
+/// Writes `text` in white from (x0, y0), 4 pixels per character.
+pub(crate) fn draw_text(out: &mut DisplayImage, x0: usize, y0: usize, text: &str) {
     for (i, c) in text.chars().enumerate() {
         for (row, bits) in glyph(c).iter().enumerate() {
             for col in 0..3 {

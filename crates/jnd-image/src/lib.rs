@@ -5,6 +5,7 @@ mod atomic;
 mod display;
 mod error;
 mod exr_io;
+mod falsecolour;
 mod heatmap;
 mod image;
 mod read;
@@ -16,6 +17,9 @@ pub use crate::error::{ImageError, Result};
 pub use crate::exr_io::{
     Layer, LayerInfo, LayerPixels, MISS_DEPTH, list_exr_layers, read_exr_layer, read_exr_layers, write_exr,
     write_exr_with_provenance,
+};
+pub use crate::falsecolour::{
+    FALSE_COLOUR_LEGEND_HEIGHT, FalseColourScale, ISOLINE, NO_VALUE, Quantity, false_colour, palette,
 };
 pub use crate::heatmap::{LEGEND_HEIGHT, THRESHOLD_1JND, THRESHOLD_2JND, heat_map, probability_colour};
 pub use crate::image::{

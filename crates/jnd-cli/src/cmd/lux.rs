@@ -50,6 +50,14 @@ pub struct Args {
     /// The band left out along the plan's edges (m), as a wall zone.
     #[arg(long, requires = "grid", default_value_t = 0.5)]
     pub grid_margin: f32,
+    /// Write the grid as a false-colour plan (PNG): lux interpolated between the points on a
+    /// linear scale from 0, isolux lines, a legend in lx and a scale bar; north (glTF's −Z)
+    /// up.
+    #[arg(long, requires = "grid", value_name = "PLAN.png")]
+    pub plan: Option<PathBuf>,
+    /// The plan's isolux levels (lx, comma-separated); by default the legend's ticks.
+    #[arg(long, requires = "plan", value_delimiter = ',')]
+    pub isolux: Vec<f32>,
     /// Output CSV: the input's columns plus `lux,direct_lux,indirect_lux,lux_error` (the
     /// reading's 95 % error, lux). `-` writes standard output.
     #[arg(short, long, value_name = "OUT.csv")]
@@ -97,6 +105,12 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
     }
     if let Some(file) = &args.solve.save_lighting {
         outputs.push((file, &["lighting"]));
+    }
+    if let Some(file) = &args.plan {
+        outputs.push((file, &["png"]));
+    }
+    if let Some(l) = args.isolux.iter().find(|l| !(l.is_finite() && **l > 0.0)) {
+        return Err(usage(format!("--isolux levels must be positive lux (got {l})")));
     }
     let inputs: Vec<&Path> =
         [Some(args.scene.as_path()), args.points.as_deref()].into_iter().flatten().filter(|p| !is_stdio(p)).collect();
@@ -174,9 +188,58 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
         jnd_image::write_bytes_atomically(&args.output, &bytes)?;
     }
     let output = if to_stdout { "standard output".into() } else { args.output.display().to_string() };
+    if let (Some(path), Some(g)) = (&args.plan, &grid) {
+        jnd_image::write_png(path, &plan(g, &estimates, &args.isolux))?;
+    }
     let grid = grid.map(|g| (g, GridSummary::of(&estimates)));
     summary.report(args, &output, started.elapsed().as_secs_f64(), grid.as_ref());
     Ok(())
+}
+
+/// Pixels across a plan, about.
+const PLAN_WIDTH: usize = 480;
+
+/// The false-colour plan of `grid`'s readings: lux interpolated bilinearly between the
+/// points (the cells' centres; a point inside an object leaves its cell grey where it is
+/// the nearest), on a linear scale from 0, with isolux lines at `isolux` (the legend's
+/// ticks when empty).
+fn plan(grid: &Grid, estimates: &[SensorEstimate], isolux: &[f32]) -> jnd_image::DisplayImage {
+    let (columns, rows) = (grid.columns, grid.rows);
+    let mut lux = vec![f32::NAN; columns * rows];
+    for (&(r, c), e) in grid.cells.iter().zip(estimates) {
+        lux[r * columns + c] = e.reading.lux();
+    }
+    let at = |r: usize, c: usize| lux[r.min(rows - 1) * columns + c.min(columns - 1)];
+    // Square pixels of `metres` m: k along a column's width, as many as the depth needs.
+    let k = (PLAN_WIDTH / columns).max(2);
+    let (sx, sz) = grid.spacing;
+    let metres = sx / k as f32;
+    let height = ((rows as f32 * sz / metres).round() as usize).max(1);
+    let values = jnd_image::GrayImage::from_fn(columns * k, height, |x, y| {
+        let (u, v) = ((x as f32 + 0.5) * metres / sx - 0.5, (y as f32 + 0.5) * metres / sz - 0.5);
+        let (c0, r0) = (u.floor().max(0.0) as usize, v.floor().max(0.0) as usize);
+        let (fu, fv) = ((u - c0 as f32).clamp(0.0, 1.0), (v - r0 as f32).clamp(0.0, 1.0));
+        if at(v.round().max(0.0) as usize, u.round().max(0.0) as usize).is_nan() {
+            return f32::NAN;
+        }
+        let corners = [
+            (r0, c0, (1.0 - fu) * (1.0 - fv)),
+            (r0, c0 + 1, fu * (1.0 - fv)),
+            (r0 + 1, c0, (1.0 - fu) * fv),
+            (r0 + 1, c0 + 1, fu * fv),
+        ];
+        let (sum, weight) = corners
+            .iter()
+            .map(|&(r, c, w)| (at(r, c), w))
+            .filter(|(v, _)| v.is_finite())
+            .fold((0.0, 0.0), |(s, t), (v, w)| (s + v * w, t + w));
+        sum / weight
+    });
+    let max = lux.iter().copied().filter(|v| v.is_finite()).fold(0.0f32, f32::max);
+    let scale = jnd_image::FalseColourScale::linear_to(max, jnd_image::Quantity::Illuminance);
+    let ticks: Vec<f32> = scale.ticks().into_iter().filter(|&t| t > 0.0 && t < scale.high).collect();
+    let levels = if isolux.is_empty() { ticks.as_slice() } else { isolux };
+    jnd_image::false_colour(&values, &scale, levels, Some(metres))
 }
 
 /// The accuracy `jnd lux` runs to when no budget is given: every sensor within 1 % (95 %).
