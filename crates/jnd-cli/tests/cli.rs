@@ -1189,3 +1189,31 @@ fn a_work_plane_grid_reports_its_uniformity_and_agrees_with_its_points() {
     }
     assert!(checked > 40, "{checked} points checked on the plan");
 }
+
+/// `jnd info` lists every light with its name, kind, place, aim and photometry, and an
+/// emissive mesh as one emitter, in text and in `--json`.
+#[test]
+fn info_lists_every_light_by_name() {
+    let o = jnd(&["info", arg(&bundled("office.gltf")), "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let lights = v["lights"].as_array().unwrap();
+    assert_eq!(lights.len(), 7, "four downlights, a desk lamp, a spot and the panel: {v}");
+    let named = |n: &str| lights.iter().find(|l| l["name"] == n).unwrap_or_else(|| panic!("no {n}: {v}"));
+    let lamp = named("desk lamp 80 cd");
+    assert_eq!(lamp["kind"], "point");
+    assert!((lamp["candela"].as_f64().unwrap() - 80.0).abs() < 1e-3, "{lamp}");
+    // An isotropic 80 cd source gives 4π · 80 lm.
+    assert!((lamp["lumens"].as_f64().unwrap() - 4.0 * std::f64::consts::PI * 80.0).abs() < 0.1, "{lamp}");
+    for k in 0..4 {
+        let d = named(&format!("downlight {k}"));
+        assert_eq!(d["kind"], "goniometric");
+        assert!((d["direction"][1].as_f64().unwrap() + 1.0).abs() < 1e-5, "a downlight aims down: {d}");
+    }
+    let panel = lights.iter().find(|l| l["kind"] == "emissive").unwrap();
+    assert!(panel["name"].as_str().unwrap().starts_with("ceiling panel"), "{panel}");
+    assert_eq!(panel["triangles"], 2);
+    let text = jnd(&["info", arg(&bundled("office.gltf"))]);
+    let out = String::from_utf8_lossy(&text.stdout);
+    assert!(out.contains("light \"downlight 0\": IES profile") && out.contains("emissive \"ceiling panel"), "{out}");
+}

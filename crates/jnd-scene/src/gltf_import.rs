@@ -303,6 +303,7 @@ impl Importer<'_> {
         let mut lights = Vec::new();
         let mut cameras = Vec::new();
         let mut warnings = Vec::new();
+        let mut light_names = Vec::new();
         let roots: Vec<gltf::Node<'_>> = match doc.default_scene().or_else(|| doc.scenes().next()) {
             Some(s) => s.nodes().collect(),
             // Without a scene, every node that is nobody's child.
@@ -331,11 +332,16 @@ impl Importer<'_> {
                 self.mesh(&mesh, world, default_material, objects, &mut triangles)?;
                 objects += 1;
             }
+            let named = |own: Option<&str>| {
+                node.name().or(own).map_or_else(|| format!("light at node {}", node.index()), String::from)
+            };
             if let Some(light) = node.light() {
                 lights.push(self.punctual(&light, &node, world)?);
+                light_names.push(named(light.name()));
             }
             if let Some(l) = self.ies_light(&node, world)? {
                 lights.push(l);
+                light_names.push(named(None));
             }
             if let Some(cam) = node.camera() {
                 let name = node.name().or(cam.name()).map_or_else(|| format!("camera {}", node.index()), String::from);
@@ -352,7 +358,8 @@ impl Importer<'_> {
         let paths = self.camera_paths(doc, &cameras)?;
         Ok(Scene::new(triangles, materials, lights, cameras.into_iter().map(|(_, c)| c).collect())
             .with_camera_paths(paths)
-            .with_warnings(warnings))
+            .with_warnings(warnings)
+            .with_light_names(light_names))
     }
 
     /// The cameras whose node chain is animated, with the channels of the file's animations

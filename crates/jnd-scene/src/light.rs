@@ -70,7 +70,7 @@ pub enum Light {
     Goniometric {
         /// Position (m).
         position: Vec3,
-        /// Local-to-world rotation (the profile's nadir is local −Y).
+        /// Local-to-world rotation (the profile's nadir is local −Z, C = 0° along local +X).
         orientation: Mat3,
         /// The diagram.
         profile: Arc<IesProfile>,

@@ -97,6 +97,7 @@ pub struct Scene {
     cameras: Vec<Camera>,
     camera_paths: Vec<CameraPath>,
     warnings: Vec<String>,
+    light_names: Vec<String>,
     bvh: Bvh,
     bounds: Bounds,
     mirrors: PlanarMirrors,
@@ -133,6 +134,7 @@ impl Scene {
             cameras,
             camera_paths: Vec::new(),
             warnings: Vec::new(),
+            light_names: Vec::new(),
             bvh,
             bounds,
             mirrors,
@@ -185,6 +187,17 @@ impl Scene {
     pub fn with_warnings(mut self, warnings: Vec<String>) -> Self {
         self.warnings = warnings;
         self
+    }
+
+    /// The scene with `names` for its first lights (the file's, in their order).
+    pub fn with_light_names(mut self, names: Vec<String>) -> Self {
+        self.light_names = names;
+        self
+    }
+
+    /// The name of light `index` in the file (its node's or the light's own), if it has one.
+    pub fn light_name(&self, index: usize) -> Option<&str> {
+        self.light_names.get(index).map(String::as_str)
     }
 
     /// What the importer skipped and why (a camera jnd cannot use), one sentence each.

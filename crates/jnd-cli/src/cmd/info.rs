@@ -191,7 +191,7 @@ fn scene_info(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failur
         }] += 1;
         emissive += usize::from(jnd_image::luminance(m.emission) > 0.0);
     }
-    let names = ["point", "spot", "directional", "area", "goniometric"];
+    let names = ["point", "spot", "directional", "emissive", "goniometric"];
     let mut count = [0usize; 5];
     let mut lumens = [0f64; 5];
     let mut lux = 0f64;
@@ -216,6 +216,7 @@ fn scene_info(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failur
     }
     // An area light is an emissive object, however many triangles it has.
     count[3] = emitters.len();
+    let each_light = light_list(&scene);
     let b = scene.bounds();
     let cameras: Vec<&str> = scene.cameras().iter().map(|c| c.name.as_str()).collect();
     let describe = |c: &jnd_scene::Camera| match c.projection {
@@ -225,7 +226,7 @@ fn scene_info(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failur
         Projection::Orthographic { half_height } => format!("orthographic, {:.3} m high", 2.0 * half_height),
     };
     if args.json {
-        let lights: Vec<_> = (0..5)
+        let light_kinds: Vec<_> = (0..5)
             .filter(|&k| count[k] > 0)
             .map(|k| {
                 if k == 2 {
@@ -241,7 +242,8 @@ fn scene_info(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failur
                 "file": args.file.display().to_string(),
                 "triangles": scene.triangles().len(),
                 "materials": {"diffuse": kinds[0], "specular": kinds[1], "glossy": kinds[2], "emissive": emissive},
-                "lights": lights,
+                "lights": each_light.iter().map(|l| l.json.clone()).collect::<Vec<_>>(),
+                "light_kinds": light_kinds,
                 "total_lumens": scene.total_flux(),
                 "cameras": cameras,
                 "camera_views": scene.cameras().iter().map(|c| {
@@ -280,6 +282,9 @@ fn scene_info(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failur
             println!("  lights: {} {}, {:.1} lm in all", count[k], names[k], lumens[k]);
         }
     }
+    for l in &each_light {
+        println!("    {}", l.text);
+    }
     println!("  total flux: {:.1} lm", scene.total_flux());
     if scene.cameras().is_empty() {
         println!("  cameras: none (a default camera frames the scene)");
@@ -292,6 +297,102 @@ fn scene_info(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failur
         b.min.x, b.min.y, b.min.z, b.max.x, b.max.y, b.max.z
     );
     Ok(())
+}
+
+/// One light as `info` lists it.
+struct Listed {
+    text: String,
+    json: serde_json::Value,
+}
+
+/// Every light of `scene` one by one (name, kind, position, aim, candela, lumens, colour),
+/// and every emissive object as one emitter.
+fn light_list(scene: &jnd_scene::Scene) -> Vec<Listed> {
+    use jnd_scene::Light;
+    let v3 = |v: glam::Vec3| format!("({:.3}, {:.3}, {:.3})", v.x, v.y, v.z);
+    let split = |rgb: [f32; 3]| {
+        let y = jnd_image::luminance(rgb);
+        (y, if y > 0.0 { rgb.map(|c| c / y) } else { [1.0; 3] })
+    };
+    let tint = |colour: [f32; 3]| {
+        if colour.iter().all(|c| (c - 1.0).abs() < 1e-3) {
+            String::new()
+        } else {
+            format!(", colour ({:.2}, {:.2}, {:.2})", colour[0], colour[1], colour[2])
+        }
+    };
+    let mut listed = Vec::new();
+    let mut emitters: std::collections::BTreeMap<(u32, u32), (usize, f64, f64)> = Default::default();
+    for (i, light) in scene.lights().iter().enumerate() {
+        let name = scene.light_name(i).map_or_else(|| format!("light {i}"), String::from);
+        let lumens = light.flux();
+        let lm = lumens.map_or(String::new(), |f| format!(", {f:.1} lm"));
+        let (text, json) = match light {
+            Light::Point { position, intensity } => {
+                let (cd, colour) = split(*intensity);
+                (
+                    format!("light {name:?}: point at {} m, {cd:.1} cd{lm}{}", v3(*position), tint(colour)),
+                    json!({"name": name, "kind": "point", "position": position.to_array(), "candela": cd, "lumens": lumens, "colour": colour}),
+                )
+            }
+            Light::Spot { position, direction, intensity, cos_inner, cos_outer } => {
+                let (cd, colour) = split(*intensity);
+                let (inner, outer) = (cos_inner.acos().to_degrees(), cos_outer.acos().to_degrees());
+                (
+                    format!(
+                        "light {name:?}: spot at {} m aimed {}, {cd:.1} cd on its axis, cone {inner:.1}° to {outer:.1}°{lm}{}",
+                        v3(*position),
+                        v3(*direction),
+                        tint(colour)
+                    ),
+                    json!({"name": name, "kind": "spot", "position": position.to_array(), "direction": direction.to_array(),
+                           "candela": cd, "inner_cone_deg": inner, "outer_cone_deg": outer, "lumens": lumens, "colour": colour}),
+                )
+            }
+            Light::Directional { direction, illuminance } => {
+                let (lux, colour) = split(*illuminance);
+                (
+                    format!("light {name:?}: directional towards {}, {lux:.1} lx{}", v3(*direction), tint(colour)),
+                    json!({"name": name, "kind": "directional", "direction": direction.to_array(), "lux": lux, "colour": colour}),
+                )
+            }
+            Light::Goniometric { position, orientation, tint: t, .. } => {
+                let (_, colour) = split(*t);
+                let aim = (*orientation * glam::Vec3::NEG_Z).normalize();
+                let cd = light.max_intensity();
+                (
+                    format!(
+                        "light {name:?}: IES profile at {} m aimed {}, {cd:.1} cd at most{lm}{}",
+                        v3(*position),
+                        v3(aim),
+                        tint(colour)
+                    ),
+                    json!({"name": name, "kind": "goniometric", "position": position.to_array(), "direction": aim.to_array(),
+                           "max_candela": cd, "lumens": lumens, "colour": colour, "ies": true}),
+                )
+            }
+            Light::Area { triangle, luminance, .. } => {
+                let t = &scene.triangles()[*triangle as usize];
+                let e = emitters.entry((t.object, t.material)).or_default();
+                let area = f64::from(t.area());
+                *e = (e.0 + 1, e.1 + f64::from(jnd_image::luminance(*luminance)) * area, e.2 + area);
+                continue;
+            }
+        };
+        listed.push(Listed { text, json });
+    }
+    for ((_, material), (triangles, weighted, area)) in emitters {
+        let name = scene.materials()[material as usize].name.clone();
+        let luminance = weighted / area.max(1e-30);
+        let lumens = std::f64::consts::PI * weighted;
+        listed.push(Listed {
+            text: format!(
+                "emissive {name:?}: {triangles} triangles, {area:.3} m², {luminance:.1} cd/m² on average, {lumens:.1} lm"
+            ),
+            json: json!({"name": name, "kind": "emissive", "triangles": triangles, "area_m2": area, "luminance": luminance, "lumens": lumens}),
+        });
+    }
+    listed
 }
 
 #[cfg(test)]
