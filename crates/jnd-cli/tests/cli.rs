@@ -368,7 +368,20 @@ fn render_writes_the_layers_and_reports_its_summary() {
     assert!(png.is_file());
     let layers = jnd_image::read_exr_layers(&exr, &jnd_image::ReadLimits::default()).unwrap();
     let names: Vec<&str> = layers.iter().map(|l| l.name.as_str()).collect();
-    assert_eq!(names, ["beauty", "direct", "indirect", "depth", "object_id", "triangle_id", "material_id"]);
+    assert_eq!(
+        names,
+        [
+            "beauty",
+            "direct",
+            "indirect",
+            "depth",
+            "object_id",
+            "triangle_id",
+            "material_id",
+            "illuminance",
+            "direct_illuminance"
+        ]
+    );
     let [beauty, direct, indirect] = [0, 1, 2].map(|i| layers[i].pixels.to_rgb());
     // beauty = direct + indirect, and interreflection adds a visible share of the light.
     let sum = |img: &RgbImage| img.pixels().iter().map(|p| f64::from(jnd_image::luminance(*p))).sum::<f64>();
@@ -1049,7 +1062,8 @@ fn an_interrupted_render_writes_the_light_computed_so_far_and_exits_130() {
 /// loads with a warning naming the skipped camera, `info` describes both kinds, and the plan
 /// renders looking straight down from its znear plane, 0.1 m below the ceiling: every pixel
 /// sees a surface at most 2.9 m below that plane (the floor where nothing stands on it) and
-/// none sees the ceiling; all but a few pixels of it are lit after one second.
+/// none sees the ceiling; all but a few pixels of it are lit after one second, and its
+/// illuminance layers and false-colour PNG are written.
 #[test]
 fn an_orthographic_plan_view_renders_and_an_unusable_camera_is_skipped() {
     let dir = tempfile::tempdir().unwrap();
@@ -1092,6 +1106,10 @@ fn an_orthographic_plan_view_renders_and_an_unusable_camera_is_skipped() {
         "1",
         "-o",
         arg(&out),
+        "--png",
+        arg(&dir.path().join("plan-lux.png")),
+        "--falsecolor",
+        "lux",
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let layers = jnd_image::read_exr_layers(&out, &Default::default()).unwrap();
@@ -1106,6 +1124,15 @@ fn an_orthographic_plan_view_renders_and_an_unusable_camera_is_skipped() {
     let beauty = layers.iter().find(|l| l.name == "beauty").unwrap().pixels.to_gray();
     let dark = beauty.pixels().iter().filter(|&&l| l <= 0.0).count();
     assert!(dark * 100 < beauty.pixels().len(), "the plan is lit: {dark} dark pixels");
+    // The illuminance layers: lux on the surfaces seen, the direct part no larger than the
+    // whole; the false-colour PNG is the image with its legend below.
+    let layer = |name: &str| layers.iter().find(|l| l.name == name).unwrap().pixels.to_gray();
+    let (total, direct) = (layer("illuminance"), layer("direct_illuminance"));
+    assert!(total.pixels().iter().zip(direct.pixels()).all(|(t, d)| *d >= 0.0 && d <= t), "direct ≤ total");
+    let mean = total.pixels().iter().map(|&e| f64::from(e)).sum::<f64>() / total.pixels().len() as f64;
+    assert!(mean > 10.0, "a lit room: {mean} lx on average");
+    let png = jnd_image::read_image(&dir.path().join("plan-lux.png"), &Default::default()).unwrap().rgb;
+    assert_eq!((png.width(), png.height()), (50, 40 + jnd_image::FALSE_COLOUR_LEGEND_HEIGHT));
 }
 
 /// `jnd lux --grid` on the bundled office: the work plane's Em, Emin, Emax and U0 with their

@@ -20,7 +20,11 @@
 //! scene; written to EXR as a finite [`jnd_image::MISS_DEPTH`]), `object_id` (the object's
 //! index plus one, an object being a mesh instance, 0 for the background), `triangle_id`
 //! (the scene triangle's index plus one; ids are exact in f32 below 2²⁴) and `material_id`
-//! (the material's index plus one): the item buffer of image-based rendering. The same centre ray **unfolded** through planar mirrors
+//! (the material's index plus one): the item buffer of image-based rendering; and
+//! `illuminance`, `direct_illuminance` (lux on the surface the centre ray meets, facing
+//! the camera, photometric: what a lux meter laid on that surface would read; in a render
+//! the direct part exact by shadow rays as at a sensor and the indirect part the mesh's, in
+//! the mesh previews both the mesh's). The same centre ray **unfolded** through planar mirrors
 //! (reflected at each, up to `max_depth` of them, none met more obliquely than
 //! [`UNFOLD_MIN_COSINE`]) gives `unfolded_depth` and
 //! `unfolded_material_id`: on a planar mirror, the distance along the unfolded ray to the
@@ -103,6 +107,11 @@ pub struct Rendering {
     pub triangle_id: GrayImage,
     /// Material + 1 at each pixel centre, 0 for none.
     pub material_id: GrayImage,
+    /// Illuminance on the surface seen through each pixel centre (lux, from the mesh), 0 for
+    /// none.
+    pub illuminance: GrayImage,
+    /// Its part straight from the lights (lux).
+    pub direct_illuminance: GrayImage,
     /// Distance along the centre ray unfolded through planar mirrors to the first surface
     /// that is not one (m); `depth` where the centre does not see a planar mirror.
     pub unfolded_depth: GrayImage,
@@ -113,7 +122,7 @@ pub struct Rendering {
 
 impl Rendering {
     /// The EXR layers `beauty`, `direct`, `indirect`, `depth`, `object_id`, `triangle_id`,
-    /// `material_id`.
+    /// `material_id`, `illuminance`, `direct_illuminance`.
     pub fn into_layers(self) -> Vec<Layer> {
         vec![
             Layer::rgb("beauty", self.beauty),
@@ -123,6 +132,8 @@ impl Rendering {
             Layer::gray("object_id", self.object_id),
             Layer::gray("triangle_id", self.triangle_id),
             Layer::gray("material_id", self.material_id),
+            Layer::gray("illuminance", self.illuminance),
+            Layer::gray("direct_illuminance", self.direct_illuminance),
         ]
     }
 }
@@ -139,6 +150,8 @@ pub struct Pixel {
     pub triangle_id: f32,
     /// Material + 1 at the centre, 0 for none.
     pub material_id: f32,
+    /// Illuminance (lux) and its direct part on the surface the centre ray meets.
+    pub illuminance: (f32, f32),
     /// Distance along the centre ray unfolded through planar mirrors (m), `depth` where the
     /// centre does not see a planar mirror.
     pub unfolded_depth: f32,
@@ -232,7 +245,8 @@ fn traced_pixel(
     }
     let mut light = Luminance::default();
     light.add_weighted(sum, [1.0 / spp as f32; 3]);
-    centre(scene, camera.ray(x as f32 + 0.5, y as f32 + 0.5, w, h), light, settings.max_depth)
+    let ray = camera.ray(x as f32 + 0.5, y as f32 + 0.5, w, h);
+    centre(scene, mesh, ray, light, settings.max_depth, IlluminanceAt::ExactDirect)
 }
 
 /// A near-square grid of at least `n` cells over the unit square, its cells in random order
@@ -295,7 +309,7 @@ fn pixel_centres(
     tiles(width, height, 0, &|_, _| {}, |x, y, rng| {
         let ray = camera.ray(x as f32 + 0.5, y as f32 + 0.5, width, height);
         let light = Tracer { scene, mesh }.luminance_along(&ray, Path::camera(4, direct), rng);
-        centre(scene, ray, light, 4)
+        centre(scene, mesh, ray, light, 4, IlluminanceAt::Mesh)
     })
 }
 
@@ -317,8 +331,28 @@ pub fn element_levels(scene: &Scene, mesh: &LightingMesh, camera: &Camera, width
 
 /// The pixel of `light` whose centre ray is `ray`, with the item buffers at its first hit
 /// (and where it lands through planar mirrors, up to `max_depth` of them).
-fn centre(scene: &Scene, ray: Ray, light: Luminance, max_depth: u32) -> Pixel {
+fn centre(scene: &Scene, mesh: &LightingMesh, ray: Ray, light: Luminance, max_depth: u32, at: IlluminanceAt) -> Pixel {
     let hit = scene.bvh().closest_hit(&ray);
+    let illuminance = hit.map_or((0.0, 0.0), |h| {
+        let e = mesh.illuminance_at(h.triangle, h.barycentrics);
+        let direct = match at {
+            IlluminanceAt::Mesh => jnd_image::luminance(e.direct),
+            IlluminanceAt::ExactDirect => {
+                let n = scene.triangles()[h.triangle as usize].geometric_normal();
+                let facing = if n.dot(ray.direction) > 0.0 { -n } else { n };
+                let p = ray.origin + h.distance * ray.direction;
+                let (direct, _) = crate::direct::direct_illuminance_refined(
+                    scene,
+                    p,
+                    facing,
+                    ILLUMINANCE_AREA_LIGHT_RAYS,
+                    ILLUMINANCE_AREA_LIGHT_RAYS,
+                );
+                jnd_image::luminance(direct)
+            }
+        };
+        (direct + jnd_image::luminance(e.indirect), direct)
+    });
     let material = |h: &Hit| (scene.triangles()[h.triangle as usize].material + 1) as f32;
     let (depth, material_id) = hit.map_or((f32::INFINITY, 0.0), |h| (h.distance, material(&h)));
     let (unfolded_depth, unfolded_material_id) = match hit.and_then(|h| unfold(scene, ray, h, max_depth)) {
@@ -331,10 +365,23 @@ fn centre(scene: &Scene, ray: Ray, light: Luminance, max_depth: u32) -> Pixel {
         object_id: hit.map_or(0.0, |h| (scene.triangles()[h.triangle as usize].object + 1) as f32),
         triangle_id: hit.map_or(0.0, |h| (h.triangle + 1) as f32),
         material_id,
+        illuminance,
         unfolded_depth,
         unfolded_material_id,
     }
 }
+
+/// Where the `illuminance` layers' direct part comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum IlluminanceAt {
+    /// The mesh's solution (previews: no extra rays).
+    Mesh,
+    /// Shadow rays at the centre hit, as at a sensor.
+    ExactDirect,
+}
+
+/// Shadow rays per area-light triangle for the `illuminance` layer's direct part.
+const ILLUMINANCE_AREA_LIGHT_RAYS: u32 = 16;
 
 /// Mirrors met more obliquely than this (cos θ, about 75.5°) are not unfolded: they squeeze
 /// what they show by 1/cos θ across the image, more than image-based rendering can resample
@@ -412,6 +459,8 @@ fn tiles(
         object_id: GrayImage::from_fn(w, h, |x, y| grid[y * w + x].object_id),
         triangle_id: GrayImage::from_fn(w, h, |x, y| grid[y * w + x].triangle_id),
         material_id: GrayImage::from_fn(w, h, |x, y| grid[y * w + x].material_id),
+        illuminance: GrayImage::from_fn(w, h, |x, y| grid[y * w + x].illuminance.0),
+        direct_illuminance: GrayImage::from_fn(w, h, |x, y| grid[y * w + x].illuminance.1),
         unfolded_depth: GrayImage::from_fn(w, h, |x, y| grid[y * w + x].unfolded_depth),
         unfolded_material_id: GrayImage::from_fn(w, h, |x, y| grid[y * w + x].unfolded_material_id),
     }

@@ -33,6 +33,10 @@ pub struct Args {
     /// Also write the beauty layer tone-mapped for the display (Tumblin–Rushmeier).
     #[arg(long, value_name = "OUT.png")]
     pub png: Option<PathBuf>,
+    /// Make the PNG a false-colour picture with a legend instead: `lux` (the illuminance
+    /// on the surface each pixel sees, linear from 0) or `luminance` (cd/m², logarithmic).
+    #[arg(long, value_enum, requires = "png")]
+    pub falsecolor: Option<FalseColour>,
     /// The camera node to render from (the file's first camera by default).
     #[arg(long)]
     pub camera: Option<String>,
@@ -179,7 +183,10 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
         eprintln!("warning: {}: the image is black: {cause}", args.scene.display());
     }
     if let Some(png) = &args.png {
-        let shown = TumblinRushmeier { display, scene_adaptation: None }.tone_map(&image.beauty);
+        let shown = match args.falsecolor {
+            None => TumblinRushmeier { display, scene_adaptation: None }.tone_map(&image.beauty),
+            Some(quantity) => false_colour(&image, quantity),
+        };
         jnd_image::write_png(png, &shown)?;
     }
     let provenance = [
@@ -308,4 +315,32 @@ fn run_shard(args: &Args, shard: (u32, u32), part: &Path, scenes: &jnd_scene::Lo
         );
     }
     Ok(())
+}
+
+/// What `--falsecolor` shows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum FalseColour {
+    /// Illuminance on the surface each pixel sees (lux, the `illuminance` layer).
+    Lux,
+    /// Luminance reaching the camera (cd/m², the beauty layer).
+    Luminance,
+}
+
+/// The false-colour picture of `image`: lux on a linear scale from 0 to a round number at
+/// or above the largest, or luminance over whole decades.
+fn false_colour(image: &Rendering, quantity: FalseColour) -> jnd_image::DisplayImage {
+    use jnd_image::{FalseColourScale, Quantity};
+    let (values, scale) = match quantity {
+        FalseColour::Lux => {
+            let max = image.illuminance.pixels().iter().copied().fold(0.0f32, f32::max);
+            (image.illuminance.clone(), FalseColourScale::linear_to(max, Quantity::Illuminance))
+        }
+        FalseColour::Luminance => {
+            let l = image.beauty.luminance();
+            let positive = l.pixels().iter().copied().filter(|&v| v > 0.0);
+            let (min, max) = positive.fold((f32::INFINITY, 0.0f32), |(a, b), v| (a.min(v), b.max(v)));
+            (l, FalseColourScale::logarithmic_over(min.min(max), max, Quantity::Luminance))
+        }
+    };
+    jnd_image::false_colour(&values, &scale, &[], None)
 }
