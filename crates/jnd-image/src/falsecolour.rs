@@ -3,7 +3,7 @@
 //! or logarithmic scale, isolines at chosen levels, the legend's ticks labelled in the
 //! quantity's unit, and for a plan a scale bar.
 
-use crate::heatmap::draw_text;
+use crate::heatmap::{between_stops, draw_text};
 use crate::{DisplayImage, GrayImage, Image, Rgb8};
 
 /// Palette stops (position on the scale 0…1, sRGB).
@@ -116,11 +116,7 @@ fn round_up(x: f32) -> f32 {
 
 /// The palette at position `t` (0…1).
 pub fn palette(t: f32) -> Rgb8 {
-    let t = if t.is_nan() { 0.0 } else { t.clamp(0.0, 1.0) };
-    let i = STOPS.iter().rposition(|s| s.0 <= t).unwrap_or(0).min(STOPS.len() - 2);
-    let ((t0, c0), (t1, c1)) = (STOPS[i], STOPS[i + 1]);
-    let f = ((t - t0) / (t1 - t0)).clamp(0.0, 1.0);
-    std::array::from_fn(|k| (c0[k] + f * (c1[k] - c0[k])).round() as u8)
+    between_stops(&STOPS, t)
 }
 
 /// `values` in false colour on `scale` (NaN shows as [`NO_VALUE`]), with [`ISOLINE`]s where

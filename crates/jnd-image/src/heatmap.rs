@@ -26,11 +26,17 @@ const STOPS: [(f32, [f32; 3]); 6] = [
 
 /// The palette colour of probability `p` (clamped to 0…1; NaN shows as 0).
 pub fn probability_colour(p: f32) -> Rgb8 {
-    let p = if p.is_nan() { 0.0 } else { p.clamp(0.0, 1.0) };
-    let i = STOPS.iter().rposition(|s| s.0 <= p).unwrap_or(0).min(STOPS.len() - 2);
-    let ((p0, c0), (p1, c1)) = (STOPS[i], STOPS[i + 1]);
-    let t = ((p - p0) / (p1 - p0)).clamp(0.0, 1.0);
-    std::array::from_fn(|k| (c0[k] + t * (c1[k] - c0[k])).round() as u8)
+    between_stops(&STOPS, p)
+}
+
+/// The colour at `t` (clamped to 0…1; NaN as 0) of a palette given by its stops (position,
+/// sRGB), interpolated linearly between them.
+pub(crate) fn between_stops(stops: &[(f32, [f32; 3])], t: f32) -> Rgb8 {
+    let t = if t.is_nan() { 0.0 } else { t.clamp(0.0, 1.0) };
+    let i = stops.iter().rposition(|s| s.0 <= t).unwrap_or(0).min(stops.len() - 2);
+    let ((t0, c0), (t1, c1)) = (stops[i], stops[i + 1]);
+    let f = ((t - t0) / (t1 - t0)).clamp(0.0, 1.0);
+    std::array::from_fn(|k| (c0[k] + f * (c1[k] - c0[k])).round() as u8)
 }
 
 /// Height of the legend strip in pixels.
