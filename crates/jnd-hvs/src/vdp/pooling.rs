@@ -72,9 +72,9 @@ pub(crate) struct Pooled {
     pub pooled_jnd: f64,
 }
 
-/// Pools the per-pixel exponents `exponent` (`Σ_k |ΔC_k/T_e,k|^β_c`, image-sized) in place
-/// into the local probability map, and over space into the pooled answers; pixels fainter
-/// than `least_visible_contrast` are not marked.
+/// Pools the per-pixel exponents `exponent` (`Σ_k |ΔC_k/T_e,k|^β_c`, image-sized) into the
+/// local probability map, and over space into the pooled answers; pixels fainter than
+/// `least_visible_contrast` are not marked.
 ///
 /// The aperture is at least a few pixels wide (σ_a = 1° is 16 pixels at 16 pixels/degree), so
 /// `Q(x)` is smooth: it is pooled on a grid decimated by up to 8 that keeps σ_a at 4 cells or
@@ -91,13 +91,36 @@ pub(crate) fn pool(
 ) -> Pooled {
     let (w, h) = (reference.width(), reference.height());
     let q = (pooling.exponent / pooling.channel_exponent) as f32;
-    // d^β_s = e^(β_s/β_c), zero where the inputs agree.
-    let power = |e: f32| if q == 1.5 { e * e.sqrt() } else { e.powf(q) };
-    exponent.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+    let local_power = (BETA / pooling.channel_exponent) as f32;
+    // d^β_s = e^(β_s/β_c) and d^β = e^(β/β_c); the defaults (β_c = 2, β_s = 3, β = 3.5) need
+    // only square roots: e^1.5 = e·√e, e^1.75 = e·√e·∜e.
+    let defaults = q == 1.5 && local_power == 1.75;
+    let powers = |e: f32| {
+        if defaults {
+            let root = e.sqrt();
+            let spatial = e * root;
+            (spatial, spatial * root.sqrt())
+        } else {
+            (e.powf(q), e.powf(local_power))
+        }
+    };
+    // One pass: the spatial terms in place, the gated local map beside them; both zero where
+    // the inputs agree.
+    let mut local = vec![0f32; w * h];
+    exponent.par_chunks_mut(w).zip(local.par_chunks_mut(w)).enumerate().for_each(|(y, (row, local_row))| {
         let (r, t) = (reference.row(y), test.row(y));
-        for ((e, &a), &b) in row.iter_mut().zip(r).zip(t) {
-            let identical = (a - b).abs() <= IDENTICAL * a.abs().max(b.abs()).max(1.0);
-            *e = if identical || *e <= 0.0 { 0.0 } else { power(*e) };
+        for (((e, p), &a), &b) in row.iter_mut().zip(local_row).zip(r).zip(t) {
+            let difference = (a - b).abs();
+            if difference <= IDENTICAL * a.abs().max(b.abs()).max(1.0) || *e <= 0.0 {
+                *e = 0.0;
+                continue;
+            }
+            let (spatial, d_beta) = powers(*e);
+            *e = spatial;
+            let contrast = difference / (0.5 * (a + b)).max(f32::MIN_POSITIVE);
+            if contrast >= least_visible_contrast {
+                *p = 1.0 - (-d_beta).exp();
+            }
         }
     });
     let aperture_px = pooling.aperture_sigma_deg * ppd;
@@ -108,35 +131,53 @@ pub(crate) fn pool(
     let whole = rows.iter().sum::<f64>() * pixel_share;
     let pooled_jnd = whole.powf(1.0 / pooling.exponent);
     let detection_probability = 1.0 - (-pooled_jnd.powf(BETA)).exp();
-    // P = 1 − exp(−(Q^β_s)^(β/β_s)).
+    let probability = GrayImage::from_pixels(w, h, local).expect("the local map is image-sized");
+    if aperture_px <= 0.0 {
+        // Without an aperture the fixation answer is the local map's own.
+        let fixation_probability = f64::from(probability.pixels().par_iter().copied().reduce(|| 0.0, f32::max));
+        let fixation = pooling.fixation_map.then(|| probability.clone());
+        return Pooled { probability, fixation, fixation_probability, detection_probability, pooled_jnd };
+    }
+    // P = 1 − exp(−(Q^β_s)^(β/β_s)), on the decimated grid.
     let back = (BETA / pooling.exponent) as f32;
-    let probability = |v: f32| if v > 0.0 { 1.0 - (-v.powf(back)).exp() } else { 0.0 };
-    // The fixation map at full resolution (without an aperture, the local map bounds itself).
-    let fixation = (aperture_px > 0.0).then(|| {
-        let f = ((aperture_px / 4.0) as usize).clamp(1, 8);
-        let (cw, ch) = (w.div_ceil(f), h.div_ceil(f));
-        let mut coarse = box_average(&exponent, w, f, cw, ch);
-        let coarse_sigma = (aperture_px * aperture_px - ((f * f) as f64 - 1.0) / 12.0).sqrt() / f as f64;
-        gaussian_blur(&mut coarse, cw, ch, coarse_sigma, Edges::Zero);
-        coarse.par_iter_mut().for_each(|v| *v = probability(*v));
-        let mut full = vec![0f32; w * h];
-        upsample(&coarse, cw, ch, f, &mut full, w);
-        full
-    });
-    exponent.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
-        let (r, t) = (reference.row(y), test.row(y));
-        let bound = fixation.as_ref().map(|f| &f[y * w..][..w]);
-        for (x, ((v, &a), &b)) in row.iter_mut().zip(r).zip(t).enumerate() {
-            let contrast = (a - b).abs() / (0.5 * (a + b)).max(f32::MIN_POSITIVE);
-            let local = if contrast < least_visible_contrast { 0.0 } else { probability(*v) };
-            *v = bound.map_or(local, |f| local.min(f[x]));
+    let f = ((aperture_px / 4.0) as usize).clamp(1, 8);
+    let (cw, ch) = (w.div_ceil(f), h.div_ceil(f));
+    let mut coarse = box_average(&exponent, w, f, cw, ch);
+    let coarse_sigma = (aperture_px * aperture_px - ((f * f) as f64 - 1.0) / 12.0).sqrt() / f as f64;
+    gaussian_blur(&mut coarse, cw, ch, coarse_sigma, Edges::Zero);
+    coarse.par_iter_mut().for_each(|v| *v = if *v > 0.0 { 1.0 - (-v.powf(back)).exp() } else { 0.0 });
+    // The fixation map sampled back row by row bounds the local map; kept only on request.
+    let mut fixation = if pooling.fixation_map { exponent } else { Vec::new() };
+    let mut probability = probability;
+    let upsampler = Upsampler::new(&coarse, cw, ch, f, w);
+    let row_max = |y: usize, local_row: &mut [f32], fixation_row: &mut [f32]| {
+        upsampler.row(y, fixation_row);
+        let mut max = 0f32;
+        for (p, &bound) in local_row.iter_mut().zip(fixation_row.iter()) {
+            *p = p.min(bound);
+            max = max.max(bound);
         }
-    });
-    let probability = GrayImage::from_pixels(w, h, exponent).expect("the exponent map is image-sized");
-    let fixation = fixation.map(|f| GrayImage::from_pixels(w, h, f).expect("the fixation map is image-sized"));
-    let largest = |map: &GrayImage| f64::from(map.pixels().par_iter().copied().reduce(|| 0.0, f32::max));
-    let fixation_probability = largest(fixation.as_ref().unwrap_or(&probability));
-    let fixation = if pooling.fixation_map { Some(fixation.unwrap_or_else(|| probability.clone())) } else { None };
+        max
+    };
+    let largest: Vec<f32> = if pooling.fixation_map {
+        probability
+            .pixels_mut()
+            .par_chunks_mut(w)
+            .zip(fixation.par_chunks_mut(w))
+            .enumerate()
+            .map(|(y, (local_row, fixation_row))| row_max(y, local_row, fixation_row))
+            .collect()
+    } else {
+        probability
+            .pixels_mut()
+            .par_chunks_mut(w)
+            .enumerate()
+            .map_init(|| vec![0f32; w], |line, (y, local_row)| row_max(y, local_row, line))
+            .collect()
+    };
+    let fixation_probability = f64::from(largest.into_iter().fold(0.0, f32::max));
+    let fixation =
+        pooling.fixation_map.then(|| GrayImage::from_pixels(w, h, fixation).expect("the fixation map is image-sized"));
     Pooled { probability, fixation, fixation_probability, detection_probability, pooled_jnd }
 }
 
@@ -156,25 +197,36 @@ fn box_average(image: &[f32], width: usize, f: usize, cw: usize, ch: usize) -> V
 }
 
 /// Bilinear samples of a coarse map (cell u centred on pixel `f · u + (f − 1)/2`, held at
-/// the edges) into the `width`-wide image `out`.
-fn upsample(coarse: &[f32], cw: usize, ch: usize, f: usize, out: &mut [f32], width: usize) {
-    let axis = |x: usize, n: usize| {
+/// the edges), a `width`-wide row at a time.
+struct Upsampler<'a> {
+    coarse: &'a [f32],
+    cw: usize,
+    ch: usize,
+    f: usize,
+    /// Per output column: the two coarse columns and the weight of the second.
+    columns: Vec<(usize, usize, f32)>,
+}
+
+impl<'a> Upsampler<'a> {
+    fn new(coarse: &'a [f32], cw: usize, ch: usize, f: usize, width: usize) -> Self {
+        let columns = (0..width).map(|x| Self::axis(f, x, cw)).collect();
+        Self { coarse, cw, ch, f, columns }
+    }
+
+    fn axis(f: usize, x: usize, n: usize) -> (usize, usize, f32) {
         let c = ((x as f32 - (f as f32 - 1.0) / 2.0) / f as f32).clamp(0.0, (n - 1) as f32);
         let a = (c as usize).min(n - 1);
         (a, (a + 1).min(n - 1), c - a as f32)
-    };
-    let xs: Vec<(usize, usize, f32)> = (0..width).map(|x| axis(x, cw)).collect();
-    out.par_chunks_mut(width).enumerate().for_each_init(
-        || vec![0f32; cw],
-        |line, (y, row)| {
-            let (v0, v1, tv) = axis(y, ch);
-            let (r0, r1) = (&coarse[v0 * cw..][..cw], &coarse[v1 * cw..][..cw]);
-            for ((l, &a), &b) in line.iter_mut().zip(r0).zip(r1) {
-                *l = a + tv * (b - a);
-            }
-            for (o, &(a, b, t)) in row.iter_mut().zip(&xs) {
-                *o = line[a] + t * (line[b] - line[a]);
-            }
-        },
-    );
+    }
+
+    /// Row `y` of the upsampled map into `out`.
+    fn row(&self, y: usize, out: &mut [f32]) {
+        let (v0, v1, tv) = Self::axis(self.f, y, self.ch);
+        let cw = self.cw;
+        let (r0, r1) = (&self.coarse[v0 * cw..][..cw], &self.coarse[v1 * cw..][..cw]);
+        for (o, &(a, b, t)) in out.iter_mut().zip(&self.columns) {
+            let (la, lb) = (r0[a] + tv * (r1[a] - r0[a]), r0[b] + tv * (r1[b] - r0[b]));
+            *o = la + t * (lb - la);
+        }
+    }
 }
