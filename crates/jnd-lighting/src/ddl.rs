@@ -46,8 +46,9 @@ use jnd_scene::Scene;
 use rayon::prelude::*;
 
 use crate::direct::{RIM_NUDGE, direct_illuminance_refined, inside};
+use crate::ids::{ElementId, VertexId};
 use crate::mesh::{Estimate, LightingMesh, Split};
-use crate::method::{Components, LightingMethod, StepReport, VertexDirect};
+use crate::method::{Components, LightingMethod, MethodMesh, StepReport, VertexDirect};
 
 /// When an edge's ends differ too much.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -128,9 +129,9 @@ pub struct Ddl<'s> {
     /// a vertex on a rim is lit ([`inside`]).
     inward: Vec<Vec3>,
     /// Vertices still to compute, in id order.
-    pending: Vec<u32>,
+    pending: Vec<VertexId>,
     /// Direct illuminance at the midpoints of edges tried and not split yet.
-    trials: HashMap<(u32, u32), Rgb>,
+    trials: HashMap<(VertexId, VertexId), Rgb>,
     complete: bool,
 }
 
@@ -166,29 +167,29 @@ impl<'s> Ddl<'s> {
             let rho = luminance(self.scene.material_of(e.triangle).material.diffuse_reflectance());
             let centroid = mesh.centroid(id);
             for &v in &e.vertices {
-                if v as usize >= known {
-                    self.reflectance[v as usize] = rho;
-                    self.inward[v as usize] += (centroid - mesh.vertices()[v as usize].position).normalize_or_zero();
+                if v.index() >= known {
+                    self.reflectance[v.index()] = rho;
+                    self.inward[v.index()] += (centroid - mesh.vertices()[v.index()].position).normalize_or_zero();
                 }
             }
         }
         // Midpoints tried by a refinement pass are known already.
-        let split: Vec<((u32, u32), u32)> =
+        let split: Vec<((VertexId, VertexId), VertexId)> =
             self.trials.keys().filter_map(|&(p, q)| mesh.midpoint(p, q).map(|m| ((p, q), m))).collect();
         for (edge, m) in split {
             if let Some(e) = self.trials.remove(&edge) {
-                self.direct[m as usize] = Some(e);
+                self.direct[m.index()] = Some(e);
             }
         }
-        self.pending.extend((known as u32..n as u32).filter(|&v| self.direct[v as usize].is_none()));
+        self.pending.extend((known..n).filter(|&v| self.direct[v].is_none()).map(VertexId::from_index));
     }
 
     /// The leaf elements the criterion splits, with the shadow rays its trials cast.
-    fn refinement(&mut self, mesh: &LightingMesh) -> (Vec<u32>, u64) {
+    fn refinement(&mut self, mesh: &LightingMesh) -> (Vec<ElementId>, u64) {
         let min_edge = self.config.min_edge_m;
-        let position = |v: u32| mesh.vertices()[v as usize].position;
+        let position = |v: VertexId| mesh.vertices()[v.index()].position;
         // The edges of refinable leaves, each once.
-        let mut edges: Vec<(u32, u32)> = Vec::new();
+        let mut edges: Vec<(VertexId, VertexId)> = Vec::new();
         let mut seen = HashSet::default();
         for (_, e) in mesh.leaves().filter(|(_, e)| e.level < self.config.max_level) {
             let [a, b, c] = e.vertices;
@@ -202,7 +203,7 @@ impl<'s> Ddl<'s> {
         // Exact direct light at the midpoints of edges nothing has split or tried yet.
         let (rays, partial) = (self.config.area_light_rays, self.config.penumbra_rays);
         let nudge = RIM_NUDGE * mesh.element_size();
-        let fresh: Vec<(u32, u32)> = edges
+        let fresh: Vec<(VertexId, VertexId)> = edges
             .iter()
             .copied()
             .filter(|&(p, q)| mesh.midpoint(p, q).is_none() && !self.trials.contains_key(&(p, q)))
@@ -210,9 +211,9 @@ impl<'s> Ddl<'s> {
         let tried: Vec<(Rgb, u64)> = fresh
             .par_iter()
             .map(|&(p, q)| {
-                let normal = mesh.vertices()[p as usize].normal;
+                let normal = mesh.vertices()[p.index()].normal;
                 let (at, inward) =
-                    (0.5 * (position(p) + position(q)), 0.5 * (self.inward[p as usize] + self.inward[q as usize]));
+                    (0.5 * (position(p) + position(q)), 0.5 * (self.inward[p.index()] + self.inward[q.index()]));
                 direct_illuminance_refined(self.scene, inside(at, normal, inward, nudge), normal, rays, partial)
             })
             .collect();
@@ -220,7 +221,7 @@ impl<'s> Ddl<'s> {
         self.trials.extend(fresh.into_iter().zip(tried.into_iter().map(|t| t.0)));
 
         let values = mesh.illuminance();
-        let direct = |v: u32| self.direct[v as usize].map_or(0.0, luminance);
+        let direct = |v: VertexId| self.direct[v.index()].map_or(0.0, luminance);
         let estimate = match self.config.criterion {
             Criterion::Brightness { indirect, .. } => indirect,
             Criterion::Radiometric { .. } => IndirectEstimate::None,
@@ -229,13 +230,13 @@ impl<'s> Ddl<'s> {
             IndirectEstimate::Ambient => ambient_illuminance(mesh, &direct, &self.reflectance),
             _ => 0.0,
         };
-        let indirect = |v: u32| match estimate {
+        let indirect = |v: VertexId| match estimate {
             IndirectEstimate::None => 0.0,
             IndirectEstimate::Ambient => ambient,
-            IndirectEstimate::Mesh => luminance(values[v as usize].indirect.lux),
+            IndirectEstimate::Mesh => luminance(values[v.index()].indirect.lux),
         };
-        let adaptation = log_mean_luminance(mesh, &|v: u32| {
-            f64::from(self.reflectance[v as usize] * (direct(v) + indirect(v))) / std::f64::consts::PI
+        let adaptation = log_mean_luminance(mesh, &|v: VertexId| {
+            f64::from(self.reflectance[v.index()] * (direct(v) + indirect(v))) / std::f64::consts::PI
         });
         let display = self.config.display;
         let lda = f64::from(display.adaptation_luminance());
@@ -246,12 +247,12 @@ impl<'s> Ddl<'s> {
         };
         // Does the exact direct light `exact` at parameter `t` of edge (p, q) differ visibly
         // from the interpolation of its ends?
-        let visible = |p: u32, q: u32, t: f32, exact: f32| {
-            let lerp = |f: &dyn Fn(u32) -> f32| (1.0 - t) * f(p) + t * f(q);
+        let visible = |p: VertexId, q: VertexId, t: f32, exact: f32| {
+            let lerp = |f: &dyn Fn(VertexId) -> f32| (1.0 - t) * f(p) + t * f(q);
             let (interpolated, between) = (lerp(&direct), lerp(&indirect));
             match self.config.criterion {
                 Criterion::Brightness { jnd, .. } => {
-                    let rho = self.reflectance[p as usize];
+                    let rho = self.reflectance[p.index()];
                     self.jnd.difference(shown(rho, exact + between), shown(rho, interpolated + between)) > jnd
                 }
                 Criterion::Radiometric { relative } => {
@@ -259,7 +260,7 @@ impl<'s> Ddl<'s> {
                 }
             }
         };
-        let flagged: HashSet<(u32, u32)> = edges
+        let flagged: HashSet<(VertexId, VertexId)> = edges
             .par_iter()
             .copied()
             .filter(|&(p, q)| {
@@ -290,11 +291,11 @@ impl<'s> Ddl<'s> {
 
 /// `E_ambient` over the mesh's leaves, from the direct illuminance at their vertices and the
 /// reflectance there (lux; 0 when the mean reflectance is 1 or more, an open bound).
-fn ambient_illuminance(mesh: &LightingMesh, direct: &dyn Fn(u32) -> f32, reflectance: &[f32]) -> f32 {
+fn ambient_illuminance(mesh: &LightingMesh, direct: &dyn Fn(VertexId) -> f32, reflectance: &[f32]) -> f32 {
     let (mut reflected, mut rho_area, mut area) = (0.0f64, 0.0f64, 0.0f64);
     for (_, e) in mesh.leaves() {
-        let mean = |f: &dyn Fn(u32) -> f32| e.vertices.iter().map(|&v| f64::from(f(v))).sum::<f64>() / 3.0;
-        let rho = mean(&|v| reflectance[v as usize]);
+        let mean = |f: &dyn Fn(VertexId) -> f32| e.vertices.iter().map(|&v| f64::from(f(v))).sum::<f64>() / 3.0;
+        let rho = mean(&|v| reflectance[v.index()]);
         let a = f64::from(e.area);
         reflected += rho * a * mean(direct);
         rho_area += rho * a;
@@ -305,7 +306,7 @@ fn ambient_illuminance(mesh: &LightingMesh, direct: &dyn Fn(u32) -> f32, reflect
 }
 
 /// The area-weighted log-mean of `luminance` (cd/m²) over the leaves, at least 10⁻⁴.
-fn log_mean_luminance(mesh: &LightingMesh, luminance: &dyn Fn(u32) -> f64) -> f64 {
+fn log_mean_luminance(mesh: &LightingMesh, luminance: &dyn Fn(VertexId) -> f64) -> f64 {
     let (mut sum, mut area) = (0.0f64, 0.0f64);
     for (_, e) in mesh.leaves() {
         let mean = e.vertices.iter().map(|&v| luminance(v)).sum::<f64>() / 3.0;
@@ -324,7 +325,7 @@ impl LightingMethod for Ddl<'_> {
         Components::DIRECT
     }
 
-    fn step(&mut self, mesh: &mut LightingMesh) -> StepReport {
+    fn step(&mut self, mesh: &mut MethodMesh<'_>) -> StepReport {
         let mut report = StepReport::default();
         if !self.pending.is_empty() {
             report.shadow_rays = self.compute_pending(mesh, self.config.vertices_per_step);
@@ -338,9 +339,9 @@ impl LightingMethod for Ddl<'_> {
         }
         // Every known value, hanging vertices included: the solver constrains those after.
         let rays = u64::from(self.config.area_light_rays);
-        for (s, d) in mesh.illuminance_mut().iter_mut().zip(&self.direct) {
+        for (v, d) in self.direct.iter().enumerate() {
             if let Some(lux) = *d {
-                s.direct = Estimate { lux, samples: rays, variance: 0.0 };
+                mesh.set_direct(VertexId::from_index(v), Estimate { lux, samples: rays, variance: 0.0 });
             }
         }
         report
@@ -358,20 +359,20 @@ impl LightingMethod for Ddl<'_> {
 impl VertexDirect for Ddl<'_> {
     fn compute_pending(&mut self, mesh: &LightingMesh, count: usize) -> u64 {
         let take = self.pending.len().min(count.max(1));
-        let batch: Vec<u32> = self.pending.drain(..take).collect();
+        let batch: Vec<VertexId> = self.pending.drain(..take).collect();
         let (rays, partial) = (self.config.area_light_rays, self.config.penumbra_rays);
         let nudge = RIM_NUDGE * mesh.element_size();
         let values: Vec<(Rgb, u64)> = batch
             .par_iter()
             .map(|&v| {
-                let vertex = &mesh.vertices()[v as usize];
-                let at = inside(vertex.position, vertex.normal, self.inward[v as usize], nudge);
+                let vertex = &mesh.vertices()[v.index()];
+                let at = inside(vertex.position, vertex.normal, self.inward[v.index()], nudge);
                 direct_illuminance_refined(self.scene, at, vertex.normal, rays, partial)
             })
             .collect();
         let mut cast = 0;
         for (&v, (e, n)) in batch.iter().zip(values) {
-            self.direct[v as usize] = Some(e);
+            self.direct[v.index()] = Some(e);
             cast += n;
         }
         cast
@@ -390,8 +391,8 @@ mod tests {
 
     use super::*;
 
-    fn position(mesh: &LightingMesh, v: u32) -> Vec3 {
-        mesh.vertices()[v as usize].position
+    fn position(mesh: &LightingMesh, v: VertexId) -> Vec3 {
+        mesh.vertices()[v.index()].position
     }
 
     fn grey() -> SurfaceMaterial {
@@ -419,12 +420,12 @@ mod tests {
         let mut mesh = mesh;
         // Nothing is refined at level 0: the method alone writes every vertex.
         while !ddl.is_complete() {
-            assert!(ddl.step(&mut mesh).refine.is_empty());
+            assert!(ddl.step(&mut MethodMesh::new(&mut mesh, Components::DIRECT)).refine.is_empty());
         }
         let mesh = &mesh;
         for (v, s) in mesh.illuminance().iter().enumerate() {
             let vertex = &mesh.vertices()[v];
-            let d = light_at - position(mesh, v as u32);
+            let d = light_at - position(mesh, VertexId::from_index(v));
             let expected = 100.0 * vertex.normal.dot(d.normalize()).max(0.0) / d.length_squared();
             let got = s.direct.lux[0];
             assert!((got - expected).abs() <= 2e-3 * expected.max(1.0), "vertex {v}: {got} lx, expected {expected}");
@@ -441,7 +442,7 @@ mod tests {
         let mesh = LightingMesh::build(&scene, 0.1);
         let mut ddl = Ddl::new(&scene, &mesh, DdlConfig::for_element_size(0.1));
         ddl.compute_pending(&mesh, usize::MAX);
-        let direct = |v: u32| ddl.direct[v as usize].map_or(0.0, luminance);
+        let direct = |v: VertexId| ddl.direct[v.index()].map_or(0.0, luminance);
         let ambient = ambient_illuminance(&mesh, &direct, &ddl.reflectance);
         let expected = 400.0 * std::f32::consts::PI / 24.0;
         assert!((ambient / expected - 1.0).abs() < 0.01, "{ambient} lx, expected {expected}");

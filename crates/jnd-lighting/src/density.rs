@@ -52,6 +52,7 @@ use glam::{DVec3, Vec3};
 use jnd_image::Rgb;
 use rayon::prelude::*;
 
+use crate::ids::{ElementId, SurfaceId, VertexId};
 use crate::mesh::{Estimate, FINE_ELEMENT, LightingMesh, MeshVertex, is_fine};
 
 /// The ridge of the local-linear fit, relative to the largest variance of the support's
@@ -173,13 +174,13 @@ pub struct Neighbourhoods {
     clusters: Vec<Cluster>,
     /// The level-0 elements of every cluster, ascending, cluster `c`'s at
     /// `members[member_starts[c]..member_starts[c + 1]]`.
-    members: Vec<u32>,
+    members: Vec<ElementId>,
     member_starts: Vec<u32>,
     radius: f32,
     grid: CentroidGrid,
     /// The clusters of the surfaces that have at most [`SMALL_SURFACE`] (an object's), by
     /// surface: a vertex scans them all rather than the grid's 27 cells round it.
-    small: HashMap<u32, Vec<(u32, Vec3)>>,
+    small: HashMap<SurfaceId, Vec<(u32, Vec3)>>,
 }
 
 /// What the filter reads of a cluster besides its buckets.
@@ -194,7 +195,7 @@ struct Cluster {
 
 /// Clusters' ids and centroids by surface and grid cell: a vertex only ever looks at its own
 /// surface's.
-type CentroidGrid = HashMap<(u32, [i32; 3]), Vec<(u32, Vec3)>>;
+type CentroidGrid = HashMap<(SurfaceId, [i32; 3]), Vec<(u32, Vec3)>>;
 
 /// The most clusters a surface has to be scanned whole.
 const SMALL_SURFACE: usize = 32;
@@ -208,16 +209,16 @@ impl Neighbourhoods {
     pub fn new(mesh: &LightingMesh, radius: f32) -> Self {
         let (clusters, members, member_starts) = clusters(mesh);
         let cell = radius.max(1e-6);
-        let surface_of = |id: usize| mesh.elements()[members[member_starts[id] as usize] as usize].surface;
+        let surface_of = |id: usize| mesh.elements()[members[member_starts[id] as usize].index()].surface;
         let mut per_surface = vec![0usize; mesh.surface_count() as usize];
         for id in 0..clusters.len() {
-            per_surface[surface_of(id) as usize] += 1;
+            per_surface[surface_of(id).index()] += 1;
         }
-        let (mut grid, mut small) = (CentroidGrid::default(), HashMap::<u32, Vec<(u32, Vec3)>>::default());
+        let (mut grid, mut small) = (CentroidGrid::default(), HashMap::<SurfaceId, Vec<(u32, Vec3)>>::default());
         for (id, c) in clusters.iter().enumerate() {
             let surface = surface_of(id);
             let entry = (id as u32, c.centroid);
-            if per_surface[surface as usize] <= SMALL_SURFACE {
+            if per_surface[surface.index()] <= SMALL_SURFACE {
                 small.entry(surface).or_default().push(entry);
             } else {
                 grid.entry((surface, cell_of(c.centroid, cell))).or_default().push(entry);
@@ -260,7 +261,7 @@ impl Neighbourhoods {
             + self.member_starts.capacity() * size_of::<u32>()
             + self.edge_distance.capacity() * size_of::<f32>()
             + self.clusters.capacity() * size_of::<Cluster>()
-            + self.members.capacity() * size_of::<u32>()
+            + self.members.capacity() * size_of::<ElementId>()
             + self
                 .grid
                 .values()
@@ -391,9 +392,9 @@ impl Neighbourhoods {
 
 /// The sum of the buckets of `element` and of every element split from it: its own, then
 /// its children's, the last first (the order the bits of an estimate depend on).
-fn subtree(mesh: &LightingMesh, buckets: &impl ElementBuckets, element: u32) -> Bucket {
-    let mut sum = buckets.bucket(element as usize);
-    if let Some(children) = mesh.elements()[element as usize].children {
+fn subtree(mesh: &LightingMesh, buckets: &impl ElementBuckets, element: ElementId) -> Bucket {
+    let mut sum = buckets.bucket(element.index());
+    if let Some(children) = mesh.elements()[element.index()].children {
         for &c in children.iter().rev() {
             sum.add(&subtree(mesh, buckets, c));
         }
@@ -403,20 +404,21 @@ fn subtree(mesh: &LightingMesh, buckets: &impl ElementBuckets, element: u32) -> 
 
 /// The clusters of the uniform elements of `mesh` (see [`Neighbourhoods`]), numbered in
 /// the order of their first elements, and their members.
-fn clusters(mesh: &LightingMesh) -> (Vec<Cluster>, Vec<u32>, Vec<u32>) {
+fn clusters(mesh: &LightingMesh) -> (Vec<Cluster>, Vec<ElementId>, Vec<u32>) {
     let elements = mesh.elements();
     let cell = FINE_ELEMENT * mesh.element_size();
     let at_edge = at_edge(mesh);
-    let position = |v: u32| mesh.vertices()[v as usize].position;
+    let position = |v: VertexId| mesh.vertices()[v.index()].position;
     let mut cluster_of = vec![0u32; elements.len()];
-    let mut by_cell: HashMap<(u32, [i32; 3]), u32> = HashMap::default();
+    let mut by_cell: HashMap<(SurfaceId, [i32; 3]), u32> = HashMap::default();
     let mut count = 0u32;
     let level_0 = (0..elements.len()).filter(|&id| elements[id].parent.is_none());
     for id in level_0.clone() {
         let e = &elements[id];
         cluster_of[id] = if is_fine(e.vertices.map(position), mesh.element_size()) {
             let next = count;
-            let c = *by_cell.entry((e.surface, cell_of(mesh.centroid(id as u32), cell))).or_insert(next);
+            let c =
+                *by_cell.entry((e.surface, cell_of(mesh.centroid(ElementId::from_index(id)), cell))).or_insert(next);
             count += u32::from(c == next);
             c
         } else {
@@ -432,26 +434,26 @@ fn clusters(mesh: &LightingMesh) -> (Vec<Cluster>, Vec<u32>, Vec<u32>) {
     for c in 0..count as usize {
         member_starts[c + 1] += member_starts[c];
     }
-    let mut members = vec![0u32; member_starts[count as usize] as usize];
+    let mut members = vec![ElementId::default(); member_starts[count as usize] as usize];
     let mut next = member_starts.clone();
     for id in level_0 {
         let slot = &mut next[cluster_of[id] as usize];
-        members[*slot as usize] = id as u32;
+        members[*slot as usize] = ElementId::from_index(id);
         *slot += 1;
     }
     let clusters = (0..count as usize)
         .into_par_iter()
         .map(|c| {
             let ids = &members[member_starts[c] as usize..member_starts[c + 1] as usize];
-            let exposed = |&id: &u32| elements[id as usize].area * elements[id as usize].exposed;
-            let at_edge = ids.iter().any(|&id| at_edge[id as usize]);
+            let exposed = |&id: &ElementId| elements[id.index()].area * elements[id.index()].exposed;
+            let at_edge = ids.iter().any(|&id| at_edge[id.index()]);
             if let [id] = ids {
                 // One element: its own centroid, bit for bit.
                 return Cluster { centroid: mesh.centroid(*id), exposed_area: exposed(id), at_edge };
             }
             let (mut weighted, mut area) = (DVec3::ZERO, 0.0f64);
             for &id in ids {
-                let a = f64::from(elements[id as usize].area);
+                let a = f64::from(elements[id.index()].area);
                 weighted += a * mesh.centroid(id).as_dvec3();
                 area += a;
             }
@@ -478,8 +480,8 @@ struct Cell {
 fn at_edge(mesh: &LightingMesh) -> Vec<bool> {
     let elements = mesh.elements();
     // Vertices are welded within a surface only, so an edge key is one surface's.
-    let edges_of = |v: [u32; 3]| {
-        [(v[0], v[1]), (v[1], v[2]), (v[2], v[0])].map(|(a, b)| (u64::from(a.min(b)) << 32) | u64::from(a.max(b)))
+    let edges_of = |v: [VertexId; 3]| {
+        [(v[0], v[1]), (v[1], v[2]), (v[2], v[0])].map(|(a, b)| (u64::from(a.min(b).0) << 32) | u64::from(a.max(b).0))
     };
     let mut edges: Vec<u64> =
         elements.par_iter().filter(|e| e.parent.is_none()).flat_map_iter(|e| edges_of(e.vertices)).collect();
@@ -713,7 +715,7 @@ mod tests {
             .map(|e| {
                 let element = &mesh.elements()[e];
                 let lit = 100.0 * f64::from(element.area * element.exposed);
-                let leak = if on_floor(mesh.centroid(e as u32)) && element.exposed == 0.0 {
+                let leak = if on_floor(mesh.centroid(ElementId::from_index(e))) && element.exposed == 0.0 {
                     1000.0 * f64::from(element.area)
                 } else {
                     0.0
@@ -744,7 +746,7 @@ mod tests {
     fn assert_reproduces_a_linear_field(mesh: &LightingMesh, neighbourhoods: &Neighbourhoods, filter: &DensityFilter) {
         let lux = |p: Vec3| 100.0 + 400.0 * f64::from(p.x) + 150.0 * f64::from(p.z);
         let flux: Vec<[f64; 3]> = (0..mesh.elements().len())
-            .map(|e| [lux(mesh.centroid(e as u32)) * f64::from(mesh.elements()[e].area); 3])
+            .map(|e| [lux(mesh.centroid(ElementId::from_index(e))) * f64::from(mesh.elements()[e].area); 3])
             .collect();
         let photons = vec![1_000_000; flux.len()];
         let variance = vec![0.0; flux.len()];

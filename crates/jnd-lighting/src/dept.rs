@@ -34,8 +34,9 @@ use rayon::prelude::*;
 
 use crate::LightingError;
 use crate::density::{Bucket, DensityFilter, ElementBuckets, Fit, Neighbourhoods};
+use crate::ids::{ElementId, VertexId};
 use crate::mesh::{Estimate, LightingMesh, Split};
-use crate::method::{Components, LightingMethod, PhotonTracing, StepReport};
+use crate::method::{Components, LightingMethod, MethodMesh, PhotonTracing, StepReport};
 
 /// Photons per random stream.
 pub const CHUNK_PHOTONS: u32 = 4096;
@@ -90,7 +91,7 @@ pub struct TracedBatch {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BucketSum {
     /// The element.
-    pub element: u32,
+    pub element: ElementId,
     /// The photons' flux, summed in the order they were traced (lm, RGB).
     pub flux: [f64; 3],
     /// How many photons.
@@ -118,8 +119,8 @@ impl Accumulator {
         }
     }
 
-    fn add(&mut self, element: u32, flux: Rgb) {
-        let e = element as usize;
+    fn add(&mut self, element: ElementId, flux: Rgb) {
+        let e = element.index();
         for (b, f) in self.batch[e].iter_mut().zip(flux) {
             *b += f64::from(f);
         }
@@ -135,14 +136,18 @@ impl Accumulator {
     fn batch_sums(&self) -> Vec<BucketSum> {
         (0..self.batch.len())
             .filter(|&e| self.batch_photons[e] > 0)
-            .map(|e| BucketSum { element: e as u32, flux: self.batch[e], photons: self.batch_photons[e] })
+            .map(|e| BucketSum {
+                element: ElementId::from_index(e),
+                flux: self.batch[e],
+                photons: self.batch_photons[e],
+            })
             .collect()
     }
 
     /// Makes `sums` the current batch (it was empty).
     fn set_batch(&mut self, sums: &[BucketSum]) {
         for s in sums {
-            let e = s.element as usize;
+            let e = s.element.index();
             self.batch[e] = s.flux;
             self.batch_photons[e] = s.photons;
         }
@@ -178,13 +183,13 @@ impl Accumulator {
         self.batch.resize(n, [0.0; 3]);
         self.batch_photons.resize(n, 0);
         for split in splits {
-            let p = split.parent as usize;
+            let p = split.parent.index();
             let parent_area = f64::from(mesh.elements()[p].area).max(f64::MIN_POSITIVE);
             let (sum, sum_sq, photons) = (self.sum[p], self.sum_sq[p], self.photons[p]);
             let mut given = 0;
             for (k, &c) in split.children.iter().enumerate() {
-                let share = f64::from(mesh.elements()[c as usize].area) / parent_area;
-                let c = c as usize;
+                let share = f64::from(mesh.elements()[c.index()].area) / parent_area;
+                let c = c.index();
                 self.sum[c] = sum.map(|x| x * share);
                 self.sum_sq[c] = sum_sq * share * share;
                 // Whole photons, the remainder to the last child, so the count is kept.
@@ -292,7 +297,7 @@ impl Emitters {
 /// A photon's flux landing in an element.
 #[derive(Debug, Clone, Copy)]
 struct Deposit {
-    element: u32,
+    element: ElementId,
     indirect: bool,
     flux: Rgb,
 }
@@ -377,8 +382,8 @@ impl<'s> Dept<'s> {
         let b = self.batches.max(1) as f64;
         let mut sums = vec![(0.0f64, 0.0f64); mesh.surface_count() as usize];
         for (id, e) in mesh.leaves() {
-            let s = &mut sums[e.surface as usize];
-            s.0 += f64::from(luminance(self.indirect.sum[id as usize].map(|x| x as f32))) / b;
+            let s = &mut sums[e.surface.index()];
+            s.0 += f64::from(luminance(self.indirect.sum[id.index()].map(|x| x as f32))) / b;
             s.1 += f64::from(e.area);
         }
         sums.into_iter().map(|(flux, area)| flux / area.max(f64::MIN_POSITIVE)).collect()
@@ -387,6 +392,10 @@ impl<'s> Dept<'s> {
     /// Traces one batch onto `mesh` and updates the components it writes; returns the
     /// photons traced.
     pub fn run_batch(&mut self, mesh: &mut LightingMesh) -> u64 {
+        self.batch_into(&mut MethodMesh::new(mesh, self.writes))
+    }
+
+    fn batch_into(&mut self, mesh: &mut MethodMesh<'_>) -> u64 {
         let (deposits, rays) = self.deposits(mesh, self.batches);
         self.rays += rays;
         for d in deposits.iter().flatten() {
@@ -395,7 +404,7 @@ impl<'s> Dept<'s> {
         self.direct.close_batch();
         self.indirect.close_batch();
         self.batches += 1;
-        self.update_vertices(mesh);
+        self.write_vertices(mesh);
         u64::from(self.config.photons_per_batch)
     }
 
@@ -460,6 +469,10 @@ impl<'s> Dept<'s> {
     /// Recomputes the estimates of the components it writes from the buckets (each batch
     /// ends with it).
     pub fn update_vertices(&mut self, mesh: &mut LightingMesh) {
+        self.write_vertices(&mut MethodMesh::new(mesh, self.writes));
+    }
+
+    fn write_vertices(&mut self, mesh: &mut MethodMesh<'_>) {
         if !self.neighbourhoods.covers(mesh) {
             Arc::make_mut(&mut self.neighbourhoods).extend(mesh);
         }
@@ -470,15 +483,14 @@ impl<'s> Dept<'s> {
         let direct = self.writes.direct.then(|| estimate(&self.direct, self.batches, Fit::Level));
         let indirect = estimate(&self.indirect, self.batches, Fit::Plane);
         self.errors = indirect_error(mesh, &indirect);
-        let values = mesh.illuminance_mut();
         if let Some(direct) = direct {
-            for (s, d) in values.iter_mut().zip(direct) {
-                s.direct = d;
+            for (v, d) in direct.into_iter().enumerate() {
+                mesh.set_direct(VertexId::from_index(v), d);
             }
         }
         if self.writes.indirect {
-            for (s, i) in values.iter_mut().zip(indirect) {
-                s.indirect = i;
+            for (v, i) in indirect.into_iter().enumerate() {
+                mesh.set_indirect(VertexId::from_index(v), i);
             }
         }
     }
@@ -493,8 +505,8 @@ impl LightingMethod for Dept<'_> {
         self.writes
     }
 
-    fn step(&mut self, mesh: &mut LightingMesh) -> StepReport {
-        StepReport { photons: self.run_batch(mesh), ..StepReport::default() }
+    fn step(&mut self, mesh: &mut MethodMesh<'_>) -> StepReport {
+        StepReport { photons: self.batch_into(mesh), ..StepReport::default() }
     }
 
     fn follow_splits(&mut self, mesh: &LightingMesh, splits: &[Split]) {
@@ -534,7 +546,7 @@ fn indirect_error(mesh: &LightingMesh, indirect: &[Estimate]) -> (f32, f32) {
     for (_, e) in mesh.leaves() {
         let a = f64::from(e.area * e.exposed) / 3.0;
         for &v in &e.vertices {
-            let s = &indirect[v as usize];
+            let s = &indirect[v.index()];
             var += a * f64::from(s.variance);
             mean += a * f64::from(luminance(s.lux));
             area += a;

@@ -67,7 +67,7 @@ mod tests {
     use glam::Vec3;
     use jnd_scene::{Scene, SurfaceMaterial, Triangle, axis_aligned_box};
 
-    use crate::LightingMesh;
+    use crate::{ElementId, LightingMesh};
 
     /// A room 4 m square and 2.5 m high, its floor at y = 0, with `furniture`.
     fn room(furniture: Vec<Triangle>) -> Scene {
@@ -92,7 +92,7 @@ mod tests {
     fn shares(mesh: &LightingMesh, floor: bool, half: f32, margin: f32) -> (Vec<f32>, Vec<f32>) {
         let (mut inside, mut outside) = (Vec::new(), Vec::new());
         for (id, e) in mesh.elements().iter().enumerate() {
-            let (c, up) = (mesh.centroid(id as u32), mesh.vertices()[e.vertices[0] as usize].normal.y);
+            let (c, up) = (mesh.centroid(ElementId::from_index(id)), mesh.vertices()[e.vertices[0].index()].normal.y);
             if (floor && (c.y.abs() > 1e-6 || up < 0.5)) || (!floor && ((c.y - 2.5).abs() > 1e-6 || up > -0.5)) {
                 continue;
             }
@@ -120,7 +120,8 @@ mod tests {
             .iter()
             .enumerate()
             .filter(|&(id, e)| {
-                mesh.centroid(id as u32).y.abs() < 1e-6 && mesh.vertices()[e.vertices[0] as usize].normal.y > 0.5
+                mesh.centroid(ElementId::from_index(id)).y.abs() < 1e-6
+                    && mesh.vertices()[e.vertices[0].index()].normal.y > 0.5
             })
             .map(|(_, e)| e.area * (1.0 - e.exposed))
             .sum();

@@ -322,7 +322,7 @@ pub fn element_levels(scene: &Scene, mesh: &LightingMesh, camera: &Camera, width
         .map(|i| {
             let ray = camera.ray((i % width) as f32 + 0.5, (i / width) as f32 + 0.5, width, height);
             scene.bvh().closest_hit(&ray).map_or(-1.0, |hit| {
-                f32::from(mesh.elements()[mesh.locate(hit.triangle, hit.barycentrics) as usize].level)
+                f32::from(mesh.elements()[(mesh.locate(hit.triangle, hit.barycentrics)).index()].level)
             })
         })
         .collect();

@@ -24,7 +24,7 @@
 //! about half a second on two cores).
 
 use crate::mesh::{LightingMesh, Split};
-use crate::method::{Components, LightingMethod, PhotonTracing, StepReport, VertexDirect};
+use crate::method::{Components, LightingMethod, MethodMesh, PhotonTracing, StepReport, VertexDirect};
 
 /// The hybrid schedule's parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -117,7 +117,7 @@ impl<'s> Hybrid<'s> {
         self.switch_over
     }
 
-    fn run(&mut self, mesh: &mut LightingMesh) -> StepReport {
+    fn run(&mut self, mesh: &mut MethodMesh<'_>) -> StepReport {
         match self.phase {
             Phase::Pilot => {
                 let shadow_rays = self.ddl.compute_pending(mesh, self.config.pilot_vertices);
@@ -130,7 +130,7 @@ impl<'s> Hybrid<'s> {
                 StepReport { shadow_rays, ..StepReport::default() }
             }
             Phase::Photons => {
-                let report = self.dept.step(mesh);
+                let report = self.dept.step(&mut mesh.narrowed(self.dept.writes()));
                 let now = self.work as f64;
                 let batches = self.dept.batches();
                 if self.switch_over.is_none() && batches >= self.config.min_photon_batches {
@@ -148,8 +148,8 @@ impl<'s> Hybrid<'s> {
                 report
             }
             Phase::Replacing => {
-                let mut report = self.dept.step(mesh);
-                report.shadow_rays = self.ddl.step(mesh).shadow_rays;
+                let mut report = self.dept.step(&mut mesh.narrowed(self.dept.writes()));
+                report.shadow_rays = self.ddl.step(&mut mesh.narrowed(self.ddl.writes())).shadow_rays;
                 if self.ddl.vertices_done() {
                     self.dept.hand_over_direct();
                     self.phase = Phase::Refining;
@@ -157,8 +157,8 @@ impl<'s> Hybrid<'s> {
                 report
             }
             Phase::Refining => {
-                let mut report = self.ddl.step(mesh);
-                report.photons = self.dept.step(mesh).photons;
+                let mut report = self.ddl.step(&mut mesh.narrowed(self.ddl.writes()));
+                report.photons = self.dept.step(&mut mesh.narrowed(self.dept.writes())).photons;
                 report
             }
         }
@@ -174,7 +174,7 @@ impl LightingMethod for Hybrid<'_> {
         Components::BOTH
     }
 
-    fn step(&mut self, mesh: &mut LightingMesh) -> StepReport {
+    fn step(&mut self, mesh: &mut MethodMesh<'_>) -> StepReport {
         let rays_before = self.dept.rays();
         let report = self.run(mesh);
         self.work += self.dept.rays() - rays_before + report.shadow_rays;

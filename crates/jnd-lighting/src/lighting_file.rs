@@ -23,6 +23,7 @@ use std::path::{Path, PathBuf};
 
 use jnd_scene::Scene;
 
+use crate::ids::ElementId;
 use crate::mesh::{Estimate, LightingMesh, VertexIlluminance};
 
 const MAGIC: &[u8; 8] = b"JNDLIGHT";
@@ -97,12 +98,16 @@ impl LightingMesh {
         out.extend_from_slice(&method[..method.len().min(255)]);
         out.extend_from_slice(&provenance.photons.to_le_bytes());
         out.extend_from_slice(&provenance.seed.to_le_bytes());
-        let mut splits: Vec<(u32, u32)> =
-            self.elements().iter().enumerate().filter_map(|(i, e)| e.children.map(|c| (c[0], i as u32))).collect();
+        let mut splits: Vec<(ElementId, ElementId)> = self
+            .elements()
+            .iter()
+            .enumerate()
+            .filter_map(|(i, e)| e.children.map(|c| (c[0], ElementId::from_index(i))))
+            .collect();
         splits.sort_unstable();
         out.extend_from_slice(&(splits.len() as u32).to_le_bytes());
         for (_, e) in &splits {
-            out.extend_from_slice(&e.to_le_bytes());
+            out.extend_from_slice(&e.0.to_le_bytes());
         }
         for v in self.illuminance() {
             for est in [&v.direct, &v.indirect] {
@@ -140,8 +145,8 @@ impl LightingMesh {
         }
         let mut mesh = LightingMesh::build(scene, element_size);
         for _ in 0..splits {
-            let e = r.u32().ok_or_else(short)?;
-            if mesh.elements().get(e as usize).is_none_or(|el| !el.is_leaf()) {
+            let e = ElementId(r.u32().ok_or_else(short)?);
+            if mesh.elements().get(e.index()).is_none_or(|el| !el.is_leaf()) {
                 return Err(bad(format!("split of element {e}, which this scene's mesh does not have as a leaf")));
             }
             mesh.split(e);

@@ -41,6 +41,8 @@ use jnd_image::Rgb;
 use jnd_scene::Scene;
 use rayon::prelude::*;
 
+use crate::ids::{ElementId, SurfaceId, VertexId};
+
 /// Faces whose normals differ by more than this do not share vertices (degrees).
 pub const CREASE_ANGLE_DEG: f32 = 30.0;
 
@@ -68,7 +70,7 @@ pub struct MeshVertex {
     /// Unit normal of the face it was first created on (the side that receives light).
     pub normal: Vec3,
     /// The surface (connected set of welded elements) it belongs to.
-    pub surface: u32,
+    pub surface: SurfaceId,
 }
 
 /// One component of a vertex's illuminance: the estimate, how many samples made it, and
@@ -112,7 +114,7 @@ impl Illuminance {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Element {
     /// Its corner vertices, counter-clockwise seen from the lit side.
-    pub vertices: [u32; 3],
+    pub vertices: [VertexId; 3],
     /// The scene triangle it subdivides.
     pub triangle: u32,
     /// Barycentric coordinates `(u, v)` of its corners in the scene triangle.
@@ -124,11 +126,11 @@ pub struct Element {
     /// parent's.
     pub exposed: f32,
     /// The surface it belongs to.
-    pub surface: u32,
+    pub surface: SurfaceId,
     /// Its four children once split.
-    pub children: Option<[u32; 4]>,
+    pub children: Option<[ElementId; 4]>,
     /// The element it was split from (`None` for the elements of the uniform mesh).
-    pub parent: Option<u32>,
+    pub parent: Option<ElementId>,
     /// Splits between it and the uniform mesh (0 for the uniform mesh's elements).
     pub level: u8,
 }
@@ -137,9 +139,9 @@ pub struct Element {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Split {
     /// The element split.
-    pub parent: u32,
+    pub parent: ElementId,
     /// Its children: corner 0, corner 1, corner 2, middle; each a quarter of its area.
-    pub children: [u32; 4],
+    pub children: [ElementId; 4],
 }
 
 impl Element {
@@ -174,10 +176,10 @@ pub struct LightingMesh {
     roots: Vec<Root>,
     surfaces: u32,
     element_size: f32,
-    midpoints: HashMap<(u32, u32), u32>,
+    midpoints: HashMap<(VertexId, VertexId), VertexId>,
     /// Hanging vertices and the edge ends they are constrained to, in creation order;
     /// `None` after a split until recomputed.
-    hanging: Option<Vec<[u32; 3]>>,
+    hanging: Option<Vec<[VertexId; 3]>>,
 }
 
 impl LightingMesh {
@@ -198,7 +200,7 @@ impl LightingMesh {
         let mut elements = Vec::new();
         let mut roots = Vec::with_capacity(scene.triangles().len());
         // Welding candidates by exact position and material.
-        let mut welded: HashMap<([u32; 3], u32), Vec<u32>> = HashMap::default();
+        let mut welded: HashMap<([u32; 3], u32), Vec<VertexId>> = HashMap::default();
         for (t, tri) in scene.triangles().iter().enumerate() {
             let [a, b, c] = tri.vertices;
             let longest = (b - a).length().max((c - b).length()).max((a - c).length());
@@ -216,11 +218,11 @@ impl LightingMesh {
                     let position = p.as_vec3();
                     let key = (position.to_array().map(f32::to_bits), tri.material);
                     let candidates = welded.entry(key).or_default();
-                    let id = match candidates.iter().find(|&&v| vertices[v as usize].normal.dot(normal) >= cos_crease) {
+                    let id = match candidates.iter().find(|&&v| vertices[v.index()].normal.dot(normal) >= cos_crease) {
                         Some(&v) => v,
                         None => {
-                            let v = vertices.len() as u32;
-                            vertices.push(MeshVertex { position, normal, surface: 0 });
+                            let v = VertexId::from_index(vertices.len());
+                            vertices.push(MeshVertex { position, normal, surface: SurfaceId::default() });
                             candidates.push(v);
                             v
                         }
@@ -231,15 +233,15 @@ impl LightingMesh {
             let at = |i: u32, j: u32| grid[(i * (n + 1) - i * (i.saturating_sub(1)) / 2 + j) as usize];
             let bary = |i: u32, j: u32| Vec2::new(i as f32, j as f32) / n as f32;
             roots.push(Root { first: elements.len() as u32, n });
-            let mut push = |ids: [u32; 3], corners: [Vec2; 3]| {
-                let area = area_of(ids.map(|v| vertices[v as usize].position));
+            let mut push = |ids: [VertexId; 3], corners: [Vec2; 3]| {
+                let area = area_of(ids.map(|v| vertices[v.index()].position));
                 elements.push(Element {
                     vertices: ids,
                     triangle: t as u32,
                     corners,
                     area,
                     exposed: 1.0,
-                    surface: 0,
+                    surface: SurfaceId::default(),
                     children: None,
                     parent: None,
                     level: 0,
@@ -258,7 +260,7 @@ impl LightingMesh {
             }
         }
         elements.par_iter_mut().for_each(|e| {
-            let corners = e.vertices.map(|v| vertices[v as usize].position);
+            let corners = e.vertices.map(|v| vertices[v.index()].position);
             let fine = is_fine(corners, element_size);
             let normal = scene.triangles()[e.triangle as usize].geometric_normal();
             e.exposed = crate::exposure::exposed_share(scene, corners, normal, fine);
@@ -288,9 +290,9 @@ impl LightingMesh {
             x
         }
         for e in &self.elements {
-            let r0 = find(&mut parent, e.vertices[0]);
+            let r0 = find(&mut parent, e.vertices[0].0);
             for &v in &e.vertices[1..] {
-                let r = find(&mut parent, v);
+                let r = find(&mut parent, v.0);
                 if r != r0 {
                     parent[r as usize] = r0;
                 }
@@ -299,12 +301,12 @@ impl LightingMesh {
         let mut label = HashMap::default();
         for v in 0..self.vertices.len() as u32 {
             let root = find(&mut parent, v);
-            let next = label.len() as u32;
+            let next = SurfaceId::from_index(label.len());
             self.vertices[v as usize].surface = *label.entry(root).or_insert(next);
         }
         self.surfaces = label.len() as u32;
         for e in &mut self.elements {
-            e.surface = self.vertices[e.vertices[0] as usize].surface;
+            e.surface = self.vertices[e.vertices[0].index()].surface;
         }
     }
 
@@ -324,8 +326,8 @@ impl LightingMesh {
     }
 
     /// The elements in use: those not split.
-    pub fn leaves(&self) -> impl Iterator<Item = (u32, &Element)> {
-        self.elements.iter().enumerate().filter(|(_, e)| e.is_leaf()).map(|(i, e)| (i as u32, e))
+    pub fn leaves(&self) -> impl Iterator<Item = (ElementId, &Element)> {
+        self.elements.iter().enumerate().filter(|(_, e)| e.is_leaf()).map(|(i, e)| (ElementId::from_index(i), e))
     }
 
     /// How many surfaces (sets of welded elements) there are.
@@ -338,30 +340,30 @@ impl LightingMesh {
         &self.illuminance
     }
 
-    /// The stored illuminance, for a method to write its estimate.
-    pub fn illuminance_mut(&mut self) -> &mut [VertexIlluminance] {
+    /// The stored illuminance, for the crate's own methods and lighting files to write.
+    pub(crate) fn illuminance_mut(&mut self) -> &mut [VertexIlluminance] {
         &mut self.illuminance
     }
 
     /// The centroid of an element (m).
-    pub fn centroid(&self, element: u32) -> Vec3 {
-        let e = &self.elements[element as usize];
-        e.vertices.iter().map(|&v| self.vertices[v as usize].position).sum::<Vec3>() / 3.0
+    pub fn centroid(&self, element: ElementId) -> Vec3 {
+        let e = &self.elements[element.index()];
+        e.vertices.iter().map(|&v| self.vertices[v.index()].position).sum::<Vec3>() / 3.0
     }
 
     /// The finest element of scene triangle `triangle` containing the point at the scene
     /// triangle's barycentrics `(u, v)`.
-    pub fn locate(&self, triangle: u32, (u, v): (f32, f32)) -> u32 {
+    pub fn locate(&self, triangle: u32, (u, v): (f32, f32)) -> ElementId {
         let Root { first, n } = self.roots[triangle as usize];
         let (x, y) = (u * n as f32, v * n as f32);
         let i = (x.floor().max(0.0) as u32).min(n - 1);
         let j = (y.floor().max(0.0) as u32).min(n - 1 - i);
         let upper = (x - i as f32) + (y - j as f32) > 1.0 && i + j + 1 < n;
         // Row i holds 2(n − i) − 1 elements, lower and upper interleaved.
-        let mut e = first + i * (2 * n - i) + 2 * j + u32::from(upper);
+        let mut e = ElementId(first + i * (2 * n - i) + 2 * j + u32::from(upper));
         let uv = Vec2::new(u, v);
-        while let Some(children) = self.elements[e as usize].children {
-            let l = self.elements[e as usize].local(uv);
+        while let Some(children) = self.elements[e.index()].children {
+            let l = self.elements[e.index()].local(uv);
             e = children[if l.x + l.y < 0.5 {
                 0
             } else if l.x > 0.5 {
@@ -378,12 +380,12 @@ impl LightingMesh {
     /// Illuminance at the point of scene triangle `triangle` with barycentrics `(u, v)`,
     /// interpolated linearly over the finest element there.
     pub fn illuminance_at(&self, triangle: u32, uv: (f32, f32)) -> Illuminance {
-        let e = &self.elements[self.locate(triangle, uv) as usize];
+        let e = &self.elements[self.locate(triangle, uv).index()];
         let l = e.local(Vec2::new(uv.0, uv.1));
         let w = [1.0 - l.x - l.y, l.x, l.y].map(|w| w.clamp(0.0, 1.0));
         let mut out = Illuminance::default();
         for (&v, w) in e.vertices.iter().zip(w) {
-            let s = &self.illuminance[v as usize];
+            let s = &self.illuminance[v.index()];
             for k in 0..3 {
                 out.direct[k] += w * s.direct.lux[k];
                 out.indirect[k] += w * s.indirect.lux[k];
@@ -400,7 +402,7 @@ impl LightingMesh {
         for (_, e) in self.leaves() {
             area += f64::from(e.area);
             for &v in &e.vertices {
-                let s = &self.illuminance[v as usize];
+                let s = &self.illuminance[v.index()];
                 for k in 0..3 {
                     sum[0][k] += f64::from(e.area) / 3.0 * f64::from(s.direct.lux[k]);
                     sum[1][k] += f64::from(e.area) / 3.0 * f64::from(s.indirect.lux[k]);
@@ -418,7 +420,7 @@ impl LightingMesh {
     ///
     /// # Panics
     /// When an element is already split.
-    pub fn split_many(&mut self, elements: &[u32]) -> Vec<Split> {
+    pub fn split_many(&mut self, elements: &[ElementId]) -> Vec<Split> {
         elements.iter().map(|&e| Split { parent: e, children: self.split(e) }).collect()
     }
 
@@ -427,8 +429,8 @@ impl LightingMesh {
     ///
     /// # Panics
     /// When `element` is already split.
-    pub fn split(&mut self, element: u32) -> [u32; 4] {
-        let e = self.elements[element as usize];
+    pub fn split(&mut self, element: ElementId) -> [ElementId; 4] {
+        let e = self.elements[element.index()];
         assert!(e.is_leaf(), "element {element} is already split");
         let [v0, v1, v2] = e.vertices;
         let [c0, c1, c2] = e.corners;
@@ -441,9 +443,9 @@ impl LightingMesh {
             ([m20, m12, v2], [(c2 + c0) / 2.0, (c1 + c2) / 2.0, c2]),
             ([m01, m12, m20], [(c0 + c1) / 2.0, (c1 + c2) / 2.0, (c2 + c0) / 2.0]),
         ];
-        let first = self.elements.len() as u32;
+        let first = self.elements.len();
         for (vertices, corners) in children {
-            let area = area_of(vertices.map(|v| self.vertices[v as usize].position));
+            let area = area_of(vertices.map(|v| self.vertices[v.index()].position));
             self.elements.push(Element {
                 vertices,
                 triangle: e.triangle,
@@ -456,8 +458,8 @@ impl LightingMesh {
                 level: e.level.saturating_add(1),
             });
         }
-        let ids = [first, first + 1, first + 2, first + 3];
-        self.elements[element as usize].children = Some(ids);
+        let ids = std::array::from_fn(|k| ElementId::from_index(first + k));
+        self.elements[element.index()].children = Some(ids);
         self.hanging = None;
         ids
     }
@@ -465,11 +467,11 @@ impl LightingMesh {
     /// The hanging vertices: `[v, a, b]` for every vertex `v` made at the midpoint of edge
     /// `(a, b)` that lies inside an edge of a leaf element, in creation order (so `a` and
     /// `b` come before `v`).
-    pub fn hanging_vertices(&mut self) -> &[[u32; 3]] {
+    pub fn hanging_vertices(&mut self) -> &[[VertexId; 3]] {
         if self.hanging.is_none() {
             // Leaves in parallel; an edge two leaves share yields its vertices twice, and
             // sorting and dedup keep each once, in creation order.
-            let mut found: Vec<[u32; 3]> = self
+            let mut found: Vec<[VertexId; 3]> = self
                 .elements
                 .par_iter()
                 .filter(|e| e.is_leaf())
@@ -491,14 +493,14 @@ impl LightingMesh {
 
     /// The vertices along the segment from `p` to `q`, both included, in order: the
     /// midpoints made inside it by splits on either side.
-    pub fn edge_vertices(&self, p: u32, q: u32) -> Vec<u32> {
+    pub fn edge_vertices(&self, p: VertexId, q: VertexId) -> Vec<VertexId> {
         let mut out = vec![p];
         self.push_inside(p, q, &mut out);
         out.push(q);
         out
     }
 
-    fn push_inside(&self, p: u32, q: u32, out: &mut Vec<u32>) {
+    fn push_inside(&self, p: VertexId, q: VertexId, out: &mut Vec<VertexId>) {
         if let Some(&m) = self.midpoints.get(&(p.min(q), p.max(q))) {
             self.push_inside(p, m, out);
             out.push(m);
@@ -508,7 +510,7 @@ impl LightingMesh {
 
     /// Every midpoint vertex strictly inside the segment `(p, q)`, recursively, as
     /// `[v, a, b]` with `a < b` the ends of the edge it was made on.
-    fn collect_inside(&self, p: u32, q: u32, found: &mut Vec<[u32; 3]>) {
+    fn collect_inside(&self, p: VertexId, q: VertexId, found: &mut Vec<[VertexId; 3]>) {
         if let Some(&m) = self.midpoints.get(&(p.min(q), p.max(q))) {
             found.push([m, p.min(q), p.max(q)]);
             self.collect_inside(p, m, found);
@@ -522,27 +524,27 @@ impl LightingMesh {
         self.hanging_vertices();
         let hanging = self.hanging.take().unwrap_or_default();
         for &[m, a, b] in &hanging {
-            let (ia, ib) = (self.illuminance[a as usize], self.illuminance[b as usize]);
-            self.illuminance[m as usize] =
+            let (ia, ib) = (self.illuminance[a.index()], self.illuminance[b.index()]);
+            self.illuminance[m.index()] =
                 VertexIlluminance { direct: mix(ia.direct, ib.direct), indirect: mix(ia.indirect, ib.indirect) };
         }
         self.hanging = Some(hanging);
     }
 
     /// The vertex made at the midpoint of edge `(a, b)`, if a split made one.
-    pub fn midpoint(&self, a: u32, b: u32) -> Option<u32> {
+    pub fn midpoint(&self, a: VertexId, b: VertexId) -> Option<VertexId> {
         self.midpoints.get(&(a.min(b), a.max(b))).copied()
     }
 
-    fn midpoint_or_new(&mut self, a: u32, b: u32) -> u32 {
+    fn midpoint_or_new(&mut self, a: VertexId, b: VertexId) -> VertexId {
         let key = (a.min(b), a.max(b));
         if let Some(&m) = self.midpoints.get(&key) {
             return m;
         }
-        let (va, vb) = (self.vertices[a as usize], self.vertices[b as usize]);
-        let m = self.vertices.len() as u32;
+        let (va, vb) = (self.vertices[a.index()], self.vertices[b.index()]);
+        let m = VertexId::from_index(self.vertices.len());
         self.vertices.push(MeshVertex { position: (va.position + vb.position) / 2.0, ..va });
-        let (ia, ib) = (self.illuminance[a as usize], self.illuminance[b as usize]);
+        let (ia, ib) = (self.illuminance[a.index()], self.illuminance[b.index()]);
         self.illuminance
             .push(VertexIlluminance { direct: mix(ia.direct, ib.direct), indirect: mix(ia.indirect, ib.indirect) });
         self.midpoints.insert(key, m);
@@ -607,7 +609,7 @@ mod tests {
         mesh.split(mesh.locate(5, (0.2, 0.3)));
         for t in 0..12u32 {
             for &(u, v) in &[(0.01, 0.02), (0.2, 0.3), (0.7, 0.29), (0.33, 0.33), (0.0, 0.999), (0.5, 0.5)] {
-                let e = &mesh.elements()[mesh.locate(t, (u, v)) as usize];
+                let e = &mesh.elements()[mesh.locate(t, (u, v)).index()];
                 assert!(e.is_leaf() && e.triangle == t);
                 let l = e.local(Vec2::new(u, v));
                 assert!(l.x >= -1e-5 && l.y >= -1e-5 && l.x + l.y <= 1.0 + 1e-5, "{t} {u} {v}: {l}");
@@ -657,19 +659,19 @@ mod tests {
         let scene = cube();
         let mut mesh = LightingMesh::build(&scene, 0.5);
         for round in 0..3u64 {
-            let picks: Vec<u32> = mesh
+            let picks: Vec<ElementId> = mesh
                 .leaves()
                 .filter(|(_, e)| e.triangle < 2)
                 .map(|(id, _)| id)
-                .filter(|&id| hash01(round * 7919 + u64::from(id)) < 0.35)
+                .filter(|&id| hash01(round * 7919 + u64::from(id.0)) < 0.35)
                 .collect();
             let splits = mesh.split_many(&picks);
             assert_eq!(splits.len(), picks.len());
             for s in &splits {
                 for &c in &s.children {
-                    let child = &mesh.elements()[c as usize];
+                    let child = &mesh.elements()[c.index()];
                     assert_eq!(child.parent, Some(s.parent));
-                    assert_eq!(child.level, mesh.elements()[s.parent as usize].level + 1);
+                    assert_eq!(child.level, mesh.elements()[s.parent.index()].level + 1);
                 }
             }
         }

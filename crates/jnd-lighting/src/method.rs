@@ -10,13 +10,19 @@
 //! reporting it in a [`StepReport`]; the solver adds the reports up into [`Progress`], which
 //! is what stopping rules judge.
 //!
+//! A method's step sees the mesh as a [`MethodMesh`]: all of it to read, and only the
+//! components it declared to write, so the solver's check that no two methods write the
+//! same component holds for every write.
+//!
 //! Two capabilities let a schedule compose methods without knowing them:
 //! [`PhotonTracing`] (a tracer that can hand its direct component over) and
 //! [`VertexDirect`] (a deterministic direct-light method that computes vertex by vertex).
 
+use std::ops::Deref;
 use std::time::Duration;
 
-use crate::mesh::{LightingMesh, Split};
+use crate::ids::{ElementId, VertexId};
+use crate::mesh::{Estimate, LightingMesh, Split};
 
 /// Which components of the illuminance a method writes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -50,7 +56,7 @@ pub struct StepReport {
     pub shadow_rays: u64,
     /// Leaf elements the method wants split (each once); the solver splits them and
     /// reports the splits to every method.
-    pub refine: Vec<u32>,
+    pub refine: Vec<ElementId>,
 }
 
 /// A lighting method the solver can run.
@@ -62,7 +68,7 @@ pub trait LightingMethod {
     fn writes(&self) -> Components;
 
     /// One unit of work, writing its components into `mesh`.
-    fn step(&mut self, mesh: &mut LightingMesh) -> StepReport;
+    fn step(&mut self, mesh: &mut MethodMesh<'_>) -> StepReport;
 
     /// Whether more steps would change nothing (a deterministic method that has converged).
     fn is_complete(&self) -> bool {
@@ -76,6 +82,111 @@ pub trait LightingMethod {
     /// when it estimates one.
     fn indirect_error(&self) -> Option<(f32, f32)> {
         None
+    }
+}
+
+/// The lighting mesh as one method's step sees it: the whole mesh to read (it derefs to
+/// [`LightingMesh`]) and, to write, the vertices' values of the [`Components`] the method
+/// declared. Writing another component panics, naming the method: a schedule bug, which
+/// [`crate::Solver::with_methods`]'s check makes impossible for methods that keep to it.
+pub struct MethodMesh<'m> {
+    mesh: &'m mut LightingMesh,
+    writes: Components,
+}
+
+impl std::fmt::Debug for MethodMesh<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("MethodMesh").field("writes", &self.writes).finish_non_exhaustive()
+    }
+}
+
+impl<'m> MethodMesh<'m> {
+    /// `mesh` for a method that writes `writes`.
+    pub(crate) fn new(mesh: &'m mut LightingMesh, writes: Components) -> Self {
+        Self { mesh, writes }
+    }
+
+    /// The components this view writes.
+    pub fn writes(&self) -> Components {
+        self.writes
+    }
+
+    /// The same mesh for a part of this method (a schedule's inner method) that writes
+    /// `components`, which must be among this view's.
+    ///
+    /// # Panics
+    /// When `components` asks for a component this view does not write.
+    pub fn narrowed(&mut self, components: Components) -> MethodMesh<'_> {
+        assert!(
+            (!components.direct || self.writes.direct) && (!components.indirect || self.writes.indirect),
+            "{components:?} is not within {:?}",
+            self.writes
+        );
+        MethodMesh { mesh: self.mesh, writes: components }
+    }
+
+    /// Sets the direct component of `vertex`.
+    ///
+    /// # Panics
+    /// When this view does not write the direct component.
+    pub fn set_direct(&mut self, vertex: VertexId, value: Estimate) {
+        assert!(self.writes.direct, "a method that does not write the direct component set it");
+        self.mesh.illuminance_mut()[vertex.index()].direct = value;
+    }
+
+    /// Sets the indirect component of `vertex`.
+    ///
+    /// # Panics
+    /// When this view does not write the indirect component.
+    pub fn set_indirect(&mut self, vertex: VertexId, value: Estimate) {
+        assert!(self.writes.indirect, "a method that does not write the indirect component set it");
+        self.mesh.illuminance_mut()[vertex.index()].indirect = value;
+    }
+}
+
+impl Deref for MethodMesh<'_> {
+    type Target = LightingMesh;
+
+    fn deref(&self) -> &LightingMesh {
+        self.mesh
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use glam::Vec3;
+    use jnd_scene::{Scene, SurfaceMaterial, axis_aligned_box};
+
+    use super::*;
+
+    fn mesh() -> LightingMesh {
+        let walls = SurfaceMaterial::lambertian("walls", [0.5; 3], [0.0; 3]);
+        let scene = Scene::new(axis_aligned_box(Vec3::splat(-1.0), Vec3::ONE, true, 0), vec![walls], vec![], vec![]);
+        LightingMesh::build(&scene, 1.0)
+    }
+
+    #[test]
+    fn a_method_writes_the_components_it_declared_and_no_other() {
+        let mut mesh = mesh();
+        let lit = Estimate { lux: [5.0; 3], samples: 1, variance: 0.0 };
+        let mut view = MethodMesh::new(&mut mesh, Components::INDIRECT);
+        view.set_indirect(VertexId(3), lit);
+        assert_eq!(view.illuminance()[3].indirect, lit);
+        let denied = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| view.set_direct(VertexId(3), lit)));
+        assert!(denied.is_err(), "an indirect-only method set the direct component");
+        assert_eq!(mesh.illuminance()[3].direct, Estimate::default());
+    }
+
+    #[test]
+    fn a_schedule_narrows_its_view_for_an_inner_method_but_never_widens_it() {
+        let mut mesh = mesh();
+        let mut both = MethodMesh::new(&mut mesh, Components::BOTH);
+        assert_eq!(both.narrowed(Components::DIRECT).writes(), Components::DIRECT);
+        let mut direct = MethodMesh::new(&mut mesh, Components::DIRECT);
+        let widened = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            direct.narrowed(Components::BOTH);
+        }));
+        assert!(widened.is_err(), "a direct-only view was widened to both components");
     }
 }
 

@@ -26,6 +26,7 @@ use std::path::{Path, PathBuf};
 use jnd_scene::Scene;
 
 use crate::dept::{BucketSum, Dept, DeptConfig, TracedBatch};
+use crate::ids::ElementId;
 use crate::lighting_file::{
     HEADER_BYTES, LightingFileError, Provenance, Reader, read_checked, scene_digest, write_checked,
 };
@@ -203,7 +204,7 @@ impl Partial {
             for buckets in [&b.direct, &b.indirect] {
                 out.extend_from_slice(&(buckets.len() as u32).to_le_bytes());
                 for s in buckets {
-                    out.extend_from_slice(&s.element.to_le_bytes());
+                    out.extend_from_slice(&s.element.0.to_le_bytes());
                     for f in s.flux {
                         out.extend_from_slice(&f.to_le_bytes());
                     }
@@ -242,7 +243,7 @@ impl Partial {
                 let n = r.u32()?;
                 (0..n)
                     .map(|_| {
-                        let element = r.u32()?;
+                        let element = ElementId(r.u32()?);
                         let flux = [r.f64()?, r.f64()?, r.f64()?];
                         Some(BucketSum { element, flux, photons: r.u64()? })
                     })
@@ -250,7 +251,7 @@ impl Partial {
             };
             let direct = buckets().ok_or_else(short)?;
             let indirect = buckets().ok_or_else(short)?;
-            if direct.iter().chain(&indirect).any(|s| s.element >= elements) {
+            if direct.iter().chain(&indirect).any(|s| s.element.0 >= elements) {
                 return Err(bad(format!("batch {index} deposits on an element beyond the mesh's {elements}")));
             }
             batches.push(TracedBatch { index, rays, direct, indirect });

@@ -60,8 +60,9 @@ use jnd_scene::Scene;
 use rayon::prelude::*;
 
 use crate::direct::{RIM_NUDGE, clip_above, configuration_factor, direct_illuminance_refined, inside};
+use crate::ids::{ElementId, VertexId};
 use crate::mesh::{Estimate, LightingMesh, Split};
-use crate::method::{Components, LightingMethod, StepReport};
+use crate::method::{Components, LightingMethod, MethodMesh, StepReport};
 
 /// An element is cut in four for its shadow rays when its radius exceeds this share of its
 /// distance to the receiver: the shadow of a nearby occluder then falls across it in pieces.
@@ -129,7 +130,7 @@ struct Cluster {
 #[derive(Debug, Clone, Copy)]
 enum Content {
     Inner([u32; 2]),
-    Element(u32),
+    Element(ElementId),
 }
 
 /// A cluster's power for one shot.
@@ -145,7 +146,7 @@ struct Power {
     /// Radius about `centre` bounding the cluster (m).
     radius: f32,
     /// The base element with the most power, which shadow rays aim at.
-    anchor: u32,
+    anchor: ElementId,
     /// That element's luminous power (lm).
     anchor_power: f32,
 }
@@ -196,10 +197,10 @@ pub struct Shr<'s> {
     /// it do (not edge-on).
     receivers: Vec<Vec3>,
     /// The vertices SHR computes: the uniform mesh's and those its own refinement makes.
-    receiving: Vec<u32>,
+    receiving: Vec<VertexId>,
     /// Every other vertex (made by another method's refinement) with its edge's ends, in
     /// the order they were made: their values are interpolated, as on a fixed mesh.
-    followers: Vec<[u32; 3]>,
+    followers: Vec<[VertexId; 3]>,
     /// Direct illuminance per vertex from the light shot (lux, luminance).
     direct: Vec<f32>,
     /// A receiver this close to a shooter's plane (m) is in it: vertices on the line where
@@ -230,9 +231,9 @@ impl<'s> Shr<'s> {
         let elements = mesh.elements();
         let base_normal: Vec<Vec3> =
             elements.iter().map(|e| scene.triangles()[e.triangle as usize].geometric_normal()).collect();
-        let mut by_surface: Vec<Vec<u32>> = vec![Vec::new(); mesh.surface_count() as usize];
+        let mut by_surface: Vec<Vec<ElementId>> = vec![Vec::new(); mesh.surface_count() as usize];
         for (id, e) in elements.iter().enumerate().filter(|(_, e)| e.parent.is_none()) {
-            by_surface[e.surface as usize].push(id as u32);
+            by_surface[e.surface.index()].push(ElementId::from_index(id));
         }
         let tree = ClusterTree::build(mesh, &base_normal, by_surface);
         let mut shr = Self {
@@ -241,7 +242,7 @@ impl<'s> Shr<'s> {
             tree,
             base_normal,
             receivers: Vec::new(),
-            receiving: (0..mesh.vertices().len() as u32).collect(),
+            receiving: (0..mesh.vertices().len()).map(VertexId::from_index).collect(),
             followers: Vec::new(),
             direct: Vec::new(),
             on_plane: 0.25 * RIM_NUDGE * mesh.element_size(),
@@ -259,9 +260,9 @@ impl<'s> Shr<'s> {
         // The mean direction from each vertex into the elements around it.
         let mut inward = vec![Vec3::ZERO; mesh.vertices().len()];
         for (id, e) in elements.iter().enumerate().filter(|(_, e)| e.parent.is_none()) {
-            let c = mesh.centroid(id as u32);
+            let c = mesh.centroid(ElementId::from_index(id));
             for &v in &e.vertices {
-                inward[v as usize] += (c - mesh.vertices()[v as usize].position).normalize_or_zero();
+                inward[v.index()] += (c - mesh.vertices()[v.index()].position).normalize_or_zero();
             }
         }
         let nudge = RIM_NUDGE * mesh.element_size();
@@ -273,7 +274,7 @@ impl<'s> Shr<'s> {
         shr.grow_reflectance(mesh);
         let (mut weighted, mut area) = (0.0f64, 0.0f64);
         for (id, e) in mesh.leaves() {
-            weighted += f64::from(e.area * luminance(shr.reflectance[id as usize]));
+            weighted += f64::from(e.area * luminance(shr.reflectance[id.index()]));
             area += f64::from(e.area);
         }
         shr.mean_reflectance = weighted / area.max(f64::MIN_POSITIVE);
@@ -282,7 +283,7 @@ impl<'s> Shr<'s> {
     }
 
     /// Whether vertex `v` takes its values from its edge's ends rather than from shots.
-    fn follows(&self, v: u32) -> bool {
+    fn follows(&self, v: VertexId) -> bool {
         self.followers.binary_search_by_key(&v, |f| f[0]).is_ok()
     }
 
@@ -304,14 +305,14 @@ impl<'s> Shr<'s> {
             .receiving
             .par_iter()
             .map(|&v| {
-                let normal = mesh.vertices()[v as usize].normal;
-                direct_illuminance_refined(self.scene, self.receivers[v as usize], normal, rays, partial)
+                let normal = mesh.vertices()[v.index()].normal;
+                direct_illuminance_refined(self.scene, self.receivers[v.index()], normal, rays, partial)
             })
             .collect();
         let mut cast = 0;
         for (&v, (lux, rays)) in self.receiving.iter().zip(direct) {
-            self.unshot[v as usize] = lux;
-            self.direct[v as usize] = luminance(lux);
+            self.unshot[v.index()] = lux;
+            self.direct[v.index()] = luminance(lux);
             cast += rays;
         }
         self.interpolate_followers();
@@ -321,7 +322,7 @@ impl<'s> Shr<'s> {
     /// Sets every follower's values to the mean of its edge's ends.
     fn interpolate_followers(&mut self) {
         for &[m, p, q] in &self.followers {
-            let (m, p, q) = (m as usize, p as usize, q as usize);
+            let (m, p, q) = (m.index(), p.index(), q.index());
             self.received[m] = std::array::from_fn(|k| 0.5 * (self.received[p][k] + self.received[q][k]));
             self.unshot[m] = std::array::from_fn(|k| 0.5 * (self.unshot[p][k] + self.unshot[q][k]));
             self.direct[m] = 0.5 * (self.direct[p] + self.direct[q]);
@@ -334,25 +335,25 @@ impl<'s> Shr<'s> {
         let mut surface = vec![0.0f64; mesh.surface_count() as usize];
         let mut base = vec![[0.0f32; 3]; elements.len()];
         for (id, e) in mesh.leaves() {
-            let rho = self.reflectance[id as usize];
+            let rho = self.reflectance[id.index()];
             let flux: Rgb = std::array::from_fn(|k| {
-                rho[k] * e.area * e.vertices.iter().map(|&v| self.unshot[v as usize][k]).sum::<f32>() / 3.0
+                rho[k] * e.area * e.vertices.iter().map(|&v| self.unshot[v.index()][k]).sum::<f32>() / 3.0
             });
             let mut root = id;
-            while let Some(p) = elements[root as usize].parent {
+            while let Some(p) = elements[root.index()].parent {
                 root = p;
             }
             for k in 0..3 {
-                base[root as usize][k] += flux[k];
+                base[root.index()][k] += flux[k];
             }
-            surface[e.surface as usize] += f64::from(luminance(flux));
+            surface[e.surface.index()] += f64::from(luminance(flux));
         }
         (surface, base)
     }
 
     /// Vertex `v` as a receiver.
-    fn receiver(&self, mesh: &LightingMesh, v: u32) -> Receiver {
-        Receiver { point: self.receivers[v as usize], normal: mesh.vertices()[v as usize].normal }
+    fn receiver(&self, mesh: &LightingMesh, v: VertexId) -> Receiver {
+        Receiver { point: self.receivers[v.index()], normal: mesh.vertices()[v.index()].normal }
     }
 
     /// What the shot `shot` brings to `receiver`.
@@ -392,7 +393,7 @@ impl<'s> Shr<'s> {
             if coherent && cos_r * d > w.radius {
                 let scale = cos_r / (std::f32::consts::PI * d * d);
                 let lit = std::array::from_fn(|k| w.moment[k].dot(omega) * scale);
-                self.add_if_visible(receiver, mesh.centroid(w.anchor), self.base_normal[w.anchor as usize], lit, e);
+                self.add_if_visible(receiver, mesh.centroid(w.anchor), self.base_normal[w.anchor.index()], lit, e);
                 return;
             }
         }
@@ -402,9 +403,9 @@ impl<'s> Shr<'s> {
                 self.cluster_light(mesh, power, b, receiver, e);
             }
             Content::Element(el) => {
-                let corners = mesh.elements()[el as usize].vertices.map(|v| mesh.vertices()[v as usize].position);
-                let normal = self.base_normal[el as usize];
-                let area = mesh.elements()[el as usize].area;
+                let corners = mesh.elements()[el.index()].vertices.map(|v| mesh.vertices()[v.index()].position);
+                let normal = self.base_normal[el.index()];
+                let area = mesh.elements()[el.index()].area;
                 let exitance: Rgb = std::array::from_fn(|k| w.moment[k].dot(normal) / area);
                 self.piece_light(corners, normal, exitance, 0, receiver, e);
             }
@@ -459,10 +460,10 @@ impl<'s> Shr<'s> {
     fn shoot(&mut self, mesh: &LightingMesh, shooting: &[bool], base: &[Rgb]) -> (Shot, u64) {
         let elements = mesh.elements();
         let shot_base: Vec<Rgb> =
-            base.iter().zip(elements).map(|(b, e)| if shooting[e.surface as usize] { *b } else { [0.0; 3] }).collect();
+            base.iter().zip(elements).map(|(b, e)| if shooting[e.surface.index()] { *b } else { [0.0; 3] }).collect();
         let power = self.tree.powers(mesh, &self.base_normal, &shot_base);
         for (v, vertex) in mesh.vertices().iter().enumerate() {
-            if shooting[vertex.surface as usize] {
+            if shooting[vertex.surface.index()] {
                 self.unshot[v] = [0.0; 3];
             }
         }
@@ -472,7 +473,7 @@ impl<'s> Shr<'s> {
         shot.received = vec![[0.0; 3]; mesh.vertices().len()];
         let mut rays = 0;
         for (&v, g) in self.receiving.iter().zip(got) {
-            shot.received[v as usize] = g.lux;
+            shot.received[v.index()] = g.lux;
             rays += g.rays;
         }
         (shot, rays)
@@ -480,8 +481,8 @@ impl<'s> Shr<'s> {
 
     /// The leaves a shot's `received` values vary too much across, against `before` (the
     /// total illuminance at the vertices before it).
-    fn refinement(&self, mesh: &LightingMesh, received: &[Rgb], before: &[f32]) -> Vec<u32> {
-        let position = |v: u32| mesh.vertices()[v as usize].position;
+    fn refinement(&self, mesh: &LightingMesh, received: &[Rgb], before: &[f32]) -> Vec<ElementId> {
+        let position = |v: VertexId| mesh.vertices()[v.index()].position;
         mesh.leaves()
             .filter(|(_, e)| e.level < self.config.max_level)
             .filter(|(_, e)| e.vertices.iter().all(|&v| !self.follows(v)))
@@ -494,9 +495,9 @@ impl<'s> Shr<'s> {
                 if shortest < 2.0 * self.config.min_edge_m {
                     return false;
                 }
-                let got = e.vertices.map(|v| luminance(received[v as usize]));
+                let got = e.vertices.map(|v| luminance(received[v.index()]));
                 let spread = got.iter().fold(f32::MIN, |m, &x| m.max(x)) - got.iter().fold(f32::MAX, |m, &x| m.min(x));
-                let there = e.vertices.iter().map(|&v| before[v as usize]).sum::<f32>() / 3.0;
+                let there = e.vertices.iter().map(|&v| before[v.index()]).sum::<f32>() / 3.0;
                 spread > self.config.transfer_error * there.max(f32::MIN_POSITIVE)
             })
             .map(|(id, _)| id)
@@ -504,9 +505,9 @@ impl<'s> Shr<'s> {
     }
 
     /// Writes the indirect illuminance received into `mesh`.
-    fn write(&self, mesh: &mut LightingMesh) {
-        for (s, lux) in mesh.illuminance_mut().iter_mut().zip(&self.received) {
-            s.indirect = Estimate { lux: *lux, samples: self.shots, variance: 0.0 };
+    fn write(&self, mesh: &mut MethodMesh<'_>) {
+        for (v, lux) in self.received.iter().enumerate() {
+            mesh.set_indirect(VertexId::from_index(v), Estimate { lux: *lux, samples: self.shots, variance: 0.0 });
         }
     }
 }
@@ -514,20 +515,16 @@ impl<'s> Shr<'s> {
 impl ClusterTree {
     /// The tree over the base elements of each surface (`by_surface`), then over the
     /// surfaces.
-    fn build(mesh: &LightingMesh, normals: &[Vec3], by_surface: Vec<Vec<u32>>) -> Self {
+    fn build(mesh: &LightingMesh, normals: &[Vec3], by_surface: Vec<Vec<ElementId>>) -> Self {
         let mut tree = Self { clusters: Vec::new(), root: None };
         let mut surfaces = Vec::new();
         for ids in by_surface.into_iter().filter(|ids| !ids.is_empty()) {
             let leaves: Vec<(u32, Vec3)> = ids
                 .iter()
                 .map(|&id| {
-                    let e = &mesh.elements()[id as usize];
-                    let leaf = Cluster {
-                        area: e.area,
-                        normal: normals[id as usize],
-                        cone: 0.0,
-                        content: Content::Element(id),
-                    };
+                    let e = &mesh.elements()[id.index()];
+                    let leaf =
+                        Cluster { area: e.area, normal: normals[id.index()], cone: 0.0, content: Content::Element(id) };
                     tree.clusters.push(leaf);
                     (tree.clusters.len() as u32 - 1, mesh.centroid(id))
                 })
@@ -576,16 +573,16 @@ impl ClusterTree {
         for (i, c) in self.clusters.iter().enumerate() {
             out[i] = match c.content {
                 Content::Element(id) => {
-                    let phi = base[id as usize];
+                    let phi = base[id.index()];
                     let centre = mesh.centroid(id);
-                    let radius = mesh.elements()[id as usize]
+                    let radius = mesh.elements()[id.index()]
                         .vertices
                         .iter()
-                        .map(|&v| mesh.vertices()[v as usize].position.distance(centre))
+                        .map(|&v| mesh.vertices()[v.index()].position.distance(centre))
                         .fold(0.0f32, f32::max);
                     let luminous = luminance(phi).max(0.0);
                     Power {
-                        moment: phi.map(|x| x * normals[id as usize]),
+                        moment: phi.map(|x| x * normals[id.index()]),
                         luminous,
                         centre,
                         radius,
@@ -627,7 +624,7 @@ impl LightingMethod for Shr<'_> {
         Components::INDIRECT
     }
 
-    fn step(&mut self, mesh: &mut LightingMesh) -> StepReport {
+    fn step(&mut self, mesh: &mut MethodMesh<'_>) -> StepReport {
         let mut report = StepReport::default();
         if self.shots == 0 {
             report.shadow_rays = self.shoot_lights(mesh);
@@ -651,10 +648,10 @@ impl LightingMethod for Shr<'_> {
         let (shot, rays) = self.shoot(mesh, &shooting, &base);
         report.shadow_rays = rays;
         for &v in &self.receiving {
-            let got = shot.received[v as usize];
+            let got = shot.received[v.index()];
             for k in 0..3 {
-                self.received[v as usize][k] += got[k];
-                self.unshot[v as usize][k] += got[k];
+                self.received[v.index()][k] += got[k];
+                self.unshot[v.index()][k] += got[k];
             }
         }
         self.interpolate_followers();
@@ -682,21 +679,20 @@ impl LightingMethod for Shr<'_> {
         self.grow_reflectance(mesh);
         let elements = mesh.elements();
         // New midpoints and their edges' ends, each once.
-        let mut fresh: Vec<(u32, u32, u32)> = Vec::new();
+        let mut fresh: Vec<(VertexId, VertexId, VertexId)> = Vec::new();
         let mut seen = rustc_hash::FxHashSet::default();
         for s in splits {
-            let [a, b, c] = elements[s.parent as usize].vertices;
+            let [a, b, c] = elements[s.parent.index()].vertices;
             for (p, q) in [(a, b), (b, c), (c, a)] {
-                if let Some(m) = mesh.midpoint(p, q).filter(|&m| m as usize >= known && seen.insert(m)) {
+                if let Some(m) = mesh.midpoint(p, q).filter(|&m| m.index() >= known && seen.insert(m)) {
                     for k in 0..3 {
-                        self.received[m as usize][k] =
-                            0.5 * (self.received[p as usize][k] + self.received[q as usize][k]);
-                        self.unshot[m as usize][k] = 0.5 * (self.unshot[p as usize][k] + self.unshot[q as usize][k]);
+                        self.received[m.index()][k] = 0.5 * (self.received[p.index()][k] + self.received[q.index()][k]);
+                        self.unshot[m.index()][k] = 0.5 * (self.unshot[p.index()][k] + self.unshot[q.index()][k]);
                     }
-                    self.direct[m as usize] = 0.5 * (self.direct[p as usize] + self.direct[q as usize]);
+                    self.direct[m.index()] = 0.5 * (self.direct[p.index()] + self.direct[q.index()]);
                     // On a rim when both ends are: the ends' shifts carry over.
-                    let shift = |v: u32| self.receivers[v as usize] - mesh.vertices()[v as usize].position;
-                    self.receivers[m as usize] = mesh.vertices()[m as usize].position + 0.5 * (shift(p) + shift(q));
+                    let shift = |v: VertexId| self.receivers[v.index()] - mesh.vertices()[v.index()].position;
+                    self.receivers[m.index()] = mesh.vertices()[m.index()].position + 0.5 * (shift(p) + shift(q));
                     fresh.push((m, p, q));
                 }
             }
@@ -711,14 +707,14 @@ impl LightingMethod for Shr<'_> {
             .par_iter()
             .map(|&(m, p, q)| {
                 let got = self.receive(mesh, &shot, self.receiver(mesh, m)).lux;
-                let (at_p, at_q) = (shot.received[p as usize], shot.received[q as usize]);
+                let (at_p, at_q) = (shot.received[p.index()], shot.received[q.index()]);
                 std::array::from_fn(|k| got[k] - 0.5 * (at_p[k] + at_q[k]))
             })
             .collect();
         for (&(m, _, _), delta) in fresh.iter().zip(exact) {
             for k in 0..3 {
-                self.received[m as usize][k] += delta[k];
-                self.unshot[m as usize][k] += delta[k];
+                self.received[m.index()][k] += delta[k];
+                self.unshot[m.index()][k] += delta[k];
             }
             self.receiving.push(m);
         }

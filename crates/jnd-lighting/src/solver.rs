@@ -17,7 +17,7 @@ use jnd_scene::Scene;
 
 use crate::LightingError;
 use crate::mesh::LightingMesh;
-use crate::method::{LightingMethod, Progress};
+use crate::method::{LightingMethod, MethodMesh, Progress};
 use crate::stop::{StopReason, StopRule};
 
 /// What the observer wants after a step.
@@ -101,7 +101,8 @@ impl<'s> Solver<'s> {
         let n = self.methods.len();
         if let Some(i) = (0..n).map(|k| (self.next + k) % n).find(|&i| !self.methods[i].is_complete()) {
             self.next = (i + 1) % n;
-            let report = self.methods[i].step(&mut self.mesh);
+            let method = &mut self.methods[i];
+            let report = method.step(&mut MethodMesh::new(&mut self.mesh, method.writes()));
             if report.photons > 0 {
                 self.progress.batches += 1;
             }

@@ -5,8 +5,8 @@ use glam::Vec3;
 use jnd_lighting::{Criterion, Ddl, DdlConfig, IndirectEstimate, LightingMesh, Solver};
 use jnd_scene::{Light, Scene, SurfaceMaterial, Triangle, axis_aligned_box};
 
-fn position(mesh: &LightingMesh, v: u32) -> Vec3 {
-    mesh.vertices()[v as usize].position
+fn position(mesh: &LightingMesh, v: jnd_lighting::VertexId) -> Vec3 {
+    mesh.vertices()[v.index()].position
 }
 
 fn grey() -> SurfaceMaterial {

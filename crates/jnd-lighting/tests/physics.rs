@@ -7,7 +7,8 @@ use jnd_image::luminance;
 use jnd_lighting::density::DensityFilter;
 use jnd_lighting::sensors::direct_illuminance;
 use jnd_lighting::{
-    Dept, DeptConfig, LightingMesh, PhotonTracing, RenderSettings, Sensor, SensorSettings, read_sensors,
+    Components, Dept, DeptConfig, Estimate, LightingMesh, LightingMethod, MethodMesh, PhotonTracing, RenderSettings,
+    Sensor, SensorSettings, Solver, Split, StepReport, VertexId, read_sensors,
 };
 use jnd_scene::{Light, Scene, SurfaceMaterial, axis_aligned_box};
 
@@ -124,6 +125,27 @@ fn the_final_gather_neither_loses_nor_double_counts_light_in_a_furnace() {
     }
 }
 
+/// A method of one step that triples the direct light already on the mesh.
+struct TripleDirect;
+
+impl LightingMethod for TripleDirect {
+    fn name(&self) -> &'static str {
+        "triple-direct"
+    }
+    fn writes(&self) -> Components {
+        Components::DIRECT
+    }
+    fn step(&mut self, mesh: &mut MethodMesh<'_>) -> StepReport {
+        let tripled: Vec<Estimate> =
+            mesh.illuminance().iter().map(|v| Estimate { lux: v.direct.lux.map(|c| 3.0 * c), ..v.direct }).collect();
+        for (v, estimate) in tripled.into_iter().enumerate() {
+            mesh.set_direct(VertexId::from_index(v), estimate);
+        }
+        StepReport::default()
+    }
+    fn follow_splits(&mut self, _: &LightingMesh, _: &[Split]) {}
+}
+
 #[test]
 fn the_final_gather_computes_direct_light_where_its_rays_land_instead_of_reading_the_mesh() {
     // The mesh's direct light is blurred across shadow edges; a gather that read it would
@@ -131,10 +153,9 @@ fn the_final_gather_computes_direct_light_where_its_rays_land_instead_of_reading
     // the illumination-map preview, and leave the gathered image bit for bit the same.
     let Some(scene) = bundled("cornell-box.gltf") else { return };
     let (_, mesh) = solve(&scene, LightingMesh::default_element_size(&scene), 100_000, None);
-    let mut brighter = mesh.clone();
-    for v in brighter.illuminance_mut() {
-        v.direct.lux = v.direct.lux.map(|c| 3.0 * c);
-    }
+    let mut tripling = Solver::with_methods(&scene, mesh.clone(), vec![Box::new(TripleDirect)]).unwrap();
+    tripling.step();
+    let brighter = tripling.into_mesh();
     let camera = scene.camera(None).unwrap();
     let settings = image_settings((16, 16), 4, 5, 4);
     let gathered = |m: &LightingMesh| jnd_lighting::render(&scene, m, &camera, &settings).beauty;

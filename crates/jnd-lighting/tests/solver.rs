@@ -5,8 +5,8 @@ use std::ops::ControlFlow;
 
 use glam::Vec3;
 use jnd_lighting::{
-    Components, Dept, DeptConfig, Halt, LightingError, LightingMesh, LightingMethod, Method, PhotonBudget, Solver,
-    SolverConfig, Split, StepReport, StopReason,
+    Components, Dept, DeptConfig, Halt, LightingError, LightingMesh, LightingMethod, Method, MethodMesh, PhotonBudget,
+    Solver, SolverConfig, Split, StepReport, StopReason,
 };
 use jnd_scene::{Light, Scene, SurfaceMaterial, axis_aligned_box};
 
@@ -28,7 +28,7 @@ impl LightingMethod for Refiner {
     fn writes(&self) -> Components {
         Components { direct: false, indirect: false }
     }
-    fn step(&mut self, mesh: &mut LightingMesh) -> StepReport {
+    fn step(&mut self, mesh: &mut MethodMesh<'_>) -> StepReport {
         self.done = true;
         StepReport {
             refine: mesh.leaves().filter(|(_, e)| e.triangle == 0).map(|(id, _)| id).collect(),
@@ -67,7 +67,8 @@ fn photon_buckets_follow_the_refinement() {
         }
         if refine {
             let before = dept.received_flux();
-            let leaves: Vec<u32> = mesh.leaves().filter(|(_, e)| e.triangle < 4).map(|(id, _)| id).collect();
+            let leaves: Vec<jnd_lighting::ElementId> =
+                mesh.leaves().filter(|(_, e)| e.triangle < 4).map(|(id, _)| id).collect();
             let splits = mesh.split_many(&leaves);
             dept.follow_splits(&mesh, &splits);
             let after = dept.received_flux();

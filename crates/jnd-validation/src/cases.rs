@@ -511,9 +511,8 @@ fn sphere_shr(effort: &Effort) -> Result<Computed, ValidationError> {
 fn surface_means(mesh: &LightingMesh) -> Vec<f64> {
     let mut sums = vec![(0.0f64, 0.0f64); mesh.surface_count() as usize];
     for (_, e) in mesh.leaves() {
-        let mean =
-            e.vertices.iter().map(|&v| luminance(mesh.illuminance()[v as usize].indirect.lux)).sum::<f32>() / 3.0;
-        let s = &mut sums[e.surface as usize];
+        let mean = e.vertices.iter().map(|&v| luminance(mesh.illuminance()[v.index()].indirect.lux)).sum::<f32>() / 3.0;
+        let s = &mut sums[e.surface.index()];
         s.0 += f64::from(e.area) * f64::from(mean);
         s.1 += f64::from(e.area);
     }

@@ -153,7 +153,7 @@ pub fn study(
     let mesh_with = |criterion: Criterion, uniform: u8, max_level: u8| -> Result<LightingMesh, ValidationError> {
         let mut mesh = base.clone();
         for _ in 0..uniform {
-            let leaves: Vec<u32> = mesh.leaves().map(|(id, _)| id).collect();
+            let leaves: Vec<jnd_lighting::ElementId> = mesh.leaves().map(|(id, _)| id).collect();
             mesh.split_many(&leaves);
         }
         let config = DdlConfig { criterion, max_level, ..base_config };

@@ -81,7 +81,8 @@ fn parse_shard(text: &str) -> Result<(u32, u32), String> {
     Ok((i, k))
 }
 
-/// Runs `jnd render`.
+/// Runs `jnd render`: checks the flags and files, simulates the light with the view as the
+/// perceptual rule's observer, traces the image, writes it and reports.
 pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> {
     if let (Some(shard), Some(part)) = (args.shard, &args.save_partial) {
         return run_shard(args, shard, part, scenes);
@@ -90,45 +91,11 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
     let budget = args.solve.validate()?;
     let display = args.viewing.display.model()?;
     let viewing = args.viewing.conditions()?;
-    if args.spp == 0 {
-        return Err(usage("--spp must be at least 1"));
-    }
-    if args.width == Some(0) || args.height == Some(0) {
-        return Err(usage("--width and --height must be at least 1 pixel"));
-    }
-    let mut outputs: Vec<(&std::path::Path, &[&str])> = vec![(output, &["exr"])];
-    if let Some(png) = &args.png {
-        outputs.push((png, &["png"]));
-    }
-    if let Some(file) = &args.solve.save_lighting {
-        outputs.push((file, &["lighting"]));
-    }
-    let mut inputs = vec![args.scene.as_path()];
-    inputs.extend(args.solve.lighting.as_deref());
-    super::check_outputs(&inputs, &outputs)?;
-    if let Some(dir) = &args.progress_dir {
-        std::fs::create_dir_all(dir)
-            .map_err(|e| Failure::input(anyhow!("{}: cannot create the progress directory: {e}", dir.display())))?;
-    }
+    check_files(args, output)?;
     let started = Instant::now();
     let scene = super::load_scene(&args.scene, scenes)?;
-    let camera = scene.camera(args.camera.as_deref()).ok_or_else(|| {
-        let names: Vec<&str> = scene.cameras().iter().map(|c| c.name.as_str()).collect();
-        Failure::input(anyhow!(
-            "{}: no camera named `{}` (the file has: {})",
-            args.scene.display(),
-            args.camera.as_deref().unwrap_or_default(),
-            if names.is_empty() { "none".to_string() } else { names.join(", ") }
-        ))
-    })?;
-    let aspect = camera.aspect_ratio.unwrap_or(1.0);
-    let (width, height) = match (args.width, args.height) {
-        (Some(w), Some(h)) => (w, h),
-        (Some(w), None) => (w, ((w as f32 / aspect).round() as usize).max(1)),
-        (None, Some(h)) => (((h as f32 * aspect).round() as usize).max(1), h),
-        (None, None) => (512, ((512.0 / aspect).round() as usize).max(1)),
-    };
-    super::check_image_size(width, height)?;
+    let camera = find_camera(&scene, args)?;
+    let (width, height) = image_size(args, &camera)?;
     let keep_images = args.progress_dir.is_some();
     let view =
         solve::View { camera: camera.clone(), size: (width, height), keep_images, viewing, csf: args.viewing.csf() };
@@ -141,28 +108,12 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
         }
         Ok(())
     })?;
-    let progress = solution.progress;
-    let end = solution.end;
     if let (Some(dir), Some(rule)) = (&args.progress_dir, &budget.perceptual) {
         for (t, image) in rule.images() {
             let path = dir.join(format!("perceptual-{:08}ms.exr", t.as_millis()));
             jnd_image::write_exr(&path, &[jnd_image::Layer::rgb("beauty", image.clone())])?;
         }
     }
-    let checks: Vec<serde_json::Value> = budget
-        .perceptual
-        .iter()
-        .flat_map(|r| r.checks())
-        .map(|c| {
-            json!({
-                "seconds": c.seconds,
-                "photons": c.photons,
-                "percent_above_threshold": c.percent_above_threshold,
-                "extrapolation": c.extrapolation,
-                "indirect_relative_error": finite(c.indirect_relative_error),
-            })
-        })
-        .collect();
     let settings = RenderSettings {
         width,
         height,
@@ -171,14 +122,7 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
         final_gather_rays: args.final_gather,
         ..RenderSettings::default()
     };
-    let bar = super::progress_bar(0).with_style(
-        ProgressStyle::with_template("{spinner} final pass [{bar:30}] {pos}/{len} tiles").map_err(|e| anyhow!(e))?,
-    );
-    let image = render_with_progress(&scene, &solution.mesh, &camera, &settings, &|done, total| {
-        bar.set_length(total as u64);
-        bar.set_position(done as u64);
-    });
-    bar.finish_and_clear();
+    let image = final_pass(&scene, &solution, &camera, &settings)?;
     if let Some(cause) = black_image_cause(&scene, &camera, &image) {
         eprintln!("warning: {}: the image is black: {cause}", args.scene.display());
     }
@@ -193,15 +137,130 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
         ("scene", args.scene.display().to_string()),
         ("method", solution.method.clone()),
         ("seed", args.solve.seed.to_string()),
-        ("photons", progress.photons.to_string()),
+        ("photons", solution.progress.photons.to_string()),
         ("spp", args.spp.to_string()),
         ("final_gather", args.final_gather.to_string()),
-        ("stop_reason", end.code().to_string()),
+        ("stop_reason", solution.end.code().to_string()),
     ];
     let software = format!("jnd {}", env!("CARGO_PKG_VERSION"));
     jnd_image::write_exr_with_provenance(output, &image.into_layers(), &software, &provenance)?;
-    let seconds = started.elapsed().as_secs_f64();
-    let mesh = &solution.mesh;
+    let finished = Finished {
+        solution: &solution,
+        camera: &camera,
+        settings: &settings,
+        checks: perceptual_checks(&budget),
+        pixels_per_degree: viewing.pixels_per_degree(width, height),
+        seconds: started.elapsed().as_secs_f64(),
+    };
+    report(args, output, finished);
+    Ok(())
+}
+
+/// Refuses flags that make no image and outputs that would overwrite an input, before any
+/// work; makes the progress directory.
+fn check_files(args: &Args, output: &Path) -> Result<(), Failure> {
+    if args.spp == 0 {
+        return Err(usage("--spp must be at least 1"));
+    }
+    if args.width == Some(0) || args.height == Some(0) {
+        return Err(usage("--width and --height must be at least 1 pixel"));
+    }
+    let mut outputs: Vec<(&Path, &[&str])> = vec![(output, &["exr"])];
+    if let Some(png) = &args.png {
+        outputs.push((png, &["png"]));
+    }
+    if let Some(file) = &args.solve.save_lighting {
+        outputs.push((file, &["lighting"]));
+    }
+    let mut inputs = vec![args.scene.as_path()];
+    inputs.extend(args.solve.lighting.as_deref());
+    super::check_outputs(&inputs, &outputs)?;
+    if let Some(dir) = &args.progress_dir {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| Failure::input(anyhow!("{}: cannot create the progress directory: {e}", dir.display())))?;
+    }
+    Ok(())
+}
+
+/// The camera `--camera` names (the file's first by default), or an error listing them.
+fn find_camera(scene: &Scene, args: &Args) -> Result<Camera, Failure> {
+    scene.camera(args.camera.as_deref()).ok_or_else(|| {
+        let names: Vec<&str> = scene.cameras().iter().map(|c| c.name.as_str()).collect();
+        Failure::input(anyhow!(
+            "{}: no camera named `{}` (the file has: {})",
+            args.scene.display(),
+            args.camera.as_deref().unwrap_or_default(),
+            if names.is_empty() { "none".to_string() } else { names.join(", ") }
+        ))
+    })
+}
+
+/// The image size from `--width`/`--height`, the missing one from the camera's aspect ratio
+/// (512 wide when neither is given).
+fn image_size(args: &Args, camera: &Camera) -> Result<(usize, usize), Failure> {
+    let aspect = camera.aspect_ratio.unwrap_or(1.0);
+    let (width, height) = match (args.width, args.height) {
+        (Some(w), Some(h)) => (w, h),
+        (Some(w), None) => (w, ((w as f32 / aspect).round() as usize).max(1)),
+        (None, Some(h)) => (((h as f32 * aspect).round() as usize).max(1), h),
+        (None, None) => (512, ((512.0 / aspect).round() as usize).max(1)),
+    };
+    super::check_image_size(width, height)?;
+    Ok((width, height))
+}
+
+/// The ray-traced image of `solution`, with a bar of tiles done.
+fn final_pass(
+    scene: &Scene,
+    solution: &solve::Solution,
+    camera: &Camera,
+    settings: &RenderSettings,
+) -> Result<Rendering, Failure> {
+    let bar = super::progress_bar(0).with_style(
+        ProgressStyle::with_template("{spinner} final pass [{bar:30}] {pos}/{len} tiles").map_err(|e| anyhow!(e))?,
+    );
+    let image = render_with_progress(scene, &solution.mesh, camera, settings, &|done, total| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+    });
+    bar.finish_and_clear();
+    Ok(image)
+}
+
+/// What a finished render reports.
+struct Finished<'a> {
+    solution: &'a solve::Solution,
+    camera: &'a Camera,
+    settings: &'a RenderSettings,
+    /// The perceptual rule's checks, as JSON objects (none under another rule).
+    checks: Vec<serde_json::Value>,
+    pixels_per_degree: f64,
+    seconds: f64,
+}
+
+/// The perceptual rule's checks in `budget`, as JSON objects.
+fn perceptual_checks(budget: &solve::Budget) -> Vec<serde_json::Value> {
+    budget
+        .perceptual
+        .iter()
+        .flat_map(|r| r.checks())
+        .map(|c| {
+            json!({
+                "seconds": c.seconds,
+                "photons": c.photons,
+                "percent_above_threshold": c.percent_above_threshold,
+                "extrapolation": c.extrapolation,
+                "indirect_relative_error": finite(c.indirect_relative_error),
+            })
+        })
+        .collect()
+}
+
+/// Prints what the run did: one JSON object with `--json`, else two lines.
+fn report(args: &Args, output: &Path, done: Finished<'_>) {
+    let Finished { solution, camera, settings, checks, pixels_per_degree, seconds } = done;
+    let (progress, end, mesh) = (&solution.progress, solution.end, &solution.mesh);
+    let (width, height) = (settings.width, settings.height);
     if args.json {
         let v = json!({
             "scene": args.scene.display().to_string(),
@@ -220,7 +279,7 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
             "mesh_elements": mesh.leaves().count(),
             "element_size": mesh.element_size(),
             "camera": camera.name,
-            "viewing": args.viewing.json(viewing.pixels_per_degree(width, height)),
+            "viewing": args.viewing.json(pixels_per_degree),
             "width": width,
             "height": height,
             "spp": args.spp,
@@ -248,7 +307,6 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
         let png = args.png.as_ref().map(|p| format!(" and {}", p.display())).unwrap_or_default();
         println!("  wrote {}{png} ({width}×{height}, {} spp) in {seconds:.1} s", output.display(), args.spp);
     }
-    Ok(())
 }
 
 /// Why a rendering came out black, in words a user can act on; `None` when any pixel is lit.

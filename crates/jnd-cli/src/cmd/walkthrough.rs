@@ -151,45 +151,17 @@ fn shard_frames(frames: &Range<usize>, every: usize, (i, n): (usize, usize)) -> 
     bound(i)..bound(i + 1)
 }
 
-/// Runs `jnd walkthrough`.
+/// Runs `jnd walkthrough`: checks the flags, solves the lighting once, runs the keyframe
+/// walkthrough over the frames asked for, writes each frame as it is ready and the run's
+/// summary last.
 pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> {
     let budget = args.solve.validate()?;
     let display = args.viewing.display.model()?;
-    if args.spp == 0 {
-        return Err(usage("--spp must be at least 1"));
-    }
-    if !(args.fps.is_finite() && args.fps > 0.0) || args.keyframe_every == 0 {
-        return Err(usage("--fps must be positive and --keyframe-every at least 1"));
-    }
-    let shard = args.shard.as_deref().map(parse_shard).transpose()?;
-    if shard.is_some() && args.temporal_aa > 0 {
-        return Err(usage("--temporal-aa filters across frames, so it cannot be split into --shard runs"));
-    }
-    if shard.is_some() && args.solve.photons.is_none() && args.solve.lighting.is_none() {
-        return Err(usage(
-            "--shard needs --lighting FILE (or --photons N): every shard must use the same lighting, which a time limit cannot promise",
-        ));
-    }
+    let shard = check_flags(args)?;
     let viewing = args.viewing.conditions()?;
-    if let Some(file) = &args.solve.save_lighting {
-        let mut inputs = vec![args.scene.as_path()];
-        inputs.extend(args.solve.lighting.as_deref());
-        super::check_outputs(&inputs, &[(file, &["lighting"])])?;
-    }
     let started = Instant::now();
     let scene = super::load_scene(&args.scene, scenes)?;
-    let path = scene.camera_path(args.camera.as_deref()).ok_or_else(|| {
-        let names: Vec<&str> = scene.camera_paths().iter().map(|p| p.camera.name.as_str()).collect();
-        Failure::input(anyhow!(
-            "{}: {} (animated cameras: {})",
-            args.scene.display(),
-            match &args.camera {
-                Some(n) => format!("no animated camera named `{n}`"),
-                None => "no animated camera: a walkthrough needs a camera node moved by an animation".to_string(),
-            },
-            if names.is_empty() { "none".to_string() } else { names.join(", ") }
-        ))
-    })?;
+    let path = find_path(&scene, args)?;
     let count = path.frame_count(args.fps);
     let frames = match &args.frames {
         Some(t) => parse_range(t, count)?,
@@ -242,41 +214,10 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
     };
     let walkthrough = Walkthrough::new(&tracer, cameras.clone(), config, &operator);
 
-    let bar = super::progress_bar(frames.len() as u64).with_style(
-        ProgressStyle::with_template("{spinner} frames [{bar:30}] {pos}/{len} {msg}").map_err(|e| anyhow!(e))?,
-    );
-    let mut csv =
-        String::from("frame,kind,slow_motion_percent,specular_percent,holes_percent,keyframe_percent,traced_percent\n");
-    let check = |f: usize| args.check_every > 0 && f % args.check_every == args.check_every / 2;
-    let mut write = |out: &OutputFrame, colour: &RgbImage| -> Result<(), Failure> {
-        let name = format!("frame-{:04}", out.index);
-        let velocity = RgbImage::from_fn(width, height, |x, y| [out.velocity.x[(x, y)], out.velocity.y[(x, y)], 0.0]);
-        let depth = out.depth.map(|d| if d.is_finite() { d } else { jnd_ibr::warp::FAR });
-        jnd_image::write_exr(
-            &args.output.join(format!("{name}.exr")),
-            &[Layer::rgb("beauty", colour.clone()), Layer::gray("depth", depth), Layer::rgb("velocity", velocity)],
-        )?;
-        if args.png {
-            jnd_image::write_png(&args.output.join(format!("{name}.png")), &operator.tone_map(colour))?;
-        }
-        let s = &out.statistics;
-        let _ = writeln!(
-            csv,
-            "{},{},{:.3},{:.3},{:.3},{:.3},{:.3}",
-            out.index,
-            if out.keyframe { "keyframe" } else { "derived" },
-            s.percent(s.slow_motion),
-            s.percent(s.specular),
-            s.percent(s.holes),
-            s.percent(s.keyframe),
-            s.percent(s.traced())
-        );
-        bar.inc(1);
-        bar.set_message(format!("{:.0} % traced", s.percent(s.traced())));
-        Ok(())
-    };
+    let mut writer = FrameWriter::new(args, &operator, (width, height), frames.len())?;
     let mut filter = TemporalWindow::new(args.temporal_aa);
     let view_dependent = |item: u32| tracer.view_dependence(item) != ViewDependence::Diffuse;
+    let check = |f: usize| args.check_every > 0 && f % args.check_every == args.check_every / 2;
     let report = walkthrough.run(frames.clone(), check, |out| -> Result<(), Failure> {
         if crate::failure::interrupted() {
             return Err(Failure::interrupted(format!(
@@ -285,7 +226,7 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
             )));
         }
         if args.temporal_aa == 0 {
-            return write(out, &out.colour);
+            return writer.write(out, &out.colour);
         }
         let frame = Frame {
             camera: cameras[out.index].clone(),
@@ -294,10 +235,10 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
             item: out.item.clone(),
         };
         filter.push(out.clone(), frame);
-        filter.write_ready(false, &view_dependent, &mut write)
+        filter.write_ready(false, &view_dependent, &mut |o, c| writer.write(o, c))
     })?;
-    filter.write_ready(true, &view_dependent, &mut write)?;
-    bar.finish_and_clear();
+    filter.write_ready(true, &view_dependent, &mut |o, c| writer.write(o, c))?;
+    let csv = writer.finish();
     for c in &report.checked {
         jnd_image::write_png(
             &args.output.join(format!("check-{:04}.png", c.index)),
@@ -325,6 +266,112 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
         print_summary(args, &report, &frames, filter.filtering_time().as_secs_f64(), &args.output);
     }
     Ok(())
+}
+
+/// Refuses flag combinations that cannot run, before any work, and returns the shard asked
+/// for.
+fn check_flags(args: &Args) -> Result<Option<(usize, usize)>, Failure> {
+    if args.spp == 0 {
+        return Err(usage("--spp must be at least 1"));
+    }
+    if !(args.fps.is_finite() && args.fps > 0.0) || args.keyframe_every == 0 {
+        return Err(usage("--fps must be positive and --keyframe-every at least 1"));
+    }
+    let shard = args.shard.as_deref().map(parse_shard).transpose()?;
+    if shard.is_some() && args.temporal_aa > 0 {
+        return Err(usage("--temporal-aa filters across frames, so it cannot be split into --shard runs"));
+    }
+    if shard.is_some() && args.solve.photons.is_none() && args.solve.lighting.is_none() {
+        return Err(usage(
+            "--shard needs --lighting FILE (or --photons N): every shard must use the same lighting, which a time limit cannot promise",
+        ));
+    }
+    if let Some(file) = &args.solve.save_lighting {
+        let mut inputs = vec![args.scene.as_path()];
+        inputs.extend(args.solve.lighting.as_deref());
+        super::check_outputs(&inputs, &[(file, &["lighting"])])?;
+    }
+    Ok(shard)
+}
+
+/// The animated camera `--camera` names (the file's first by default), or an error listing
+/// them.
+fn find_path<'s>(scene: &'s Scene, args: &Args) -> Result<&'s jnd_scene::CameraPath, Failure> {
+    scene.camera_path(args.camera.as_deref()).ok_or_else(|| {
+        let names: Vec<&str> = scene.camera_paths().iter().map(|p| p.camera.name.as_str()).collect();
+        Failure::input(anyhow!(
+            "{}: {} (animated cameras: {})",
+            args.scene.display(),
+            match &args.camera {
+                Some(n) => format!("no animated camera named `{n}`"),
+                None => "no animated camera: a walkthrough needs a camera node moved by an animation".to_string(),
+            },
+            if names.is_empty() { "none".to_string() } else { names.join(", ") }
+        ))
+    })
+}
+
+/// Writes each frame as it is ready (EXR, and PNG with `--png`), keeps `frames.csv`'s rows
+/// and shows the frames done on a bar.
+struct FrameWriter<'a> {
+    args: &'a Args,
+    operator: &'a TumblinRushmeier,
+    size: (usize, usize),
+    csv: String,
+    bar: indicatif::ProgressBar,
+}
+
+impl<'a> FrameWriter<'a> {
+    fn new(
+        args: &'a Args,
+        operator: &'a TumblinRushmeier,
+        size: (usize, usize),
+        frames: usize,
+    ) -> Result<Self, Failure> {
+        let bar = super::progress_bar(frames as u64).with_style(
+            ProgressStyle::with_template("{spinner} frames [{bar:30}] {pos}/{len} {msg}").map_err(|e| anyhow!(e))?,
+        );
+        let csv = String::from(
+            "frame,kind,slow_motion_percent,specular_percent,holes_percent,keyframe_percent,traced_percent\n",
+        );
+        Ok(Self { args, operator, size, csv, bar })
+    }
+
+    /// Writes frame `out` with the colour `colour` (its own, or temporally filtered).
+    fn write(&mut self, out: &OutputFrame, colour: &RgbImage) -> Result<(), Failure> {
+        let (width, height) = self.size;
+        let name = format!("frame-{:04}", out.index);
+        let velocity = RgbImage::from_fn(width, height, |x, y| [out.velocity.x[(x, y)], out.velocity.y[(x, y)], 0.0]);
+        let depth = out.depth.map(|d| if d.is_finite() { d } else { jnd_ibr::warp::FAR });
+        jnd_image::write_exr(
+            &self.args.output.join(format!("{name}.exr")),
+            &[Layer::rgb("beauty", colour.clone()), Layer::gray("depth", depth), Layer::rgb("velocity", velocity)],
+        )?;
+        if self.args.png {
+            jnd_image::write_png(&self.args.output.join(format!("{name}.png")), &self.operator.tone_map(colour))?;
+        }
+        let s = &out.statistics;
+        let _ = writeln!(
+            self.csv,
+            "{},{},{:.3},{:.3},{:.3},{:.3},{:.3}",
+            out.index,
+            if out.keyframe { "keyframe" } else { "derived" },
+            s.percent(s.slow_motion),
+            s.percent(s.specular),
+            s.percent(s.holes),
+            s.percent(s.keyframe),
+            s.percent(s.traced())
+        );
+        self.bar.inc(1);
+        self.bar.set_message(format!("{:.0} % traced", s.percent(s.traced())));
+        Ok(())
+    }
+
+    /// Clears the bar and returns `frames.csv`.
+    fn finish(self) -> String {
+        self.bar.finish_and_clear();
+        self.csv
+    }
 }
 
 /// The statistics of Myszkowski's (2002) Table 2.1 and the cost, as JSON (docs/walkthroughs.md).
