@@ -43,6 +43,6 @@ mesh_id!(
     ElementId
 );
 mesh_id!(
-    /// A surface: a connected set of welded elements ([`crate::mesh::MeshVertex::surface`]).
+    /// A surface: a connected set of welded elements ([`crate::MeshVertex::surface`]).
     SurfaceId
 );

@@ -39,7 +39,7 @@ pub use crate::grid::{Grid, GridError, GridErrors, GridSummary, WorkPlane, en124
 pub use crate::hybrid::{Hybrid, HybridConfig};
 pub use crate::ids::{ElementId, SurfaceId, VertexId};
 pub use crate::lighting_file::{LightingFileError, Provenance};
-pub use crate::mesh::{Estimate, Illuminance, LightingMesh, Split, VertexIlluminance};
+pub use crate::mesh::{Element, Estimate, Illuminance, LightingMesh, MeshVertex, Split, VertexIlluminance};
 pub use crate::method::{Components, LightingMethod, MethodMesh, PhotonTracing, Progress, StepReport, VertexDirect};
 pub use crate::schedule::{Method, SolverConfig, UnknownMethod};
 pub use crate::sensors::{Reading, Sensor, SensorEstimate, SensorSettings, read_sensors, read_sensors_with_errors};
