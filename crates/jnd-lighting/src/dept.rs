@@ -25,9 +25,8 @@
 
 use std::sync::Arc;
 
-use glam::Vec3;
 use jnd_image::{Rgb, luminance};
-use jnd_scene::{Light, Material, Photon, Ray, Scene};
+use jnd_scene::{Extent, Light, Material, Photon, Ray, Scene};
 use rand::RngExt;
 use rand_pcg::Pcg64;
 use rayon::prelude::*;
@@ -232,8 +231,7 @@ struct Emitters {
     lights: Vec<(usize, f64)>,
     cdf: Vec<f64>,
     total: f64,
-    centre: Vec3,
-    radius: f32,
+    extent: Extent,
 }
 
 /// Whether any light in `scene` emits.
@@ -243,17 +241,10 @@ pub(crate) fn emits(scene: &Scene) -> bool {
 
 impl Emitters {
     fn new(scene: &Scene) -> Result<Self, LightingError> {
-        let bounds = scene.bounds();
-        let (centre, radius) = (bounds.centre(), (0.5 * bounds.size().length()).max(1e-3));
+        let extent = scene.extent();
         let mut lights = Vec::new();
         for (i, light) in scene.lights().iter().enumerate() {
-            let flux = match light {
-                // A directional light's photons leave a disc covering the scene.
-                Light::Directional { illuminance, .. } => {
-                    f64::from(luminance(*illuminance)) * std::f64::consts::PI * f64::from(radius).powi(2)
-                }
-                other => other.flux().unwrap_or(0.0),
-            };
+            let flux = light.photon_flux(&extent);
             if flux > 0.0 && flux.is_finite() {
                 lights.push((i, flux));
             }
@@ -267,7 +258,7 @@ impl Emitters {
             acc += f;
             cdf.push(acc);
         }
-        Ok(Self { lights, cdf, total: acc, centre, radius })
+        Ok(Self { lights, cdf, total: acc, extent })
     }
 
     /// A photon carrying `1/p_j` times its light's flux, from five uniform numbers, and
@@ -278,17 +269,7 @@ impl Emitters {
         let (index, flux) = self.lights[pick];
         let p = flux / self.total;
         let light = &scene.lights()[index];
-        let photon = match light {
-            Light::Directional { direction, illuminance } => {
-                let (t, b) = jnd_scene::sampling::frame(*direction);
-                let r = self.radius * u[1].sqrt();
-                let phi = 2.0 * std::f32::consts::PI * u[2];
-                let origin = self.centre - 2.0 * self.radius * *direction + r * (phi.cos() * t + phi.sin() * b);
-                let area = std::f32::consts::PI * self.radius * self.radius;
-                Photon { origin, direction: *direction, flux: illuminance.map(|e| e * area) }
-            }
-            other => other.emit([u[1], u[2], u[3], u[4]])?,
-        };
+        let photon = light.emit(&self.extent, [u[1], u[2], u[3], u[4]])?;
         let point_like = !matches!(light, Light::Area { .. });
         Some((Photon { flux: photon.flux.map(|f| (f64::from(f) / p) as f32), ..photon }, point_like))
     }

@@ -18,7 +18,7 @@ use std::f32::consts::PI;
 
 use glam::Vec3;
 use jnd_image::Rgb;
-use jnd_scene::{Light, LightSample, Scene};
+use jnd_scene::{Light, Scene};
 use rand::{Rng, RngExt};
 
 use crate::lightcuts::{CutSize, Lit, Pick, direct_from_tree};
@@ -35,15 +35,6 @@ pub(crate) const RIM_NUDGE: f32 = 1e-3;
 pub(crate) fn inside(p: Vec3, n: Vec3, inward: Vec3, nudge: f32) -> Vec3 {
     let tangent = inward - n * n.dot(inward);
     if tangent.length() < 0.25 { p } else { p + nudge * tangent.normalize() }
-}
-
-/// Whether the light sample `s` of `light` reaches `p` (unit normal `n`) unblocked: a shadow
-/// ray to the sample's point, or, for a directional light, to beyond the scene.
-pub(crate) fn unoccluded(scene: &Scene, p: Vec3, n: Vec3, light: &Light, s: &LightSample) -> bool {
-    match light {
-        Light::Directional { .. } => !scene.bvh().occluded_towards(p, n, s.direction, scene.distance_beyond(p)),
-        _ => !scene.bvh().occluded(p, n, s.point),
-    }
 }
 
 /// Up to this many lights with a position every one is computed; beyond, those lights are
@@ -105,7 +96,8 @@ fn direct_illuminance_with(
             Lit::illuminance(light_illuminance(scene, p, n, &lights[j as usize], rays, &mut cast))
         });
         for light in lights {
-            if matches!(light, Light::Directional { .. }) {
+            // A light at infinity has no place in the tree.
+            if light.bounds().is_none() {
                 add(with_images(light, &mut cast));
             } else {
                 add_mirror_images(scene, p, n, light, &mut from_tree, &mut cast);
@@ -146,7 +138,7 @@ fn light_illuminance(scene: &Scene, p: Vec3, n: Vec3, light: &Light, rays: AreaL
             if cos > 0.0 {
                 *cast += 1;
             }
-            let blocked = cos <= 0.0 || !unoccluded(scene, p, n, light, &s);
+            let blocked = cos <= 0.0 || !scene.reaches(p, n, &s);
             if blocked { [0.0; 3] } else { s.illuminance.map(|x| x * cos) }
         }
     }

@@ -361,18 +361,16 @@ fn direct_luminance(scene: &Scene, it: &Interaction, light_sample: Option<[f32; 
         let light = &lights[light as usize];
         let s = light.sample_towards(p, u);
         match reflected(s.direction, s.illuminance) {
-            Some((value, illuminance)) if crate::direct::unoccluded(scene, p, it.geometric, light, &s) => {
-                Lit { value, illuminance }
-            }
+            Some((value, illuminance)) if scene.reaches(p, it.geometric, &s) => Lit { value, illuminance },
             _ => Lit { value: [0.0; 3], illuminance: 0.0 },
         }
     };
     for light in lights {
-        let in_tree = !matches!(light, jnd_scene::Light::Directional { .. });
+        let in_tree = light.bounds().is_some();
         if !(many && in_tree) {
             let s = light.sample_towards(p, point());
             if let Some((c, _)) = reflected(s.direction, s.illuminance)
-                && crate::direct::unoccluded(scene, p, it.geometric, light, &s)
+                && scene.reaches(p, it.geometric, &s)
             {
                 add(c);
             }

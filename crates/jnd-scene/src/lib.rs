@@ -26,7 +26,7 @@ pub use crate::error::SceneError;
 pub use crate::geometry::{Bounds, Triangle, axis_aligned_box, quad};
 pub use crate::gltf_import::SUPPORTED_EXTENSIONS;
 pub use crate::ies::{IesError, IesProfile};
-pub use crate::light::{Light, LightSample, Photon, light_colour, spot_attenuation};
+pub use crate::light::{Extent, Light, LightSample, Photon, light_colour, spot_attenuation};
 pub use crate::light_tree::LightTree;
 pub use crate::material::{Kind, Material, Sample};
 pub use crate::merl::{MerlBrdf, MerlError};

@@ -94,6 +94,15 @@ pub struct LightSample {
     pub illuminance: Rgb,
 }
 
+/// The sphere a scene fits in: photons from a light at infinity enter through its disc.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Extent {
+    /// Its centre (m).
+    pub centre: Vec3,
+    /// Its radius (m).
+    pub radius: f32,
+}
+
 /// A photon leaving a light.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Photon {
@@ -214,9 +223,21 @@ impl Light {
         }
     }
 
-    /// A photon from four uniform numbers, distributed like the light's flux. Directional
-    /// lights need the scene's extent to emit from and are handled by the photon tracer.
-    pub fn emit(&self, u: [f32; 4]) -> Option<Photon> {
+    /// The luminous flux (lm) its photons carry into a scene of `extent`: its own, or for a
+    /// directional light what falls on the extent's disc across its direction.
+    pub fn photon_flux(&self, extent: &Extent) -> f64 {
+        match self {
+            Self::Directional { illuminance, .. } => {
+                f64::from(luminance(*illuminance)) * std::f64::consts::PI * f64::from(extent.radius).powi(2)
+            }
+            other => other.flux().unwrap_or(0.0),
+        }
+    }
+
+    /// A photon into a scene of `extent` from four uniform numbers, distributed like the
+    /// light's flux; a directional light's leave a disc across its direction, covering the
+    /// extent from outside it.
+    pub fn emit(&self, extent: &Extent, u: [f32; 4]) -> Option<Photon> {
         match self {
             Self::Point { position, intensity } => Some(Photon {
                 origin: *position,
@@ -245,7 +266,14 @@ impl Light {
                 let direction = (r * phi.cos() * t + r * phi.sin() * b + (1.0 - u[3]).max(0.0).sqrt() * n).normalize();
                 Some(Photon { origin, direction, flux: scale(*l, PI * area) })
             }
-            Self::Directional { .. } => None,
+            Self::Directional { direction, illuminance } => {
+                let (t, b) = frame(*direction);
+                let r = extent.radius * u[0].sqrt();
+                let phi = 2.0 * PI * u[1];
+                let origin = extent.centre - 2.0 * extent.radius * *direction + r * (phi.cos() * t + phi.sin() * b);
+                let area = PI * extent.radius * extent.radius;
+                Some(Photon { origin, direction: *direction, flux: illuminance.map(|e| e * area) })
+            }
         }
     }
 }
@@ -292,6 +320,32 @@ mod tests {
     }
 
     #[test]
+    fn a_directional_lights_photons_cross_the_extent_from_outside_carrying_its_flux() {
+        let extent = Extent { centre: Vec3::new(1.0, 2.0, 3.0), radius: 2.0 };
+        let direction = Vec3::new(0.3, -1.0, 0.2).normalize();
+        let light = Light::Directional { direction, illuminance: [50.0; 3] };
+        // E · π r² falls on the disc across the light's direction.
+        let expected = 50.0 * std::f64::consts::PI * 4.0;
+        assert!((light.photon_flux(&extent) - expected).abs() < 1e-6 * expected);
+        let k = 32;
+        let mut sum = 0.0;
+        for i in 0..k {
+            for j in 0..k {
+                let u = [(i as f32 + 0.5) / k as f32, (j as f32 + 0.5) / k as f32, 0.0, 0.0];
+                let photon = light.emit(&extent, u).unwrap();
+                assert_eq!(photon.direction, direction);
+                let from_centre = photon.origin - extent.centre;
+                assert!(from_centre.length() > extent.radius, "{photon:?} starts inside the extent");
+                let miss = (from_centre - from_centre.dot(direction) * direction).length();
+                assert!(miss <= extent.radius * (1.0 + 1e-5), "{photon:?} passes {miss} m from the centre");
+                sum += f64::from(luminance(photon.flux));
+            }
+        }
+        let mean = sum / (k * k) as f64;
+        assert!((mean - expected).abs() < 1e-4 * expected, "{mean} vs {expected}");
+    }
+
+    #[test]
     fn photons_carry_the_flux_on_average() {
         let lights = [
             Light::Point { position: Vec3::ZERO, intensity: [10.0; 3] },
@@ -304,13 +358,14 @@ mod tests {
             },
             Light::Area { triangle: 0, vertices: [Vec3::ZERO, Vec3::X, Vec3::Z], luminance: [1000.0; 3] },
         ];
+        let extent = Extent { centre: Vec3::ZERO, radius: 3.0 };
         for l in lights {
             let k = 64;
             let mut sum = 0.0;
             for i in 0..k {
                 for j in 0..k {
                     let u = [(i as f32 + 0.5) / k as f32, (j as f32 + 0.5) / k as f32, 0.3, 0.6];
-                    sum += f64::from(luminance(l.emit(u).unwrap().flux));
+                    sum += f64::from(luminance(l.emit(&extent, u).unwrap().flux));
                 }
             }
             let mean = sum / (k * k) as f64;

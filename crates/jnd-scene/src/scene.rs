@@ -141,6 +141,21 @@ impl Scene {
         }
     }
 
+    /// The sphere the scene fits in (at least 1 mm across).
+    pub fn extent(&self) -> crate::Extent {
+        crate::Extent { centre: self.bounds.centre(), radius: (0.5 * self.bounds.size().length()).max(1e-3) }
+    }
+
+    /// Whether the light sample `s` reaches `p` (unit normal `n`) unblocked: a shadow ray to
+    /// the sample's point, or, for a light at infinity, to beyond the scene.
+    pub fn reaches(&self, p: glam::Vec3, n: glam::Vec3, s: &crate::LightSample) -> bool {
+        if s.distance.is_finite() {
+            !self.bvh().occluded(p, n, s.point)
+        } else {
+            !self.bvh().occluded_towards(p, n, s.direction, self.distance_beyond(p))
+        }
+    }
+
     /// A distance from `p` beyond everything in the scene (m): how far a shadow ray towards a
     /// light at infinity must go.
     pub fn distance_beyond(&self, p: glam::Vec3) -> f32 {
