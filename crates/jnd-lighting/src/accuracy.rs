@@ -107,8 +107,10 @@ impl<'s> Replicates<'s> {
         }
     }
 
-    /// Every sensor's mean reading over the replicates and its 95 % error.
-    pub fn read(&self, sensors: &[Sensor], settings: &SensorSettings) -> Vec<SensorEstimate> {
+    /// Every sensor's mean reading over the replicates and its 95 % error, from every step's
+    /// work so far.
+    pub fn read(&mut self, sensors: &[Sensor], settings: &SensorSettings) -> Vec<SensorEstimate> {
+        self.solvers.iter_mut().for_each(Solver::finish);
         self.read_with_direct(sensors, settings, &direct_light(self.scene, sensors, settings))
     }
 
@@ -165,6 +167,7 @@ impl<'s> Replicates<'s> {
             // Judged once every replicate has traced photons: before, indirect light is absent.
             let traced = self.solvers.iter().all(|s| s.progress().photons > 0);
             if (traced && photons >= next_check) || !go_on(photons, start.elapsed()) {
+                self.solvers.iter_mut().for_each(Solver::finish);
                 let estimates = self.read_with_direct(sensors, &settings, &direct);
                 let reached = estimates.iter().all(|e| e.lux_error <= target * e.reading.lux());
                 if reached || !go_on(photons, start.elapsed()) || self.complete() {

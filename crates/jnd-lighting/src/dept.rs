@@ -45,6 +45,13 @@ pub const CHUNK_PHOTONS: u32 = 4096;
 /// for tracing, not the estimate, to take most of the time.
 pub const ELEMENTS_PER_PHOTON: usize = 32;
 
+/// Photons traced per mesh vertex before a solver's run estimates the vertices again. On a
+/// floor of a million triangles one vertex's estimate costs about a tenth of a photon's
+/// tracing, so the estimate then takes at most about a fifth of the photon time; a mesh of
+/// up to 131 072 vertices (every bundled scene) is estimated after every batch of 2¹⁶. The
+/// cadence counts photons, not seconds, so a run's bits do not depend on the clock.
+pub const PHOTONS_PER_VERTEX_ESTIMATE: f64 = 0.5;
+
 /// Parameters of the photon tracer.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DeptConfig {
@@ -297,6 +304,8 @@ pub struct Dept<'s> {
     direct: Accumulator,
     indirect: Accumulator,
     batches: u64,
+    /// The batches the vertices' values were last estimated from.
+    estimated: u64,
     rays: u64,
     errors: (f32, f32),
 }
@@ -332,6 +341,7 @@ impl<'s> Dept<'s> {
             direct: Accumulator::new(elements),
             indirect: Accumulator::new(elements),
             batches: 0,
+            estimated: 0,
             rays: 0,
             errors: (f32::INFINITY, f32::INFINITY),
         })
@@ -376,7 +386,24 @@ impl<'s> Dept<'s> {
         self.batch_into(&mut MethodMesh::new(mesh, self.writes))
     }
 
+    /// One batch, its estimate written at the pace [`PHOTONS_PER_VERTEX_ESTIMATE`] sets.
+    fn paced_batch(&mut self, mesh: &mut MethodMesh<'_>) -> u64 {
+        self.trace_and_add(mesh);
+        let since = (self.batches - self.estimated) as f64 * f64::from(self.config.photons_per_batch);
+        if since >= PHOTONS_PER_VERTEX_ESTIMATE * mesh.vertices().len() as f64 {
+            self.write_vertices(mesh);
+        }
+        u64::from(self.config.photons_per_batch)
+    }
+
     fn batch_into(&mut self, mesh: &mut MethodMesh<'_>) -> u64 {
+        self.trace_and_add(mesh);
+        self.write_vertices(mesh);
+        u64::from(self.config.photons_per_batch)
+    }
+
+    /// Traces the next batch and adds its deposits to the sums.
+    fn trace_and_add(&mut self, mesh: &LightingMesh) {
         let (deposits, rays) = self.deposits(mesh, self.batches);
         self.rays += rays;
         for d in deposits.iter().flatten() {
@@ -385,8 +412,6 @@ impl<'s> Dept<'s> {
         self.direct.close_batch();
         self.indirect.close_batch();
         self.batches += 1;
-        self.write_vertices(mesh);
-        u64::from(self.config.photons_per_batch)
     }
 
     /// Traces batch `batch` alone, as [`Dept::run_batch`] would as its `batch`-th, and
@@ -454,6 +479,7 @@ impl<'s> Dept<'s> {
     }
 
     fn write_vertices(&mut self, mesh: &mut MethodMesh<'_>) {
+        self.estimated = self.batches;
         if !self.neighbourhoods.covers(mesh) {
             Arc::make_mut(&mut self.neighbourhoods).extend(mesh);
         }
@@ -487,7 +513,13 @@ impl LightingMethod for Dept<'_> {
     }
 
     fn step(&mut self, mesh: &mut MethodMesh<'_>) -> StepReport {
-        StepReport { photons: self.batch_into(mesh), ..StepReport::default() }
+        StepReport { photons: self.paced_batch(mesh), ..StepReport::default() }
+    }
+
+    fn finish(&mut self, mesh: &mut MethodMesh<'_>) {
+        if self.estimated < self.batches {
+            self.write_vertices(mesh);
+        }
     }
 
     fn follow_splits(&mut self, mesh: &LightingMesh, splits: &[Split]) {

@@ -186,6 +186,11 @@ impl LightingMethod for Hybrid<'_> {
         self.ddl.follow_splits(mesh, splits);
     }
 
+    fn finish(&mut self, mesh: &mut MethodMesh<'_>) {
+        self.dept.finish(&mut mesh.narrowed(self.dept.writes()));
+        self.ddl.finish(&mut mesh.narrowed(self.ddl.writes()));
+    }
+
     fn indirect_error(&self) -> Option<(f32, f32)> {
         Some(self.dept.indirect_rms_error())
     }

@@ -78,6 +78,10 @@ pub trait LightingMethod {
     /// Follows `splits` just made in `mesh` (per-element tables grow to the new elements).
     fn follow_splits(&mut self, mesh: &LightingMesh, splits: &[Split]);
 
+    /// Writes whatever work its steps have not yet put on the mesh (a photon tracer that
+    /// estimates its vertices at its own pace); the solver calls it when a run ends.
+    fn finish(&mut self, _mesh: &mut MethodMesh<'_>) {}
+
     /// The RMS error of the indirect solution it maintains, absolute (lux) and relative,
     /// when it estimates one.
     fn indirect_error(&self) -> Option<(f32, f32)> {

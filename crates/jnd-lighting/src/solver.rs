@@ -80,9 +80,21 @@ impl<'s> Solver<'s> {
         &self.mesh
     }
 
-    /// The mesh, giving up the solver.
-    pub fn into_mesh(self) -> LightingMesh {
+    /// The mesh with every step's work on it, giving up the solver.
+    pub fn into_mesh(mut self) -> LightingMesh {
+        self.finish();
         self.mesh
+    }
+
+    /// Puts on the mesh what the methods' steps have not yet written (a photon tracer
+    /// estimates its vertices at its own pace; see [`crate::dept::PHOTONS_PER_VERTEX_ESTIMATE`]).
+    /// [`Solver::run`] ends with it; a caller stepping by hand calls it before reading the
+    /// mesh.
+    pub fn finish(&mut self) {
+        for method in &mut self.methods {
+            method.finish(&mut MethodMesh::new(&mut self.mesh, method.writes()));
+        }
+        self.mesh.constrain_hanging_vertices();
     }
 
     /// The state after the last step.
@@ -139,16 +151,16 @@ impl<'s> Solver<'s> {
     ) -> Result<StopReason, E> {
         loop {
             let progress = self.step();
-            match observe(self, &progress) {
-                ControlFlow::Break(Halt::Stop) => return Ok(StopReason::Observer),
+            let reason = match observe(self, &progress) {
+                ControlFlow::Break(Halt::Stop) => Some(StopReason::Observer),
                 ControlFlow::Break(Halt::Fail(e)) => return Err(e),
-                ControlFlow::Continue(()) => {}
-            }
-            if let Some(reason) = stop.check(self.scene, &self.mesh, &progress) {
+                ControlFlow::Continue(()) => {
+                    stop.check(self.scene, &self.mesh, &progress).or(progress.complete.then_some(StopReason::Complete))
+                }
+            };
+            if let Some(reason) = reason {
+                self.finish();
                 return Ok(reason);
-            }
-            if progress.complete {
-                return Ok(StopReason::Complete);
             }
         }
     }

@@ -104,3 +104,32 @@ fn the_observer_can_stop_and_fail_a_run() {
     let failed = solver.run(&mut PhotonBudget(u64::MAX), |_, _| ControlFlow::Break(Halt::Fail("disk full")));
     assert_eq!(failed, Err("disk full"));
 }
+
+/// A solver's photon tracer estimates its vertices at its own pace, counted in photons, and
+/// the run ends with every batch's estimate: its mesh is bit for bit that of a tracer
+/// estimating after every batch.
+#[test]
+fn a_paced_estimate_ends_the_run_with_every_batchs_photons() {
+    let scene = grey_cube();
+    let mesh = LightingMesh::build(&scene, 0.05);
+    let mut config = DeptConfig::for_mesh(&mesh, 5);
+    // Batches far smaller than the mesh: the vertices are estimated every few batches.
+    config.photons_per_batch = 1 << 12;
+    let vertices = mesh.vertices().len() as f64;
+    assert!(
+        f64::from(config.photons_per_batch) < jnd_lighting::dept::PHOTONS_PER_VERTEX_ESTIMATE * vertices,
+        "{vertices} vertices: the test needs batches smaller than the pace"
+    );
+    let batches = 7;
+    let mut every = mesh.clone();
+    let mut dept = Dept::new(&scene, &every, config).unwrap();
+    for _ in 0..batches {
+        dept.run_batch(&mut every);
+    }
+    let paced = Dept::new(&scene, &mesh, config).unwrap();
+    let mut solver = Solver::with_methods(&scene, mesh, vec![Box::new(paced)]).unwrap();
+    let mut budget = PhotonBudget(batches * u64::from(config.photons_per_batch));
+    solver.run(&mut budget, |_, _| ControlFlow::<Halt<()>>::Continue(())).unwrap();
+    assert_eq!(solver.progress().batches, batches);
+    assert_eq!(solver.mesh().illuminance(), every.illuminance());
+}
