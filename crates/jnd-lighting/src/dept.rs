@@ -13,8 +13,10 @@
 //! reaching the back of an opaque surface is absorbed there: the mesh is one-sided.
 //!
 //! Batches are independent estimates. After every batch the buckets hold the mean over
-//! batches and the vertices the [filtered density estimate](crate::density), so the mesh is
-//! always a valid solution. The variance of every bucket comes from the spread between
+//! batches, and the vertices the [filtered density estimate](crate::density) of them: after
+//! every batch when called directly ([`Dept::run_batch`]), at the pace
+//! [`PHOTONS_PER_VERTEX_ESTIMATE`] sets when run by a solver (which ends the run with an
+//! estimate over every batch), so the mesh is always a valid solution. The variance of every bucket comes from the spread between
 //! batches, and with it the RMS error of the indirect solution (the energy stopping test of
 //! Myszkowski 2002, §1.4.3).
 //!
@@ -40,9 +42,9 @@ use crate::method::{Components, LightingMethod, MethodMesh, PhotonTracing, StepR
 /// Photons per random stream.
 pub const CHUNK_PHOTONS: u32 = 4096;
 
-/// Elements per photon of a batch, at least: every batch ends by re-estimating every vertex
-/// (a pass over every element), so a mesh of millions of elements gets batches large enough
-/// for tracing, not the estimate, to take most of the time.
+/// Elements per photon of a batch, at least: a batch's sums are a pass over every element,
+/// so a mesh of millions of elements gets batches large enough for tracing to take most of
+/// the time.
 pub const ELEMENTS_PER_PHOTON: usize = 32;
 
 /// Photons traced per mesh vertex before a solver's run estimates the vertices again. On a

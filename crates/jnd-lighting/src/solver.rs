@@ -7,8 +7,10 @@
 //! unit of its work (a photon batch, a pass of shadow rays), applies the refinement it asked
 //! for and tells every method about the splits (so per-element tables follow them), then
 //! constrains hanging vertices so the field stays continuous. After every step the mesh is
-//! a valid solution. [`Solver::run`] repeats steps until a [`StopRule`] or the observer
-//! stops it.
+//! a valid solution, though a method may write some of its work later (a photon tracer
+//! estimates its vertices at its own pace). [`Solver::run`] repeats steps until a
+//! [`StopRule`] or the observer stops it, and ends with [`Solver::finish`], which puts every
+//! step's work on the mesh.
 
 use std::ops::ControlFlow;
 use std::time::Instant;
