@@ -385,7 +385,9 @@ impl<'s> Dept<'s> {
     /// Traces one batch onto `mesh` and updates the components it writes; returns the
     /// photons traced.
     pub fn run_batch(&mut self, mesh: &mut LightingMesh) -> u64 {
-        self.batch_into(&mut MethodMesh::new(mesh, self.writes))
+        self.trace_and_add(mesh);
+        self.write_vertices(&mut MethodMesh::new(mesh, self.writes));
+        u64::from(self.config.photons_per_batch)
     }
 
     /// One batch, its estimate written at the pace [`PHOTONS_PER_VERTEX_ESTIMATE`] sets.
@@ -395,12 +397,6 @@ impl<'s> Dept<'s> {
         if since >= PHOTONS_PER_VERTEX_ESTIMATE * mesh.vertices().len() as f64 {
             self.write_vertices(mesh);
         }
-        u64::from(self.config.photons_per_batch)
-    }
-
-    fn batch_into(&mut self, mesh: &mut MethodMesh<'_>) -> u64 {
-        self.trace_and_add(mesh);
-        self.write_vertices(mesh);
         u64::from(self.config.photons_per_batch)
     }
 
