@@ -91,8 +91,8 @@ pub trait LightingMethod {
 
 /// The lighting mesh as one method's step sees it: the whole mesh to read (it derefs to
 /// [`LightingMesh`]) and, to write, the vertices' values of the [`Components`] the method
-/// declared. Writing another component panics, naming the method: a schedule bug, which
-/// [`crate::Solver::with_methods`]'s check makes impossible for methods that keep to it.
+/// declared. Writing another component panics: the method broke the contract that
+/// [`crate::Solver::with_methods`] checks the schedule against.
 pub struct MethodMesh<'m> {
     mesh: &'m mut LightingMesh,
     writes: Components,
