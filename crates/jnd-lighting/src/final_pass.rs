@@ -77,13 +77,25 @@ pub struct RenderSettings {
     /// Final-gather rays per camera sample at diffuse and glossy hits (0: indirect light
     /// read from the mesh).
     pub final_gather_rays: u32,
+    /// Compute the `illuminance` and `direct_illuminance` layers (shadow rays at every
+    /// pixel centre); without them both layers are 0 (a walkthrough shows only the image).
+    pub illuminance_layers: bool,
 }
 
 impl Default for RenderSettings {
     /// The default view: 512 × 512 pixels, 16 samples per pixel, seed 1, eight
-    /// specular or glossy bounces, indirect light read from the mesh.
+    /// specular or glossy bounces, indirect light read from the mesh, the illuminance
+    /// layers computed.
     fn default() -> Self {
-        Self { width: 512, height: 512, samples_per_pixel: 16, seed: 1, max_depth: 8, final_gather_rays: 0 }
+        Self {
+            width: 512,
+            height: 512,
+            samples_per_pixel: 16,
+            seed: 1,
+            max_depth: 8,
+            final_gather_rays: 0,
+            illuminance_layers: true,
+        }
     }
 }
 
@@ -107,8 +119,9 @@ pub struct Rendering {
     pub triangle_id: GrayImage,
     /// Material + 1 at each pixel centre, 0 for none.
     pub material_id: GrayImage,
-    /// Illuminance on the surface seen through each pixel centre (lux, from the mesh), 0 for
-    /// none.
+    /// Illuminance on the surface seen through each pixel centre (lux; its direct part by
+    /// shadow rays in a render, from the mesh in a preview), 0 for none or when not asked for
+    /// ([`RenderSettings::illuminance_layers`]).
     pub illuminance: GrayImage,
     /// Its part straight from the lights (lux).
     pub direct_illuminance: GrayImage,
@@ -246,7 +259,8 @@ fn traced_pixel(
     let mut light = Luminance::default();
     light.add_weighted(sum, [1.0 / spp as f32; 3]);
     let ray = camera.ray(x as f32 + 0.5, y as f32 + 0.5, w, h);
-    centre(scene, mesh, ray, light, settings.max_depth, IlluminanceAt::ExactDirect)
+    let at = if settings.illuminance_layers { IlluminanceAt::ExactDirect } else { IlluminanceAt::NotAsked };
+    centre(scene, mesh, ray, light, settings.max_depth, at)
 }
 
 /// A near-square grid of at least `n` cells over the unit square, its cells in random order
@@ -333,10 +347,10 @@ pub fn element_levels(scene: &Scene, mesh: &LightingMesh, camera: &Camera, width
 /// (and where it lands through planar mirrors, up to `max_depth` of them).
 fn centre(scene: &Scene, mesh: &LightingMesh, ray: Ray, light: Luminance, max_depth: u32, at: IlluminanceAt) -> Pixel {
     let hit = scene.bvh().closest_hit(&ray);
-    let illuminance = hit.map_or((0.0, 0.0), |h| {
+    let illuminance = hit.filter(|_| at != IlluminanceAt::NotAsked).map_or((0.0, 0.0), |h| {
         let e = mesh.illuminance_at(h.triangle, h.barycentrics);
         let direct = match at {
-            IlluminanceAt::Mesh => jnd_image::luminance(e.direct),
+            IlluminanceAt::Mesh | IlluminanceAt::NotAsked => jnd_image::luminance(e.direct),
             IlluminanceAt::ExactDirect => {
                 let n = scene.triangles()[h.triangle as usize].geometric_normal();
                 let facing = if n.dot(ray.direction) > 0.0 { -n } else { n };
@@ -378,6 +392,8 @@ enum IlluminanceAt {
     Mesh,
     /// Shadow rays at the centre hit, as at a sensor.
     ExactDirect,
+    /// Not computed: both layers 0.
+    NotAsked,
 }
 
 /// Shadow rays per area-light triangle for the `illuminance` layer's direct part.

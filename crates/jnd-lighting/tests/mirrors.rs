@@ -205,7 +205,7 @@ fn a_planar_mirror_pixel_unfolds_to_the_virtual_scene_behind_the_mirror() {
         samples_per_pixel: 1,
         seed: 1,
         max_depth: 4,
-        final_gather_rays: 0,
+        ..Default::default()
     };
     let r = jnd_lighting::render(&scene, &mesh, &camera, &settings);
     let (mut through, mut past) = (0, 0);

@@ -76,7 +76,7 @@ fn image_settings(
     seed: u64,
     final_gather_rays: u32,
 ) -> RenderSettings {
-    RenderSettings { width, height, samples_per_pixel, seed, max_depth: 4, final_gather_rays }
+    RenderSettings { width, height, samples_per_pixel, seed, max_depth: 4, final_gather_rays, ..Default::default() }
 }
 
 #[test]

@@ -230,6 +230,7 @@ fn jnd_image(
         samples_per_pixel: spp,
         seed,
         final_gather_rays: gather,
+        illuminance_layers: false,
         ..RenderSettings::default()
     };
     let image = render(scene, &mesh, &camera, &settings).beauty.luminance();

@@ -199,6 +199,7 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
         height,
         samples_per_pixel: args.spp,
         seed: args.solve.seed,
+        illuminance_layers: false,
         ..RenderSettings::default()
     };
     let tracer = FinalPass { scene: &scene, mesh: &solution.mesh, settings };
@@ -547,7 +548,7 @@ mod tests {
         let scene = mirror_room();
         let mesh = LightingMesh::build(&scene, 0.5);
         let settings =
-            RenderSettings { width: 64, height: 64, samples_per_pixel: 4, seed: 3, max_depth: 4, final_gather_rays: 0 };
+            RenderSettings { width: 64, height: 64, samples_per_pixel: 4, seed: 3, max_depth: 4, ..Default::default() };
         let tracer = FinalPass { scene: &scene, mesh: &mesh, settings };
         let camera = |x: f32| {
             Camera::from_world(
