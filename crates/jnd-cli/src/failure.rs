@@ -44,7 +44,12 @@ impl Failure {
 /// Everything the libraries report about the user's files is bad input.
 impl From<jnd_image::ImageError> for Failure {
     fn from(e: jnd_image::ImageError) -> Self {
-        Self::input(e)
+        match e {
+            jnd_image::ImageError::OverMemory { .. } => {
+                Self::input(anyhow::anyhow!("{e}: {}", crate::memory::hint("use a smaller image")))
+            }
+            e => Self::input(e),
+        }
     }
 }
 

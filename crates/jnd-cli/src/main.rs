@@ -3,6 +3,7 @@
 
 mod cmd;
 mod failure;
+mod memory;
 mod sensor_table;
 
 use std::process::ExitCode;
@@ -19,6 +20,13 @@ struct Cli {
     /// Refuse input images, and scene textures, whose headers declare more pixels than this.
     #[arg(long, global = true, default_value_t = 1 << 28, value_name = "PIXELS")]
     max_pixels: u64,
+
+    /// The most memory a run may take: bytes, or with K, M, G or T (powers of 1024); 80 % of
+    /// physical memory by default. A mesh, a photon tracer's neighbourhoods, an image or a
+    /// metric's buffers that would not fit are refused before they are allocated, and
+    /// adaptive refinement stops where the budget is spent (with a warning).
+    #[arg(long, global = true, value_name = "SIZE")]
+    max_memory: Option<String>,
 
     /// Let scenes reference files outside their own folder (absolute paths, `..`).
     #[arg(long, global = true)]
@@ -65,6 +73,10 @@ enum Command {
     Man(cmd::shell::ManArgs),
 }
 
+/// Bytes `info` and `tonemap` hold per pixel of an image they read, besides the decoder's:
+/// its linear RGB (12) and what is made of it (a luminance or an 8-bit image).
+const IMAGE_BYTES_PER_PIXEL: u64 = 20;
+
 fn main() -> ExitCode {
     failure::install_panic_hook();
     failure::install_interrupt_handler();
@@ -72,15 +84,21 @@ fn main() -> ExitCode {
     if let Err(failure) = cmd::configure(cli.threads, cli.quiet) {
         return failure.report();
     }
-    let limits = jnd_image::ReadLimits { max_pixels: cli.max_pixels };
+    if let Err(failure) = memory::configure(cli.max_memory.as_deref()) {
+        return failure.report();
+    }
+    let memory =
+        |bytes_per_pixel| memory::budget_bytes().map(|budget| jnd_image::MemoryLimit { budget, bytes_per_pixel });
+    let limits = jnd_image::ReadLimits { max_pixels: cli.max_pixels, memory: memory(IMAGE_BYTES_PER_PIXEL) };
+    let metric_limits = jnd_image::ReadLimits { memory: memory(jnd_hvs::VDP_BYTES_PER_PIXEL), ..limits };
     let scenes =
         jnd_scene::LoadOptions { allow_external_paths: cli.allow_external_paths, max_texture_pixels: cli.max_pixels };
     let done = |r: Result<(), Failure>| r.map(|()| ExitCode::SUCCESS);
     let outcome: Result<ExitCode, Failure> = match cli.command {
         Command::Info(args) => done(cmd::info::run(&args, &limits, &scenes)),
         Command::Tonemap(args) => done(cmd::tonemap::run(&args, &limits)),
-        Command::Vdp(args) => cmd::vdp::run(&args, &limits),
-        Command::Aqm(args) => cmd::aqm::run(&args, &limits),
+        Command::Vdp(args) => cmd::vdp::run(&args, &metric_limits),
+        Command::Aqm(args) => cmd::aqm::run(&args, &metric_limits),
         Command::Walkthrough(args) => done(cmd::walkthrough::run(&args, &scenes)),
         Command::Render(args) => done(cmd::render::run(&args, &scenes)),
         Command::Lux(args) => done(cmd::lux::run(&args, &scenes)),

@@ -159,6 +159,26 @@ fn every_bad_input_gets_a_clear_error_and_the_table_is_current() {
             args: v(&["render", &cornell, "-o", &out("t.exr"), "--time-limit", "1e300"]),
         },
         Case {
+            what: "`--element-size 0.0001 --max-memory 200M` (a mesh of 3.4·10⁷ elements)",
+            args: v(&["render", &cornell, "-o", &out("m.exr"), "--element-size", "0.0001", "--max-memory", "200M"]),
+        },
+        Case {
+            what: "`--width 8192 --height 8192 --max-memory 1G`",
+            args: v(&[
+                "render",
+                &cornell,
+                "-o",
+                &out("b.exr"),
+                "--width",
+                "8192",
+                "--height",
+                "8192",
+                "--max-memory",
+                "1G",
+            ]),
+        },
+        Case { what: "`--max-memory lots`", args: v(&["info", &cornell, "--max-memory", "lots"]) },
+        Case {
             what: "`--width 100000 --height 100000`",
             args: v(&["render", &cornell, "-o", &out("w.exr"), "--width", "100000", "--height", "100000"]),
         },

@@ -1244,3 +1244,95 @@ fn info_lists_every_light_by_name() {
     let out = String::from_utf8_lossy(&text.stdout);
     assert!(out.contains("light \"downlight 0\": IES profile") && out.contains("emissive \"ceiling panel"), "{out}");
 }
+
+#[test]
+fn the_memory_budget_refuses_a_mesh_an_image_and_a_metric_before_allocating_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("c.exr");
+    std::fs::write(&out, b"earlier").unwrap();
+    let scene = bundled("cornell-box.gltf");
+    let refused = |args: &[&str], words: &[&str]| {
+        let o = jnd(args);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {e}");
+        for w in words {
+            assert!(e.contains(w), "{args:?}: {w:?} not in {e}");
+        }
+        assert_eq!(std::fs::read(&out).unwrap(), b"earlier", "{args:?} left the earlier output alone");
+    };
+    // 32 triangles at 10⁻⁴ m: 1024² elements each, counted before any is made.
+    refused(
+        &[
+            "render",
+            arg(&scene),
+            "-o",
+            arg(&out),
+            "--element-size",
+            "0.0001",
+            "--time-limit",
+            "2",
+            "--max-memory",
+            "200M",
+        ],
+        &["lighting mesh", "33554432 elements", "--max-memory (now 200M)", "--element-size"],
+    );
+    refused(
+        &["render", arg(&scene), "-o", arg(&out), "--width", "8192", "--height", "8192", "--max-memory", "1G"],
+        &["8192 × 8192 pixels", "to render", "--max-memory (now 1G)"],
+    );
+    let (a, b) = vdp_pair(dir.path());
+    let o = jnd(&["vdp", arg(&a), arg(&b), "--max-memory", "1M"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("128 × 128 pixels would need about") && stderr(&o).contains("now 1M"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(jnd(&["vdp", arg(&a), arg(&b), "--max-memory", "64M", "--quiet"]).status.success());
+    let o = jnd(&["info", arg(&a), "--max-memory", "lots"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--max-memory \"lots\" is not a size"), "{}", stderr(&o));
+}
+
+#[test]
+fn refinement_that_reaches_the_memory_budget_ends_with_a_warning_and_a_valid_image() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = bundled("cornell-box.gltf");
+    let run = |budget: &str| {
+        let out = dir.path().join(format!("c-{budget}.exr"));
+        let o = jnd(&[
+            "render",
+            arg(&scene),
+            "-o",
+            arg(&out),
+            "--method",
+            "ddl+idept",
+            "--photons",
+            "400000",
+            "--width",
+            "24",
+            "--height",
+            "24",
+            "--spp",
+            "1",
+            "--max-memory",
+            budget,
+            "--json",
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let summary: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let beauty = jnd_image::read_exr_layer(&out, Some("beauty"), &jnd_image::ReadLimits::default()).unwrap();
+        let rgb = beauty.pixels.to_rgb();
+        assert!(rgb.non_finite().is_none() && rgb.luminance().luminance_stats().unwrap().mean > 0.0);
+        (summary, stderr(&o))
+    };
+    let (free, _) = run("20G");
+    let (capped, warnings) = run("160M");
+    assert_eq!(free["element_budget_reached"], false);
+    assert_eq!(capped["element_budget_reached"], true);
+    assert!(
+        warnings.contains("refinement stopped at the memory budget") && warnings.contains("now 160M"),
+        "{warnings}"
+    );
+    assert!(capped["mesh_elements"].as_u64() < free["mesh_elements"].as_u64(), "{capped} against {free}");
+}

@@ -39,7 +39,7 @@ const TARGETS: [&str; 7] = ["gltf", "glb", "exr", "image", "ies", "merl", "senso
 /// `scene.bin` a scene may name.
 fn read_as(target: &str, bytes: &[u8], dir: &Path) {
     let scenes = jnd_scene::LoadOptions { allow_external_paths: false, max_texture_pixels: 1 << 20 };
-    let limits = jnd_image::ReadLimits { max_pixels: 1 << 20 };
+    let limits = jnd_image::ReadLimits { max_pixels: 1 << 20, memory: None };
     match target {
         "gltf" | "glb" => {
             let path = staged(dir, if target == "gltf" { "scene.gltf" } else { "scene.glb" }, bytes);

@@ -21,5 +21,5 @@ pub use crate::decomposition::Decomposition;
 pub use crate::masking::{LearningSlope, Masking};
 pub use crate::nonlinearity::Adaptation;
 pub use crate::spatiovelocity::{EyeMovements, KellyDaly};
-pub use crate::vdp::{Contrast, Pooling, Vdp, VdpConfig, VdpError, VdpOutput, VdpSummary, Which};
+pub use crate::vdp::{Contrast, Pooling, VDP_BYTES_PER_PIXEL, Vdp, VdpConfig, VdpError, VdpOutput, VdpSummary, Which};
 pub use crate::viewing::{ImageSize, ViewingConditions};

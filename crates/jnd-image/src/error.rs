@@ -65,6 +65,25 @@ pub enum ImageError {
         /// The limit in force ([`crate::ReadLimits`]).
         limit: u64,
     },
+    /// Reading the image and working on it would take more memory than the budget.
+    #[error(
+        "{}: {width} × {height} pixels would need about {} of memory to read and process, more than the budget of {}",
+        path.display(),
+        crate::human_bytes(*estimate),
+        crate::human_bytes(*budget)
+    )]
+    OverMemory {
+        /// The file.
+        path: PathBuf,
+        /// Declared width.
+        width: u64,
+        /// Declared height.
+        height: u64,
+        /// Bytes estimated.
+        estimate: u64,
+        /// The budget in force ([`crate::MemoryLimit`]).
+        budget: u64,
+    },
     /// The file is damaged or truncated.
     #[error("{}: corrupt or truncated {format} data", path.display())]
     Corrupt {

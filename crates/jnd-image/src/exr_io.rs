@@ -215,6 +215,7 @@ fn open_exr(path: &Path, limits: &ReadLimits) -> Result<(Vec<u8>, x::MetaData)> 
                 limit: limits.max_pixels,
             });
         }
+        limits.check(path, w, hgt, h.channels.list.len() as u64)?;
     }
     Ok((bytes, meta))
 }

@@ -27,8 +27,8 @@ pub use crate::image::{
     ShapeError, luminance,
 };
 pub use crate::read::{
-    DecodedImage, Format, PixelEncoding, RADIANCE_EFFICACY, ReadLimits, encode_png, read_image, read_image_layer,
-    read_luminance, write_png,
+    DecodedImage, Format, MemoryLimit, PixelEncoding, RADIANCE_EFFICACY, ReadLimits, encode_png, human_bytes,
+    read_image, read_image_layer, read_luminance, write_png,
 };
 pub use crate::tonemap::{
     Exposure, ToneMap, TumblinRushmeier, Ward, displayed_luminance, stevens_brightness,

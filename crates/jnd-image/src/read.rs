@@ -23,28 +23,70 @@ pub const RADIANCE_EFFICACY: f32 = 179.0;
 /// Limits a reader enforces before allocating.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct ReadLimits {
-    /// The largest number of pixels (summed over EXR layers) a file may declare.
+    /// The largest number of pixels (summed over EXR parts) a file may declare.
     pub max_pixels: u64,
+    /// The memory the image may take, decoded and then processed; `None` for no limit.
+    pub memory: Option<MemoryLimit>,
+}
+
+/// A memory budget for reading an image and working on it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct MemoryLimit {
+    /// Bytes the reader and its caller may hold.
+    pub budget: u64,
+    /// Bytes the caller holds per pixel of the image once read (a metric's buffers), besides
+    /// the decoder's.
+    pub bytes_per_pixel: u64,
 }
 
 impl Default for ReadLimits {
-    /// 2²⁸ pixels (a 16k × 16k image).
+    /// 2²⁸ pixels (a 16k × 16k image), no memory limit.
     fn default() -> Self {
-        Self { max_pixels: 1 << 28 }
+        Self { max_pixels: 1 << 28, memory: None }
     }
 }
+
+/// Bytes a decoder holds per sample while it reads (the file's codes and their 32-bit
+/// linear values), a little generously.
+const DECODE_BYTES_PER_SAMPLE: u64 = 6;
 
 impl ReadLimits {
     /// No limit (for header-only queries).
     pub fn unlimited() -> Self {
-        Self { max_pixels: u64::MAX }
+        Self { max_pixels: u64::MAX, memory: None }
     }
 
-    fn check(&self, path: &Path, width: u64, height: u64) -> Result<()> {
-        if width.saturating_mul(height) > self.max_pixels {
+    /// Checks a declared size of `width` × `height` pixels of `samples` samples each.
+    pub(crate) fn check(&self, path: &Path, width: u64, height: u64, samples: u64) -> Result<()> {
+        let pixels = width.saturating_mul(height);
+        if pixels > self.max_pixels {
             return Err(ImageError::TooLarge { path: path.to_path_buf(), width, height, limit: self.max_pixels });
         }
+        if let Some(m) = self.memory {
+            let estimate = pixels.saturating_mul(samples.saturating_mul(DECODE_BYTES_PER_SAMPLE) + m.bytes_per_pixel);
+            if estimate > m.budget {
+                return Err(ImageError::OverMemory {
+                    path: path.to_path_buf(),
+                    width,
+                    height,
+                    estimate,
+                    budget: m.budget,
+                });
+            }
+        }
         Ok(())
+    }
+}
+
+/// `bytes` for a person: `512 B`, `3.4 MB`, `27.0 GB` (powers of 1000).
+pub fn human_bytes(bytes: u64) -> String {
+    let b = bytes as f64;
+    match bytes {
+        0..1_000 => format!("{bytes} B"),
+        1_000..1_000_000 => format!("{:.1} kB", b / 1e3),
+        1_000_000..1_000_000_000 => format!("{:.1} MB", b / 1e6),
+        1_000_000_000..1_000_000_000_000 => format!("{:.1} GB", b / 1e9),
+        _ => format!("{:.1} TB", b / 1e12),
     }
 }
 
@@ -215,7 +257,8 @@ fn decode_display_codes(path: &Path, bytes: &[u8], format: Format, limits: &Read
     };
     let checked = |dec: Box<dyn ImageDecoder + '_>| {
         let (w, h) = dec.dimensions();
-        limits.check(path, u64::from(w), u64::from(h))?;
+        let samples = u64::from(dec.color_type().channel_count());
+        limits.check(path, u64::from(w), u64::from(h), samples)?;
         image::DynamicImage::from_decoder(dec).map_err(corrupt)
     };
     match format {
@@ -253,7 +296,7 @@ fn transfer_table(levels: usize) -> Vec<f32> {
 /// Decodes to linear RGB f32 without any transfer function.
 fn decode_raw(path: &Path, dec: impl ImageDecoder, limits: &ReadLimits, format: &'static str) -> Result<RgbImage> {
     let (w, h) = dec.dimensions();
-    limits.check(path, u64::from(w), u64::from(h))?;
+    limits.check(path, u64::from(w), u64::from(h), 3)?;
     let img = image::DynamicImage::from_decoder(dec)
         .map_err(|e| ImageError::Corrupt { path: path.to_path_buf(), format, source: Box::new(e) })?
         .into_rgb32f();

@@ -301,9 +301,9 @@ fn the_pixel_limit_is_configurable() {
     let dir = tmp();
     let path = dir.path().join("small.exr");
     write_exr(&path, &[Layer::gray("y", GrayImage::new(10, 10, 1.0))]).unwrap();
-    let err = read_image(&path, &ReadLimits { max_pixels: 99 }).unwrap_err();
+    let err = read_image(&path, &ReadLimits { max_pixels: 99, memory: None }).unwrap_err();
     assert!(matches!(err, ImageError::TooLarge { limit: 99, .. }));
-    assert!(read_image(&path, &ReadLimits { max_pixels: 100 }).is_ok());
+    assert!(read_image(&path, &ReadLimits { max_pixels: 100, memory: None }).is_ok());
 }
 
 #[test]

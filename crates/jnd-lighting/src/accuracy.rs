@@ -83,15 +83,25 @@ impl<'s> Replicates<'s> {
         config: SolverConfig,
     ) -> Result<Self, LightingError> {
         let scale = (REPLICATES as f32).sqrt();
-        let neighbourhoods = Arc::new(Neighbourhoods::new(mesh, config.dept.filter.max_radius));
+        // Every replicate holds its own copy of the mesh; the neighbourhoods are shared.
+        let held = crate::memory::scene_bytes(scene) + REPLICATES as u64 * crate::memory::mesh_bytes(mesh);
+        let neighbourhoods =
+            Arc::new(Neighbourhoods::within(mesh, config.dept.filter.max_radius, config.memory_budget, held)?);
+        let held = held + neighbourhoods.heap_bytes() as u64;
         let solvers = (0..REPLICATES)
             .map(|r| {
                 let mut c = config;
                 c.dept.seed = replicate_seed(config.dept.seed, r);
                 c.dept.filter.target_relative_error = config.dept.filter.target_relative_error * scale;
-                method.solver_sharing(scene, mesh.clone(), c, Some(&neighbourhoods))
+                let mut solver = method.solver_sharing(scene, mesh.clone(), c, Some(&neighbourhoods))?;
+                if let Some(budget) = config.memory_budget {
+                    // The budget left is shared by the replicates' refinements.
+                    let share = held + budget.saturating_sub(held) / REPLICATES as u64 * (REPLICATES as u64 - 1);
+                    solver.limit_elements(crate::schedule::elements_within(budget, share, Some(&neighbourhoods), mesh));
+                }
+                Ok(solver)
             })
-            .collect::<Result<Vec<_>, _>>()?;
+            .collect::<Result<Vec<_>, LightingError>>()?;
         Ok(Self { scene, solvers })
     }
 

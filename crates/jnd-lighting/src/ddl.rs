@@ -329,6 +329,9 @@ impl LightingMethod for Ddl<'_> {
         let mut report = StepReport::default();
         if !self.pending.is_empty() {
             report.shadow_rays = self.compute_pending(mesh, self.config.vertices_per_step);
+        } else if mesh.element_room() < 4 {
+            // The memory budget allows no further split: the vertices known are the answer.
+            self.complete = true;
         } else {
             let (split, cast) = self.refinement(mesh);
             report.shadow_rays = cast;

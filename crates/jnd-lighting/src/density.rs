@@ -52,6 +52,7 @@ use glam::{DVec3, Vec3};
 use jnd_image::Rgb;
 use rayon::prelude::*;
 
+use crate::LightingError;
 use crate::ids::{ElementId, SurfaceId, VertexId};
 use crate::mesh::{Estimate, FINE_ELEMENT, LightingMesh, MeshVertex, is_fine};
 
@@ -200,13 +201,60 @@ type CentroidGrid = HashMap<(SurfaceId, [i32; 3]), Vec<(u32, Vec3)>>;
 /// The most clusters a surface has to be scanned whole.
 const SMALL_SURFACE: usize = 32;
 
-/// Vertices whose neighbours are found at once: bounds the temporary lists.
-const VERTEX_CHUNK: usize = 1 << 16;
+/// Vertices whose neighbours are found at once: bounds the temporary lists (a chunk of
+/// vertices of 800 neighbours each holds about 100 MB while it is copied in).
+const VERTEX_CHUNK: usize = 1 << 13;
+
+/// Vertices whose neighbours are counted to estimate the lists' size.
+const SAMPLED_VERTICES: usize = 2048;
 
 impl Neighbourhoods {
     /// Clusters the uniform elements of `mesh` and finds the neighbours within `radius` of
     /// every vertex.
     pub fn new(mesh: &LightingMesh, radius: f32) -> Self {
+        let mut n = Self::clustered(mesh, radius);
+        n.extend(mesh);
+        n
+    }
+
+    /// [`Neighbourhoods::new`] when the lists fit in what is left of `budget` (bytes) beside
+    /// the `held` bytes the run holds already: their size is estimated from the neighbours
+    /// of an even sample of the vertices, once the clusters are known and before any list
+    /// is built.
+    ///
+    /// # Errors
+    /// [`LightingError::OverBudget`] when they would not fit.
+    pub fn within(mesh: &LightingMesh, radius: f32, budget: Option<u64>, held: u64) -> Result<Self, LightingError> {
+        let mut n = Self::clustered(mesh, radius);
+        if let Some(budget) = budget {
+            let vertices = mesh.vertices().len();
+            let stride = (vertices / SAMPLED_VERTICES).max(1);
+            let sample: Vec<&MeshVertex> = mesh.vertices().iter().step_by(stride).collect();
+            let neighbours: usize = sample.par_iter().map(|v| n.neighbours(v).0.len()).sum();
+            let per_vertex = neighbours as f64 / sample.len().max(1) as f64 * size_of::<(u32, f32)>() as f64
+                + (size_of::<usize>() + size_of::<f32>()) as f64;
+            // The lists themselves, and one chunk's found lists (at up to twice their length)
+            // while they are copied in.
+            let lists = per_vertex * (vertices + 2 * vertices.min(VERTEX_CHUNK)) as f64;
+            let estimate = held.saturating_add(n.heap_bytes() as u64).saturating_add(lists as u64);
+            if estimate > budget {
+                return Err(LightingError::OverBudget {
+                    quantity: format!(
+                        "the photon tracer's neighbourhoods ({:.0} clusters within {} m of each of {vertices} vertices)",
+                        neighbours as f64 / sample.len().max(1) as f64,
+                        n.radius
+                    ),
+                    estimate,
+                    budget,
+                });
+            }
+        }
+        n.extend(mesh);
+        Ok(n)
+    }
+
+    /// The clusters of `mesh`'s uniform elements and their grid, no vertex's neighbours yet.
+    fn clustered(mesh: &LightingMesh, radius: f32) -> Self {
         let (clusters, members, member_starts) = clusters(mesh);
         let cell = radius.max(1e-6);
         let surface_of = |id: usize| mesh.elements()[members[member_starts[id] as usize].index()].surface;
@@ -224,7 +272,7 @@ impl Neighbourhoods {
                 grid.entry((surface, cell_of(c.centroid, cell))).or_default().push(entry);
             }
         }
-        let mut n = Self {
+        Self {
             near: Vec::new(),
             starts: vec![0],
             edge_distance: Vec::new(),
@@ -234,9 +282,13 @@ impl Neighbourhoods {
             radius: cell,
             grid,
             small,
-        };
-        n.extend(mesh);
-        n
+        }
+    }
+
+    /// Bytes a vertex's neighbours take, on average over the vertices known.
+    pub fn bytes_per_vertex(&self) -> f64 {
+        let vertices = self.edge_distance.len().max(1) as f64;
+        (self.near.len() * size_of::<(u32, f32)>()) as f64 / vertices + (size_of::<usize>() + size_of::<f32>()) as f64
     }
 
     /// The radius neighbours are found within (m).

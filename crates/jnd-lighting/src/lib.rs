@@ -16,6 +16,7 @@ pub mod hybrid;
 pub mod ids;
 mod lightcuts;
 pub mod lighting_file;
+pub mod memory;
 pub mod mesh;
 pub mod method;
 pub mod schedule;

@@ -60,7 +60,7 @@ pub(crate) fn is_fine(corners: [Vec3; 3], h: f32) -> bool {
 }
 
 /// Largest subdivision of one scene triangle per edge (`n ≤ 1024`, about a million elements).
-const MAX_SUBDIVISION: u32 = 1024;
+pub(crate) const MAX_SUBDIVISION: u32 = 1024;
 
 /// A vertex of the lighting mesh.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -203,8 +203,7 @@ impl LightingMesh {
         let mut welded: HashMap<([u32; 3], u32), Vec<VertexId>> = HashMap::default();
         for (t, tri) in scene.triangles().iter().enumerate() {
             let [a, b, c] = tri.vertices;
-            let longest = (b - a).length().max((c - b).length()).max((a - c).length());
-            let n = ((longest / element_size).ceil() as u32).clamp(1, MAX_SUBDIVISION);
+            let n = crate::memory::subdivision(tri, element_size);
             let normal = tri.geometric_normal();
             let (da, db, dc) = (DVec3::from(a), DVec3::from(b), DVec3::from(c));
             // Grid vertex (i, j) sits at barycentrics (i/n, j/n). Computing it as

@@ -96,6 +96,7 @@ pub trait LightingMethod {
 pub struct MethodMesh<'m> {
     mesh: &'m mut LightingMesh,
     writes: Components,
+    element_room: usize,
 }
 
 impl std::fmt::Debug for MethodMesh<'_> {
@@ -107,7 +108,19 @@ impl std::fmt::Debug for MethodMesh<'_> {
 impl<'m> MethodMesh<'m> {
     /// `mesh` for a method that writes `writes`.
     pub(crate) fn new(mesh: &'m mut LightingMesh, writes: Components) -> Self {
-        Self { mesh, writes }
+        Self { mesh, writes, element_room: usize::MAX }
+    }
+
+    /// This view with room for `elements` more elements (the memory budget's).
+    pub(crate) fn with_element_room(self, elements: usize) -> Self {
+        Self { element_room: elements, ..self }
+    }
+
+    /// How many more elements refinement may add before the run's memory budget is spent
+    /// (`usize::MAX` without a budget): a split adds four, so below four a method refines
+    /// no further.
+    pub fn element_room(&self) -> usize {
+        self.element_room
     }
 
     /// The components this view writes.
@@ -126,7 +139,7 @@ impl<'m> MethodMesh<'m> {
             "{components:?} is not within {:?}",
             self.writes
         );
-        MethodMesh { mesh: self.mesh, writes: components }
+        MethodMesh { mesh: self.mesh, writes: components, element_room: self.element_room }
     }
 
     /// Sets the direct component of `vertex`.
@@ -243,6 +256,9 @@ pub struct Progress {
     pub elements: usize,
     /// Whether every method is complete.
     pub complete: bool,
+    /// Whether refinement was stopped short by the memory budget
+    /// ([`crate::Solver::limit_elements`]).
+    pub element_budget_reached: bool,
 }
 
 impl Progress {
@@ -259,6 +275,7 @@ impl Progress {
             indirect_relative_error: f32::INFINITY,
             elements,
             complete: false,
+            element_budget_reached: false,
         }
     }
 }

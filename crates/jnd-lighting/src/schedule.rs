@@ -88,16 +88,27 @@ impl Method {
     /// A solver for `scene` on `mesh` running this schedule with `config`'s parameters.
     ///
     /// # Errors
-    /// [`LightingError::NoLights`] when no light in the scene emits.
+    /// [`LightingError::NoLights`] when no light in the scene emits;
+    /// [`LightingError::OverBudget`] when the photon tracer's neighbourhoods would not fit
+    /// in `config.memory_budget` beside the mesh.
     pub fn solver<'s>(
         self,
         scene: &'s Scene,
         mesh: LightingMesh,
         config: SolverConfig,
     ) -> Result<Solver<'s>, LightingError> {
-        let neighbourhoods =
-            self.traces_photons().then(|| Arc::new(Neighbourhoods::new(&mesh, config.dept.filter.max_radius)));
-        self.solver_sharing(scene, mesh, config, neighbourhoods.as_ref())
+        let held = crate::memory::scene_bytes(scene) + crate::memory::mesh_bytes(&mesh);
+        let neighbourhoods = self
+            .traces_photons()
+            .then(|| Neighbourhoods::within(&mesh, config.dept.filter.max_radius, config.memory_budget, held))
+            .transpose()?
+            .map(Arc::new);
+        let mut solver = self.solver_sharing(scene, mesh, config, neighbourhoods.as_ref())?;
+        if let Some(budget) = config.memory_budget {
+            let held = held + neighbourhoods.as_ref().map_or(0, |n| n.heap_bytes() as u64);
+            solver.limit_elements(elements_within(budget, held, neighbourhoods.as_deref(), solver.mesh()));
+        }
+        Ok(solver)
     }
 
     /// [`Method::solver`] with the photon tracer's neighbourhoods already found for `mesh`
@@ -131,6 +142,18 @@ impl Method {
         };
         Solver::with_methods(scene, mesh, methods)
     }
+}
+
+/// The most elements `mesh` may grow to by refinement when the run holds `held` bytes of a
+/// `budget`: each added element costs [`crate::memory::added_element_bytes`].
+pub(crate) fn elements_within(
+    budget: u64,
+    held: u64,
+    neighbourhoods: Option<&Neighbourhoods>,
+    mesh: &LightingMesh,
+) -> usize {
+    let room = budget.saturating_sub(held) / crate::memory::added_element_bytes(neighbourhoods);
+    mesh.elements().len().saturating_add(usize::try_from(room).unwrap_or(usize::MAX))
 }
 
 impl fmt::Display for Method {
@@ -171,6 +194,10 @@ pub struct SolverConfig {
     pub hybrid: HybridConfig,
     /// Hierarchical radiosity's parameters.
     pub shr: ShrConfig,
+    /// The most memory (bytes) the run may hold: a photon tracer's neighbourhoods that would
+    /// not fit are refused ([`LightingError::OverBudget`]) and refinement stops where the
+    /// budget is spent ([`crate::memory`]); `None` for no limit.
+    pub memory_budget: Option<u64>,
 }
 
 impl SolverConfig {
@@ -181,6 +208,7 @@ impl SolverConfig {
             ddl: DdlConfig::for_element_size(mesh.element_size()),
             hybrid: HybridConfig::default(),
             shr: ShrConfig::for_element_size(mesh.element_size()),
+            memory_budget: None,
         }
     }
 }

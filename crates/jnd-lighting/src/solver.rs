@@ -41,6 +41,8 @@ pub struct Solver<'s> {
     methods: Vec<Box<dyn LightingMethod + 's>>,
     next: usize,
     progress: Progress,
+    /// The most elements refinement may grow the mesh to.
+    max_elements: usize,
 }
 
 impl std::fmt::Debug for Solver<'_> {
@@ -69,7 +71,7 @@ impl<'s> Solver<'s> {
         }
         let progress =
             Progress { complete: methods.iter().all(|m| m.is_complete()), ..Progress::start(mesh.leaves().count()) };
-        Ok(Self { scene, mesh, methods, next: 0, progress })
+        Ok(Self { scene, mesh, methods, next: 0, progress, max_elements: usize::MAX })
     }
 
     /// The scene.
@@ -99,6 +101,13 @@ impl<'s> Solver<'s> {
         self.mesh.constrain_hanging_vertices();
     }
 
+    /// Lets refinement grow the mesh to at most `elements` elements (all levels): a memory
+    /// budget's ([`crate::memory`]). Splits beyond it are not made, methods see no room
+    /// left ([`MethodMesh::element_room`]), and [`Progress::element_budget_reached`] says so.
+    pub fn limit_elements(&mut self, elements: usize) {
+        self.max_elements = elements;
+    }
+
     /// The state after the last step.
     pub fn progress(&self) -> Progress {
         self.progress
@@ -116,7 +125,13 @@ impl<'s> Solver<'s> {
         if let Some(i) = (0..n).map(|k| (self.next + k) % n).find(|&i| !self.methods[i].is_complete()) {
             self.next = (i + 1) % n;
             let method = &mut self.methods[i];
-            let report = method.step(&mut MethodMesh::new(&mut self.mesh, method.writes()));
+            let room = self.max_elements.saturating_sub(self.mesh.elements().len());
+            let mut report = method.step(&mut MethodMesh::new(&mut self.mesh, method.writes()).with_element_room(room));
+            // Each split adds four elements; those beyond the budget are not made.
+            if report.refine.len() > room / 4 {
+                report.refine.truncate(room / 4);
+                self.progress.element_budget_reached = true;
+            }
             if report.photons > 0 {
                 self.progress.batches += 1;
             }

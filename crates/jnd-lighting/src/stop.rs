@@ -320,8 +320,7 @@ mod tests {
             elapsed: Duration::from_secs_f64(seconds),
             indirect_rms_error: 0.0,
             indirect_relative_error: 0.0,
-            elements: 0,
-            complete: false,
+            ..Progress::start(0)
         }
     }
 

@@ -11,7 +11,7 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use glam::Vec3;
-use jnd_lighting::{LightingMesh, Method, Replicates, Sensor, SensorSettings, SolverConfig};
+use jnd_lighting::{LightingError, LightingMesh, Method, Replicates, Sensor, SensorSettings, SolverConfig};
 use jnd_scene::{LoadOptions, Scene};
 use numpy::{IntoPyArray, PyArray1};
 use pyo3::exceptions::PyUserWarning;
@@ -76,7 +76,9 @@ fn sensors(points: &Samples, normals: Option<&Samples>) -> Result<Vec<Sensor>, S
 ///
 /// The run: method ("hybrid", "dept", "ddl+idept", "ddl+shr"), seed, time_limit (s) and
 /// photons bound it; element_size (m) sets the lighting mesh (1/50 of the scene's diagonal
-/// by default); gather_rays per sensor and area_light_rays per area-light triangle.
+/// by default); gather_rays per sensor and area_light_rays per area-light triangle;
+/// max_memory (bytes) refuses a mesh or neighbourhoods that would not fit (ValueError) and
+/// stops refinement where it is spent.
 ///
 /// Returns the readings (lx) as a float64 array (N,); with details=True a dict of arrays
 /// "lux", "direct_lux", "indirect_lux" and "lux_error" (each reading's 95 % error, lx) and
@@ -84,7 +86,7 @@ fn sensors(points: &Samples, normals: Option<&Samples>) -> Result<Vec<Sensor>, S
 #[pyfunction]
 #[pyo3(signature = (
     scene, points, normals=None, *, target_error=0.01, time_limit=600.0, photons=None, method="hybrid",
-    seed=1, element_size=None, gather_rays=1024, area_light_rays=64, details=false
+    seed=1, element_size=None, gather_rays=1024, area_light_rays=64, max_memory=None, details=false
 ))]
 #[expect(clippy::too_many_arguments, reason = "a Python function's keyword arguments, each with its default")]
 pub fn lux<'py>(
@@ -100,6 +102,7 @@ pub fn lux<'py>(
     element_size: Option<f32>,
     gather_rays: u32,
     area_light_rays: u32,
+    max_memory: Option<u64>,
     details: bool,
 ) -> PyResult<Bound<'py, PyAny>> {
     if !(target_error > 0.0 && target_error < 1.0) {
@@ -132,8 +135,20 @@ pub fn lux<'py>(
     let settings = SensorSettings { area_light_rays, gather_rays, seed };
     let run = py.detach(|| {
         let h = element_size.unwrap_or_else(|| LightingMesh::default_element_size(&loaded));
+        let plan = jnd_lighting::memory::MeshPlan::of(&loaded, h);
+        let needed = jnd_lighting::memory::scene_bytes(&loaded) + plan.bytes();
+        if let Some(budget) = max_memory
+            && needed > budget
+        {
+            return Err(LightingError::OverBudget {
+                quantity: format!("the lighting mesh at element size {h} m ({} elements)", plan.elements),
+                estimate: needed,
+                budget,
+            });
+        }
         let mesh = LightingMesh::build(&loaded, h);
         let mut config = SolverConfig::for_mesh(&mesh, seed);
+        config.memory_budget = max_memory;
         if let Some(n) = photons {
             config.dept.photons_per_batch = config.dept.photons_per_batch.min(n.min(u64::from(u32::MAX)) as u32);
         }
@@ -142,7 +157,7 @@ pub fn lux<'py>(
         let most_photons = photons.unwrap_or(u64::MAX);
         Ok(replicates.run_to_accuracy(&sensors, &settings, target_error, |n, t| n < most_photons && t < limit))
     });
-    let run = run.map_err(|e: jnd_lighting::LightingError| error::value(format!("{}: {e}", scene.display())))?;
+    let run = run.map_err(|e: LightingError| error::value(format!("{}: {e}", scene.display())))?;
     let largest = run
         .estimates
         .iter()

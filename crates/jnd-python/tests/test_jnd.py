@@ -263,6 +263,8 @@ def test_the_gil_is_released_while_the_metric_computes():
         (lambda: jnd.lux(SCENES / "sphere.gltf", np.zeros((1, 4))), ValueError, "(N, 3)"),
         (lambda: jnd.lux(SCENES / "sphere.gltf", np.zeros((1, 3)), method="radiosity"), ValueError, "radiosity"),
         (lambda: jnd.lux("/nonexistent/s.gltf", np.zeros((1, 3))), FileNotFoundError, "/nonexistent/s.gltf"),
+        (lambda: jnd.lux(SCENES / "sphere.gltf", np.zeros((1, 3)), element_size=1e-4, max_memory=200 << 20), ValueError,
+         "more than the budget"),
     ],
 )
 def test_bad_input_is_an_exception_naming_the_problem(call, error, words):

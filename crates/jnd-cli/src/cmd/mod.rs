@@ -155,12 +155,27 @@ pub fn load_scene(path: &Path, options: &jnd_scene::LoadOptions) -> Result<jnd_s
 /// keeps about 60 bytes per pixel), at most 65 536 on a side.
 pub const MAX_RENDER_PIXELS: usize = 1 << 26;
 
-/// Refuses an image size the renderer cannot allocate.
+/// Bytes the final pass keeps per pixel of the image it renders (its layers and sample
+/// sums).
+pub const RENDER_BYTES_PER_PIXEL: u64 = 60;
+
+/// Refuses an image size the renderer cannot allocate, or not within the memory budget.
 pub fn check_image_size(width: usize, height: usize) -> Result<(), Failure> {
+    let bytes = (width as u64).saturating_mul(height as u64).saturating_mul(RENDER_BYTES_PER_PIXEL);
     if width == 0 || height == 0 || width > 65_536 || height > 65_536 || width * height > MAX_RENDER_PIXELS {
         return Err(usage(format!(
-            "an image of {width} × {height} pixels: each side must be 1 to 65 536 pixels and the whole at most {MAX_RENDER_PIXELS} pixels (about {} GB to render)",
-            (width as f64 * height as f64 * 60.0 / 1e9).ceil()
+            "an image of {width} × {height} pixels: each side must be 1 to 65 536 pixels and the whole at most {MAX_RENDER_PIXELS} pixels (about {} to render)",
+            jnd_image::human_bytes(bytes)
+        )));
+    }
+    if let Some(budget) = crate::memory::budget_bytes()
+        && bytes > budget
+    {
+        return Err(usage(format!(
+            "an image of {width} × {height} pixels would need about {} of memory to render, more than the budget of {}: {}",
+            jnd_image::human_bytes(bytes),
+            jnd_image::human_bytes(budget),
+            crate::memory::hint("render a smaller image")
         )));
     }
     Ok(())

@@ -277,6 +277,7 @@ fn report(args: &Args, output: &Path, done: Finished<'_>) {
             "indirect_relative_error": finite(progress.indirect_relative_error),
             "mesh_vertices": mesh.vertices().len(),
             "mesh_elements": mesh.leaves().count(),
+            "element_budget_reached": progress.element_budget_reached,
             "element_size": mesh.element_size(),
             "camera": camera.name,
             "viewing": args.viewing.json(pixels_per_degree),

@@ -294,6 +294,15 @@ impl SolveArgs {
         let mut solver = self.solver(scene, path)?;
         let stop_reason = run(&mut solver, budget, after_step)?;
         let progress = solver.progress();
+        if progress.element_budget_reached && !super::quiet() {
+            eprintln!(
+                "warning: {}: refinement stopped at the memory budget with {} elements: the mesh is no finer where \
+                 shadows and gradients asked for more; {}",
+                path.display(),
+                solver.mesh().elements().len(),
+                crate::memory::hint("accept the coarser mesh")
+            );
+        }
         let mesh = solver.into_mesh();
         if let Some(file) = &self.save_lighting {
             let provenance =
@@ -319,8 +328,24 @@ impl SolveArgs {
             eprintln!("warning: {}: {limitation}", path.display());
         }
         let h = self.element_size.unwrap_or_else(|| LightingMesh::default_element_size(scene));
+        let plan = jnd_lighting::memory::MeshPlan::of(scene, h);
+        if let Some(budget) = crate::memory::budget_bytes()
+            && jnd_lighting::memory::scene_bytes(scene) + plan.bytes() > budget
+        {
+            return Err(usage(format!(
+                "{}: the lighting mesh at element size {h} m would hold {} elements and up to {} vertices, about {} \
+                 of memory, more than the budget of {}: {}",
+                path.display(),
+                plan.elements,
+                plan.vertices,
+                jnd_image::human_bytes(plan.bytes()),
+                jnd_image::human_bytes(budget),
+                crate::memory::hint("give a larger --element-size")
+            )));
+        }
         let mesh = LightingMesh::build(scene, h);
         let mut config = SolverConfig::for_mesh(&mesh, self.seed);
+        config.memory_budget = crate::memory::budget_bytes();
         if let Some(n) = self.photons {
             config.dept.photons_per_batch = config.dept.photons_per_batch.min(n.min(u64::from(u32::MAX)) as u32);
         }
@@ -332,6 +357,9 @@ impl SolveArgs {
 pub fn no_lights(e: LightingError, path: &Path) -> Failure {
     match e {
         LightingError::NoLights => Failure::input(anyhow!("{}: {e}", path.display())),
+        LightingError::OverBudget { .. } => {
+            Failure::input(anyhow!("{}: {e}: {}", path.display(), crate::memory::hint("give a larger --element-size")))
+        }
         other => Failure::input(other),
     }
 }

@@ -212,6 +212,13 @@ pub struct VdpOutput {
     pub summary: VdpSummary,
 }
 
+/// Bytes the VDP (and the AQM, on its channels) holds per pixel of the images it compares:
+/// both images, the FFT plans, the channel and threshold buffers and the output maps, the
+/// fixation map included. Measured as the peak resident memory of `jnd vdp` on 512² to
+/// 2048² pairs (58 bytes per pixel without the fixation map, 82 with it, at 2048²), with
+/// a margin.
+pub const VDP_BYTES_PER_PIXEL: u64 = 100;
+
 /// The VDP: a configuration and the FFT plans it has made, reused across runs.
 ///
 /// Plans and work buffers are kept per image size, so repeated comparisons of one size (a

@@ -111,6 +111,7 @@ def lux(
     element_size: Optional[float] = None,
     gather_rays: int = 1024,
     area_light_rays: int = 64,
+    max_memory: Optional[int] = None,
     details: Literal[False] = False,
 ) -> npt.NDArray[np.float64]: ...
 @overload
@@ -127,5 +128,6 @@ def lux(
     element_size: Optional[float] = None,
     gather_rays: int = 1024,
     area_light_rays: int = 64,
+    max_memory: Optional[int] = None,
     details: Literal[True],
 ) -> LuxDetails: ...
