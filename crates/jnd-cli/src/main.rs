@@ -114,3 +114,49 @@ fn main() -> ExitCode {
         Err(failure) => failure.report(),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The `jnd` command lines of the README's shell blocks, as words (comments, redirections
+    /// and pipes left out).
+    fn readme_commands() -> Vec<Vec<String>> {
+        let readme = include_str!("../../../README.md");
+        let mut in_shell = false;
+        let mut commands = Vec::new();
+        for line in readme.lines() {
+            if line.starts_with("```") {
+                in_shell = line == "```sh";
+                continue;
+            }
+            let line = line.split(" #").next().unwrap_or_default().trim();
+            let line = line.split(['<', '|']).next().unwrap_or_default().trim();
+            let command = line.strip_prefix("cargo run --release -p jnd-cli -- ").map(|rest| format!("jnd {rest}"));
+            match command.as_deref().or(Some(line)).filter(|l| in_shell && l.starts_with("jnd ")) {
+                Some(l) => commands.push(l.split_whitespace().map(str::to_string).collect()),
+                None => continue,
+            }
+        }
+        commands
+    }
+
+    #[test]
+    fn every_command_in_the_readme_parses_and_its_bundled_files_exist() {
+        let commands = readme_commands();
+        assert!(commands.len() >= 25, "{} commands found", commands.len());
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+        for words in commands {
+            if let Err(e) = Cli::try_parse_from(&words) {
+                panic!("README: `{}` does not parse: {e}", words.join(" "));
+            }
+            for w in words.iter().filter(|w| w.starts_with("scenes/")) {
+                assert!(
+                    root.join(w).exists(),
+                    "README: `{}` names {w}, which is not in the repository",
+                    words.join(" ")
+                );
+            }
+        }
+    }
+}

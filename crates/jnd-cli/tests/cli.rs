@@ -1336,3 +1336,78 @@ fn refinement_that_reaches_the_memory_budget_ends_with_a_warning_and_a_valid_ima
     );
     assert!(capped["mesh_elements"].as_u64() < free["mesh_elements"].as_u64(), "{capped} against {free}");
 }
+
+#[test]
+fn time_limits_hold_for_every_method_and_stop_rule() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("t.exr");
+    let scene = bundled("cornell-box.gltf");
+    let runs: Vec<(f64, Vec<&str>)> = vec![
+        (2.0, vec!["--method", "hybrid"]),
+        (2.0, vec!["--method", "dept"]),
+        (2.0, vec!["--method", "ddl+idept"]),
+        (2.0, vec!["--method", "ddl+shr"]),
+        (2.0, vec!["--stop", "energy", "--target-error", "0.000001"]),
+        (2.0, vec!["--stop", "perceptual", "--stop-threshold", "0.000001"]),
+        (8.0, vec!["--method", "hybrid"]),
+        (8.0, vec!["--method", "ddl+shr"]),
+    ];
+    for (limit, flags) in runs {
+        let seconds = limit.to_string();
+        let mut args = vec!["render", arg(&scene), "-o", arg(&out), "--width", "16", "--spp", "1", "--json"];
+        args.extend(["--time-limit", &seconds]);
+        args.extend(&flags);
+        let o = jnd(&args);
+        assert!(o.status.success(), "{flags:?}: {}", stderr(&o));
+        let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let (spent, step) = (j["photon_seconds"].as_f64().unwrap(), j["longest_step_seconds"].as_f64().unwrap());
+        // The simulation's own time ends within 5 % and one step of the limit, either side.
+        assert!(
+            (spent - limit).abs() <= 0.05 * limit + step,
+            "{flags:?} at {limit} s: {spent} s, longest step {step} s"
+        );
+        assert_eq!(j["stop_reason"], "time", "{flags:?}");
+        // Far from converged is said.
+        let far = j["indirect_relative_error"].as_f64().is_none_or(|e| e > 0.1);
+        assert_eq!(stderr(&o).contains("far from converged"), far, "{flags:?}: {}", stderr(&o));
+    }
+}
+
+#[test]
+fn a_sensor_outside_the_scene_is_warned_of() {
+    let dir = tempfile::tempdir().unwrap();
+    let points = dir.path().join("p.csv");
+    std::fs::write(&points, "x,y,z,nx,ny,nz\n0.28,0.2,0.28,0,1,0\n50,50,50,0,1,0\n").unwrap();
+    let out = dir.path().join("o.csv");
+    let o = jnd(&[
+        "lux",
+        arg(&bundled("cornell-box.gltf")),
+        "--points",
+        arg(&points),
+        "-o",
+        arg(&out),
+        "--photons",
+        "65536",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(e.contains("1 sensor(s) lie outside the scene (the first, number 2"), "{e}");
+}
+
+#[test]
+fn the_crate_readme_names_every_subcommand() {
+    let readme = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md")).unwrap();
+    let help = String::from_utf8(jnd(&["--help"]).stdout).unwrap();
+    let commands: Vec<&str> = help
+        .lines()
+        .skip_while(|l| !l.starts_with("Commands:"))
+        .skip(1)
+        .take_while(|l| l.starts_with("  "))
+        .filter_map(|l| l.split_whitespace().next())
+        .filter(|c| *c != "help")
+        .collect();
+    assert_eq!(commands.len(), 10, "{help}");
+    for c in commands {
+        assert!(readme.contains(&format!("`jnd {c}`")), "crates/jnd-cli/README.md does not name `jnd {c}`");
+    }
+}

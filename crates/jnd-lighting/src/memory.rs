@@ -19,11 +19,11 @@
 //!   their neighbourhoods); the solver stops splitting when the budget left is spent
 //!   ([`crate::Solver::limit_elements`]), and says so in [`crate::Progress`].
 
-use jnd_scene::{Scene, Triangle};
+use jnd_scene::Scene;
 
 use crate::density::{Bucket, Neighbourhoods};
 use crate::dept::BucketSum;
-use crate::mesh::{Element, LightingMesh, MAX_SUBDIVISION, MeshVertex, VertexIlluminance};
+use crate::mesh::{Element, LightingMesh, MeshVertex, VertexIlluminance, subdivision};
 
 /// Bytes an element costs a run: itself, its direct and indirect photon buckets, and a
 /// batch's two bucket sums for it.
@@ -60,13 +60,6 @@ impl MeshPlan {
     pub fn bytes(&self) -> u64 {
         self.elements.saturating_mul(ELEMENT_BYTES).saturating_add(self.vertices.saturating_mul(VERTEX_BYTES))
     }
-}
-
-/// Subdivisions per edge of `tri` at element size `h`: `⌈longest edge / h⌉`, 1 to 1024.
-pub(crate) fn subdivision(tri: &Triangle, h: f32) -> u32 {
-    let [a, b, c] = tri.vertices;
-    let longest = (b - a).length().max((c - b).length()).max((a - c).length());
-    ((longest / h).ceil() as u32).clamp(1, MAX_SUBDIVISION)
 }
 
 /// Bytes a built mesh costs a run, without a photon tracer's neighbourhoods (and without

@@ -60,7 +60,14 @@ pub(crate) fn is_fine(corners: [Vec3; 3], h: f32) -> bool {
 }
 
 /// Largest subdivision of one scene triangle per edge (`n ≤ 1024`, about a million elements).
-pub(crate) const MAX_SUBDIVISION: u32 = 1024;
+const MAX_SUBDIVISION: u32 = 1024;
+
+/// Subdivisions per edge of `tri` at element size `h`: `⌈longest edge / h⌉`, 1 to 1024.
+pub(crate) fn subdivision(tri: &jnd_scene::Triangle, h: f32) -> u32 {
+    let [a, b, c] = tri.vertices;
+    let longest = (b - a).length().max((c - b).length()).max((a - c).length());
+    ((longest / h).ceil() as u32).clamp(1, MAX_SUBDIVISION)
+}
 
 /// A vertex of the lighting mesh.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -203,7 +210,7 @@ impl LightingMesh {
         let mut welded: HashMap<([u32; 3], u32), Vec<VertexId>> = HashMap::default();
         for (t, tri) in scene.triangles().iter().enumerate() {
             let [a, b, c] = tri.vertices;
-            let n = crate::memory::subdivision(tri, element_size);
+            let n = subdivision(tri, element_size);
             let normal = tri.geometric_normal();
             let (da, db, dc) = (DVec3::from(a), DVec3::from(b), DVec3::from(c));
             // Grid vertex (i, j) sits at barycentrics (i/n, j/n). Computing it as

@@ -248,6 +248,10 @@ pub struct Progress {
     pub shadow_rays: u64,
     /// Time spent in steps (not counting the observer's and the stop rules' work).
     pub elapsed: Duration,
+    /// Time the last step took.
+    pub last_step: Duration,
+    /// Time the longest step took.
+    pub longest_step: Duration,
     /// RMS error of the indirect illuminance over the mesh (lux); infinite until estimated.
     pub indirect_rms_error: f32,
     /// That error relative to the mean indirect illuminance.
@@ -271,6 +275,8 @@ impl Progress {
             photons: 0,
             shadow_rays: 0,
             elapsed: Duration::ZERO,
+            last_step: Duration::ZERO,
+            longest_step: Duration::ZERO,
             indirect_rms_error: f32::INFINITY,
             indirect_relative_error: f32::INFINITY,
             elements,

@@ -153,7 +153,9 @@ impl<'s> Solver<'s> {
         }
         self.progress.steps += 1;
         self.progress.complete = self.methods.iter().all(|m| m.is_complete());
-        self.progress.elapsed += start.elapsed();
+        self.progress.last_step = start.elapsed();
+        self.progress.longest_step = self.progress.longest_step.max(self.progress.last_step);
+        self.progress.elapsed += self.progress.last_step;
         self.progress
     }
 

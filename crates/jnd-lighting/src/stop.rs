@@ -89,13 +89,16 @@ pub trait StopRule {
     fn check(&mut self, scene: &Scene, mesh: &LightingMesh, progress: &Progress) -> Option<StopReason>;
 }
 
-/// Stop once the steps have taken this long.
+/// Stop when the steps' time is nearest this limit: once another step like the last would
+/// end farther past it than the run now is short of it (`elapsed + last_step / 2 ≥
+/// limit`), so a run ends within half a step of its limit, either side, whatever a step
+/// costs.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TimeLimit(pub Duration);
 
 impl StopRule for TimeLimit {
     fn check(&mut self, _: &Scene, _: &LightingMesh, progress: &Progress) -> Option<StopReason> {
-        (progress.elapsed >= self.0).then_some(StopReason::Time)
+        (progress.elapsed.saturating_add(progress.last_step / 2) >= self.0).then_some(StopReason::Time)
     }
 }
 

@@ -138,6 +138,7 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
         (None, None) => return Err(usage("give the sensors as --points POINTS.csv or a --grid")),
     };
     let sensors = &table.sensors;
+    warn_outside(&scene, sensors, &args.scene);
     let settings =
         SensorSettings { area_light_rays: args.area_light_rays, gather_rays: args.gather_rays, seed: args.solve.seed };
     let started = Instant::now();
@@ -194,6 +195,25 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
     let grid = grid.map(|g| (g, GridSummary::of(&estimates)));
     summary.report(args, &output, started.elapsed().as_secs_f64(), grid.as_ref());
     Ok(())
+}
+
+/// Warns of sensors outside the scene's bounds: no surface there reflects light to them,
+/// so they read the direct light alone (nothing, when no light reaches that far).
+fn warn_outside(scene: &jnd_scene::Scene, sensors: &[jnd_lighting::Sensor], path: &Path) {
+    let bounds = scene.bounds();
+    let margin = 1e-3 * bounds.size().length().max(1e-3);
+    let inside = |p: glam::Vec3| p.cmpge(bounds.min - margin).all() && p.cmple(bounds.max + margin).all();
+    let mut outside = sensors.iter().enumerate().filter(|(_, s)| !inside(s.position));
+    if let Some((first, s)) = outside.next() {
+        eprintln!(
+            "warning: {}: {} sensor(s) lie outside the scene (the first, number {}, at {}): no surface there \
+             reflects light to them, so they read the direct light alone",
+            path.display(),
+            1 + outside.count(),
+            first + 1,
+            s.position
+        );
+    }
 }
 
 /// Pixels across a plan, about.

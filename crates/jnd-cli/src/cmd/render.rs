@@ -30,7 +30,9 @@ pub struct Args {
     /// Where --shard writes its partial solution.
     #[arg(long, value_name = "PART.lighting", requires = "shard")]
     pub save_partial: Option<PathBuf>,
-    /// Also write the beauty layer tone-mapped for the display (Tumblin–Rushmeier).
+    /// Also write the beauty layer tone-mapped for the display (Tumblin–Rushmeier). Only
+    /// beside `-o`: the EXR is the render (luminance in cd/m², its layers and provenance) and
+    /// the PNG one view of it, which `jnd tonemap OUT.exr` can make again at any exposure.
     #[arg(long, value_name = "OUT.png")]
     pub png: Option<PathBuf>,
     /// Make the PNG a false-colour picture with a legend instead: `lux` (the illuminance
@@ -267,6 +269,7 @@ fn report(args: &Args, output: &Path, done: Finished<'_>) {
             "method": solution.method,
             "seconds": seconds,
             "photon_seconds": progress.elapsed.as_secs_f64(),
+            "longest_step_seconds": progress.longest_step.as_secs_f64(),
             "stop_reason": end.code(),
             "photons": progress.photons,
             "steps": progress.steps,

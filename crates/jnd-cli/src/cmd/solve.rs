@@ -51,8 +51,10 @@ pub struct SolveArgs {
     /// Percent of pixels above one JND below which --stop perceptual ends the run.
     #[arg(long, value_name = "PERCENT", default_value_t = 1.0)]
     pub stop_threshold: f64,
-    /// Photon tracing time (s); the default budget is 15 s (600 s, as a cap, with --stop
-    /// perceptual).
+    /// The lighting simulation's time (s: the steps' own, `photon_seconds` in --json; the
+    /// final pass and perceptual checks come after or between), 15 s by default (600 s, as
+    /// a cap, with --stop perceptual). The run ends nearest the limit, within half a step
+    /// either side; a warning says when it ends far from converged.
     #[arg(long, value_name = "SECONDS", conflicts_with = "photons")]
     pub time_limit: Option<f64>,
     /// Photons to trace (rounded up to whole batches of 65 536, or one smaller batch).
@@ -294,7 +296,21 @@ impl SolveArgs {
         let mut solver = self.solver(scene, path)?;
         let stop_reason = run(&mut solver, budget, after_step)?;
         let progress = solver.progress();
-        if progress.element_budget_reached && !super::quiet() {
+        let error = progress.indirect_relative_error;
+        if stop_reason == StopReason::Time && (error > FAR_FROM_CONVERGED || error.is_nan()) {
+            let error = if error.is_finite() {
+                format!("still {:.0} %", 100.0 * error)
+            } else {
+                "not yet estimated".to_string()
+            };
+            eprintln!(
+                "warning: {}: the time limit ended the run far from converged: the indirect light's relative RMS \
+                 error is {error} (more than {:.0} %); give a longer --time-limit, or --stop energy",
+                path.display(),
+                100.0 * FAR_FROM_CONVERGED
+            );
+        }
+        if progress.element_budget_reached {
             eprintln!(
                 "warning: {}: refinement stopped at the memory budget with {} elements: the mesh is no finer where \
                  shadows and gradients asked for more; {}",
@@ -352,6 +368,10 @@ impl SolveArgs {
         Ok((mesh, config))
     }
 }
+
+/// The indirect light's relative RMS error above which a run that the time limit ended is
+/// called far from converged (a warning says so).
+const FAR_FROM_CONVERGED: f32 = 0.1;
 
 /// A scene without lights, named as a bad input.
 pub fn no_lights(e: LightingError, path: &Path) -> Failure {
