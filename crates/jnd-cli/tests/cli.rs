@@ -1340,37 +1340,44 @@ fn refinement_that_reaches_the_memory_budget_ends_with_a_warning_and_a_valid_ima
 #[test]
 fn time_limits_hold_for_every_method_and_stop_rule() {
     let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("t.exr");
-    let scene = bundled("cornell-box.gltf");
-    let runs: Vec<(f64, Vec<&str>)> = vec![
-        (2.0, vec!["--method", "hybrid"]),
-        (2.0, vec!["--method", "dept"]),
-        (2.0, vec!["--method", "ddl+idept"]),
-        (2.0, vec!["--method", "ddl+shr"]),
-        (2.0, vec!["--stop", "energy", "--target-error", "0.000001"]),
-        (2.0, vec!["--stop", "perceptual", "--stop-threshold", "0.000001"]),
-        (8.0, vec!["--method", "hybrid"]),
-        (8.0, vec!["--method", "ddl+shr"]),
+    let rules: [&[&str]; 6] = [
+        &["--method", "hybrid"],
+        &["--method", "dept"],
+        &["--method", "ddl+idept"],
+        &["--method", "ddl+shr"],
+        &["--stop", "energy", "--target-error", "0.000001"],
+        &["--stop", "perceptual", "--stop-threshold", "0.000001"],
     ];
-    for (limit, flags) in runs {
-        let seconds = limit.to_string();
-        let mut args = vec!["render", arg(&scene), "-o", arg(&out), "--width", "16", "--spp", "1", "--json"];
-        args.extend(["--time-limit", &seconds]);
-        args.extend(&flags);
-        let o = jnd(&args);
-        assert!(o.status.success(), "{flags:?}: {}", stderr(&o));
-        let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-        let (spent, step) = (j["photon_seconds"].as_f64().unwrap(), j["longest_step_seconds"].as_f64().unwrap());
-        // The simulation's own time ends within 5 % and one step of the limit, either side.
-        assert!(
-            (spent - limit).abs() <= 0.05 * limit + step,
-            "{flags:?} at {limit} s: {spent} s, longest step {step} s"
-        );
-        assert_eq!(j["stop_reason"], "time", "{flags:?}");
-        // Far from converged is said.
-        let far = j["indirect_relative_error"].as_f64().is_none_or(|e| e > 0.1);
-        assert_eq!(stderr(&o).contains("far from converged"), far, "{flags:?}: {}", stderr(&o));
+    let mut runs: Vec<(&str, f64, &[&str])> = Vec::new();
+    for limit in [2.0, 8.0] {
+        runs.extend(rules.iter().map(|r| ("cornell-box.gltf", limit, *r)));
     }
+    runs.extend(rules[..4].iter().map(|r| ("point-room.gltf", 2.0, *r)));
+    // All at once: each run is judged against its own steps, however the machine is shared.
+    std::thread::scope(|threads| {
+        for (k, &(scene, limit, flags)) in runs.iter().enumerate() {
+            let (scene, out) = (bundled(scene), dir.path().join(format!("t{k}.exr")));
+            threads.spawn(move || {
+                let seconds = limit.to_string();
+                // 64 pixels across, so that the perceptual rule does not end a run before its limit.
+                let mut args = vec!["render", arg(&scene), "-o", arg(&out), "--width", "64", "--spp", "1", "--json"];
+                args.extend(["--time-limit", &seconds]);
+                args.extend(flags);
+                let o = jnd(&args);
+                assert!(o.status.success(), "{flags:?}: {}", stderr(&o));
+                let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+                let (spent, step) =
+                    (j["photon_seconds"].as_f64().unwrap(), j["longest_step_seconds"].as_f64().unwrap());
+                // The simulation's own time ends within 5 % and one step of the limit, either side.
+                let what = format!("{} {flags:?} at {limit} s", scene.display());
+                assert!((spent - limit).abs() <= 0.05 * limit + step, "{what}: {spent} s, longest step {step} s");
+                assert_eq!(j["stop_reason"], "time", "{what}");
+                // Far from converged is said.
+                let far = j["indirect_relative_error"].as_f64().is_none_or(|e| e > 0.1);
+                assert_eq!(stderr(&o).contains("far from converged"), far, "{what}: {}", stderr(&o));
+            });
+        }
+    });
 }
 
 #[test]
