@@ -26,6 +26,8 @@
 //!
 //! The wheel is built with maturin: `pip install ./crates/jnd-python`.
 
+#![deny(missing_docs)]
+
 mod arrays;
 mod error;
 mod exr;
