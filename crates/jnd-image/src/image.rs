@@ -212,6 +212,14 @@ impl<P: FloatPixel> Image<P> {
         }
         report
     }
+
+    /// `None` when no sample is negative, otherwise how many pixels have one and the first
+    /// of them in row-major order, as (x, y).
+    pub fn negative(&self) -> Option<(usize, (usize, usize))> {
+        let mut negative = self.pixels.iter().enumerate().filter(|(_, p)| p.samples().iter().any(|&s| s < 0.0));
+        let (first, _) = negative.next()?;
+        Some((1 + negative.count(), (first % self.width, first / self.width)))
+    }
 }
 
 /// Summary statistics of a luminance image, over its finite pixels.

@@ -28,7 +28,7 @@ pub use crate::image::{
 };
 pub use crate::read::{
     DecodedImage, Format, MemoryLimit, PixelEncoding, RADIANCE_EFFICACY, ReadLimits, encode_png, human_bytes,
-    read_image, read_image_layer, read_luminance, write_png,
+    read_image, read_image_layer, read_luminance, srgb_decode_table, write_png,
 };
 pub use crate::tonemap::{
     Exposure, ToneMap, TumblinRushmeier, Ward, displayed_luminance, stevens_brightness,

@@ -275,8 +275,8 @@ fn display_linear<P: Copy>(img: image::DynamicImage, each: impl Fn([f32; 3]) -> 
     }
     let (w, h) = (img.width() as usize, img.height() as usize);
     let pixels = match code_bits(&img) {
-        8 => through(img.into_rgb8().as_raw(), &transfer_table(256), each),
-        16 => through(img.into_rgb16().as_raw(), &transfer_table(65536), each),
+        8 => through(img.into_rgb8().as_raw(), &srgb_decode_table(256), each),
+        16 => through(img.into_rgb16().as_raw(), &srgb_decode_table(65536), each),
         _ => img.into_rgb32f().pixels().map(|p| each(p.0.map(srgb_decode))).collect(),
     };
     Image::from_pixels(w, h, pixels).expect("the decoder returns width × height pixels")
@@ -289,7 +289,7 @@ fn code_bits(img: &image::DynamicImage) -> u16 {
 
 /// sRGB decoding of every code value of `levels` (256 or 65536), the transfer function
 /// evaluated once per image instead of once per sample.
-fn transfer_table(levels: usize) -> Vec<f32> {
+pub fn srgb_decode_table(levels: usize) -> Vec<f32> {
     (0..levels).map(|i| srgb_decode(i as f32 / (levels - 1) as f32)).collect()
 }
 

@@ -205,6 +205,9 @@ const SMALL_SURFACE: usize = 32;
 /// vertices of 800 neighbours each holds about 100 MB while it is copied in).
 const VERTEX_CHUNK: usize = 1 << 13;
 
+/// Bytes a vertex holds besides its neighbours: its list's start and its edge distance.
+const VERTEX_ENTRY_BYTES: f64 = (size_of::<usize>() + size_of::<f32>()) as f64;
+
 /// Vertices whose neighbours are counted to estimate the lists' size.
 const SAMPLED_VERTICES: usize = 2048;
 
@@ -231,8 +234,8 @@ impl Neighbourhoods {
             let stride = (vertices / SAMPLED_VERTICES).max(1);
             let sample: Vec<&MeshVertex> = mesh.vertices().iter().step_by(stride).collect();
             let neighbours: usize = sample.par_iter().map(|v| n.neighbours(v).0.len()).sum();
-            let per_vertex = neighbours as f64 / sample.len().max(1) as f64 * size_of::<(u32, f32)>() as f64
-                + (size_of::<usize>() + size_of::<f32>()) as f64;
+            let per_vertex =
+                neighbours as f64 / sample.len().max(1) as f64 * size_of::<(u32, f32)>() as f64 + VERTEX_ENTRY_BYTES;
             // The lists themselves, and one chunk's found lists (at up to twice their length)
             // while they are copied in.
             let lists = per_vertex * (vertices + 2 * vertices.min(VERTEX_CHUNK)) as f64;
@@ -288,7 +291,7 @@ impl Neighbourhoods {
     /// Bytes a vertex's neighbours take, on average over the vertices known.
     pub fn bytes_per_vertex(&self) -> f64 {
         let vertices = self.edge_distance.len().max(1) as f64;
-        (self.near.len() * size_of::<(u32, f32)>()) as f64 / vertices + (size_of::<usize>() + size_of::<f32>()) as f64
+        (self.near.len() * size_of::<(u32, f32)>()) as f64 / vertices + VERTEX_ENTRY_BYTES
     }
 
     /// The radius neighbours are found within (m).

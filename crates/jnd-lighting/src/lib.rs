@@ -43,7 +43,9 @@ pub use crate::lighting_file::{LightingFileError, Provenance};
 pub use crate::mesh::{Element, Estimate, Illuminance, LightingMesh, MeshVertex, Split, VertexIlluminance};
 pub use crate::method::{Components, LightingMethod, MethodMesh, PhotonTracing, Progress, StepReport, VertexDirect};
 pub use crate::schedule::{Method, SolverConfig, UnknownMethod};
-pub use crate::sensors::{Reading, Sensor, SensorEstimate, SensorSettings, read_sensors, read_sensors_with_errors};
+pub use crate::sensors::{
+    Reading, Sensor, SensorEstimate, SensorSettings, largest_relative_error, read_sensors, read_sensors_with_errors,
+};
 pub use crate::shr::{Shr, ShrConfig};
 pub use crate::solver::{Halt, Observation, Solver};
 pub use crate::stop::{

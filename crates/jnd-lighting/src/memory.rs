@@ -21,6 +21,7 @@
 
 use jnd_scene::Scene;
 
+use crate::LightingError;
 use crate::density::{Bucket, Neighbourhoods};
 use crate::dept::BucketSum;
 use crate::mesh::{Element, LightingMesh, MeshVertex, VertexIlluminance, subdivision};
@@ -60,6 +61,29 @@ impl MeshPlan {
     pub fn bytes(&self) -> u64 {
         self.elements.saturating_mul(ELEMENT_BYTES).saturating_add(self.vertices.saturating_mul(VERTEX_BYTES))
     }
+}
+
+/// [`LightingMesh::build`] when the mesh fits in `budget` (bytes; `None` for no limit)
+/// beside the scene, counted by its [`MeshPlan`] before any element is made.
+///
+/// # Errors
+/// [`LightingError::OverBudget`] when it would not fit.
+pub fn build_within(scene: &Scene, element_size: f32, budget: Option<u64>) -> Result<LightingMesh, LightingError> {
+    let plan = MeshPlan::of(scene, element_size);
+    let estimate = scene_bytes(scene).saturating_add(plan.bytes());
+    if let Some(budget) = budget
+        && estimate > budget
+    {
+        return Err(LightingError::OverBudget {
+            quantity: format!(
+                "the lighting mesh at element size {element_size} m ({} elements, up to {} vertices)",
+                plan.elements, plan.vertices
+            ),
+            estimate,
+            budget,
+        });
+    }
+    Ok(LightingMesh::build(scene, element_size))
 }
 
 /// Bytes a built mesh costs a run, without a photon tracer's neighbourhoods (and without

@@ -82,6 +82,11 @@ pub struct SensorEstimate {
     pub lux_error: f32,
 }
 
+/// The largest sensor's 95 % error relative to its reading.
+pub fn largest_relative_error(estimates: &[SensorEstimate]) -> f64 {
+    estimates.iter().map(|e| f64::from(e.lux_error) / f64::from(e.reading.lux()).max(1e-12)).fold(0.0f64, f64::max)
+}
+
 /// The two-sided 95 % quantile of the normal distribution.
 const NORMAL_975: f64 = 1.959_964;
 

@@ -107,14 +107,10 @@ impl Samples {
         if let Some(report) = rgb.non_finite() {
             return Err(format!("{}: {report}", self.name));
         }
-        let mut negative = rgb.pixels().iter().enumerate().filter(|(_, p)| p.iter().any(|&s| s < 0.0));
-        if let Some((first, _)) = negative.next() {
+        if let Some((count, (x, y))) = rgb.negative() {
             return Err(format!(
-                "{}: {} pixel(s) are negative (the first at row {}, column {}): luminance cannot be negative",
-                self.name,
-                1 + negative.count(),
-                first / w.max(1),
-                first % w.max(1)
+                "{}: {count} pixel(s) are negative (the first at row {y}, column {x}): luminance cannot be negative",
+                self.name
             ));
         }
         Ok(rgb.luminance())
@@ -126,8 +122,8 @@ impl Samples {
     pub fn displayed(&self, display: &DisplayModel) -> Result<GrayImage, String> {
         let (h, w, c) = self.image_shape(&[1, 3, 4])?;
         let linear: Vec<f32> = match &self.values {
-            Values::U8(v) => through_table(v, 256),
-            Values::U16(v) => through_table(v, 65536),
+            Values::U8(v) => through_table(v, &jnd_image::srgb_decode_table(256)),
+            Values::U16(v) => through_table(v, &jnd_image::srgb_decode_table(65536)),
             Values::F32(v) => {
                 if let Some(bad) = v.iter().position(|s| !(0.0..=1.0).contains(s)) {
                     return Err(format!(
@@ -175,10 +171,9 @@ impl Samples {
     }
 }
 
-/// Code values decoded by a table of the sRGB curve over `levels` codes: the table `jnd`
-/// decodes PNG files with, so the same codes give the same linear values.
-fn through_table<T: Copy + Into<u32>>(codes: &[T], levels: u32) -> Vec<f32> {
-    let table: Vec<f32> = (0..levels).map(|i| jnd_image::srgb_decode(i as f32 / (levels - 1) as f32)).collect();
+/// Code values decoded through `table`, the one `jnd` decodes PNG files with, so the same
+/// codes give the same linear values.
+fn through_table<T: Copy + Into<u32>>(codes: &[T], table: &[f32]) -> Vec<f32> {
     codes.iter().map(|&c| table[c.into() as usize]).collect()
 }
 

@@ -135,18 +135,7 @@ pub fn lux<'py>(
     let settings = SensorSettings { area_light_rays, gather_rays, seed };
     let run = py.detach(|| {
         let h = element_size.unwrap_or_else(|| LightingMesh::default_element_size(&loaded));
-        let plan = jnd_lighting::memory::MeshPlan::of(&loaded, h);
-        let needed = jnd_lighting::memory::scene_bytes(&loaded) + plan.bytes();
-        if let Some(budget) = max_memory
-            && needed > budget
-        {
-            return Err(LightingError::OverBudget {
-                quantity: format!("the lighting mesh at element size {h} m ({} elements)", plan.elements),
-                estimate: needed,
-                budget,
-            });
-        }
-        let mesh = LightingMesh::build(&loaded, h);
+        let mesh = jnd_lighting::memory::build_within(&loaded, h, max_memory)?;
         let mut config = SolverConfig::for_mesh(&mesh, seed);
         config.memory_budget = max_memory;
         if let Some(n) = photons {
@@ -158,11 +147,7 @@ pub fn lux<'py>(
         Ok(replicates.run_to_accuracy(&sensors, &settings, target_error, |n, t| n < most_photons && t < limit))
     });
     let run = run.map_err(|e: LightingError| error::value(format!("{}: {e}", scene.display())))?;
-    let largest = run
-        .estimates
-        .iter()
-        .map(|e| f64::from(e.lux_error) / f64::from(e.reading.lux()).max(1e-12))
-        .fold(0.0f64, f64::max);
+    let largest = jnd_lighting::largest_relative_error(&run.estimates);
     if !run.reached {
         warn(
             py,

@@ -21,10 +21,11 @@ use anyhow::anyhow;
 use serde_json::json;
 
 use jnd_lighting::{
-    Grid, GridSummary, Reading, Replicates, SensorEstimate, SensorSettings, WorkPlane, read_sensors_with_errors,
+    Grid, GridSummary, Reading, Replicates, SensorEstimate, SensorSettings, WorkPlane, largest_relative_error,
+    read_sensors_with_errors,
 };
 
-use super::solve::{PERCEPTUAL_TIME_CAP, RunEnd, SolveArgs, Stop, no_lights};
+use super::solve::{PERCEPTUAL_TIME_CAP, RunEnd, SolveArgs, Stop, lighting_failure};
 use crate::failure::{Failure, usage};
 use crate::sensor_table::SensorTable;
 
@@ -149,7 +150,7 @@ pub fn run(args: &Args, scenes: &jnd_scene::LoadOptions) -> Result<(), Failure> 
     let (estimates, summary) = if let Some(target) = target {
         let (mesh, config) = args.solve.mesh_and_config(&scene, &args.scene)?;
         let mut replicates =
-            Replicates::new(&scene, &mesh, args.solve.method, config).map_err(|e| no_lights(e, &args.scene))?;
+            Replicates::new(&scene, &mesh, args.solve.method, config).map_err(|e| lighting_failure(e, &args.scene))?;
         let time = args.solve.time_limit.unwrap_or(PERCEPTUAL_TIME_CAP);
         let limit = Duration::try_from_secs_f64(time).unwrap_or(Duration::MAX);
         let photons = args.solve.photons.unwrap_or(u64::MAX);
@@ -264,11 +265,6 @@ fn plan(grid: &Grid, estimates: &[SensorEstimate], isolux: &[f32]) -> jnd_image:
 
 /// The accuracy `jnd lux` runs to when no budget is given: every sensor within 1 % (95 %).
 const DEFAULT_TARGET_ERROR: f32 = 0.01;
-
-/// The largest sensor's 95 % error relative to its reading.
-fn largest_relative_error(estimates: &[SensorEstimate]) -> f64 {
-    estimates.iter().map(|e| f64::from(e.lux_error) / f64::from(e.reading.lux()).max(1e-12)).fold(0.0f64, f64::max)
-}
 
 /// `-`, the conventional name of standard input or output.
 fn is_stdio(path: &Path) -> bool {

@@ -227,15 +227,10 @@ pub fn write_stdout(bytes: &[u8]) -> Result<(), Failure> {
 /// Refuses scene luminance below zero: no light is negative, and a metric or a tone mapping
 /// would read it as darker than black.
 pub fn refuse_negative(path: &Path, image: &jnd_image::RgbImage) -> Result<(), Failure> {
-    let mut negative = image.pixels().iter().enumerate().filter(|(_, p)| p.iter().any(|&v| v < 0.0));
-    if let Some((first, _)) = negative.next() {
-        let w = image.width();
+    if let Some((count, (x, y))) = image.negative() {
         return Err(usage(format!(
-            "{}: {} pixel(s) have negative values (the first at x = {}, y = {}): luminance cannot be negative",
-            path.display(),
-            1 + negative.count(),
-            first % w,
-            first / w
+            "{}: {count} pixel(s) have negative values (the first at x = {x}, y = {y}): luminance cannot be negative",
+            path.display()
         )));
     }
     Ok(())

@@ -351,7 +351,7 @@ fn run_shard(args: &Args, shard: (u32, u32), part: &Path, scenes: &jnd_scene::Lo
     let scene = super::load_scene(&args.scene, scenes)?;
     let (mesh, config) = args.solve.mesh_and_config(&scene, &args.scene)?;
     let partial = Partial::trace(&scene, &args.scene, &mesh, config.dept, photons, shard)
-        .map_err(|e| solve::no_lights(e, &args.scene))?;
+        .map_err(|e| solve::lighting_failure(e, &args.scene))?;
     partial.save(part).map_err(Failure::input)?;
     let seconds = started.elapsed().as_secs_f64();
     if args.json {

@@ -332,7 +332,7 @@ impl SolveArgs {
     /// The lighting mesh and the solver for `scene` (read from `path`).
     pub fn solver<'s>(&self, scene: &'s Scene, path: &Path) -> Result<Solver<'s>, Failure> {
         let (mesh, config) = self.mesh_and_config(scene, path)?;
-        self.method.solver(scene, mesh, config).map_err(|e| no_lights(e, path))
+        self.method.solver(scene, mesh, config).map_err(|e| lighting_failure(e, path))
     }
 
     /// The lighting mesh the flags ask for and the solver's parameters for `scene` (read
@@ -344,22 +344,8 @@ impl SolveArgs {
             eprintln!("warning: {}: {limitation}", path.display());
         }
         let h = self.element_size.unwrap_or_else(|| LightingMesh::default_element_size(scene));
-        let plan = jnd_lighting::memory::MeshPlan::of(scene, h);
-        if let Some(budget) = crate::memory::budget_bytes()
-            && jnd_lighting::memory::scene_bytes(scene) + plan.bytes() > budget
-        {
-            return Err(usage(format!(
-                "{}: the lighting mesh at element size {h} m would hold {} elements and up to {} vertices, about {} \
-                 of memory, more than the budget of {}: {}",
-                path.display(),
-                plan.elements,
-                plan.vertices,
-                jnd_image::human_bytes(plan.bytes()),
-                jnd_image::human_bytes(budget),
-                crate::memory::hint("give a larger --element-size")
-            )));
-        }
-        let mesh = LightingMesh::build(scene, h);
+        let mesh = jnd_lighting::memory::build_within(scene, h, crate::memory::budget_bytes())
+            .map_err(|e| lighting_failure(e, path))?;
         let mut config = SolverConfig::for_mesh(&mesh, self.seed);
         config.memory_budget = crate::memory::budget_bytes();
         if let Some(n) = self.photons {
@@ -373,8 +359,8 @@ impl SolveArgs {
 /// called far from converged (a warning says so).
 const FAR_FROM_CONVERGED: f32 = 0.1;
 
-/// A scene without lights, named as a bad input.
-pub fn no_lights(e: LightingError, path: &Path) -> Failure {
+/// A lighting error as a bad input naming the scene: no lights, or a run over the memory budget.
+pub fn lighting_failure(e: LightingError, path: &Path) -> Failure {
     match e {
         LightingError::NoLights => Failure::input(anyhow!("{}: {e}", path.display())),
         LightingError::OverBudget { .. } => {
